@@ -1,0 +1,165 @@
+"""Ground-station observation model and Kalman fusion, eq. (3) second line and the equation after it.
+
+Each station j observes target i as Z_ij(k) = H X_i(k) + ω_z(k), with H = diag(1, 1, 1, 1) and
+ω_z Gaussian with standard deviations (σ_p, σ_p, σ_v, σ_v). One filterpy Kalman filter per station
+and target estimates X̂_ij with the transition matrix Γ of eq. (3) and a white-noise-acceleration
+process noise. Fusion (the equation after (3)) averages the stations' estimates,
+
+    X̂_i(k) = (1/Z) Σ_j X̂_ij(k),
+
+or, as an option, weights them by their inverse covariances (information fusion):
+
+    P = (Σ_j P_ij^-1)^-1,   X̂_i = P Σ_j P_ij^-1 X̂_ij.
+
+The averaged estimate's covariance is reported as (1/Z²) Σ_j P_ij (the stations' errors are
+treated as independent; they are not quite, since all filters share the same process noise).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from filterpy.common import Q_discrete_white_noise
+from filterpy.kalman import KalmanFilter
+from numpy.typing import NDArray
+
+from planner.config import GroundStationSpec
+from planner.target_motion import transition_matrix
+
+FloatArray = NDArray[np.float64]
+
+OBSERVATION_MATRIX = np.eye(4)  # H_ij of eq. (3)
+
+
+def observation_noise_cov(station: GroundStationSpec) -> FloatArray:
+    """R = cov(ω_z) for one station."""
+    p = station.position_noise_m**2
+    v = station.velocity_noise_mps**2
+    return np.diag([p, p, v, v])
+
+
+def observe(
+    true_state: FloatArray, stations: Sequence[GroundStationSpec], rng: np.random.Generator
+) -> FloatArray:
+    """Eq. (3), second line, for every station: (Z, 4) noisy observations of one 4-state."""
+    x = np.asarray(true_state, dtype=float)
+    out = np.empty((len(stations), 4))
+    for j, st in enumerate(stations):
+        std = np.array(
+            [st.position_noise_m, st.position_noise_m, st.velocity_noise_mps, st.velocity_noise_mps]
+        )
+        out[j] = OBSERVATION_MATRIX @ x + rng.normal(0.0, 1.0, size=4) * std
+    return out
+
+
+def make_station_filter(
+    station: GroundStationSpec,
+    first_observation: FloatArray,
+    dt_s: float,
+    process_noise_mps2: float,
+) -> KalmanFilter:
+    """A filterpy filter for one station and target, initialised on its first observation."""
+    kf = KalmanFilter(dim_x=4, dim_z=4)
+    kf.F = transition_matrix(dt_s)
+    kf.H = OBSERVATION_MATRIX.copy()
+    kf.R = observation_noise_cov(station)
+    # State order [x, y, vx, vy]: filterpy's order_by_dim=False gives [x, y, vx, vy] blocks.
+    kf.Q = Q_discrete_white_noise(
+        dim=2, dt=dt_s, var=process_noise_mps2**2, block_size=2, order_by_dim=False
+    )
+    kf.x = np.asarray(first_observation, dtype=float).reshape(4, 1).copy()
+    kf.P = kf.R.copy()
+    return kf
+
+
+@dataclass(frozen=True)
+class FusedTrack:
+    """A fused estimate of one target at one time: state [x, y, vx, vy] and its 4x4 covariance."""
+
+    target_id: str
+    time_s: float
+    state: FloatArray
+    covariance: FloatArray
+
+    @property
+    def position_m(self) -> FloatArray:
+        return self.state[:2]
+
+    @property
+    def velocity_mps(self) -> FloatArray:
+        return self.state[2:]
+
+
+def fuse(
+    states: FloatArray, covariances: FloatArray, method: str = "average"
+) -> tuple[FloatArray, FloatArray]:
+    """Fuse Z station estimates, states (Z, 4) and covariances (Z, 4, 4), into one (4,), (4, 4).
+
+    >>> import numpy as np
+    >>> s, P = fuse(np.array([[0.0, 0, 0, 0], [2.0, 0, 0, 0]]), np.stack([np.eye(4)] * 2))
+    >>> s.tolist(), float(P[0, 0])
+    ([1.0, 0.0, 0.0, 0.0], 0.5)
+    """
+    xs = np.asarray(states, dtype=float)
+    ps = np.asarray(covariances, dtype=float)
+    z = len(xs)
+    if method == "average":
+        return xs.mean(axis=0), ps.sum(axis=0) / (z * z)
+    if method == "inverse_covariance":
+        infos = np.linalg.inv(ps)
+        cov = np.linalg.inv(infos.sum(axis=0))
+        state = cov @ np.einsum("zij,zj->i", infos, xs)
+        return state, cov
+    raise ValueError(f"unknown fusion method {method!r}")
+
+
+class FusionCenter:
+    """One Kalman filter per (station, target); predict/update at each observation; fuse.
+
+    This is the ground-station service's core; the in-process simulator and the MAVLink
+    ``groundstation`` process both use it.
+    """
+
+    def __init__(
+        self,
+        stations: Sequence[GroundStationSpec],
+        target_ids: Sequence[str],
+        dt_s: float,
+        process_noise_mps2: float,
+        method: str = "average",
+    ) -> None:
+        self.stations = tuple(stations)
+        self.target_ids = tuple(target_ids)
+        self.dt_s = dt_s
+        self.process_noise_mps2 = process_noise_mps2
+        self.method = method
+        self.filters: dict[tuple[int, str], KalmanFilter] = {}
+
+    def update(self, target_id: str, observations: FloatArray) -> None:
+        """Feed one observation (Z, 4) of ``target_id`` from every station, in station order."""
+        for j, z in enumerate(np.asarray(observations, dtype=float)):
+            key = (j, target_id)
+            kf = self.filters.get(key)
+            if kf is None:
+                self.filters[key] = make_station_filter(
+                    self.stations[j], z, self.dt_s, self.process_noise_mps2
+                )
+                continue
+            kf.predict()
+            kf.update(z.reshape(4, 1))
+
+    def station_estimates(self, target_id: str) -> tuple[FloatArray, FloatArray]:
+        """(Z, 4) states and (Z, 4, 4) covariances of the stations that have a filter for it."""
+        keys = [(j, target_id) for j in range(len(self.stations)) if (j, target_id) in self.filters]
+        if not keys:
+            raise KeyError(target_id)
+        xs = np.stack([self.filters[k].x.reshape(4) for k in keys])
+        ps = np.stack([self.filters[k].P for k in keys])
+        return xs, ps
+
+    def fused(self, target_id: str, time_s: float) -> FusedTrack:
+        xs, ps = self.station_estimates(target_id)
+        state, cov = fuse(xs, ps, self.method)
+        return FusedTrack(target_id, time_s, state, cov)

@@ -1,0 +1,128 @@
+"""The map: arena and obstacles, with vectorised distance, containment and line-of-sight queries.
+
+Obstacles are shapely 2 polygons; queries take arrays of points of shape (K, 2) and return arrays
+of shape (K,). Line of sight (Sect. 2.2: "behind the obstacle, there is no sensing") is blocked
+when the segment between two points meets an obstacle's interior or boundary.
+
+>>> from planner.geometry import WorldMap
+>>> import numpy as np
+>>> w = WorldMap(250.0, 400.0, [[(100, 100), (150, 100), (150, 150), (100, 150)]])
+>>> float(w.obstacle_distance_m(np.array([[90.0, 125.0]]))[0])
+10.0
+>>> bool(w.line_of_sight(np.array([[90.0, 125.0]]), np.array([[160.0, 125.0]]))[0])
+False
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+
+if TYPE_CHECKING:
+    from planner.config import Scenario
+
+FloatArray = NDArray[np.float64]
+
+
+class WorldMap:
+    """Arena [0, width_m] x [0, height_m] and a set of polygonal obstacles."""
+
+    def __init__(
+        self,
+        width_m: float,
+        height_m: float,
+        obstacle_vertices_m: Sequence[Sequence[tuple[float, float]]],
+    ) -> None:
+        self.width_m = float(width_m)
+        self.height_m = float(height_m)
+        self.polygons = tuple(shapely.Polygon(v) for v in obstacle_vertices_m)
+        self._union = shapely.union_all(self.polygons) if self.polygons else None
+        for poly in self.polygons:
+            shapely.prepare(poly)
+        if self._union is not None:
+            shapely.prepare(self._union)
+        self.centroids_m = np.array(
+            [[p.centroid.x, p.centroid.y] for p in self.polygons], dtype=float
+        ).reshape(-1, 2)
+
+    @classmethod
+    def from_scenario(cls, scenario: Scenario) -> WorldMap:
+        return cls(
+            scenario.arena.width_m,
+            scenario.arena.height_m,
+            [o.vertices_m for o in scenario.obstacles],
+        )
+
+    # ------------------------------------------------------------------ distances
+
+    def obstacle_distance_m(self, points_m: FloatArray) -> FloatArray:
+        """Distance from each point to the nearest obstacle (0 inside one; inf with none)."""
+        pts = np.asarray(points_m, dtype=float).reshape(-1, 2)
+        if self._union is None:
+            return np.full(len(pts), np.inf)
+        return np.asarray(shapely.distance(shapely.points(pts), self._union), dtype=float)
+
+    def distances_to_each_obstacle_m(self, points_m: FloatArray) -> FloatArray:
+        """Distance matrix of shape (K, n_obstacles)."""
+        pts = shapely.points(np.asarray(points_m, dtype=float).reshape(-1, 2))
+        if not self.polygons:
+            return np.zeros((len(pts), 0))
+        return np.asarray(
+            shapely.distance(pts[:, None], np.asarray(self.polygons, dtype=object)[None, :]),
+            dtype=float,
+        )
+
+    def nearest_obstacle_points_m(self, points_m: FloatArray) -> FloatArray:
+        """For each point, the closest point on the nearest obstacle's boundary (K, 2).
+
+        Eq. (5) and eq. (10) use "the coordinates of the nearest obstacle"; we read that as
+        the nearest point of its surface (docs/paper-notes.md)."""
+        pts = np.asarray(points_m, dtype=float).reshape(-1, 2)
+        if self._union is None:
+            return np.full_like(pts, np.nan)
+        lines = shapely.shortest_line(shapely.points(pts), self._union)
+        coords = shapely.get_coordinates(lines).reshape(-1, 2, 2)
+        return coords[:, 1, :]
+
+    def inside_obstacle(self, points_m: FloatArray) -> NDArray[np.bool_]:
+        pts = np.asarray(points_m, dtype=float).reshape(-1, 2)
+        if self._union is None:
+            return np.zeros(len(pts), dtype=bool)
+        return np.asarray(shapely.intersects(self._union, shapely.points(pts)), dtype=bool)
+
+    def inside_arena(self, points_m: FloatArray) -> NDArray[np.bool_]:
+        pts = np.asarray(points_m, dtype=float).reshape(-1, 2)
+        return (
+            (pts[:, 0] >= 0)
+            & (pts[:, 0] <= self.width_m)
+            & (pts[:, 1] >= 0)
+            & (pts[:, 1] <= self.height_m)
+        )
+
+    # ------------------------------------------------------------------ line of sight
+
+    def line_of_sight(self, a_m: FloatArray, b_m: FloatArray) -> NDArray[np.bool_]:
+        """True where the segment a->b meets no obstacle. a and b are (K, 2)."""
+        a = np.asarray(a_m, dtype=float).reshape(-1, 2)
+        b = np.asarray(b_m, dtype=float).reshape(-1, 2)
+        if self._union is None:
+            return np.ones(len(a), dtype=bool)
+        segments = shapely.linestrings(np.stack([a, b], axis=1))
+        return ~np.asarray(shapely.intersects(self._union, segments), dtype=bool)
+
+    def segment_hits_obstacle(
+        self, a_m: FloatArray, b_m: FloatArray, inflate_m: float = 0.0
+    ) -> NDArray[np.bool_]:
+        """True where segment a->b meets an obstacle grown by ``inflate_m``."""
+        if self._union is None:
+            return np.zeros(len(np.asarray(a_m).reshape(-1, 2)), dtype=bool)
+        if inflate_m <= 0:
+            return ~self.line_of_sight(a_m, b_m)
+        a = np.asarray(a_m, dtype=float).reshape(-1, 2)
+        b = np.asarray(b_m, dtype=float).reshape(-1, 2)
+        segments = shapely.linestrings(np.stack([a, b], axis=1))
+        return np.asarray(shapely.dwithin(self._union, segments, inflate_m), dtype=bool)

@@ -1,0 +1,118 @@
+"""Tracking metrics of Sect. 5 and Def. 5, computed from a run's arrays.
+
+- tracking loss (Sect. 5.1): the number of decision steps at whose end no UAV senses the target
+  (outside every sensing disc, or line of sight blocked: docs/paper-notes.md, "tracking loss");
+- escape probability (Def. 5): the length of the target's true trajectory outside every UAV's
+  sensing range over its total length, from the physics-rate samples;
+- sensing performance D_it per UAV and step (eq. 2), flight distance per UAV (eq. 30's dis_i),
+  minimum UAV-UAV separation and UAV-obstacle clearance (Sect. 2.4), fused-track position RMSE.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planner.simulator import RunRecord
+
+FloatArray = NDArray[np.float64]
+
+
+def lost_steps(sensing: FloatArray) -> NDArray[np.bool_]:
+    """(S, M): True where no UAV senses target j at the end of step k. ``sensing`` is (S, N, M)."""
+    return ~(np.asarray(sensing) > 0).any(axis=1)
+
+
+def tracking_loss(sensing: FloatArray) -> NDArray[np.int64]:
+    """(M,) tracking loss per target: the count of lost steps.
+
+    >>> import numpy as np
+    >>> tracking_loss(np.array([[[0.5]], [[0.0]], [[0.0]]])).tolist()
+    [2]
+    """
+    return lost_steps(sensing).sum(axis=0).astype(np.int64)
+
+
+def escape_probability(target_position_m: FloatArray, sensed: NDArray[np.bool_]) -> FloatArray:
+    """(M,) Def. 5: unsensed trajectory length / total trajectory length.
+
+    ``target_position_m`` (T, M, 2); ``sensed`` (T, N, M). A segment between samples t-1 and t
+    counts as escaped when the target is sensed by no UAV at t. A target that never moves has
+    escape probability 0 if sensed at the end, else 1.
+
+    >>> import numpy as np
+    >>> p = np.array([[[0.0, 0]], [[1.0, 0]], [[3.0, 0]]])
+    >>> s = np.array([[[True]], [[True]], [[False]]])
+    >>> escape_probability(p, s).round(6).tolist()
+    [0.666667]
+    """
+    pos = np.asarray(target_position_m, dtype=float)
+    seen = np.asarray(sensed).any(axis=1)  # (T, M)
+    seg = np.linalg.norm(np.diff(pos, axis=0), axis=2)  # (T-1, M)
+    total = seg.sum(axis=0)
+    escaped = (seg * ~seen[1:]).sum(axis=0)
+    still = total <= 1e-12
+    out = np.where(still, 0.0, escaped / np.where(still, 1.0, total))
+    return np.where(still & ~seen[-1], 1.0, out)
+
+
+def flight_distance_m(uav_position_m: FloatArray) -> FloatArray:
+    """(N,) path length flown by each UAV; ``uav_position_m`` is (T, N, 2)."""
+    return np.linalg.norm(np.diff(np.asarray(uav_position_m), axis=0), axis=2).sum(axis=0)
+
+
+def track_rmse_m(fused_state: FloatArray, target_position_m: FloatArray) -> float:
+    """Root-mean-square fused position error over all samples and targets."""
+    err = np.asarray(fused_state)[..., :2] - np.asarray(target_position_m)
+    return float(np.sqrt(np.mean(np.sum(err**2, axis=-1))))
+
+
+@dataclass(frozen=True)
+class RunMetrics:
+    """The per-run numbers ``uavtrack evaluate`` reports."""
+
+    seed: int
+    steps: int
+    tracking_loss: dict[str, int]
+    escape_probability: dict[str, float]
+    min_uav_separation_m: float
+    min_obstacle_clearance_m: float
+    track_rmse_m: float
+    flight_distance_m: dict[str, float]
+    mean_sensing: dict[str, float]
+
+    def to_json(self) -> dict[str, object]:
+        def num(x: float) -> float | None:
+            return None if not np.isfinite(x) else round(float(x), 6)
+
+        return {
+            "seed": self.seed,
+            "steps": self.steps,
+            "tracking_loss": dict(self.tracking_loss),
+            "escape_probability": {k: num(v) for k, v in self.escape_probability.items()},
+            "min_uav_separation_m": num(self.min_uav_separation_m),
+            "min_obstacle_clearance_m": num(self.min_obstacle_clearance_m),
+            "track_rmse_m": num(self.track_rmse_m),
+            "flight_distance_m": {k: num(v) for k, v in self.flight_distance_m.items()},
+            "mean_sensing": {k: num(v) for k, v in self.mean_sensing.items()},
+        }
+
+
+def run_metrics(record: RunRecord) -> RunMetrics:
+    loss = tracking_loss(record.sensing)
+    escape = escape_probability(record.target_position_m, record.physics_sensed)
+    dist = flight_distance_m(record.uav_position_m)
+    per_uav_sensing = record.sensing.sum(axis=2).mean(axis=0)  # mean over steps of Σ_targets D
+    return RunMetrics(
+        seed=record.seed,
+        steps=int(record.sensing.shape[0]),
+        tracking_loss={t: int(v) for t, v in zip(record.target_ids, loss, strict=True)},
+        escape_probability={t: float(v) for t, v in zip(record.target_ids, escape, strict=True)},
+        min_uav_separation_m=record.min_uav_separation_m,
+        min_obstacle_clearance_m=record.min_obstacle_clearance_m,
+        track_rmse_m=track_rmse_m(record.fused_state, record.target_position_m),
+        flight_distance_m={str(u): float(d) for u, d in zip(record.uav_ids, dist, strict=True)},
+        mean_sensing={str(u): float(s) for u, s in zip(record.uav_ids, per_uav_sensing, strict=True)},
+    )

@@ -40,6 +40,11 @@ _CANDIDATE_OFFSETS = np.array(
 )
 
 
+def _unit(v: FloatArray) -> FloatArray:
+    norm = float(np.linalg.norm(v))
+    return v / norm if norm > 1e-12 else np.zeros(2)
+
+
 def transition_matrix(dt_s: float) -> FloatArray:
     """Γ of eq. (3) for the state [x, y, ẋ, ẏ]."""
     return np.array(
@@ -113,26 +118,37 @@ class TargetMover:
             if spec.loop and self.point_index >= len(points):
                 self.point_index = 0
                 break
-        self.mode = "destination"
+        goal_dir = None
+        if self.point_index < len(points):
+            goal_dir = _unit(np.asarray(points[self.point_index]) - pos)
+        self.mode = "destination" if goal_dir is not None else "hold-course"
         if spec.kind == "evasive" and len(uav_positions_m):
             gaps = np.linalg.norm(uav_positions_m - pos, axis=1)
             nearest = uav_positions_m[int(np.argmin(gaps))]
             gap = float(gaps.min())
-            if self.world.polygons and gap <= spec.cover_range_m:
-                seen = bool(self.world.line_of_sight(nearest[None], pos[None])[0])
-                hide = self._hiding_point(nearest)
-                if seen and hide is not None:
-                    self.mode = "cover"
-                    return math.atan2(hide[1] - pos[1], hide[0] - pos[0])
-            if self.point_index >= len(points):
+            if goal_dir is None:
                 # Destinations used up: run from the nearest UAV.
                 self.mode = "flee"
-                return math.atan2(pos[1] - nearest[1], pos[0] - nearest[0])
-        if self.point_index >= len(points):
-            self.mode = "hold-course"
+                goal_dir = _unit(pos - nearest)
+            elif gap <= spec.cover_range_m:
+                # Keep heading for the destination, but bend toward the far side of the nearest
+                # obstacle (as seen from the nearest UAV) while that UAV can see the target.
+                seen = not self.world.polygons or bool(
+                    self.world.line_of_sight(nearest[None], pos[None])[0]
+                )
+                hide = self._hiding_point(nearest) if seen else None
+                if hide is not None:
+                    self.mode = "cover"
+                    to_hide = _unit(hide - pos)
+                    # Go straight for cover unless it lies behind (more than 120 degrees off
+                    # the way to the destination); then only bend toward it.
+                    if float(np.dot(to_hide, goal_dir)) > -0.5:
+                        goal_dir = to_hide
+                    else:
+                        goal_dir = _unit(goal_dir + to_hide)
+        if goal_dir is None:
             return self.state.heading_rad
-        goal = np.asarray(points[self.point_index])
-        return math.atan2(goal[1] - pos[1], goal[0] - pos[0])
+        return math.atan2(goal_dir[1], goal_dir[0])
 
     def _hiding_point(self, uav_m: FloatArray) -> FloatArray | None:
         """A point just behind the obstacle nearest to the target, as seen from the UAV; None when
@@ -173,10 +189,13 @@ class TargetMover:
             & (ends[:, 1] >= margin)
             & (ends[:, 1] <= self.world.height_m - margin)
         )
-        hits = self.world.segment_hits_obstacle(
-            np.repeat(pos[None], len(ends), axis=0), ends, inflate_m=TARGET_CLEARANCE_M
-        )
-        ok = in_arena & ~hits
+        starts = np.repeat(pos[None], len(ends), axis=0)
+        hits = ~self.world.line_of_sight(starts, ends)
+        # The end of the look-ahead must keep the clearance, or at least not lose any when the
+        # target is already closer than that (so it can always back away from a wall).
+        here = float(self.world.obstacle_distance_m(pos[None])[0])
+        need = min(TARGET_CLEARANCE_M, here)
+        ok = in_arena & ~hits & (self.world.obstacle_distance_m(ends) >= need)
         if not ok.any():
             return float(wrap_angle_rad(desired_rad + math.pi))
         first = int(np.argmax(ok))
@@ -232,6 +251,14 @@ class TargetMover:
             self.world.inside_arena(new_pos[None])[0]
         )
         if blocked:
-            new_pos = st.position_m.copy()
+            # The heading lags the steering (turn-rate limit): step along the steered heading
+            # instead, and stay put only if that is blocked too.
+            velocity = speed * np.array([math.cos(chosen), math.sin(chosen)])
+            new_pos = st.position_m + velocity * dt_s
+            if bool(self.world.inside_obstacle(new_pos[None])[0]) or not bool(
+                self.world.inside_arena(new_pos[None])[0]
+            ):
+                new_pos = st.position_m.copy()
+                velocity = np.zeros(2)
         self.state = TargetState(new_pos, velocity, heading, speed)
         return self.state

@@ -1,0 +1,147 @@
+"""PNG figures of one run, in the manner of the paper's Fig. 7 (and Fig. 8 for two targets).
+
+- ``*_targets.png`` (Fig. 7a): true target paths, each station's Kalman estimate, the fused track,
+  obstacles and ground stations;
+- ``*_trajectories.png`` (Fig. 7b/7f): UAV paths with sensing circles at a few instants;
+- ``*_sensing.png`` (Fig. 7d): sensing performance D_it of each UAV over the steps;
+- ``*_tracking_loss.png`` (Fig. 7e/7g): lost steps and cumulative tracking loss per target.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.patches import Circle, Polygon  # noqa: E402
+
+from planner.metrics import lost_steps  # noqa: E402
+from planner.simulator import RunRecord  # noqa: E402
+
+_UAV_COLOURS = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown",
+                "tab:pink", "tab:olive", "tab:cyan", "tab:gray"]
+
+
+def _arena(ax: plt.Axes, record: RunRecord) -> None:
+    sc = record.scenario
+    for o in sc.obstacles:
+        ax.add_patch(Polygon(o.vertices_m, closed=True, facecolor="0.75", edgecolor="k", lw=1.0))
+    gs = np.array([g.position_m for g in sc.ground_stations])
+    ax.plot(gs[:, 0], gs[:, 1], "ks", ms=7, label="ground station")
+    ax.set_xlim(0, sc.arena.width_m)
+    ax.set_ylim(0, sc.arena.height_m)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+
+
+def plot_targets(record: RunRecord, path: Path) -> None:
+    fig, ax = plt.subplots(figsize=(5, 7.2))
+    _arena(ax, record)
+    for i, tid in enumerate(record.target_ids):
+        for j in range(record.station_position_m.shape[1]):
+            est = record.station_position_m[:, j, i]
+            ax.plot(est[:, 0], est[:, 1], color="tab:blue", lw=0.5, alpha=0.6,
+                    label="station estimates" if (i, j) == (0, 0) else None)
+        fused = record.fused_state[:, i, :2]
+        ax.plot(fused[:, 0], fused[:, 1], "k--", lw=1.0, label="fused estimate" if i == 0 else None)
+        truth = record.target_position_m[:, i]
+        ax.plot(truth[:, 0], truth[:, 1], "k-", lw=1.6, label="true path" if i == 0 else None)
+        ax.plot(*truth[0], "ko", mfc="none", ms=8)
+        ax.plot(*truth[-1], "k^", ms=8)
+        ax.annotate(tid, truth[0], textcoords="offset points", xytext=(6, 6))
+    ax.set_title(f"{record.scenario.name}: targets (seed {record.seed})")
+    ax.legend(loc="upper right", fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_trajectories(record: RunRecord, path: Path, instants: int = 4) -> None:
+    fig, ax = plt.subplots(figsize=(5, 7.2))
+    _arena(ax, record)
+    total = len(record.physics_time_s)
+    marks = np.linspace(0, total - 1, instants).astype(int)
+    for j, uid in enumerate(record.uav_ids):
+        c = _UAV_COLOURS[j % len(_UAV_COLOURS)]
+        p = record.uav_position_m[:, j]
+        ax.plot(p[:, 0], p[:, 1], color=c, lw=1.2, label=f"U{uid}")
+        ax.plot(*p[0], "o", color=c, mfc="none", ms=7)
+        ax.plot(*p[-1], "^", color=c, ms=7)
+        r = record.scenario.uavs[j].sensing_radius_m
+        for t in marks:
+            ax.add_patch(Circle(p[t], r, fill=False, color=c, lw=0.6, alpha=0.5, ls=":"))
+    for i in range(len(record.target_ids)):
+        truth = record.target_position_m[:, i]
+        ax.plot(truth[:, 0], truth[:, 1], "k-", lw=1.4)
+        ax.plot(*truth[0], "ko", mfc="none", ms=8)
+        ax.plot(*truth[-1], "k^", ms=8)
+        for t in marks:
+            ax.plot(*truth[t], "k.", ms=6)
+    ax.set_title(f"{record.scenario.name}: {record.policy} UAV paths (seed {record.seed})")
+    ax.legend(loc="upper right", fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_sensing(record: RunRecord, path: Path) -> None:
+    m = len(record.target_ids)
+    fig, axes = plt.subplots(m, 1, figsize=(7, 2.6 * m), squeeze=False, sharex=True)
+    steps = np.arange(1, record.sensing.shape[0] + 1)
+    for i, tid in enumerate(record.target_ids):
+        ax = axes[i, 0]
+        for j, uid in enumerate(record.uav_ids):
+            ax.plot(steps, record.sensing[:, j, i], color=_UAV_COLOURS[j % 10], lw=1.0,
+                    label=f"U{uid}")
+        ax.set_ylabel(f"D_i,{tid}")
+        ax.set_ylim(-0.02, 1.02)
+        ax.legend(loc="upper right", fontsize=7, ncol=len(record.uav_ids))
+    axes[-1, 0].set_xlabel("step")
+    axes[0, 0].set_title(f"{record.scenario.name}: sensing performance, {record.policy}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_tracking_loss(record: RunRecord, path: Path) -> None:
+    lost = lost_steps(record.sensing)
+    m = len(record.target_ids)
+    fig, axes = plt.subplots(m, 1, figsize=(7, 2.4 * m), squeeze=False, sharex=True)
+    steps = np.arange(1, lost.shape[0] + 1)
+    for i, tid in enumerate(record.target_ids):
+        ax = axes[i, 0]
+        ax.fill_between(steps, 0, lost[:, i].astype(float), step="mid", color="tab:red",
+                        alpha=0.35, label="lost")
+        ax.set_ylim(0, 1.05)
+        ax.set_ylabel(f"{tid} lost")
+        ax2 = ax.twinx()
+        ax2.plot(steps, np.cumsum(lost[:, i]), "k-", lw=1.2, label="cumulative")
+        ax2.set_ylabel("cumulative loss")
+        ax.set_title(f"{tid}: tracking loss {int(lost[:, i].sum())} of {len(steps)} steps",
+                     fontsize=9)
+    axes[-1, 0].set_xlabel("step")
+    fig.suptitle(f"{record.scenario.name}: tracking loss, {record.policy} (seed {record.seed})")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def write_run_plots(record: RunRecord, directory: Path) -> list[Path]:
+    """Write the four figures of one run; returns their paths."""
+    directory.mkdir(parents=True, exist_ok=True)
+    stem = f"{record.scenario.name}_{record.policy}_seed{record.seed}"
+    paths = []
+    for suffix, fn in (
+        ("targets", plot_targets),
+        ("trajectories", plot_trajectories),
+        ("sensing", plot_sensing),
+        ("tracking_loss", plot_tracking_loss),
+    ):
+        path = directory / f"{stem}_{suffix}.png"
+        fn(record, path)
+        paths.append(path)
+    return paths

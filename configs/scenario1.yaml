@@ -21,7 +21,7 @@ targets:
   - id: T1
     start_m: [65, 325]
     heading_deg: -45
-    # eq. (4)-(5): v = V + R(1, 2) exp(-(d_uav / r) (d_obs / delta))
+    # eq. (4)-(5): v = V + R(1, 2) exp(-(d_uav / r) min(d_obs / delta, 1))
     speed: {base_mps: 1.5, boost_min_mps: 1.0, boost_max_mps: 2.0, uav_scale_m: 65, cover_scale_m: 20}
     behaviour:
       kind: evasive

@@ -69,7 +69,7 @@ class UavSpec:
 class SpeedModel:
     """Target speed of eq. (4)-(5), normalised (docs/paper-notes.md, eq. 4-5):
 
-    v = base_mps + R(boost_min_mps, boost_max_mps) * exp(-(d_uav / uav_scale_m) * (d_obs / cover_scale_m))
+    v = base_mps + R(boost_min_mps, boost_max_mps) * exp(-(d_uav / uav_scale_m) * min(d_obs / cover_scale_m, 1))
     """
 
     base_mps: float
@@ -85,7 +85,8 @@ class Behaviour:
 
     ``waypoints``: follows ``points_m`` in order (then holds its last course if ``loop`` is false,
     or starts again). ``evasive``: heads for the ``points_m`` destinations in turn, hides behind the
-    obstacle nearest to it when the nearest UAV is within ``cover_range_m``, and makes decoy turns
+    obstacle nearest to it when the nearest UAV is within ``cover_range_m`` (for at most
+    ``cover_max_s``, then not again for ``cover_cooldown_s``), and makes decoy turns
     (a Poisson process of rate ``decoy_rate_hz``; each turn is ``decoy_turn_deg`` [min, max] to a
     random side for ``decoy_duration_s``).
     """
@@ -98,6 +99,8 @@ class Behaviour:
     decoy_turn_deg: tuple[float, float]
     decoy_duration_s: float
     max_turn_rate_deg_s: float
+    cover_max_s: float
+    cover_cooldown_s: float
 
 
 @dataclass(frozen=True)
@@ -428,6 +431,8 @@ def _read_behaviour(f: _Fields) -> Behaviour:
         decoy_turn_deg=(lo, hi),
         decoy_duration_s=f.number("decoy_duration_s", 3.0, ge=0),
         max_turn_rate_deg_s=f.number("max_turn_rate_deg_s", 120.0, gt=0),
+        cover_max_s=f.number("cover_max_s", 8.0, ge=0),
+        cover_cooldown_s=f.number("cover_cooldown_s", 12.0, ge=0),
     )
     f.finish()
     return behaviour

@@ -3,11 +3,11 @@
 Eq. (3): X(k) = Γ X(k-1) + ω_X(k-1) with X = [x, y, ẋ, ẏ] and Γ the constant-velocity transition.
 Eq. (4)-(5), normalised (docs/paper-notes.md, eq. 4-5):
 
-    v(k) = V + R(r_lo, r_hi) * exp(-(d_uav / L_uav) * (d_obs / L_cover))
+    v(k) = V + R(r_lo, r_hi) * exp(-(d_uav / L_uav) * min(d_obs / L_cover, 1))
 
 where d_uav is the distance to the nearest UAV (the paper's U_j), d_obs the distance to the nearest
-obstacle's surface (so ϖ = 1/d_obs of eq. 5 becomes L_cover / d_obs), and L_uav, L_cover are scale
-lengths (by default the sensing radius r and the neighbourhood radius δ). The closer the target is to
+obstacle's surface (so ϖ = 1/d_obs of eq. 5 becomes L_cover / d_obs, and an obstacle farther than
+L_cover offers no cover), and L_uav, L_cover are scale lengths (by default the sensing radius r and the neighbourhood radius δ). The closer the target is to
 a UAV, and the closer to cover, the faster it runs; it is always faster than V.
 
 The direction comes from a behaviour (the paper leaves it open; docs/paper-notes.md, eq. 3):
@@ -57,14 +57,15 @@ def target_speed_mps(
 ) -> float:
     """Eq. (4)-(5), normalised. ``boost_mps`` is the draw R(r_lo, r_hi).
 
-    With no obstacle at all (d_obs = inf) the cover factor is taken as 1 (one scale length).
+    The cover factor d_obs / L_cover is capped at 1: an obstacle farther than L_cover (δ, the
+    neighbourhood of eq. 10) gives no cover, so the target is then V + R exp(-d_uav / L_uav).
 
     >>> from planner.config import SpeedModel
     >>> m = SpeedModel(1.5, 1.0, 2.0, 65.0, 20.0)
     >>> round(target_speed_mps(m, 65.0, 20.0, 1.0), 6)  # 1.5 + exp(-1)
     1.867879
     """
-    cover = nearest_obstacle_m / model.cover_scale_m if math.isfinite(nearest_obstacle_m) else 1.0
+    cover = min(nearest_obstacle_m / model.cover_scale_m, 1.0)
     exponent = (nearest_uav_m / model.uav_scale_m) * cover
     return model.base_mps + boost_mps * math.exp(-exponent)
 
@@ -102,10 +103,12 @@ class TargetMover:
         self.decoy_until_s = -1.0
         self.avoid_side = 0.0
         self.mode = "destination"
+        self.cover_since_s: float | None = None
+        self.cover_ready_s = 0.0
 
     # ------------------------------------------------------------------ behaviour
 
-    def _goal_heading(self, uav_positions_m: FloatArray) -> float:
+    def _goal_heading(self, uav_positions_m: FloatArray, time_s: float) -> float:
         """The heading the behaviour asks for, before obstacle avoidance."""
         spec = self.spec.behaviour
         pos = self.state.position_m
@@ -130,22 +133,27 @@ class TargetMover:
                 # Destinations used up: run from the nearest UAV.
                 self.mode = "flee"
                 goal_dir = _unit(pos - nearest)
-            elif gap <= spec.cover_range_m:
-                # Keep heading for the destination, but bend toward the far side of the nearest
-                # obstacle (as seen from the nearest UAV) while that UAV can see the target.
+            elif gap <= spec.cover_range_m and time_s >= self.cover_ready_s:
+                # Run for the far side of the nearest obstacle (as seen from the nearest UAV)
+                # while that UAV can see the target and cover is not behind it; a cover dash
+                # lasts at most cover_max_s, then the target ignores cover for cover_cooldown_s
+                # (so it does not circle one obstacle for ever).
                 seen = not self.world.polygons or bool(
                     self.world.line_of_sight(nearest[None], pos[None])[0]
                 )
                 hide = self._hiding_point(nearest) if seen else None
-                if hide is not None:
-                    self.mode = "cover"
-                    to_hide = _unit(hide - pos)
-                    # Go straight for cover unless it lies behind (more than 120 degrees off
-                    # the way to the destination); then only bend toward it.
-                    if float(np.dot(to_hide, goal_dir)) > -0.5:
-                        goal_dir = to_hide
+                if hide is not None and float(np.dot(_unit(hide - pos), goal_dir)) > -0.5:
+                    if self.cover_since_s is None:
+                        self.cover_since_s = time_s
+                    if time_s - self.cover_since_s <= spec.cover_max_s:
+                        self.mode = "cover"
+                        goal_dir = _unit(hide - pos)
                     else:
-                        goal_dir = _unit(goal_dir + to_hide)
+                        self.cover_since_s = None
+                        self.cover_ready_s = time_s + spec.cover_cooldown_s
+        if self.mode != "cover" and self.cover_since_s is not None:
+            self.cover_since_s = None
+            self.cover_ready_s = time_s + spec.cover_cooldown_s
         if goal_dir is None:
             return self.state.heading_rad
         return math.atan2(goal_dir[1], goal_dir[0])
@@ -228,7 +236,7 @@ class TargetMover:
                 self.decoy_offset_rad = side * math.radians(float(rng.uniform(lo, hi)))
                 self.decoy_until_s = time_s + beh.decoy_duration_s
 
-        desired = self._goal_heading(uavs)
+        desired = self._goal_heading(uavs, time_s)
         if self.mode != "cover":
             desired += self.decoy_offset_rad
 

@@ -211,7 +211,10 @@ class _Fields:
         self.path = path
         self.source = source
         if not isinstance(data, Mapping):
-            self.fail(f"expected a mapping, got {type(data).__name__} {_fmt(data)}", path)
+            self.fail(
+                f"expected a mapping, got {type(data).__name__} {_fmt(data)}",
+                path or "(top level)",
+            )
         self.data: Mapping[str, Any] = data
         self.used: set[str] = set()
 
@@ -230,7 +233,10 @@ class _Fields:
         self.used.add(key)
         if key not in self.data:
             if default is ...:
-                self.fail("missing required field", self.where(key))
+                others = [str(k) for k in self.data if k not in self.used]
+                close = difflib.get_close_matches(key, others, n=1)
+                hint = f" (is {close[0]!r} a misspelling?)" if close else ""
+                self.fail(f"missing required field{hint}", self.where(key))
             return default
         return self.data[key]
 

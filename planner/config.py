@@ -19,6 +19,8 @@ from typing import Any
 
 import numpy as np
 
+from planner.geometry import WorldMap
+
 
 class ConfigError(ValueError):
     """A scenario could not be loaded; the message is one line naming the file and the field."""
@@ -69,7 +71,8 @@ class UavSpec:
 class SpeedModel:
     """Target speed of eq. (4)-(5), normalised (docs/paper-notes.md, eq. 4-5):
 
-    v = base_mps + R(boost_min_mps, boost_max_mps) * exp(-(d_uav / uav_scale_m) * min(d_obs / cover_scale_m, 1))
+    v = base_mps + R(boost_min_mps, boost_max_mps)
+                   * exp(-(d_uav / uav_scale_m) * min(d_obs / cover_scale_m, 1))
     """
 
     base_mps: float
@@ -119,7 +122,8 @@ class TargetSpec:
 @dataclass(frozen=True)
 class GroundStationSpec:
     """A ground station of eq. (3), second line: it observes every target's state with H = I4
-    and Gaussian noise omega_z of standard deviations ``position_noise_m`` / ``velocity_noise_mps``."""
+    and Gaussian noise omega_z of standard deviations ``position_noise_m`` (x, y) and
+    ``velocity_noise_mps`` (vx, vy)."""
 
     station_id: str
     position_m: tuple[float, float]
@@ -283,9 +287,6 @@ class _Fields:
             self.fail(f"expected true or false, got {_fmt(value)}", self.where(key))
         return value
 
-    def point(self, key: str, default: Any = ...) -> tuple[float, float]:
-        return _check_point(self.raw(key, default), self.where(key), self.source)
-
     def points(self, key: str, *, min_count: int = 0) -> tuple[tuple[float, float], ...]:
         value = self.raw(key, [])
         where = self.where(key)
@@ -296,6 +297,7 @@ class _Fields:
         return tuple(_check_point(p, f"{where}[{i}]", self.source) for i, p in enumerate(value))
 
     def pair(self, key: str, default: Any = ...) -> tuple[float, float]:
+        """A point [x, y] or any other pair of numbers."""
         return _check_point(self.raw(key, default), self.where(key), self.source)
 
     def sub(self, key: str) -> _Fields:
@@ -361,7 +363,7 @@ def _read_obstacle(f: _Fields, index: int) -> ObstacleSpec:
     obstacle_id = f.string("id", f"O{index + 1}")
     shape = f.string("shape", choices=("ellipse", "rectangle", "polygon"))
     if shape == "ellipse":
-        center = f.point("center_m")
+        center = f.pair("center_m")
         a, b = f.pair("semi_axes_m")
         if a <= 0 or b <= 0:
             f.fail(f"semi-axes must be > 0, got [{a:g}, {b:g}]", f.where("semi_axes_m"))
@@ -377,7 +379,7 @@ def _read_obstacle(f: _Fields, index: int) -> ObstacleSpec:
             for x, y in zip(xs, ys, strict=True)
         )
     elif shape == "rectangle":
-        center = f.point("center_m")
+        center = f.pair("center_m")
         w, h = f.pair("size_m")
         if w <= 0 or h <= 0:
             f.fail(f"sizes must be > 0, got [{w:g}, {h:g}]", f.where("size_m"))
@@ -409,7 +411,7 @@ def _read_obstacle(f: _Fields, index: int) -> ObstacleSpec:
 def _read_uav(f: _Fields) -> UavSpec:
     uav = UavSpec(
         uav_id=f.integer("id", ge=1),
-        position_m=f.point("position_m"),
+        position_m=f.pair("position_m"),
         heading_deg=f.number("heading_deg"),
         speed_mps=f.number("speed_mps", gt=0),
         turn_limit_deg=f.number("turn_limit_deg", 90.0, gt=0, le=180),
@@ -446,7 +448,7 @@ def _read_behaviour(f: _Fields) -> Behaviour:
 
 def _read_target(f: _Fields, index: int) -> TargetSpec:
     target_id = f.string("id", f"T{index + 1}")
-    start = f.point("start_m")
+    start = f.pair("start_m")
     heading = f.number("heading_deg", 0.0)
     s = f.sub("speed")
     lo = s.number("boost_min_mps", gt=0)
@@ -468,7 +470,7 @@ def _read_target(f: _Fields, index: int) -> TargetSpec:
 def _read_station(f: _Fields, index: int) -> GroundStationSpec:
     station = GroundStationSpec(
         station_id=f.string("id", f"GS{index + 1}"),
-        position_m=f.point("position_m"),
+        position_m=f.pair("position_m"),
         position_noise_m=f.number("position_noise_m", gt=0),
         velocity_noise_mps=f.number("velocity_noise_mps", gt=0),
     )
@@ -514,9 +516,6 @@ def scenario_from_mapping(data: Any, source: str) -> Scenario:
 
     Raises :class:`ConfigError` with one line ``SOURCE: FIELD: problem`` on the first problem.
     """
-    # Imported here: geometry depends on this module's dataclasses.
-    from planner.geometry import WorldMap
-
     if data is None:
         raise ConfigError(f"{source}: (top level): the file is empty")
     top = _Fields(data, "", source)
@@ -569,7 +568,7 @@ def scenario_from_mapping(data: Any, source: str) -> Scenario:
     return scenario
 
 
-def _check_geometry(scenario: Scenario, world: Any) -> None:
+def _check_geometry(scenario: Scenario, world: WorldMap) -> None:
     """Cross-field checks: positions inside the arena and clear of obstacles, targets faster."""
     src = scenario.source
     d_min = scenario.algorithm.d_min_m

@@ -1,4 +1,4 @@
-"""Ground-station observation model and Kalman fusion, eq. (3) second line and the equation after it.
+"""Ground-station observation model and Kalman fusion: eq. (3), second line, and the one after it.
 
 Each station j observes target i as Z_ij(k) = H X_i(k) + ω_z(k), with H = diag(1, 1, 1, 1) and
 ω_z Gaussian with standard deviations (σ_p, σ_p, σ_v, σ_v). One filterpy Kalman filter per station

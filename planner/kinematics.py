@@ -47,7 +47,9 @@ def uav_step(
     The heading change is first bounded by ``turn_limit_rad`` (N,); the new heading is then used
     for the whole step, exactly as eq. (1) reads.
     """
-    heading = wrap_angle_rad(np.asarray(heading_rad) + clamp_heading_change(dpsi_rad, turn_limit_rad))
+    heading = wrap_angle_rad(
+        np.asarray(heading_rad) + clamp_heading_change(dpsi_rad, turn_limit_rad)
+    )
     v = np.asarray(speed_mps, dtype=float)
     step = np.stack([v * np.cos(heading), v * np.sin(heading)], axis=1) * dt_s
     return np.asarray(position_m, dtype=float) + step, heading

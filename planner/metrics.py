@@ -114,5 +114,7 @@ def run_metrics(record: RunRecord) -> RunMetrics:
         min_obstacle_clearance_m=record.min_obstacle_clearance_m,
         track_rmse_m=track_rmse_m(record.fused_state, record.target_position_m),
         flight_distance_m={str(u): float(d) for u, d in zip(record.uav_ids, dist, strict=True)},
-        mean_sensing={str(u): float(s) for u, s in zip(record.uav_ids, per_uav_sensing, strict=True)},
+        mean_sensing={
+            str(u): float(s) for u, s in zip(record.uav_ids, per_uav_sensing, strict=True)
+        },
     )

@@ -93,7 +93,10 @@ class Simulator:
         radius = np.array([u.sensing_radius_m for u in sc.uavs], dtype=float)
         limit = np.radians([u.turn_limit_deg for u in sc.uavs])
         rate = np.array(
-            [math.inf if u.turn_rate_deg_s is None else math.radians(u.turn_rate_deg_s) for u in sc.uavs]
+            [
+                math.inf if u.turn_rate_deg_s is None else math.radians(u.turn_rate_deg_s)
+                for u in sc.uavs
+            ]
         )
         movers = [TargetMover(t, world) for t in sc.targets]
         fusion = FusionCenter(
@@ -101,7 +104,9 @@ class Simulator:
         )
         history_s = 2.0 * sc.algorithm.dt_o_s + HISTORY_MARGIN_S
         history_len = max(2, int(math.ceil(history_s / dt_phys)) + 1)
-        histories: list[deque[tuple[float, float, float]]] = [deque(maxlen=history_len) for _ in range(m)]
+        histories: list[deque[tuple[float, float, float]]] = [
+            deque(maxlen=history_len) for _ in range(m)
+        ]
 
         total = n_steps * substeps + 1
         rec_t = np.empty(total)

@@ -1,4 +1,4 @@
-"""Target motion, eq. (3)-(5): near-constant velocity with a variable, UAV- and cover-dependent speed.
+"""Target motion, eq. (3)-(5): near-constant velocity, with a UAV- and cover-dependent speed.
 
 Eq. (3): X(k) = Γ X(k-1) + ω_X(k-1) with X = [x, y, ẋ, ẏ] and Γ the constant-velocity transition.
 Eq. (4)-(5), normalised (docs/paper-notes.md, eq. 4-5):
@@ -7,8 +7,9 @@ Eq. (4)-(5), normalised (docs/paper-notes.md, eq. 4-5):
 
 where d_uav is the distance to the nearest UAV (the paper's U_j), d_obs the distance to the nearest
 obstacle's surface (so ϖ = 1/d_obs of eq. 5 becomes L_cover / d_obs, and an obstacle farther than
-L_cover offers no cover), and L_uav, L_cover are scale lengths (by default the sensing radius r and the neighbourhood radius δ). The closer the target is to
-a UAV, and the closer to cover, the faster it runs; it is always faster than V.
+L_cover offers no cover), and L_uav, L_cover are scale lengths (by default the sensing radius r
+and the neighbourhood radius δ). The closer the target is to a UAV, and the closer to cover, the
+faster it runs; it is always faster than V.
 
 The direction comes from a behaviour (the paper leaves it open; docs/paper-notes.md, eq. 3):
 ``waypoints`` (scripted) or ``evasive`` (destination, cover from the nearest UAV, decoy turns).
@@ -175,8 +176,12 @@ class TargetMover:
         minx, miny, maxx, maxy = poly.bounds
         reach = 0.5 * math.hypot(maxx - minx, maxy - miny) + 3.0 * TARGET_CLEARANCE_M
         point = centre + away / norm * reach
-        point[0] = min(max(point[0], 2 * TARGET_CLEARANCE_M), self.world.width_m - 2 * TARGET_CLEARANCE_M)
-        point[1] = min(max(point[1], 2 * TARGET_CLEARANCE_M), self.world.height_m - 2 * TARGET_CLEARANCE_M)
+        point[0] = min(
+            max(point[0], 2 * TARGET_CLEARANCE_M), self.world.width_m - 2 * TARGET_CLEARANCE_M
+        )
+        point[1] = min(
+            max(point[1], 2 * TARGET_CLEARANCE_M), self.world.height_m - 2 * TARGET_CLEARANCE_M
+        )
         return point
 
     def _steer(self, desired_rad: float, lookahead_m: float) -> float:
@@ -240,7 +245,9 @@ class TargetMover:
         if self.mode != "cover":
             desired += self.decoy_offset_rad
 
-        d_uav = float(np.min(np.linalg.norm(uavs - st.position_m, axis=1))) if len(uavs) else math.inf
+        d_uav = (
+            float(np.min(np.linalg.norm(uavs - st.position_m, axis=1))) if len(uavs) else math.inf
+        )
         d_obs = float(self.world.obstacle_distance_m(st.position_m[None])[0])
         speed = target_speed_mps(spec.speed, d_uav, d_obs, self.boost_mps)
         lookahead = max(10.0, 3.0 * speed)

@@ -1,4 +1,4 @@
-"""Scenario configs: the paper's Table 1 values, and one clear line with exit status 2 for bad input."""
+"""Scenario configs: Table 1 values; one clear line and exit status 2 for bad input."""
 
 import subprocess
 import sys
@@ -20,17 +20,42 @@ def test_scenario1_table1_values():
     assert {u.speed_mps for u in sc.uavs} == {1.5} and {u.sensing_radius_m for u in sc.uavs} == {65}
     assert [t.start_m for t in sc.targets] == [(65, 325)]
     assert sc.obstacles[0].center_m == (125, 200)
-    assert [g.position_m for g in sc.ground_stations] == [(80, 60), (80, 380), (150, 60), (150, 380)]
+    assert [g.position_m for g in sc.ground_stations] == [
+        (80, 60),
+        (80, 380),
+        (150, 60),
+        (150, 380),
+    ]
     a = sc.algorithm
-    assert (a.sensing_threshold, a.xi, a.d_bar_m, a.d_min_m, a.alpha, a.beta) == (200, 10, 100, 5, 1, 3)
-    assert (a.h_bar, a.delta_m, a.sigma, a.gamma, a.dt_o_s, a.dt_p_bar_s) == (12, 20, 0.6, 0.9, 2.5, 1.5)
+    assert (a.sensing_threshold, a.xi, a.d_bar_m, a.d_min_m, a.alpha, a.beta) == (
+        200,
+        10,
+        100,
+        5,
+        1,
+        3,
+    )
+    assert (a.h_bar, a.delta_m, a.sigma, a.gamma, a.dt_o_s, a.dt_p_bar_s) == (
+        12,
+        20,
+        0.6,
+        0.9,
+        2.5,
+        1.5,
+    )
     assert a.alpha_tilde == pytest.approx(2 / 3) and a.beta_tilde == pytest.approx(1 / 3)
     assert sc.time.dt_s == 1.0 and sc.time.substeps == 10
 
 
 def test_scenario2_table1_values():
     sc = load_scenario(ROOT / "configs" / "scenario2.yaml")
-    assert [u.position_m for u in sc.uavs] == [(36, 135), (86, 30), (135, 27), (192, 83), (115, 303)]
+    assert [u.position_m for u in sc.uavs] == [
+        (36, 135),
+        (86, 30),
+        (135, 27),
+        (192, 83),
+        (115, 303),
+    ]
     assert [u.heading_deg for u in sc.uavs] == [45, 60, -45, 90, 135]
     assert {u.speed_mps for u in sc.uavs} == {1.3} and {u.sensing_radius_m for u in sc.uavs} == {50}
     assert [t.start_m for t in sc.targets] == [(60, 75), (185, 50)]
@@ -69,7 +94,10 @@ def _bad_cases():
 
     return [
         (missing, "uavs[1].sensing_radius_m: missing required field"),
-        (misspelt, "uavs[0].sensing_radius_m: missing required field (is 'sensing_radius' a misspelling?)"),
+        (
+            misspelt,
+            "uavs[0].sensing_radius_m: missing required field (is 'sensing_radius' a misspelling?)",
+        ),
         (wrong_type, "uavs[0].heading_deg: expected a number, got 'north'"),
         (inside, "uavs[0].position_m: [150.0, 60.0] is inside an obstacle"),
         (negative, "uavs[1].sensing_radius_m: must be > 0, got -3"),
@@ -79,7 +107,9 @@ def _bad_cases():
 
 
 @pytest.mark.parametrize(("mutate", "message"), _bad_cases())
-def test_bad_field_gives_one_line_and_status_2(small_mapping, write_config, capsys, mutate, message):
+def test_bad_field_gives_one_line_and_status_2(
+    small_mapping, write_config, capsys, mutate, message
+):
     mutate(small_mapping)
     path = write_config(small_mapping)
     code, err = _run_cli(path, capsys)
@@ -122,7 +152,9 @@ def test_non_square_arena_checks_both_sides(small_mapping):
     sc = scenario_from_mapping(small_mapping, "s")
     assert (sc.arena.width_m, sc.arena.height_m) == (300, 120)
     small_mapping["uavs"][0]["position_m"] = [110, 250]  # x fits, y does not
-    with pytest.raises(ConfigError, match=r"uavs\[0\]\.position_m: \[110.0, 250.0\] is outside the arena"):
+    with pytest.raises(
+        ConfigError, match=r"uavs\[0\]\.position_m: \[110.0, 250.0\] is outside the arena"
+    ):
         scenario_from_mapping(small_mapping, "s")
 
 
@@ -143,10 +175,15 @@ def test_console_script_exit_status_without_traceback(small_mapping, write_confi
     path = write_config(small_mapping)
     proc = subprocess.run(
         [sys.executable, "-m", "uavtrack.cli", "evaluate", str(path)],
-        capture_output=True, text=True, timeout=120,
+        capture_output=True,
+        text=True,
+        timeout=120,
     )
     assert proc.returncode == 2
-    assert proc.stderr.strip() == f"uavtrack: error: {path}: time.steps: expected an integer, got 'many'"
+    assert (
+        proc.stderr.strip()
+        == f"uavtrack: error: {path}: time.steps: expected an integer, got 'many'"
+    )
 
 
 def test_shipped_configs_round_trip_through_yaml():

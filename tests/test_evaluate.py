@@ -46,8 +46,11 @@ def _json(scenario, seeds):
 
 def test_same_seed_same_json_other_seed_differs(small_mapping):
     small_mapping["targets"][0]["process_noise_mps2"] = 0.2
-    small_mapping["targets"][0]["behaviour"] = {"kind": "evasive", "points_m": [[280, 60]],
-                                                "decoy_rate_hz": 0.3}
+    small_mapping["targets"][0]["behaviour"] = {
+        "kind": "evasive",
+        "points_m": [[280, 60]],
+        "decoy_rate_hz": 0.3,
+    }
     sc = scenario_from_mapping(small_mapping, "det")
     a, b, c = _json(sc, [4]), _json(sc, [4]), _json(sc, [5])
     assert a == b
@@ -61,10 +64,20 @@ def test_same_seed_same_json_other_seed_differs(small_mapping):
 def test_evaluate_cli_writes_json_and_plots(tmp_path, capsys):
     out_json = tmp_path / "res" / "s1.json"
     plots = tmp_path / "plots"
-    code = main([
-        "evaluate", str(ROOT / "configs" / "scenario1.yaml"), "--policy", "passive",
-        "--seeds", "0-1", "--json", str(out_json), "--plots", str(plots),
-    ])
+    code = main(
+        [
+            "evaluate",
+            str(ROOT / "configs" / "scenario1.yaml"),
+            "--policy",
+            "passive",
+            "--seeds",
+            "0-1",
+            "--json",
+            str(out_json),
+            "--plots",
+            str(plots),
+        ]
+    )
     captured = capsys.readouterr()
     assert code == 0
     assert "[1/2] scenario1 passive seed 0" in captured.err
@@ -75,8 +88,13 @@ def test_evaluate_cli_writes_json_and_plots(tmp_path, capsys):
     assert [r["seed"] for r in data["results"]] == [0, 1]
     for r in data["results"]:
         assert r["steps"] == 160
-        assert set(r) >= {"tracking_loss", "escape_probability", "min_uav_separation_m",
-                          "min_obstacle_clearance_m", "track_rmse_m"}
+        assert set(r) >= {
+            "tracking_loss",
+            "escape_probability",
+            "min_uav_separation_m",
+            "min_obstacle_clearance_m",
+            "track_rmse_m",
+        }
         assert 0 <= r["tracking_loss"]["T1"] <= 160
         assert 0.0 <= r["escape_probability"]["T1"] <= 1.0
         assert r["track_rmse_m"] < 3.0  # below the stations' 3 m position noise
@@ -84,8 +102,10 @@ def test_evaluate_cli_writes_json_and_plots(tmp_path, capsys):
     assert data["summary"]["tracking_loss_mean"]["T1"] == pytest.approx(np.mean(losses))
     assert data["summary"]["tracking_loss_max"]["T1"] == max(losses)
     pngs = sorted(p.name for p in plots.glob("*.png"))
-    assert pngs == [f"scenario1_passive_seed0_{k}.png"
-                    for k in ("sensing", "targets", "tracking_loss", "trajectories")]
+    assert pngs == [
+        f"scenario1_passive_seed0_{k}.png"
+        for k in ("sensing", "targets", "tracking_loss", "trajectories")
+    ]
     for p in plots.glob("*.png"):
         head = p.read_bytes()[:8]
         assert head == b"\x89PNG\r\n\x1a\n" and p.stat().st_size > 10_000
@@ -94,7 +114,15 @@ def test_evaluate_cli_writes_json_and_plots(tmp_path, capsys):
 def test_unwritable_json_path_fails_before_running(tmp_path, capsys):
     blocker = tmp_path / "file"
     blocker.write_text("x")
-    code = main(["evaluate", str(ROOT / "configs" / "scenario1.yaml"), "--seeds", "0",
-                 "--json", str(blocker / "out.json")])
+    code = main(
+        [
+            "evaluate",
+            str(ROOT / "configs" / "scenario1.yaml"),
+            "--seeds",
+            "0",
+            "--json",
+            str(blocker / "out.json"),
+        ]
+    )
     err = capsys.readouterr().err
     assert code == 2 and "--json" in err and err.count("\n") == 1

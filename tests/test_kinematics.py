@@ -14,8 +14,12 @@ from planner.simulator import Simulator
 def test_eq1_one_step_hand_values():
     # V = 1.5, dt = 1, psi(k-1) = 0, dpsi = 30 deg: x += 1.5 cos 30 = 1.299038, y += 0.75.
     pos, head = uav_step(
-        np.array([[10.0, 20.0]]), np.array([0.0]), np.array([1.5]),
-        np.array([math.radians(30)]), 1.0, np.array([math.radians(90)]),
+        np.array([[10.0, 20.0]]),
+        np.array([0.0]),
+        np.array([1.5]),
+        np.array([math.radians(30)]),
+        1.0,
+        np.array([math.radians(90)]),
     )
     assert pos[0] == pytest.approx([10.0 + 1.299038, 20.75], abs=1e-6)
     assert head[0] == pytest.approx(math.radians(30))
@@ -24,8 +28,12 @@ def test_eq1_one_step_hand_values():
 def test_eq1_heading_change_bounded_to_action_range():
     # Ask for 120 deg with a 90 deg limit: psi becomes 90 deg, the UAV moves straight up.
     pos, head = uav_step(
-        np.array([[0.0, 0.0]]), np.array([0.0]), np.array([2.0]),
-        np.array([math.radians(120)]), 0.5, np.array([math.radians(90)]),
+        np.array([[0.0, 0.0]]),
+        np.array([0.0]),
+        np.array([2.0]),
+        np.array([math.radians(120)]),
+        0.5,
+        np.array([math.radians(90)]),
     )
     assert head[0] == pytest.approx(math.pi / 2)
     assert pos[0] == pytest.approx([0.0, 1.0], abs=1e-12)
@@ -40,8 +48,12 @@ def test_wrap_angle():
 def test_turn_rate_limit_inside_a_step():
     # 90 deg/s for 0.1 s turns 9 deg toward a commanded heading of 90 deg.
     _, head = advance_uavs(
-        np.zeros((1, 2)), np.array([0.0]), np.array([math.pi / 2]), np.array([1.0]),
-        np.array([math.radians(90)]), 0.1,
+        np.zeros((1, 2)),
+        np.array([0.0]),
+        np.array([math.pi / 2]),
+        np.array([1.0]),
+        np.array([math.radians(90)]),
+        0.1,
     )
     assert math.degrees(head[0]) == pytest.approx(9.0)
 
@@ -65,8 +77,12 @@ def test_simulator_step_equals_eq1_with_instant_turns(small_mapping):
     policy: Policy = _Constant([math.radians(45), math.radians(-150)])
     rec = Simulator(sc).run(policy, seed=0, steps=1)
     expected, _ = uav_step(
-        np.array([[20.0, 20.0], [20.0, 100.0]]), np.zeros(2), np.array([1.5, 1.5]),
-        np.array([math.radians(45), math.radians(-150)]), 1.0, np.radians([90, 90]),
+        np.array([[20.0, 20.0], [20.0, 100.0]]),
+        np.zeros(2),
+        np.array([1.5, 1.5]),
+        np.array([math.radians(45), math.radians(-150)]),
+        1.0,
+        np.radians([90, 90]),
     )
     assert rec.uav_position_m[-1] == pytest.approx(expected, abs=1e-9)
     assert rec.heading_change_rad[0].tolist() == pytest.approx([math.radians(45), -math.pi / 2])

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from planner.geometry import WorldMap
-from planner.metrics import escape_probability, flight_distance_m, tracking_loss, track_rmse_m
+from planner.metrics import escape_probability, flight_distance_m, track_rmse_m, tracking_loss
 from planner.separation import min_pairwise_separation_m, obstacle_clearance_m
 
 

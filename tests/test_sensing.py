@@ -50,9 +50,13 @@ def test_target_behind_a_wall_is_never_sensed(small_mapping):
     # A long wall between a UAV flying east along y = 20 and a target running east along y = 80,
     # 60 m apart, well inside the 80 m sensing radius: every step is lost.
     m = small_mapping
-    m["obstacles"] = [{"id": "wall", "shape": "rectangle", "center_m": [150, 50], "size_m": [296, 6]}]
+    m["obstacles"] = [
+        {"id": "wall", "shape": "rectangle", "center_m": [150, 50], "size_m": [296, 6]}
+    ]
     m["uavs"] = [dict(m["uavs"][0], position_m=[10, 20], sensing_radius_m=80)]
-    m["targets"][0].update(start_m=[12, 80], behaviour={"kind": "waypoints", "points_m": [[295, 80]]})
+    m["targets"][0].update(
+        start_m=[12, 80], behaviour={"kind": "waypoints", "points_m": [[295, 80]]}
+    )
     m["targets"][0]["speed"].update(base_mps=1.5, boost_min_mps=0.01, boost_max_mps=0.02)
     sc = scenario_from_mapping(m, "wall")
     policy: Policy = _Hold()

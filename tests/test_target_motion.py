@@ -8,10 +8,12 @@ import pytest
 from planner.config import SpeedModel, scenario_from_mapping
 from planner.geometry import WorldMap
 from planner.target_motion import TargetMover, target_speed_mps, transition_matrix
-from uavtrack.config_io import load_scenario
 from tests.conftest import ROOT
+from uavtrack.config_io import load_scenario
 
-MODEL = SpeedModel(base_mps=1.5, boost_min_mps=1.0, boost_max_mps=2.0, uav_scale_m=65, cover_scale_m=20)
+MODEL = SpeedModel(
+    base_mps=1.5, boost_min_mps=1.0, boost_max_mps=2.0, uav_scale_m=65, cover_scale_m=20
+)
 
 
 def test_eq4_eq5_normalised_speed_hand_values():
@@ -22,7 +24,9 @@ def test_eq4_eq5_normalised_speed_hand_values():
     # Touching an obstacle: full boost whatever the UAVs do.
     assert target_speed_mps(MODEL, 500.0, 0.0, 1.7) == pytest.approx(3.2)
     # Closer UAV -> faster; always faster than V.
-    assert target_speed_mps(MODEL, 10.0, 20.0, 1.0) > target_speed_mps(MODEL, 100.0, 20.0, 1.0) > 1.5
+    assert (
+        target_speed_mps(MODEL, 10.0, 20.0, 1.0) > target_speed_mps(MODEL, 100.0, 20.0, 1.0) > 1.5
+    )
 
 
 def test_eq3_transition_matrix():

@@ -49,16 +49,21 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     ev.add_argument("config", metavar="CONFIG", help="scenario YAML, e.g. configs/scenario1.yaml")
     ev.add_argument(
-        "--policy", default="passive", choices=sorted(POLICIES),
+        "--policy",
+        default="passive",
+        choices=sorted(POLICIES),
         help="which policy flies the UAVs (default: passive)",
     )
     ev.add_argument(
-        "--seeds", default="0-19",
+        "--seeds",
+        default="0-19",
         help="seeds to run: a range 0-19, a list 1,4,9 or both (default: 0-19)",
     )
     ev.add_argument("--json", metavar="FILE", type=Path, help="write per-seed results and summary")
     ev.add_argument(
-        "--plots", metavar="DIR", type=Path,
+        "--plots",
+        metavar="DIR",
+        type=Path,
         help="write the Fig. 7-style PNG figures of the first seed into DIR",
     )
     ev.add_argument("--quiet", action="store_true", help="no per-seed progress lines")

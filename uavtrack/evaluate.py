@@ -1,4 +1,4 @@
-"""Monte Carlo evaluation: run a scenario once per seed with one policy and summarise the metrics."""
+"""Monte Carlo evaluation: run a scenario once per seed with one policy; summarise the metrics."""
 
 from __future__ import annotations
 
@@ -49,7 +49,9 @@ def parse_seeds(text: str) -> list[int]:
     for part in text.split(","):
         match = re.fullmatch(r"\s*(\d+)\s*(?:-\s*(\d+)\s*)?", part)
         if match is None:
-            raise UsageError(f"--seeds: {part.strip()!r} is not a seed; use e.g. 0-19, 7 or 1,4,9-12")
+            raise UsageError(
+                f"--seeds: {part.strip()!r} is not a seed; use e.g. 0-19, 7 or 1,4,9-12"
+            )
         lo = int(match.group(1))
         hi = int(match.group(2)) if match.group(2) is not None else lo
         if hi < lo:
@@ -172,11 +174,11 @@ def format_table(ev: Evaluation) -> str:
     ]
     for t in ev.scenario.targets:
         tid = t.target_id
-        g = lambda key: s[key][tid]  # noqa: E731
+        row = {key: s[key][tid] for key in s if isinstance(s[key], dict)}  # type: ignore[index]
         lines.append(
-            f"{tid:<8}{g('tracking_loss_mean'):>10.1f}{g('tracking_loss_std'):>8.1f}"
-            f"{g('tracking_loss_min'):>6.0f}{g('tracking_loss_max'):>6.0f}"
-            f"{g('tracking_loss_ci95'):>8.1f}{g('escape_probability_mean'):>10.3f}"
+            f"{tid:<8}{row['tracking_loss_mean']:>10.1f}{row['tracking_loss_std']:>8.1f}"
+            f"{row['tracking_loss_min']:>6.0f}{row['tracking_loss_max']:>6.0f}"
+            f"{row['tracking_loss_ci95']:>8.1f}{row['escape_probability_mean']:>10.3f}"
         )
     d_min = ev.scenario.algorithm.d_min_m
 

@@ -21,8 +21,18 @@ from matplotlib.patches import Circle, Polygon  # noqa: E402
 from planner.metrics import lost_steps  # noqa: E402
 from planner.simulator import RunRecord  # noqa: E402
 
-_UAV_COLOURS = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown",
-                "tab:pink", "tab:olive", "tab:cyan", "tab:gray"]
+_UAV_COLOURS = [
+    "tab:blue",
+    "tab:orange",
+    "tab:green",
+    "tab:red",
+    "tab:purple",
+    "tab:brown",
+    "tab:pink",
+    "tab:olive",
+    "tab:cyan",
+    "tab:gray",
+]
 
 
 def _arena(ax: plt.Axes, record: RunRecord) -> None:
@@ -44,8 +54,14 @@ def plot_targets(record: RunRecord, path: Path) -> None:
     for i, tid in enumerate(record.target_ids):
         for j in range(record.station_position_m.shape[1]):
             est = record.station_position_m[:, j, i]
-            ax.plot(est[:, 0], est[:, 1], color="tab:blue", lw=0.5, alpha=0.6,
-                    label="station estimates" if (i, j) == (0, 0) else None)
+            ax.plot(
+                est[:, 0],
+                est[:, 1],
+                color="tab:blue",
+                lw=0.5,
+                alpha=0.6,
+                label="station estimates" if (i, j) == (0, 0) else None,
+            )
         fused = record.fused_state[:, i, :2]
         ax.plot(fused[:, 0], fused[:, 1], "k--", lw=1.0, label="fused estimate" if i == 0 else None)
         truth = record.target_position_m[:, i]
@@ -95,8 +111,9 @@ def plot_sensing(record: RunRecord, path: Path) -> None:
     for i, tid in enumerate(record.target_ids):
         ax = axes[i, 0]
         for j, uid in enumerate(record.uav_ids):
-            ax.plot(steps, record.sensing[:, j, i], color=_UAV_COLOURS[j % 10], lw=1.0,
-                    label=f"U{uid}")
+            ax.plot(
+                steps, record.sensing[:, j, i], color=_UAV_COLOURS[j % 10], lw=1.0, label=f"U{uid}"
+            )
         ax.set_ylabel(f"D_i,{tid}")
         ax.set_ylim(-0.02, 1.02)
         ax.legend(loc="upper right", fontsize=7, ncol=len(record.uav_ids))
@@ -114,15 +131,23 @@ def plot_tracking_loss(record: RunRecord, path: Path) -> None:
     steps = np.arange(1, lost.shape[0] + 1)
     for i, tid in enumerate(record.target_ids):
         ax = axes[i, 0]
-        ax.fill_between(steps, 0, lost[:, i].astype(float), step="mid", color="tab:red",
-                        alpha=0.35, label="lost")
+        ax.fill_between(
+            steps,
+            0,
+            lost[:, i].astype(float),
+            step="mid",
+            color="tab:red",
+            alpha=0.35,
+            label="lost",
+        )
         ax.set_ylim(0, 1.05)
         ax.set_ylabel(f"{tid} lost")
         ax2 = ax.twinx()
         ax2.plot(steps, np.cumsum(lost[:, i]), "k-", lw=1.2, label="cumulative")
         ax2.set_ylabel("cumulative loss")
-        ax.set_title(f"{tid}: tracking loss {int(lost[:, i].sum())} of {len(steps)} steps",
-                     fontsize=9)
+        ax.set_title(
+            f"{tid}: tracking loss {int(lost[:, i].sum())} of {len(steps)} steps", fontsize=9
+        )
     axes[-1, 0].set_xlabel("step")
     fig.suptitle(f"{record.scenario.name}: tracking loss, {record.policy} (seed {record.seed})")
     fig.tight_layout()

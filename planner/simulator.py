@@ -104,7 +104,7 @@ class Simulator:
         )
         history_s = 2.0 * sc.algorithm.dt_o_s + HISTORY_MARGIN_S
         history_len = max(2, int(math.ceil(history_s / dt_phys)) + 1)
-        histories: list[deque[tuple[float, float, float]]] = [
+        histories: list[deque[tuple[float, ...]]] = [
             deque(maxlen=history_len) for _ in range(m)
         ]
 
@@ -134,7 +134,7 @@ class Simulator:
                 rec_station[index, :, i] = xs[:, :2]
                 fused = fusion.fused(target_ids[i], time_s)
                 rec_fused[index, i] = fused.state
-                histories[i].append((time_s, float(fused.state[0]), float(fused.state[1])))
+                histories[i].append(tuple(float(x) for x in (time_s, *fused.state)))
             perf = sensing_performance(pos, truth, radius, world)
             rec_t[index] = time_s
             rec_uav[index] = pos
@@ -199,13 +199,13 @@ class Simulator:
         radius: FloatArray,
         limit: FloatArray,
         fusion: FusionCenter,
-        histories: list[deque[tuple[float, float, float]]],
+        histories: list[deque[tuple[float, ...]]],
     ) -> Snapshot:
         sc = self.scenario
         tracks = []
         for i, tid in enumerate(fusion.target_ids):
             fused = fusion.fused(tid, time_s)
-            hist = np.array(histories[i], dtype=float).reshape(-1, 3)
+            hist = np.array(histories[i], dtype=float).reshape(-1, 5)
             tracks.append(
                 TrackView(
                     target_id=tid,
@@ -214,7 +214,8 @@ class Simulator:
                     velocity_mps=frozen_array(fused.state[2:]),
                     covariance=frozen_array(fused.covariance),
                     history_time_s=frozen_array(hist[:, 0]),
-                    history_position_m=frozen_array(hist[:, 1:]),
+                    history_position_m=frozen_array(hist[:, 1:3]),
+                    history_velocity_mps=frozen_array(hist[:, 3:5]),
                 )
             )
         uavs = tuple(

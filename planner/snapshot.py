@@ -29,8 +29,8 @@ def frozen_array(values: object) -> FloatArray:
 class TrackView:
     """A fused track of one target: the latest estimate and its recent history (filter rate).
 
-    ``history_time_s`` (K,) and ``history_position_m`` (K, 2) hold the fused positions of the last
-    few seconds, oldest first, ending with the latest estimate; the trunk trajectory and intent
+    ``history_time_s`` (K,), ``history_position_m`` (K, 2) and ``history_velocity_mps`` (K, 2)
+    hold the fused states of the last few seconds, oldest first, ending with the latest estimate; the trunk trajectory and intent
     estimation (Sect. 3.1-3.2) sample their observation windows from it.
     """
 
@@ -41,6 +41,7 @@ class TrackView:
     covariance: FloatArray
     history_time_s: FloatArray
     history_position_m: FloatArray
+    history_velocity_mps: FloatArray
 
 
 @dataclass(frozen=True)

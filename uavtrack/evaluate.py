@@ -17,6 +17,7 @@ from planner.config import Scenario
 from planner.metrics import RunMetrics, run_metrics
 from planner.policy import Policy
 from planner.simulator import RunRecord, Simulator
+from planner.strategy_policy import StrategyPolicy
 
 
 class UsageError(ValueError):
@@ -26,6 +27,7 @@ class UsageError(ValueError):
 #: Policy name -> factory. Later policies (strategy, nashq, iql) register here.
 POLICIES: dict[str, Callable[[Scenario], Policy]] = {
     "passive": lambda scenario: PassivePolicy(),
+    "strategy": lambda scenario: StrategyPolicy(),
 }
 
 

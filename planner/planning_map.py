@@ -1,0 +1,220 @@
+"""The planner's static map: obstacles inflated by d_min, their visibility graph, and a grid.
+
+Sect. 2.4 asks every UAV to keep d_min from obstacles, so the planner plans around each obstacle
+grown by d_min. Each grown obstacle is replaced by its convex hull, simplified to a few vertices
+(it still contains the grown obstacle: we grow by d_min + tol and simplify with tolerance tol).
+Shortest paths around convex obstacles are taut polylines through hull vertices, so the hull
+vertices with their mutual visibility form the (static) visibility graph; its all-pairs shortest
+paths, the first and last hop of each, and the turning along each are computed once.
+
+The planning grid holds cell centres at ``resolution_m`` spacing; for each hull vertex we cache
+which cells it sees (a visibility raster), since obstacles do not move.
+
+Visibility rule: a segment is blocked when it enters the interior of an inflated hull. A point that
+lies inside an inflated hull (closer than d_min to an obstacle, but outside it) ignores that one
+hull, so that it stays reachable (targets hug obstacles); points inside the obstacle itself are
+marked as such and get an infinite MDA distance.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+from scipy.sparse.csgraph import shortest_path
+
+from planner.geometry import WorldMap
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+BoolArray = NDArray[np.bool_]
+
+#: Simplification tolerance of the inflated hulls (m); hulls are grown by this much extra.
+HULL_TOLERANCE_M = 1.0
+
+
+def turn_between_rad(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Unsigned angle in [0, pi] between direction vectors a (..., 2) and b (..., 2)."""
+    cross = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    dot = a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1]
+    return np.abs(np.arctan2(cross, dot))
+
+
+@dataclass(frozen=True)
+class Hull:
+    """One inflated obstacle: convex, counter-clockwise ``vertices_m`` (k, 2)."""
+
+    vertices_m: FloatArray
+    polygon: shapely.Polygon
+    interior: shapely.Polygon  # shrunk by a hair: segments along an edge are not blocked
+
+
+def shadow_mask(view_m: FloatArray, hull: Hull, xs: FloatArray, ys: FloatArray) -> BoolArray:
+    """True for points (xs, ys) hidden from ``view_m`` by a convex hull (the view point outside).
+
+    A point is hidden when it lies in the angular wedge the hull spans as seen from the view point
+    and beyond the chord between the two tangent vertices. Points inside the hull in front of the
+    chord come out as not hidden; callers treat points inside hulls separately.
+    """
+    v = hull.vertices_m
+    px, py = float(view_m[0]), float(view_m[1])
+    centre = v.mean(axis=0)
+    base = math.atan2(centre[1] - py, centre[0] - px)
+    ang = np.arctan2(v[:, 1] - py, v[:, 0] - px) - base
+    ang = (ang + np.pi) % (2 * np.pi) - np.pi
+    t1 = v[int(np.argmin(ang))]  # clockwise-most tangent vertex
+    t2 = v[int(np.argmax(ang))]  # counter-clockwise-most tangent vertex
+    dx, dy = xs - px, ys - py
+    eps = 1e-9
+    in_wedge = ((t1[0] - px) * dy - (t1[1] - py) * dx > eps) & (
+        dx * (t2[1] - py) - dy * (t2[0] - px) > eps
+    )
+    cx, cy = t2[0] - t1[0], t2[1] - t1[1]
+    side_view = cx * (py - t1[1]) - cy * (px - t1[0])
+    side_pts = cx * (ys - t1[1]) - cy * (xs - t1[0])
+    beyond = side_pts * side_view < 0
+    return in_wedge & beyond
+
+
+class PlanningMap:
+    """Inflated hulls, their visibility graph, and the planning grid with cached rasters."""
+
+    def __init__(self, world: WorldMap, d_min_m: float, resolution_m: float) -> None:
+        self.world = world
+        self.d_min_m = float(d_min_m)
+        self.resolution_m = float(resolution_m)
+        self.hulls = tuple(self._inflate(p) for p in world.polygons)
+        # Grid of cell centres, flattened row-major (y rows, x columns).
+        self.nx = max(1, int(round(world.width_m / resolution_m)))
+        self.ny = max(1, int(round(world.height_m / resolution_m)))
+        gx = (np.arange(self.nx) + 0.5) * (world.width_m / self.nx)
+        gy = (np.arange(self.ny) + 0.5) * (world.height_m / self.ny)
+        mx, my = np.meshgrid(gx, gy)
+        self.cell_x = mx.ravel()
+        self.cell_y = my.ravel()
+        self.cell_area_m2 = (world.width_m / self.nx) * (world.height_m / self.ny)
+        self.cell_hull = self.hull_index(self.cell_x, self.cell_y)
+        self.cell_in_obstacle = world.inside_obstacle(np.stack([self.cell_x, self.cell_y], 1))
+        self._build_graph()
+        # (C, K), row-major per cell: the routing kernel reads one cell's vertices at a time.
+        self.cell_vertex_visible = np.ascontiguousarray(
+            self.vertex_visibility(self.cell_x, self.cell_y, self.cell_hull).T
+        )
+
+    # ------------------------------------------------------------------ construction
+
+    def _inflate(self, polygon: shapely.Polygon) -> Hull:
+        grown = polygon.buffer(self.d_min_m + HULL_TOLERANCE_M, quad_segs=4)
+        hull = shapely.convex_hull(grown.simplify(HULL_TOLERANCE_M))
+        hull = shapely.geometry.polygon.orient(hull, sign=1.0)
+        verts = np.asarray(hull.exterior.coords, dtype=float)[:-1]
+        return Hull(verts, hull, hull.buffer(-1e-6))
+
+    def hull_index(self, xs: FloatArray, ys: FloatArray) -> IntArray:
+        """Index of the inflated hull that contains each point, or -1."""
+        out = np.full(len(xs), -1, dtype=np.int64)
+        for h, hull in enumerate(self.hulls):
+            inside = shapely.contains_xy(hull.interior, xs, ys)
+            out[inside & (out < 0)] = h
+        return out
+
+    def _build_graph(self) -> None:
+        verts, owner, prev, nxt = [], [], [], []
+        for h, hull in enumerate(self.hulls):
+            k = len(hull.vertices_m)
+            for i, v in enumerate(hull.vertices_m):
+                inside_other = any(
+                    g != h and bool(shapely.contains_xy(o.interior, v[0], v[1]))
+                    for g, o in enumerate(self.hulls)
+                )
+                if inside_other or not self.world.inside_arena(v[None])[0]:
+                    continue
+                verts.append(v)
+                owner.append(h)
+                prev.append(hull.vertices_m[(i - 1) % k])
+                nxt.append(hull.vertices_m[(i + 1) % k])
+        self.vertices_m = np.array(verts, dtype=float).reshape(-1, 2)
+        self.vertex_hull = np.array(owner, dtype=np.int64)
+        self._vertex_prev = np.array(prev, dtype=float).reshape(-1, 2)
+        self._vertex_next = np.array(nxt, dtype=float).reshape(-1, 2)
+        k = len(self.vertices_m)
+        adj = np.zeros((k, k))
+        for a in range(k):
+            others = np.arange(a + 1, k)
+            if not len(others):
+                continue
+            ok = self.segments_clear(
+                np.repeat(self.vertices_m[a][None], len(others), 0), self.vertices_m[others]
+            )
+            for b, good in zip(others, ok, strict=True):
+                if good:
+                    adj[a, b] = adj[b, a] = float(np.linalg.norm(self.vertices_m[a] - self.vertices_m[b]))
+        if k:
+            dist, pred = shortest_path(adj, method="D", directed=False, return_predecessors=True)
+        else:
+            dist, pred = np.zeros((0, 0)), np.zeros((0, 0), dtype=np.int64)
+        self.vertex_dist = dist
+        self.vertex_pred = pred.astype(np.int64)  # pred[u, v]: vertex before v on the path u->v
+        # succ[u, v]: first vertex after u; inner_turn[u, v]: turning at vertices strictly inside.
+        succ = np.full((k, k), -1, dtype=np.int64)
+        inner = np.zeros((k, k))
+        for u in range(k):
+            for v in range(k):
+                if u == v or not np.isfinite(dist[u, v]):
+                    continue
+                path = [v]
+                while path[-1] != u:
+                    path.append(int(pred[u, path[-1]]))
+                path.reverse()
+                succ[u, v] = path[1]
+                pts = self.vertices_m[path]
+                if len(path) > 2:
+                    seg = np.diff(pts, axis=0)
+                    inner[u, v] = float(turn_between_rad(seg[:-1], seg[1:]).sum())
+        self.vertex_succ = succ
+        self.vertex_inner_turn = inner
+
+    # ------------------------------------------------------------------ visibility
+
+    def segments_clear(self, a_m: FloatArray, b_m: FloatArray) -> BoolArray:
+        """True where segment a->b enters no inflated hull's interior (a, b: (K, 2))."""
+        if not self.hulls or not len(a_m):
+            return np.ones(len(a_m), dtype=bool)
+        segs = shapely.linestrings(np.stack([a_m, b_m], axis=1))
+        blocked = np.zeros(len(a_m), dtype=bool)
+        for hull in self.hulls:
+            blocked |= shapely.intersects(hull.interior, segs)
+        return ~blocked
+
+    def visible_from(
+        self, view_m: FloatArray, xs: FloatArray, ys: FloatArray, point_hull: IntArray,
+        view_hull: int = -1,
+    ) -> BoolArray:
+        """Which points a view point sees; each point ignores the hull it lies in (if any), and
+        the view point ignores ``view_hull``."""
+        seen = np.ones(len(xs), dtype=bool)
+        for h, hull in enumerate(self.hulls):
+            if h == view_hull:
+                continue
+            seen &= ~(shadow_mask(view_m, hull, xs, ys) & (point_hull != h))
+        return seen
+
+    def vertex_visibility(self, xs: FloatArray, ys: FloatArray, point_hull: IntArray) -> BoolArray:
+        """(K, Q): which points each hull vertex sees."""
+        k = len(self.vertices_m)
+        out = np.zeros((k, len(xs)), dtype=bool)
+        for i in range(k):
+            v = self.vertices_m[i]
+            own = self.vertex_hull[i]
+            seen = self.visible_from(v, xs, ys, point_hull, view_hull=int(own))
+            # Own hull: blocked inside the interior cone at the vertex (ccw: from next to prev).
+            a = self._vertex_prev[i] - v
+            b = self._vertex_next[i] - v
+            dx, dy = xs - v[0], ys - v[1]
+            cone = (b[0] * dy - b[1] * dx > 1e-9) & (dx * a[1] - dy * a[0] > 1e-9)
+            seen &= ~(cone & (point_hull != own))
+            out[i] = seen
+        return out

@@ -1,0 +1,296 @@
+"""The ``strategy`` policy: Sect. 3.1-3.4 without learning.
+
+Every decision step, for each fused track: intent (eq. 8-13) -> the window of h(η) samples ->
+the LCE line (eq. 7) -> predicted paths over the planning horizon, branching round obstacles
+(eq. 6). Every point of every predicted path gets its MDA-Voronoi owner (eq. 15-16). Each UAV
+then collects the curves it owns inside its maximum reachable region (eq. 18), picks what to
+track by Def. 6 / Fig. 6, moves its virtual tracking point P̃ at its speed V along that curve,
+and takes the action of eq. (26) that closes best on the first hop of its MDA route to P̃ while
+keeping d_min from obstacles and other UAVs (:mod:`planner.actions`).
+
+Planning horizon (docs/paper-notes.md, "prediction horizon"): with the paper's Δt_p = η Δt̄_p
+(1.5-3 s) a predicted trajectory is only a few metres long, far shorter than r, so Fig. 6 could not
+arise; the eq. (13) window sets the reachable region S̃ (eq. 18) as the paper says, while the
+trunk line is extended over ``planning_horizon_s`` (20 s by default) for Def. 6.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planner.actions import safe_action_toward
+from planner.config import Scenario
+from planner.geometry import WorldMap
+from planner.intent import IntentEstimate, estimate_intent
+from planner.mda import mda_to_points, nearest_uav_by_mda
+from planner.planning_map import PlanningMap
+from planner.regions import reachable_radius_m
+from planner.sensing import sensed
+from planner.snapshot import Snapshot, TrackView
+from planner.strategy import (
+    NOT_INVOLVED,
+    Choice,
+    Curve,
+    advance_along,
+    choose_curve,
+    curves_in_reach,
+    tsip_index,
+)
+from planner.trunk import BranchMemory, PredictedPath, lce_line, predict_paths, resample_window
+
+FloatArray = NDArray[np.float64]
+
+GREEN, RED, YELLOW = "green", "red", "yellow"
+DEFAULT_PLANNING_HORIZON_S = 20.0
+
+
+@dataclass(frozen=True)
+class UavPlan:
+    """One UAV's decision: its tracking state (green: senses a target; red: involved but not
+    sensing; yellow: not involved, patrolling), the Fig. 6 case, the target, P̃, the aim point,
+    the action and whether it was safe."""
+
+    uav_id: int
+    state: str
+    case: str
+    target_id: str | None
+    virtual_point_m: FloatArray
+    aim_m: FloatArray
+    action_rad: float
+    safe: bool
+
+
+@dataclass(frozen=True)
+class StrategyInfo:
+    """What the strategy computed at one decision step (for logs and pictures)."""
+
+    step: int
+    time_s: float
+    intents: tuple[IntentEstimate, ...]
+    paths: dict[str, tuple[PredictedPath, ...]]
+    plans: tuple[UavPlan, ...]
+
+
+@dataclass
+class _Pending:
+    obstacle: int
+    origin_m: FloatArray
+    direction: FloatArray
+
+
+@dataclass
+class TargetPrediction:
+    """Per-target output of the prediction stage."""
+
+    intent: IntentEstimate
+    paths: tuple[PredictedPath, ...]
+
+
+def predict_target(
+    track: TrackView,
+    world: WorldMap,
+    snapshot: Snapshot,
+    sensing_radius_m: float,
+    horizon_s: float,
+    memory: BranchMemory | None,
+    use_intent: bool = True,
+) -> TargetPrediction:
+    """Intent (eq. 8-13), the LCE line over h(η) samples (eq. 7, 12) and the predicted paths."""
+    a = snapshot.algorithm
+    intent = estimate_intent(
+        track.target_id, track.history_time_s, track.history_position_m,
+        track.history_velocity_mps, world, alpha=a.alpha, beta=a.beta, delta_m=a.delta_m,
+        dt_o_s=a.dt_o_s, h_bar=a.h_bar, dt_p_bar_s=a.dt_p_bar_s,
+    )
+    count = intent.samples if use_intent else a.h_bar
+    samples = resample_window(
+        track.history_time_s, track.history_position_m, track.time_s, a.dt_o_s, count
+    )
+    line = lce_line(samples, sensing_radius_m)
+    speed = float(np.linalg.norm(track.velocity_mps))
+    paths = predict_paths(track.target_id, line, speed, horizon_s, world, memory)
+    return TargetPrediction(intent, paths)
+
+
+@dataclass
+class StrategyPolicy:
+    """Def. 6 strategies on the MDA-Voronoi partition, steering by the safe action of eq. (26)."""
+
+    planning_horizon_s: float = DEFAULT_PLANNING_HORIZON_S
+    use_mda: bool = True  # False: Euclidean partition (α̃ = 1, β̃ = 0, no obstacles) for ablations
+    use_intent: bool = True  # False: h = h̄ always, Δt_p = Δt̄_p
+    name: str = "strategy"
+    intent_log: list[dict[str, object]] = field(default_factory=list)
+    last_info: StrategyInfo | None = None
+
+    def reset(self, scenario: Scenario, rng: np.random.Generator) -> None:
+        del rng  # deterministic
+        self._scenario = scenario
+        self._maps: dict[int, PlanningMap] = {}
+        self._memory = BranchMemory()
+        self._pending: dict[str, _Pending] = {}
+        self._virtual: dict[int, tuple[str | None, str, FloatArray]] = {}
+        self.intent_log = []
+        self.last_info = None
+
+    def planning_map(self, world: WorldMap, d_min_m: float, resolution_m: float) -> PlanningMap:
+        key = id(world)
+        if key not in self._maps:
+            self._maps[key] = PlanningMap(world, d_min_m, resolution_m)
+        return self._maps[key]
+
+    # ------------------------------------------------------------------ eq. (6) memory
+
+    def _update_branch_memory(self, track: TrackView, world: WorldMap) -> None:
+        pend = self._pending.get(track.target_id)
+        if pend is None:
+            return
+        centre = world.centroids_m[pend.obstacle]
+        along = float((track.position_m - pend.origin_m) @ pend.direction)
+        if along >= float((centre - pend.origin_m) @ pend.direction):
+            rel = track.position_m - pend.origin_m
+            side_pos = pend.direction[0] * rel[1] - pend.direction[1] * rel[0]
+            crel = centre - pend.origin_m
+            side_c = pend.direction[0] * crel[1] - pend.direction[1] * crel[0]
+            self._memory.record((track.target_id, pend.obstacle), 0 if side_pos > side_c else 1)
+            del self._pending[track.target_id]
+
+    # ------------------------------------------------------------------ decision
+
+    def decide(self, snapshot: Snapshot) -> NDArray[np.float64]:
+        a = snapshot.algorithm
+        world = snapshot.world
+        pm = self.planning_map(world, a.d_min_m, a.grid_resolution_m)
+        pos = snapshot.uav_positions_m()
+        head = snapshot.uav_headings_rad()
+        n = len(pos)
+        radius = float(np.mean([u.sensing_radius_m for u in snapshot.uavs]))
+
+        predictions: dict[str, TargetPrediction] = {}
+        for track in snapshot.tracks:
+            self._update_branch_memory(track, world)
+            pred = predict_target(
+                track, world, snapshot, radius, self.planning_horizon_s, self._memory,
+                self.use_intent,
+            )
+            predictions[track.target_id] = pred
+            for p in pred.paths:
+                if p.branch and track.target_id not in self._pending:
+                    k = int(p.branch.split(":")[0])
+                    d = p.points_m[-1] - p.points_m[0]
+                    norm = float(np.linalg.norm(d)) or 1.0
+                    self._pending[track.target_id] = _Pending(k, p.points_m[0].copy(), d / norm)
+            it = pred.intent
+            self.intent_log.append({
+                "step": snapshot.step, "time_s": round(snapshot.time_s, 3),
+                "target": track.target_id, "f": round(it.probability, 6), "motion": it.motion,
+                "eta": round(it.eta, 6), "h": it.samples, "dt_p_s": round(it.prediction_window_s, 6),
+            })
+
+        # Eq. (15)-(16): the MDA-Voronoi owner of every predicted point.
+        keys: list[tuple[str, int]] = []
+        chunks = []
+        for tid, pred in predictions.items():
+            for b, path in enumerate(pred.paths):
+                keys.append((tid, b))
+                chunks.append(path.points_m)
+        if chunks:
+            allpts = np.concatenate(chunks)
+            if self.use_mda:
+                owner, _ = nearest_uav_by_mda(pm, pos, head, allpts, a.alpha_tilde, a.beta_tilde)
+            else:
+                d = np.linalg.norm(allpts[None, :, :] - pos[:, None, :], axis=2)
+                owner = np.argmin(d, axis=0)
+        else:
+            owner = np.zeros(0, dtype=np.int64)
+        owners: dict[tuple[str, int], NDArray[np.int64]] = {}
+        start = 0
+        for key, chunk in zip(keys, chunks, strict=True):
+            owners[key] = owner[start : start + len(chunk)]
+            start += len(chunk)
+
+        track_pos = snapshot.track_positions_m()
+        sensing_now = (
+            sensed(pos, track_pos, np.array([u.sensing_radius_m for u in snapshot.uavs]), world)
+            if len(track_pos) else np.zeros((n, 0), dtype=bool)
+        )
+        speeds = np.array([u.speed_mps for u in snapshot.uavs])
+        plans = []
+        actions = np.zeros(n)
+        for i, uav in enumerate(snapshot.uavs):
+            curves: list[Curve] = []
+            for tid, pred in predictions.items():
+                dt_p = pred.intent.prediction_window_s if self.use_intent else a.dt_p_bar_s
+                reach = reachable_radius_m(uav.sensing_radius_m, dt_p, uav.speed_mps)
+                for b, path in enumerate(pred.paths):
+                    curves += curves_in_reach(
+                        tid, path.branch, path.points_m, path.times_s, path.probability,
+                        owners[(tid, b)], i, pos[i], reach,
+                    )
+            choice = choose_curve(curves, pos[i], uav.sensing_radius_m, uav.speed_mps)
+            vp = self._virtual_point(i, choice, predictions, pos[i], uav.sensing_radius_m,
+                                     uav.speed_mps, snapshot.dt_s, track_pos, snapshot)
+            route = mda_to_points(pm, pos[i], float(head[i]), vp[None])
+            aim = route.first_hop_m[0] if np.isfinite(route.length_m[0]) else vp
+            others = np.delete(np.arange(n), i)
+            action, safe = safe_action_toward(
+                pos[i], float(head[i]), uav.speed_mps, uav.turn_limit_rad, snapshot.dt_s, aim,
+                world, pos[others], head[others], speeds[others], a.d_min_m,
+            )
+            actions[i] = action
+            if choice is None:
+                state, case, tid = YELLOW, NOT_INVOLVED, None
+            else:
+                case, tid = choice.case, choice.target_id
+                j = [t.target_id for t in snapshot.tracks].index(tid) if tid is not None else -1
+                state = GREEN if j >= 0 and sensing_now[i, j] else RED
+            plans.append(UavPlan(uav.uav_id, state, case, tid, vp, aim, action, safe))
+        # Fig. 6e: several UAVs on one target's trajectory.
+        chosen = [p.target_id for p in plans if p.case != NOT_INVOLVED]
+        plans = [
+            UavPlan(p.uav_id, p.state, "e" if p.target_id is not None and chosen.count(p.target_id) > 1
+                    else p.case, p.target_id, p.virtual_point_m, p.aim_m, p.action_rad, p.safe)
+            if p.case != NOT_INVOLVED else p
+            for p in plans
+        ]
+        self.last_info = StrategyInfo(
+            snapshot.step, snapshot.time_s, tuple(p.intent for p in predictions.values()),
+            {t: p.paths for t, p in predictions.items()}, tuple(plans),
+        )
+        return actions
+
+    def _virtual_point(
+        self,
+        i: int,
+        choice: Choice | None,
+        predictions: dict[str, TargetPrediction],
+        position_m: FloatArray,
+        sensing_radius_m: float,
+        speed_mps: float,
+        dt_s: float,
+        track_pos: FloatArray,
+        snapshot: Snapshot,
+    ) -> FloatArray:
+        if choice is None:
+            # Fig. 6a: not involved; head for where the nearest target can first be intercepted.
+            self._virtual.pop(i, None)
+            if not len(track_pos):
+                return position_m + 10.0 * np.array([math.cos(snapshot.uavs[i].heading_rad),
+                                                     math.sin(snapshot.uavs[i].heading_rad)])
+            j = int(np.argmin(np.linalg.norm(track_pos - position_m, axis=1)))
+            tid = snapshot.tracks[j].target_id
+            best = max(predictions[tid].paths, key=lambda p: p.probability)
+            whole = Curve(tid, best.branch, best.points_m, best.times_s, best.probability)
+            return whole.points_m[tsip_index(whole, position_m, sensing_radius_m, speed_mps)].copy()
+        key = (choice.target_id, choice.branch)
+        prev = self._virtual.get(i)
+        if prev is not None and (prev[0], prev[1]) == key:
+            vp = advance_along(choice.path_m, prev[2], speed_mps * dt_s)
+        else:
+            vp = choice.path_m[0].copy()
+        self._virtual[i] = (choice.target_id, choice.branch, vp)
+        return vp

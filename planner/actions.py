@@ -25,8 +25,12 @@ _CHECKS = 5
 
 
 def action_end_points(
-    position_m: FloatArray, heading_rad: float, speed_mps: float, dt_s: float,
-    actions_rad: FloatArray = ACTIONS_RAD, steps: int = 1,
+    position_m: FloatArray,
+    heading_rad: float,
+    speed_mps: float,
+    dt_s: float,
+    actions_rad: FloatArray = ACTIONS_RAD,
+    steps: int = 1,
 ) -> FloatArray:
     """(A, steps*_CHECKS, 2): points along ``steps`` steps of eq. (1) for each action (the action
     is applied once, then the UAV flies straight)."""
@@ -91,8 +95,15 @@ def safe_action_toward(
     allowed = np.abs(ACTIONS_RAD) <= turn_limit_rad + 1e-9
     actions = ACTIONS_RAD[allowed]
     margins = action_margins_m(
-        position_m, heading_rad, speed_mps, dt_s, world, others_m, others_heading_rad,
-        others_speed_mps, d_min_m,
+        position_m,
+        heading_rad,
+        speed_mps,
+        dt_s,
+        world,
+        others_m,
+        others_heading_rad,
+        others_speed_mps,
+        d_min_m,
     )[allowed]
     ends = position_m + speed_mps * dt_s * np.stack(
         [np.cos(heading_rad + actions), np.sin(heading_rad + actions)], axis=1
@@ -108,4 +119,3 @@ def safe_action_toward(
 def nearest_action(dpsi_rad: float) -> float:
     """The action of eq. (26) nearest to a heading change."""
     return float(ACTIONS_RAD[int(np.argmin(np.abs(ACTIONS_RAD - dpsi_rad)))])
-

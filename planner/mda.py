@@ -63,6 +63,7 @@ class _Source:
     vertex_turn_rad: FloatArray  # turning up to arriving at v (incl. initial turn)
     vertex_in_dir: FloatArray  # (K, 2) direction of arrival at v
     vertex_first_hop: FloatArray  # (K, 2) first vertex of the route to v
+    vertex_first_index: IntArray  # (K,) index of that first vertex (-1: unreachable)
 
 
 def _source(pm: PlanningMap, position_m: FloatArray, heading_rad: float) -> _Source:
@@ -75,7 +76,9 @@ def _source(pm: PlanningMap, position_m: FloatArray, heading_rad: float) -> _Sou
         # Closer than d_min to an obstacle: the route first leaves the inflated hull by the
         # nearest boundary point (so the UAV is never trapped), then plans as usual.
         ring = pm.hulls[inside].polygon.exterior
-        near = shapely.line_interpolate_point(ring, shapely.line_locate_point(ring, shapely.Point(p)))
+        near = shapely.line_interpolate_point(
+            ring, shapely.line_locate_point(ring, shapely.Point(p))
+        )
         e = np.array([near.x, near.y])
         out = e - p
         norm = float(np.linalg.norm(out))
@@ -116,11 +119,26 @@ def _source(pm: PlanningMap, position_m: FloatArray, heading_rad: float) -> _Sou
             t += float(pm.vertex_inner_turn[u, v])
             in_dir[v] = pm.vertices_m[v] - pm.vertices_m[int(pm.vertex_pred[u, v])]
         turn[v] = t
-    return _Source(start, heading, prefix, prefix_turn, hull_in, seen, cost, turn, in_dir, first_hop)
+    first_index = np.where(np.isfinite(cost), best_u, -1).astype(np.int64)
+    return _Source(
+        start,
+        heading,
+        prefix,
+        prefix_turn,
+        hull_in,
+        seen,
+        cost,
+        turn,
+        in_dir,
+        first_hop,
+        first_index,
+    )
 
 
 @numba.njit(cache=True)
-def _route_kernel(xs, ys, seen, visible, sx, sy, hx, hy, verts, cost, vturn, in_dir, length, turn, last):  # type: ignore[no-untyped-def]  # noqa: E501
+def _route_kernel(
+    xs, ys, seen, visible, sx, sy, hx, hy, verts, cost, vturn, in_dir, length, turn, last
+):  # type: ignore[no-untyped-def]  # noqa: E501
     """Per point: the direct route if the start sees it, else the best last vertex v (visible
     from the point, ``visible`` is (Q, K)) of start -> ... -> v -> point. Writes the length, the
     turning (initial turn or the final turn at v included) and v (-1 for direct)."""
@@ -167,10 +185,21 @@ def _route(
     last = np.empty(q, dtype=np.int64)
     seen = pm.visible_from(src.start_m, xs, ys, point_hull, view_hull=src.hull)
     _route_kernel(
-        xs, ys, seen, vertex_visible, float(src.start_m[0]), float(src.start_m[1]),
-        float(src.heading_vec[0]), float(src.heading_vec[1]), pm.vertices_m.reshape(-1, 2),
-        src.vertex_cost_m, src.vertex_turn_rad, src.vertex_in_dir.reshape(-1, 2),
-        length, turn, last,
+        xs,
+        ys,
+        seen,
+        vertex_visible,
+        float(src.start_m[0]),
+        float(src.start_m[1]),
+        float(src.heading_vec[0]),
+        float(src.heading_vec[1]),
+        pm.vertices_m.reshape(-1, 2),
+        src.vertex_cost_m,
+        src.vertex_turn_rad,
+        src.vertex_in_dir.reshape(-1, 2),
+        length,
+        turn,
+        last,
     )
     hop = np.stack([xs, ys], axis=1).astype(float)
     via = last >= 0
@@ -196,6 +225,27 @@ def mda_to_points(
     return _route(pm, _source(pm, position_m, heading_rad), xs, ys, point_hull, vis, in_obs)
 
 
+def route_polyline(
+    pm: PlanningMap, position_m: FloatArray, heading_rad: float, point_m: FloatArray
+) -> FloatArray:
+    """The whole shortest route from a UAV to one point, as its polyline (P, 2): the UAV, any
+    way out of an inflated hull, the hull vertices in order, the point."""
+    src = _source(pm, position_m, heading_rad)
+    field = mda_to_points(pm, position_m, heading_rad, np.asarray(point_m, dtype=float)[None])
+    pts = [np.asarray(position_m, dtype=float)]
+    if src.prefix_m > 0:
+        pts.append(src.start_m)
+    v = int(field.last_vertex[0])
+    if v >= 0:
+        u = int(src.vertex_first_index[v])
+        chain = [v]
+        while chain[-1] != u:
+            chain.append(int(pm.vertex_pred[u, chain[-1]]))
+        pts.extend(pm.vertices_m[c] for c in reversed(chain))
+    pts.append(np.asarray(point_m, dtype=float))
+    return np.array(pts)
+
+
 def mda_to_grid(pm: PlanningMap, position_m: FloatArray, heading_rad: float) -> MdaField:
     """Shortest routes from one UAV to every cell of the planning grid (cached rasters)."""
     return _route(
@@ -218,9 +268,7 @@ def mda_partition(
 ) -> tuple[IntArray, FloatArray]:
     """Eq. (16) on the grid: labels (C,) with the index of the MDA-nearest UAV (-1 in obstacles),
     and the MDA distances (N, C)."""
-    fields = [
-        mda_to_grid(pm, p, float(h)) for p, h in zip(positions_m, headings_rad, strict=True)
-    ]
+    fields = [mda_to_grid(pm, p, float(h)) for p, h in zip(positions_m, headings_rad, strict=True)]
     dist = np.stack([f.mda(alpha_tilde, beta_tilde) for f in fields])
     labels = np.argmin(dist, axis=0).astype(np.int64)
     labels[~np.isfinite(dist.min(axis=0))] = -1

@@ -1,8 +1,10 @@
 """The planner's static map: obstacles inflated by d_min, their visibility graph, and a grid.
 
 Sect. 2.4 asks every UAV to keep d_min from obstacles, so the planner plans around each obstacle
-grown by d_min. Each grown obstacle is replaced by its convex hull, simplified to a few vertices
-(it still contains the grown obstacle: we grow by d_min + tol and simplify with tolerance tol).
+grown by d_min (a mitred offset, which contains the round d_min neighbourhood). Each grown obstacle
+is replaced by its convex hull, simplified to a few vertices (it still contains the grown obstacle:
+we grow by d_min + tol and simplify with tolerance tol). Non-convex obstacles are thus planned
+round as their convex hulls (conservative).
 Shortest paths around convex obstacles are taut polylines through hull vertices, so the hull
 vertices with their mutual visibility form the (static) visibility graph; its all-pairs shortest
 paths, the first and last hop of each, and the turning along each are computed once.
@@ -82,10 +84,17 @@ def shadow_mask(view_m: FloatArray, hull: Hull, xs: FloatArray, ys: FloatArray) 
 class PlanningMap:
     """Inflated hulls, their visibility graph, and the planning grid with cached rasters."""
 
-    def __init__(self, world: WorldMap, d_min_m: float, resolution_m: float) -> None:
+    def __init__(
+        self,
+        world: WorldMap,
+        d_min_m: float,
+        resolution_m: float,
+        hull_tolerance_m: float = HULL_TOLERANCE_M,
+    ) -> None:
         self.world = world
         self.d_min_m = float(d_min_m)
         self.resolution_m = float(resolution_m)
+        self.hull_tolerance_m = float(hull_tolerance_m)
         self.hulls = tuple(self._inflate(p) for p in world.polygons)
         # Grid of cell centres, flattened row-major (y rows, x columns).
         self.nx = max(1, int(round(world.width_m / resolution_m)))
@@ -107,8 +116,10 @@ class PlanningMap:
     # ------------------------------------------------------------------ construction
 
     def _inflate(self, polygon: shapely.Polygon) -> Hull:
-        grown = polygon.buffer(self.d_min_m + HULL_TOLERANCE_M, quad_segs=4)
-        hull = shapely.convex_hull(grown.simplify(HULL_TOLERANCE_M))
+        # Mitred offsets contain the round d_min neighbourhood and keep a rectangle a rectangle.
+        tol = self.hull_tolerance_m
+        grown = polygon.buffer(self.d_min_m + tol, join_style="mitre", mitre_limit=10.0)
+        hull = shapely.convex_hull(grown.simplify(tol) if tol > 0 else grown)
         hull = shapely.geometry.polygon.orient(hull, sign=1.0)
         verts = np.asarray(hull.exterior.coords, dtype=float)[:-1]
         return Hull(verts, hull, hull.buffer(-1e-6))
@@ -151,7 +162,9 @@ class PlanningMap:
             )
             for b, good in zip(others, ok, strict=True):
                 if good:
-                    adj[a, b] = adj[b, a] = float(np.linalg.norm(self.vertices_m[a] - self.vertices_m[b]))
+                    adj[a, b] = adj[b, a] = float(
+                        np.linalg.norm(self.vertices_m[a] - self.vertices_m[b])
+                    )
         if k:
             dist, pred = shortest_path(adj, method="D", directed=False, return_predecessors=True)
         else:
@@ -190,7 +203,11 @@ class PlanningMap:
         return ~blocked
 
     def visible_from(
-        self, view_m: FloatArray, xs: FloatArray, ys: FloatArray, point_hull: IntArray,
+        self,
+        view_m: FloatArray,
+        xs: FloatArray,
+        ys: FloatArray,
+        point_hull: IntArray,
         view_hull: int = -1,
     ) -> BoolArray:
         """Which points a view point sees; each point ignores the hull it lies in (if any), and

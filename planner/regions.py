@@ -62,8 +62,10 @@ def coverage_holes(
     return Holes(region, sensing, eco, float(eco.sum()), eco_mask)
 
 
-def disc_hits(points_m: FloatArray, positions_m: FloatArray, sensing_radius_m: FloatArray) -> IntArray:
-    """Eq. (20) for each UAV: 1 if the trajectory (P, 2) meets its disc, else 0; eq. (19) is the sum."""
+def disc_hits(
+    points_m: FloatArray, positions_m: FloatArray, sensing_radius_m: FloatArray
+) -> IntArray:
+    """Eq. (20) per UAV: 1 if the trajectory (P, 2) meets its disc, else 0 (eq. 19 is the sum)."""
     d = np.linalg.norm(points_m[None, :, :] - positions_m[:, None, :], axis=2)
     return (d <= np.asarray(sensing_radius_m)[:, None]).any(axis=1).astype(np.int64)
 

@@ -104,9 +104,7 @@ class Simulator:
         )
         history_s = 2.0 * sc.algorithm.dt_o_s + HISTORY_MARGIN_S
         history_len = max(2, int(math.ceil(history_s / dt_phys)) + 1)
-        histories: list[deque[tuple[float, ...]]] = [
-            deque(maxlen=history_len) for _ in range(m)
-        ]
+        histories: list[deque[tuple[float, ...]]] = [deque(maxlen=history_len) for _ in range(m)]
 
         total = n_steps * substeps + 1
         rec_t = np.empty(total)

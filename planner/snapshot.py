@@ -30,8 +30,9 @@ class TrackView:
     """A fused track of one target: the latest estimate and its recent history (filter rate).
 
     ``history_time_s`` (K,), ``history_position_m`` (K, 2) and ``history_velocity_mps`` (K, 2)
-    hold the fused states of the last few seconds, oldest first, ending with the latest estimate; the trunk trajectory and intent
-    estimation (Sect. 3.1-3.2) sample their observation windows from it.
+    hold the fused states of the last few seconds, oldest first, ending with the latest
+    estimate; the trunk trajectory and intent estimation (Sect. 3.1-3.2) sample their
+    observation windows from it.
     """
 
     target_id: str

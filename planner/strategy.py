@@ -86,7 +86,9 @@ def curves_in_reach(
     return curves
 
 
-def tsip_index(curve: Curve, position_m: FloatArray, sensing_radius_m: float, speed_mps: float) -> int:
+def tsip_index(
+    curve: Curve, position_m: FloatArray, sensing_radius_m: float, speed_mps: float
+) -> int:
     """Def. 6: index of the first point the UAV can cover in time; if none, the point where it
     comes closest to doing so."""
     gap = np.linalg.norm(curve.points_m - position_m, axis=1) - sensing_radius_m
@@ -95,7 +97,9 @@ def tsip_index(curve: Curve, position_m: FloatArray, sensing_radius_m: float, sp
     return int(ok[0]) if len(ok) else int(np.argmin(slack))
 
 
-def mtsic(curve: Curve, position_m: FloatArray, sensing_radius_m: float, speed_mps: float) -> FloatArray:
+def mtsic(
+    curve: Curve, position_m: FloatArray, sensing_radius_m: float, speed_mps: float
+) -> FloatArray:
     """Def. 6: the curve from the TSIP to the exit point."""
     return curve.points_m[tsip_index(curve, position_m, sensing_radius_m, speed_mps) :]
 

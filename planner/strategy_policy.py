@@ -102,9 +102,17 @@ def predict_target(
     """Intent (eq. 8-13), the LCE line over h(η) samples (eq. 7, 12) and the predicted paths."""
     a = snapshot.algorithm
     intent = estimate_intent(
-        track.target_id, track.history_time_s, track.history_position_m,
-        track.history_velocity_mps, world, alpha=a.alpha, beta=a.beta, delta_m=a.delta_m,
-        dt_o_s=a.dt_o_s, h_bar=a.h_bar, dt_p_bar_s=a.dt_p_bar_s,
+        track.target_id,
+        track.history_time_s,
+        track.history_position_m,
+        track.history_velocity_mps,
+        world,
+        alpha=a.alpha,
+        beta=a.beta,
+        delta_m=a.delta_m,
+        dt_o_s=a.dt_o_s,
+        h_bar=a.h_bar,
+        dt_p_bar_s=a.dt_p_bar_s,
     )
     count = intent.samples if use_intent else a.h_bar
     samples = resample_window(
@@ -174,7 +182,12 @@ class StrategyPolicy:
         for track in snapshot.tracks:
             self._update_branch_memory(track, world)
             pred = predict_target(
-                track, world, snapshot, radius, self.planning_horizon_s, self._memory,
+                track,
+                world,
+                snapshot,
+                radius,
+                self.planning_horizon_s,
+                self._memory,
                 self.use_intent,
             )
             predictions[track.target_id] = pred
@@ -185,11 +198,18 @@ class StrategyPolicy:
                     norm = float(np.linalg.norm(d)) or 1.0
                     self._pending[track.target_id] = _Pending(k, p.points_m[0].copy(), d / norm)
             it = pred.intent
-            self.intent_log.append({
-                "step": snapshot.step, "time_s": round(snapshot.time_s, 3),
-                "target": track.target_id, "f": round(it.probability, 6), "motion": it.motion,
-                "eta": round(it.eta, 6), "h": it.samples, "dt_p_s": round(it.prediction_window_s, 6),
-            })
+            self.intent_log.append(
+                {
+                    "step": snapshot.step,
+                    "time_s": round(snapshot.time_s, 3),
+                    "target": track.target_id,
+                    "f": round(it.probability, 6),
+                    "motion": it.motion,
+                    "eta": round(it.eta, 6),
+                    "h": it.samples,
+                    "dt_p_s": round(it.prediction_window_s, 6),
+                }
+            )
 
         # Eq. (15)-(16): the MDA-Voronoi owner of every predicted point.
         keys: list[tuple[str, int]] = []
@@ -216,7 +236,8 @@ class StrategyPolicy:
         track_pos = snapshot.track_positions_m()
         sensing_now = (
             sensed(pos, track_pos, np.array([u.sensing_radius_m for u in snapshot.uavs]), world)
-            if len(track_pos) else np.zeros((n, 0), dtype=bool)
+            if len(track_pos)
+            else np.zeros((n, 0), dtype=bool)
         )
         speeds = np.array([u.speed_mps for u in snapshot.uavs])
         plans = []
@@ -228,18 +249,43 @@ class StrategyPolicy:
                 reach = reachable_radius_m(uav.sensing_radius_m, dt_p, uav.speed_mps)
                 for b, path in enumerate(pred.paths):
                     curves += curves_in_reach(
-                        tid, path.branch, path.points_m, path.times_s, path.probability,
-                        owners[(tid, b)], i, pos[i], reach,
+                        tid,
+                        path.branch,
+                        path.points_m,
+                        path.times_s,
+                        path.probability,
+                        owners[(tid, b)],
+                        i,
+                        pos[i],
+                        reach,
                     )
             choice = choose_curve(curves, pos[i], uav.sensing_radius_m, uav.speed_mps)
-            vp = self._virtual_point(i, choice, predictions, pos[i], uav.sensing_radius_m,
-                                     uav.speed_mps, snapshot.dt_s, track_pos, snapshot)
+            vp = self._virtual_point(
+                i,
+                choice,
+                predictions,
+                pos[i],
+                uav.sensing_radius_m,
+                uav.speed_mps,
+                snapshot.dt_s,
+                track_pos,
+                snapshot,
+            )
             route = mda_to_points(pm, pos[i], float(head[i]), vp[None])
             aim = route.first_hop_m[0] if np.isfinite(route.length_m[0]) else vp
             others = np.delete(np.arange(n), i)
             action, safe = safe_action_toward(
-                pos[i], float(head[i]), uav.speed_mps, uav.turn_limit_rad, snapshot.dt_s, aim,
-                world, pos[others], head[others], speeds[others], a.d_min_m,
+                pos[i],
+                float(head[i]),
+                uav.speed_mps,
+                uav.turn_limit_rad,
+                snapshot.dt_s,
+                aim,
+                world,
+                pos[others],
+                head[others],
+                speeds[others],
+                a.d_min_m,
             )
             actions[i] = action
             if choice is None:
@@ -252,14 +298,26 @@ class StrategyPolicy:
         # Fig. 6e: several UAVs on one target's trajectory.
         chosen = [p.target_id for p in plans if p.case != NOT_INVOLVED]
         plans = [
-            UavPlan(p.uav_id, p.state, "e" if p.target_id is not None and chosen.count(p.target_id) > 1
-                    else p.case, p.target_id, p.virtual_point_m, p.aim_m, p.action_rad, p.safe)
-            if p.case != NOT_INVOLVED else p
+            UavPlan(
+                p.uav_id,
+                p.state,
+                "e" if p.target_id is not None and chosen.count(p.target_id) > 1 else p.case,
+                p.target_id,
+                p.virtual_point_m,
+                p.aim_m,
+                p.action_rad,
+                p.safe,
+            )
+            if p.case != NOT_INVOLVED
+            else p
             for p in plans
         ]
         self.last_info = StrategyInfo(
-            snapshot.step, snapshot.time_s, tuple(p.intent for p in predictions.values()),
-            {t: p.paths for t, p in predictions.items()}, tuple(plans),
+            snapshot.step,
+            snapshot.time_s,
+            tuple(p.intent for p in predictions.values()),
+            {t: p.paths for t, p in predictions.items()},
+            tuple(plans),
         )
         return actions
 
@@ -279,8 +337,9 @@ class StrategyPolicy:
             # Fig. 6a: not involved; head for where the nearest target can first be intercepted.
             self._virtual.pop(i, None)
             if not len(track_pos):
-                return position_m + 10.0 * np.array([math.cos(snapshot.uavs[i].heading_rad),
-                                                     math.sin(snapshot.uavs[i].heading_rad)])
+                return position_m + 10.0 * np.array(
+                    [math.cos(snapshot.uavs[i].heading_rad), math.sin(snapshot.uavs[i].heading_rad)]
+                )
             j = int(np.argmin(np.linalg.norm(track_pos - position_m, axis=1)))
             tid = snapshot.tracks[j].target_id
             best = max(predictions[tid].paths, key=lambda p: p.probability)

@@ -1,4 +1,4 @@
-"""Trunk trajectory, Sect. 3.1, eq. (6)-(7): the LCE line of an observation window and its prediction.
+"""Trunk trajectory, Sect. 3.1, eq. (6)-(7): the LCE line of a window, and its prediction.
 
 Eq. (7): T = L_o ∪ L_p. L_o is the line through the window's h samples that maximises the
 variance of their projections (the first principal axis) — among candidate lines (the principal
@@ -77,8 +77,12 @@ def lce_line(samples_m: FloatArray, sensing_radius_m: float) -> LceLine:
     if float(axis @ motion) < 0:
         axis = -axis
     candidates = [
-        np.array([math.cos(a) * axis[0] - math.sin(a) * axis[1],
-                  math.sin(a) * axis[0] + math.cos(a) * axis[1]])
+        np.array(
+            [
+                math.cos(a) * axis[0] - math.sin(a) * axis[1],
+                math.sin(a) * axis[0] + math.cos(a) * axis[1],
+            ]
+        )
         for a in _CANDIDATE_TURNS_RAD
     ]
     norm = float(np.linalg.norm(motion))
@@ -91,11 +95,18 @@ def lce_line(samples_m: FloatArray, sensing_radius_m: float) -> LceLine:
         perp = np.abs(d[:, 0] * u[1] - d[:, 1] * u[0])
         covered = int((perp <= sensing_radius_m).sum())
         variance = float(np.var(proj))
-        score = variance / var_max * covered / len(s) * math.exp(-float(perp.mean()) / sensing_radius_m)
+        score = (
+            variance / var_max * covered / len(s) * math.exp(-float(perp.mean()) / sensing_radius_m)
+        )
         if best is None or score > best.score + 1e-12:
             best = LceLine(
-                centre, u, centre + u * float(proj[0]), centre + u * float(proj[-1]),
-                variance, covered, score,
+                centre,
+                u,
+                centre + u * float(proj[0]),
+                centre + u * float(proj[-1]),
+                variance,
+                covered,
+                score,
             )
     assert best is not None
     return best
@@ -130,7 +141,9 @@ class BranchMemory:
         self.counts.setdefault(key, [0, 0])[side] += 1
 
 
-def _polyline(points: list[FloatArray], speed_mps: float, horizon_s: float) -> tuple[FloatArray, FloatArray]:
+def _polyline(
+    points: list[FloatArray], speed_mps: float, horizon_s: float
+) -> tuple[FloatArray, FloatArray]:
     """Sample a polyline from its first point at ``speed`` every PREDICTION_STEP_S up to the
     horizon (or its end)."""
     pts = np.asarray(points, dtype=float)

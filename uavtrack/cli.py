@@ -67,6 +67,43 @@ def _build_parser() -> argparse.ArgumentParser:
         help="write the Fig. 7-style PNG figures of the first seed into DIR",
     )
     ev.add_argument("--quiet", action="store_true", help="no per-seed progress lines")
+
+    pa = sub.add_parser(
+        "partition",
+        help="draw the MDA-Voronoi diagram of a scenario at a time",
+        description=(
+            "Fly CONFIG with the strategy policy up to --time, then draw the MDA-Voronoi"
+            " partition (eq. 15-16) with obstacles and their d_min-inflated hulls, UAVs and"
+            " headings (marker colour: green senses a target, red is tracking, yellow is not"
+            " involved), sensing and maximum reachable circles (eq. 17-18), extreme coverage"
+            " holes (shaded, Def. 4), predicted target paths (line width: probability) and"
+            " virtual tracking points (x)."
+        ),
+    )
+    pa.add_argument("config", metavar="CONFIG", help="scenario YAML, e.g. configs/fig4b.yaml")
+    pa.add_argument(
+        "--time",
+        type=float,
+        default=0.0,
+        metavar="T",
+        help="world time in seconds at which to draw (default: 0)",
+    )
+    pa.add_argument("--seed", type=int, default=0, help="seed of the run (default: 0)")
+    pa.add_argument("--out", type=Path, required=True, metavar="FILE.png", help="PNG to write")
+
+    be = sub.add_parser(
+        "bench",
+        help="time the planner's decision step and the grid partition",
+        description=(
+            "Times one full decision step of the strategy policy (prediction, intent, MDA"
+            " ownership of predicted points, reachable regions, strategy, safe action) and the"
+            " 1 m grid MDA-Voronoi partition with coverage holes, for N = 5, 20, 50 UAVs and"
+            " M = 2, 10 targets on the paper's 250 m x 400 m arena."
+        ),
+    )
+    be.add_argument("--json", action="store_true", help="print a JSON list of records")
+    be.add_argument("--repeats", type=int, default=30, help="timed repeats per case (default 30)")
+    be.add_argument("--quick", action="store_true", help="only N = 5, M = 2 (for tests)")
     return parser
 
 
@@ -89,6 +126,15 @@ def _writable_dir(path: Path, flag: str) -> None:
         raise ConfigError(f"{flag} {path}: cannot create directory: {exc.strerror}") from None
 
 
+def _write_csv(path: Path, rows: list[dict[str, object]]) -> None:
+    import csv
+
+    with path.open("w", newline="", encoding="utf-8") as fh:
+        writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+
+
 def _cmd_evaluate(args: argparse.Namespace) -> int:
     from uavtrack.config_io import load_scenario
     from uavtrack.evaluate import evaluate, format_table, parse_seeds
@@ -105,11 +151,42 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     if args.json is not None:
         args.json.write_text(json.dumps(result.to_json(), indent=2) + "\n", encoding="utf-8")
         print(f"results: {args.json}")
+        if result.intent_log:
+            log = args.json.with_name(args.json.stem + "_intent.csv")
+            _write_csv(log, result.intent_log)
+            print(f"intent log: {log}")
     if args.plots is not None:
         from uavtrack.plots import write_run_plots
 
         for path in write_run_plots(result.first_record, args.plots):
             print(f"plot: {path}")
+    return 0
+
+
+def _cmd_partition(args: argparse.Namespace) -> int:
+    from uavtrack.config_io import load_scenario
+    from uavtrack.partition import draw_partition
+
+    scenario = load_scenario(args.config)
+    horizon = scenario.time.steps * scenario.time.dt_s
+    if not 0 <= args.time < horizon:
+        raise ConfigError(f"--time {args.time:g}: must be in [0, {horizon:g}) s for this scenario")
+    if args.out.suffix.lower() != ".png":
+        raise ConfigError(f"--out {args.out}: must be a .png file")
+    _writable_file(args.out, "--out")
+    areas = draw_partition(scenario, args.time, args.seed, args.out)
+    print(f"picture: {args.out}")
+    print("  ".join(f"{k} {v:.0f}" for k, v in areas.items()))
+    return 0
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from uavtrack.bench import format_records, run_bench
+
+    if args.repeats < 1:
+        raise ConfigError("--repeats: must be >= 1")
+    records = run_bench(args.repeats, quick=args.quick)
+    print(json.dumps(records, indent=2) if args.json else format_records(records))
     return 0
 
 
@@ -121,6 +198,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if args.command == "evaluate":
             return _cmd_evaluate(args)
+        if args.command == "partition":
+            return _cmd_partition(args)
+        if args.command == "bench":
+            return _cmd_bench(args)
         parser.error(f"unknown command {args.command!r}")
     except (ConfigError, UsageError) as exc:
         print(f"uavtrack: error: {exc}", file=sys.stderr)

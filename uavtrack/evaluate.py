@@ -74,6 +74,7 @@ class Evaluation:
     policy: str
     metrics: tuple[RunMetrics, ...]
     first_record: RunRecord
+    intent_log: tuple[dict[str, object], ...] = ()
 
     def summary(self) -> dict[str, object]:
         return summarise(self.metrics, [t.target_id for t in self.scenario.targets])
@@ -147,6 +148,7 @@ def evaluate(
     sim = Simulator(scenario)
     results: list[RunMetrics] = []
     first: RunRecord | None = None
+    intent_rows: list[dict[str, object]] = []
     for i, seed in enumerate(seed_list):
         policy = make_policy(policy_name, scenario)
         record = sim.run(policy, seed)
@@ -154,6 +156,8 @@ def evaluate(
             first = record
         metrics = run_metrics(record)
         results.append(metrics)
+        for row in getattr(policy, "intent_log", ()):
+            intent_rows.append({"seed": seed, **row})
         if progress is not None:
             loss = ", ".join(f"{k}={v}" for k, v in metrics.tracking_loss.items())
             print(
@@ -163,7 +167,7 @@ def evaluate(
                 flush=True,
             )
     assert first is not None
-    return Evaluation(scenario, policy_name, tuple(results), first)
+    return Evaluation(scenario, policy_name, tuple(results), first, tuple(intent_rows))
 
 
 def format_table(ev: Evaluation) -> str:

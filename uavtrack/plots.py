@@ -170,3 +170,102 @@ def write_run_plots(record: RunRecord, directory: Path) -> list[Path]:
         fn(record, path)
         paths.append(path)
     return paths
+
+
+def plot_partition(
+    scenario_name: str,
+    time_s: float,
+    pm: object,
+    labels: np.ndarray,
+    eco_mask: np.ndarray,
+    positions_m: np.ndarray,
+    headings_rad: np.ndarray,
+    uav_ids: tuple[int, ...],
+    sensing_radius_m: np.ndarray,
+    reach_radius_m: np.ndarray,
+    obstacles: list[np.ndarray],
+    target_positions_m: np.ndarray,
+    paths: list[tuple[np.ndarray, float]],
+    plans: tuple[object, ...],
+    path: Path,
+) -> None:
+    """The MDA-Voronoi diagram (eq. 16) with obstacles, inflated hulls, UAVs and headings, sensing
+    and maximum reachable circles (eq. 17-18), extreme coverage holes (Def. 4), predicted paths
+    and virtual tracking points (Def. 6)."""
+    from matplotlib.colors import ListedColormap
+
+    nx, ny = pm.nx, pm.ny  # type: ignore[attr-defined]
+    width = pm.world.width_m  # type: ignore[attr-defined]
+    height = pm.world.height_m  # type: ignore[attr-defined]
+    n = len(positions_m)
+    grid = labels.reshape(ny, nx).astype(float)
+    grid[grid < 0] = np.nan
+    fig, ax = plt.subplots(figsize=(5.4, 7.8))
+    pastel = ListedColormap(
+        [matplotlib.colors.to_rgba(_UAV_COLOURS[i % 10], 0.22) for i in range(n)]
+    )
+    ax.imshow(
+        grid,
+        origin="lower",
+        extent=(0, width, 0, height),
+        cmap=pastel,
+        vmin=-0.5,
+        vmax=n - 0.5,
+        interpolation="nearest",
+    )
+    ax.contour(
+        np.linspace(0, width, nx),
+        np.linspace(0, height, ny),
+        labels.reshape(ny, nx),
+        levels=np.arange(-0.5, n),
+        colors="k",
+        linewidths=0.6,
+    )
+    eco = np.where(eco_mask.reshape(ny, nx), 1.0, np.nan)
+    ax.imshow(
+        eco,
+        origin="lower",
+        extent=(0, width, 0, height),
+        cmap=ListedColormap(["0.35"]),
+        alpha=0.25,
+        interpolation="nearest",
+    )
+    for verts in obstacles:
+        ax.add_patch(Polygon(verts, closed=True, facecolor="k", edgecolor="k"))
+    for hull in pm.hulls:  # type: ignore[attr-defined]
+        ax.add_patch(Polygon(hull.vertices_m, closed=True, fill=False, ec="k", ls="--", lw=0.7))
+    state_colour = {"green": "tab:green", "red": "tab:red", "yellow": "gold"}
+    for i in range(n):
+        c = _UAV_COLOURS[i % 10]
+        p = positions_m[i]
+        plan = plans[i] if i < len(plans) else None
+        face = state_colour.get(getattr(plan, "state", ""), c)
+        ax.plot(*p, "o", ms=8, mfc=face, mec="k")
+        ax.annotate(f"U{uav_ids[i]}", p, textcoords="offset points", xytext=(6, -12), fontsize=8)
+        ax.arrow(
+            p[0],
+            p[1],
+            14 * np.cos(headings_rad[i]),
+            14 * np.sin(headings_rad[i]),
+            head_width=4,
+            color="k",
+            length_includes_head=True,
+        )
+        ax.add_patch(Circle(p, sensing_radius_m[i], fill=False, color=c, lw=1.2))
+        ax.add_patch(Circle(p, reach_radius_m[i], fill=False, color=c, lw=0.8, ls="--"))
+        if plan is not None:
+            vp = plan.virtual_point_m
+            ax.plot(*vp, "x", color=c, ms=8, mew=2)
+    for pts, prob in paths:
+        ax.plot(pts[:, 0], pts[:, 1], "-", color="k", lw=0.6 + 2.0 * prob)
+    if len(target_positions_m):
+        ax.plot(target_positions_m[:, 0], target_positions_m[:, 1], "k*", ms=12, label="target")
+    ax.set_xlim(0, width)
+    ax.set_ylim(0, height)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(f"{scenario_name}: MDA-Voronoi at t = {time_s:g} s", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)

@@ -1,0 +1,68 @@
+"""`uavtrack partition`, `uavtrack bench`, and the strategy policy through `evaluate`."""
+
+import csv
+import json
+
+from tests.conftest import ROOT
+from uavtrack.cli import main
+
+
+def test_partition_picture(tmp_path, capsys):
+    out = tmp_path / "fig4b.png"
+    assert (
+        main(["partition", str(ROOT / "configs" / "fig4b.yaml"), "--time", "5", "--out", str(out)])
+        == 0
+    )
+    text = capsys.readouterr().out
+    assert f"picture: {out}" in text and "teco_area_m2" in text
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 20_000
+    # Six regions that tile the free arena.
+    areas = dict(zip(text.split()[2::2], map(float, text.split()[3::2]), strict=False))
+    assert sum(v for k, v in areas.items() if k.startswith("region_U")) > 0.95 * 250 * 400
+
+
+def test_partition_bad_time_and_suffix(tmp_path, capsys):
+    cfg = str(ROOT / "configs" / "fig4b.yaml")
+    assert main(["partition", cfg, "--time", "-1", "--out", str(tmp_path / "a.png")]) == 2
+    assert "--time -1: must be in [0, 60)" in capsys.readouterr().err
+    assert main(["partition", cfg, "--out", str(tmp_path / "a.jpg")]) == 2
+    assert "must be a .png file" in capsys.readouterr().err
+
+
+def test_bench_json_records(capsys):
+    assert main(["bench", "--json", "--quick", "--repeats", "3"]) == 0
+    records = json.loads(capsys.readouterr().out)
+    names = [r["name"] for r in records]
+    assert names == ["decision_step", "partition_grid", "simulator_step"]
+    step = records[0]
+    assert step["params"] == {"N": 5, "M": 2} and step["repeats"] == 3
+    assert 0 < step["p50_ms"] <= step["p99_ms"]
+
+
+def test_evaluate_strategy_writes_intent_log(tmp_path, small_mapping, write_config, capsys):
+    small_mapping["time"]["steps"] = 15
+    cfg = write_config(small_mapping)
+    out = tmp_path / "r.json"
+    assert (
+        main(
+            [
+                "evaluate",
+                str(cfg),
+                "--policy",
+                "strategy",
+                "--seeds",
+                "0-1",
+                "--json",
+                str(out),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
+    log = tmp_path / "r_intent.csv"
+    assert f"intent log: {log}" in capsys.readouterr().out
+    rows = list(csv.DictReader(log.open()))
+    assert len(rows) == 2 * 15  # two seeds, one target, one row per step
+    assert rows[0].keys() >= {"seed", "step", "target", "f", "motion", "eta", "h", "dt_p_s"}
+    assert {r["motion"] for r in rows} <= {"maintain", "trend", "reverse"}
+    assert json.loads(out.read_text())["policy"] == "strategy"

@@ -1,0 +1,135 @@
+"""`uavtrack bench`: timings of the planner, as JSON records.
+
+Each record is ``{"name": str, "params": {...}, "p50_ms": float, "p99_ms": float, "mean_ms":
+float, "repeats": int}``. ``decision_step`` times one full decision of the strategy policy for N
+UAVs and M targets on the paper's 250 m x 400 m arena with scenario 2's two obstacles;
+``partition_grid`` times the 1 m grid MDA-Voronoi partition (eq. 16) with the coverage holes of
+Def. 4; ``simulator_step`` times one decision step of the in-process simulator (10 physics
+sub-steps, four ground-station filters per target) with the passive policy on scenario 2.
+Wall-clock times on a shared machine: compare runs on the same machine only.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from planner.config import ConfigError
+from planner.geometry import WorldMap
+from planner.mda import mda_partition
+from planner.regions import coverage_holes, reachable_radius_m
+from planner.snapshot import Snapshot, TrackView, UavPose, frozen_array
+from planner.strategy_policy import StrategyPolicy
+
+CASES = [(5, 2), (20, 2), (50, 2), (5, 10), (20, 10), (50, 10)]
+SCENARIO = Path(__file__).resolve().parents[1] / "configs" / "scenario2.yaml"
+
+
+def _stats(name: str, params: dict[str, int], times_s: list[float]) -> dict[str, object]:
+    ms = np.asarray(times_s) * 1e3
+    return {
+        "name": name,
+        "params": params,
+        "p50_ms": round(float(np.percentile(ms, 50)), 3),
+        "p99_ms": round(float(np.percentile(ms, 99)), 3),
+        "mean_ms": round(float(ms.mean()), 3),
+        "repeats": len(ms),
+    }
+
+
+def _snapshot(scenario, world: WorldMap, n: int, m: int, rng: np.random.Generator) -> Snapshot:
+    uavs = []
+    while len(uavs) < n:
+        p = rng.uniform([5, 5], [world.width_m - 5, world.height_m - 5])
+        if world.obstacle_distance_m(p[None])[0] > 8:
+            uavs.append(
+                UavPose(
+                    len(uavs) + 1,
+                    frozen_array(p),
+                    float(rng.uniform(-math.pi, math.pi)),
+                    1.3,
+                    50.0,
+                    math.radians(90),
+                )
+            )
+    tracks = []
+    t = np.arange(0.0, 6.01, 0.1)
+    while len(tracks) < m:
+        start = rng.uniform([20, 20], [world.width_m - 20, world.height_m - 20])
+        ang = rng.uniform(-math.pi, math.pi)
+        vel = 2.5 * np.array([math.cos(ang), math.sin(ang)])
+        pts = start + t[:, None] * vel + rng.normal(0, 0.3, (len(t), 2))
+        if world.inside_obstacle(pts).any() or not world.inside_arena(pts).all():
+            continue
+        tracks.append(
+            TrackView(
+                f"T{len(tracks) + 1}",
+                6.0,
+                frozen_array(pts[-1]),
+                frozen_array(vel),
+                frozen_array(np.eye(4)),
+                frozen_array(t),
+                frozen_array(pts),
+                frozen_array(np.repeat(vel[None], len(t), 0)),
+            )
+        )
+    return Snapshot(60, 6.0, 1.0, tuple(tracks), tuple(uavs), world, scenario.algorithm)
+
+
+def run_bench(repeats: int = 30, quick: bool = False) -> list[dict[str, object]]:
+    from planner.baselines import PassivePolicy
+    from planner.simulator import Simulator
+    from uavtrack.config_io import load_scenario
+
+    if not SCENARIO.exists():
+        raise ConfigError(f"{SCENARIO}: the bench needs the shipped scenario 2 config")
+    scenario = load_scenario(SCENARIO)
+    world = WorldMap.from_scenario(scenario)
+    rng = np.random.default_rng(2024)
+    records: list[dict[str, object]] = []
+    cases = CASES[:1] if quick else CASES
+    a = scenario.algorithm
+    for n, m in cases:
+        policy = StrategyPolicy()
+        policy.reset(scenario, np.random.default_rng(0))
+        snaps = [_snapshot(scenario, world, n, m, rng) for _ in range(repeats + 1)]
+        policy.decide(snaps[0])  # builds the planning map, compiles the kernels
+        times = []
+        for snap in snaps[1:]:
+            t0 = time.perf_counter()
+            policy.decide(snap)
+            times.append(time.perf_counter() - t0)
+        records.append(_stats("decision_step", {"N": n, "M": m}, times))
+        if m == cases[0][1]:
+            pm = policy.planning_map(world, a.d_min_m, a.grid_resolution_m)
+            times = []
+            for snap in snaps[1:]:
+                t0 = time.perf_counter()
+                pos, head = snap.uav_positions_m(), snap.uav_headings_rad()
+                labels, _ = mda_partition(pm, pos, head, a.alpha_tilde, a.beta_tilde)
+                reach = np.full(n, reachable_radius_m(50.0, a.dt_p_bar_s, 1.3))
+                coverage_holes(
+                    labels, pm.cell_x, pm.cell_y, pm.cell_area_m2, pos, np.full(n, 50.0), reach
+                )
+                times.append(time.perf_counter() - t0)
+            records.append(_stats("partition_grid", {"N": n, "resolution_cm": 100}, times))
+    sim = Simulator(scenario)
+    steps = 20 if quick else 100
+    t0 = time.perf_counter()
+    sim.run(PassivePolicy(), 0, steps=steps)
+    total = time.perf_counter() - t0
+    rec = _stats("simulator_step", {"scenario": 2, "steps": steps}, [total / steps])
+    rec["steps_per_s"] = round(steps / total, 1)
+    records.append(rec)
+    return records
+
+
+def format_records(records: list[dict[str, object]]) -> str:
+    lines = [f"{'record':<16}{'params':<28}{'p50 ms':>10}{'p99 ms':>10}"]
+    for r in records:
+        params = ", ".join(f"{k}={v}" for k, v in r["params"].items())  # type: ignore[union-attr]
+        lines.append(f"{r['name']:<16}{params:<28}{r['p50_ms']:>10.2f}{r['p99_ms']:>10.2f}")
+    return "\n".join(lines)

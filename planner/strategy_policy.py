@@ -38,7 +38,6 @@ from planner.strategy import (
     advance_along,
     choose_curve,
     curves_in_reach,
-    tsip_index,
 )
 from planner.trunk import BranchMemory, PredictedPath, lce_line, predict_paths, resample_window
 
@@ -46,6 +45,8 @@ FloatArray = NDArray[np.float64]
 
 GREEN, RED, YELLOW = "green", "red", "yellow"
 DEFAULT_PLANNING_HORIZON_S = 20.0
+#: How far ahead a not-involved UAV looks for a place to meet a target.
+DEFAULT_INTERCEPT_HORIZON_S = 120.0
 
 
 @dataclass(frozen=True)
@@ -84,10 +85,30 @@ class _Pending:
 
 @dataclass
 class TargetPrediction:
-    """Per-target output of the prediction stage."""
+    """Per-target output of the prediction stage: the intent, the predicted paths of Def. 6, and
+    the trunk line's straight extension over the intercept horizon (clipped to the arena)."""
 
     intent: IntentEstimate
     paths: tuple[PredictedPath, ...]
+    long_points_m: FloatArray
+    long_times_s: FloatArray
+
+
+def straight_extension(
+    origin_m: FloatArray,
+    direction: FloatArray,
+    speed_mps: float,
+    horizon_s: float,
+    world: WorldMap,
+    step_s: float = 1.0,
+) -> tuple[FloatArray, FloatArray]:
+    """Points of the trunk line ahead of the target every ``step_s`` up to ``horizon_s``, stopping
+    where the line leaves the arena (targets stay inside it)."""
+    t = np.arange(0.0, horizon_s + 1e-9, step_s)
+    pts = origin_m[None, :] + t[:, None] * speed_mps * direction[None, :]
+    inside = world.inside_arena(pts)
+    stop = max(1, int(np.argmin(inside)) if not inside.all() else len(pts))
+    return pts[:stop], t[:stop]
 
 
 def predict_target(
@@ -98,6 +119,7 @@ def predict_target(
     horizon_s: float,
     memory: BranchMemory | None,
     use_intent: bool = True,
+    intercept_horizon_s: float = 120.0,
 ) -> TargetPrediction:
     """Intent (eq. 8-13), the LCE line over h(η) samples (eq. 7, 12) and the predicted paths."""
     a = snapshot.algorithm
@@ -121,7 +143,10 @@ def predict_target(
     line = lce_line(samples, sensing_radius_m)
     speed = float(np.linalg.norm(track.velocity_mps))
     paths = predict_paths(track.target_id, line, speed, horizon_s, world, memory)
-    return TargetPrediction(intent, paths)
+    long_pts, long_t = straight_extension(
+        line.end_m, line.direction, speed, intercept_horizon_s, world
+    )
+    return TargetPrediction(intent, paths, long_pts, long_t)
 
 
 @dataclass
@@ -129,6 +154,7 @@ class StrategyPolicy:
     """Def. 6 strategies on the MDA-Voronoi partition, steering by the safe action of eq. (26)."""
 
     planning_horizon_s: float = DEFAULT_PLANNING_HORIZON_S
+    intercept_horizon_s: float = DEFAULT_INTERCEPT_HORIZON_S
     use_mda: bool = True  # False: Euclidean partition (α̃ = 1, β̃ = 0, no obstacles) for ablations
     use_intent: bool = True  # False: h = h̄ always, Δt_p = Δt̄_p
     name: str = "strategy"
@@ -189,6 +215,7 @@ class StrategyPolicy:
                 self.planning_horizon_s,
                 self._memory,
                 self.use_intent,
+                self.intercept_horizon_s,
             )
             predictions[track.target_id] = pred
             for p in pred.paths:
@@ -334,17 +361,26 @@ class StrategyPolicy:
         snapshot: Snapshot,
     ) -> FloatArray:
         if choice is None:
-            # Fig. 6a: not involved; head for where the nearest target can first be intercepted.
+            # Fig. 6a: not involved. Move "along the direction of the target": head for the
+            # earliest place on a target's trunk line, up to the intercept horizon ahead, where
+            # the UAV can have it in range in time (the target met soonest); if there is none,
+            # the place where the UAV comes closest to that.
             self._virtual.pop(i, None)
-            if not len(track_pos):
-                return position_m + 10.0 * np.array(
-                    [math.cos(snapshot.uavs[i].heading_rad), math.sin(snapshot.uavs[i].heading_rad)]
-                )
-            j = int(np.argmin(np.linalg.norm(track_pos - position_m, axis=1)))
-            tid = snapshot.tracks[j].target_id
-            best = max(predictions[tid].paths, key=lambda p: p.probability)
-            whole = Curve(tid, best.branch, best.points_m, best.times_s, best.probability)
-            return whole.points_m[tsip_index(whole, position_m, sensing_radius_m, speed_mps)].copy()
+            if not predictions:
+                h = snapshot.uavs[i].heading_rad
+                return position_m + 10.0 * np.array([math.cos(h), math.sin(h)])
+            best_key: tuple[float, float] | None = None
+            aim = position_m
+            for pred in predictions.values():
+                pts, times = pred.long_points_m, pred.long_times_s
+                gap = np.linalg.norm(pts - position_m, axis=1) - sensing_radius_m
+                slack = gap - speed_mps * times
+                ok = np.nonzero(slack <= 0)[0]
+                k = int(ok[0]) if len(ok) else int(np.argmin(slack))
+                key = (0.0, float(times[k])) if len(ok) else (1.0, float(slack[k]))
+                if best_key is None or key < best_key:
+                    best_key, aim = key, pts[k]
+            return np.asarray(aim, dtype=float).copy()
         key = (choice.target_id, choice.branch)
         prev = self._virtual.get(i)
         if prev is not None and (prev[0], prev[1]) == key:

@@ -359,6 +359,16 @@ def _check_point(value: Any, where: str, source: str) -> tuple[float, float]:
 # --------------------------------------------------------------------------- sections
 
 
+def _place(
+    center: tuple[float, float], rotation_rad: float, local_m: np.ndarray
+) -> tuple[tuple[float, float], ...]:
+    """Rotate shape-local points (K, 2) by ``rotation_rad`` and move them to ``center``."""
+    c, s = math.cos(rotation_rad), math.sin(rotation_rad)
+    return tuple(
+        (float(center[0] + x * c - y * s), float(center[1] + x * s + y * c)) for x, y in local_m
+    )
+
+
 def _read_obstacle(f: _Fields, index: int) -> ObstacleSpec:
     obstacle_id = f.string("id", f"O{index + 1}")
     shape = f.string("shape", choices=("ellipse", "rectangle", "polygon"))
@@ -369,29 +379,15 @@ def _read_obstacle(f: _Fields, index: int) -> ObstacleSpec:
             f.fail(f"semi-axes must be > 0, got [{a:g}, {b:g}]", f.where("semi_axes_m"))
         rot = math.radians(f.number("rotation_deg", 0.0))
         angles = np.linspace(0.0, 2.0 * math.pi, 64, endpoint=False)
-        xs = a * np.cos(angles)
-        ys = b * np.sin(angles)
-        vertices = tuple(
-            (
-                float(center[0] + x * math.cos(rot) - y * math.sin(rot)),
-                float(center[1] + x * math.sin(rot) + y * math.cos(rot)),
-            )
-            for x, y in zip(xs, ys, strict=True)
-        )
+        vertices = _place(center, rot, np.stack([a * np.cos(angles), b * np.sin(angles)], 1))
     elif shape == "rectangle":
         center = f.pair("center_m")
         w, h = f.pair("size_m")
         if w <= 0 or h <= 0:
             f.fail(f"sizes must be > 0, got [{w:g}, {h:g}]", f.where("size_m"))
         rot = math.radians(f.number("rotation_deg", 0.0))
-        corners = [(-w / 2, -h / 2), (w / 2, -h / 2), (w / 2, h / 2), (-w / 2, h / 2)]
-        vertices = tuple(
-            (
-                float(center[0] + x * math.cos(rot) - y * math.sin(rot)),
-                float(center[1] + x * math.sin(rot) + y * math.cos(rot)),
-            )
-            for x, y in corners
-        )
+        corners = np.array([(-w / 2, -h / 2), (w / 2, -h / 2), (w / 2, h / 2), (-w / 2, h / 2)])
+        vertices = _place(center, rot, corners)
     else:
         pts = f.points("vertices_m", min_count=3)
         arr = np.asarray(pts)

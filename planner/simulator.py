@@ -202,18 +202,12 @@ class Simulator:
         sc = self.scenario
         tracks = []
         for i, tid in enumerate(fusion.target_ids):
-            fused = fusion.fused(tid, time_s)
+            # The history's last sample is the fused estimate at this instant.
             hist = np.array(histories[i], dtype=float).reshape(-1, 5)
+            fused = fusion.fused(tid, time_s)
             tracks.append(
-                TrackView(
-                    target_id=tid,
-                    time_s=time_s,
-                    position_m=frozen_array(fused.state[:2]),
-                    velocity_mps=frozen_array(fused.state[2:]),
-                    covariance=frozen_array(fused.covariance),
-                    history_time_s=frozen_array(hist[:, 0]),
-                    history_position_m=frozen_array(hist[:, 1:3]),
-                    history_velocity_mps=frozen_array(hist[:, 3:5]),
+                TrackView.from_history(
+                    tid, hist[:, 0], hist[:, 1:3], hist[:, 3:5], fused.covariance
                 )
             )
         uavs = tuple(

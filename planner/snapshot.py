@@ -44,6 +44,31 @@ class TrackView:
     history_position_m: FloatArray
     history_velocity_mps: FloatArray
 
+    @classmethod
+    def from_history(
+        cls,
+        target_id: str,
+        times_s: FloatArray,
+        positions_m: FloatArray,
+        velocities_mps: FloatArray,
+        covariance: FloatArray | None = None,
+    ) -> TrackView:
+        """A track whose latest estimate is the last sample of its history."""
+        t = np.asarray(times_s, dtype=float)
+        p = np.asarray(positions_m, dtype=float).reshape(-1, 2)
+        v = np.asarray(velocities_mps, dtype=float).reshape(-1, 2)
+        cov = np.eye(4) if covariance is None else covariance
+        return cls(
+            target_id,
+            float(t[-1]),
+            frozen_array(p[-1]),
+            frozen_array(v[-1]),
+            frozen_array(cov),
+            frozen_array(t),
+            frozen_array(p),
+            frozen_array(v),
+        )
+
 
 @dataclass(frozen=True)
 class UavPose:

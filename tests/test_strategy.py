@@ -164,16 +164,7 @@ def _snapshot(uavs, tracks, world, algorithm):
 def _track(tid, start, vel):
     t = np.arange(0.0, 6.01, 0.1)
     pts = np.asarray(start) + t[:, None] * np.asarray(vel) - 6.0 * np.asarray(vel)
-    return TrackView(
-        tid,
-        6.0,
-        frozen_array(pts[-1]),
-        frozen_array(vel),
-        frozen_array(np.eye(4)),
-        frozen_array(t),
-        frozen_array(pts),
-        frozen_array(np.repeat([vel], len(t), 0)),
-    )
+    return TrackView.from_history(tid, t, pts, np.repeat([vel], len(t), 0))
 
 
 def test_policy_states_and_fig6e(small_mapping):

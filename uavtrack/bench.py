@@ -64,18 +64,8 @@ def _snapshot(scenario, world: WorldMap, n: int, m: int, rng: np.random.Generato
         pts = start + t[:, None] * vel + rng.normal(0, 0.3, (len(t), 2))
         if world.inside_obstacle(pts).any() or not world.inside_arena(pts).all():
             continue
-        tracks.append(
-            TrackView(
-                f"T{len(tracks) + 1}",
-                6.0,
-                frozen_array(pts[-1]),
-                frozen_array(vel),
-                frozen_array(np.eye(4)),
-                frozen_array(t),
-                frozen_array(pts),
-                frozen_array(np.repeat(vel[None], len(t), 0)),
-            )
-        )
+        vels = np.repeat(vel[None], len(t), 0)
+        tracks.append(TrackView.from_history(f"T{len(tracks) + 1}", t, pts, vels))
     return Snapshot(60, 6.0, 1.0, tuple(tracks), tuple(uavs), world, scenario.algorithm)
 
 

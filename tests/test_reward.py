@@ -35,7 +35,8 @@ def test_eq27_mu_and_step_reward_by_hand():
     assert step_reward(20, 19, 30, 28.5, 100, 101) == 50
     # The same but ending 4 m from an obstacle and 3 m from the tracking point: 50 - 500 + 500.
     assert step_reward(5, 4, 4.5, 3, 100, 101) == 50
-    assert step_reward(6, 4.9, 40, 41, 100, 99) == -200 - 500
+    # Δ1 = -1.1, Δ2 = +1, μ = 1.1 > 1, Δ4 < 0: -150, and 4.9 m from an obstacle: -500.
+    assert step_reward(6, 4.9, 40, 41, 100, 99) == -150 - 500
 
 
 def test_eq30_contribution_and_cycle_share():

@@ -5,7 +5,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test install clean
+.PHONY: demo test install clean policies
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -23,6 +23,18 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest
+
+# The shipped policies (configs/policies/): 500 cycles of 80 steps each, the paper's σ, γ and
+# initial exploration, training seed 0. `make -j2 policies` trains two at a time.
+POLICIES := $(foreach s,scenario1 scenario2,$(foreach k,nashq iql,configs/policies/$(s)_$(k).json))
+
+policies: $(STAMP)
+	rm -f $(POLICIES)
+	$(MAKE) $(POLICIES)
+
+configs/policies/%.json: | $(STAMP)
+	$(BIN)/uavtrack train configs/$(firstword $(subst _, ,$*)).yaml \
+		--kind $(lastword $(subst _, ,$*)) --seed 0 --out $@
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

@@ -89,7 +89,9 @@ def _pivot(tableau: FloatArray, basis: list[int], entering: int) -> int:
     return leaving
 
 
-def lemke_howson(a: FloatArray, b: FloatArray, dropped_label: int = 0) -> tuple[FloatArray, FloatArray]:
+def lemke_howson(
+    a: FloatArray, b: FloatArray, dropped_label: int = 0
+) -> tuple[FloatArray, FloatArray]:
     """One end of the Lemke-Howson path of the bimatrix game (A, B) from ``dropped_label``
     (0..m-1 row strategies, m..m+n-1 column strategies). Payoffs are shifted to be positive,
     which does not change the equilibria."""
@@ -182,4 +184,3 @@ def is_pure_equilibrium(payoffs: FloatArray, profile: tuple[int, ...]) -> bool:
                 return False
         idx[i] = profile[i]
     return True
-

@@ -51,8 +51,26 @@ def _build_parser() -> argparse.ArgumentParser:
     ev.add_argument(
         "--policy",
         default="passive",
-        choices=sorted(POLICIES),
-        help="which policy flies the UAVs (default: passive)",
+        choices=POLICIES,
+        help="which policy flies the UAVs (default: passive); nashq and iql use the scenario's"
+        " shipped policy in configs/policies/ unless --policy-file names another",
+    )
+    ev.add_argument(
+        "--policy-file",
+        type=Path,
+        metavar="FILE",
+        help="a policy file written by `uavtrack train` (nashq, iql)",
+    )
+    ev.add_argument(
+        "--partition",
+        choices=("mda", "euclidean"),
+        default="mda",
+        help="ablation: the MDA-Voronoi partition (default) or plain Euclidean Voronoi",
+    )
+    ev.add_argument(
+        "--no-intent",
+        action="store_true",
+        help="ablation: no intent estimation (h = h̄ samples, Δt_p = Δt̄_p)",
     )
     ev.add_argument(
         "--seeds",
@@ -90,6 +108,37 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     pa.add_argument("--seed", type=int, default=0, help="seed of the run (default: 0)")
     pa.add_argument("--out", type=Path, required=True, metavar="FILE.png", help="PNG to write")
+
+    tr = sub.add_parser(
+        "train",
+        help="train a Nash-Q (or independent Q) policy in the in-process simulator",
+        description=(
+            "Train a Q policy on CONFIG: CYCLES learning cycles of STEPS decision steps, each"
+            " from the scenario's start with its own training seed (disjoint from every"
+            " evaluation seed). Writes the policy file, the average-Q curve per cycle as"
+            " FILE-stem_q.csv and FILE-stem_q.png (the paper's Fig. 7c / 8c). The same"
+            " arguments give the same file."
+        ),
+    )
+    tr.add_argument("config", metavar="CONFIG", help="scenario YAML")
+    tr.add_argument("--out", type=Path, required=True, metavar="FILE", help="policy file (.json)")
+    tr.add_argument(
+        "--kind",
+        choices=("nashq", "iql"),
+        default="nashq",
+        help="Nash-Q over pairwise stage games (default) or independent Q-learning",
+    )
+    tr.add_argument("--cycles", type=int, default=None, help="learning cycles (default: config)")
+    tr.add_argument("--steps", type=int, default=None, help="steps per cycle (default: config)")
+    tr.add_argument("--seed", type=int, default=0, help="training seed (default 0)")
+    tr.add_argument("--sigma", type=float, default=None, help="learning rate (default: config)")
+    tr.add_argument("--gamma", type=float, default=None, help="discount (default: config)")
+    tr.add_argument(
+        "--epsilon",
+        type=float,
+        default=None,
+        help="initial exploration rate (default: config, the paper's 1/8)",
+    )
 
     be = sub.add_parser(
         "bench",
@@ -137,7 +186,7 @@ def _write_csv(path: Path, rows: list[dict[str, object]]) -> None:
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
     from uavtrack.config_io import load_scenario
-    from uavtrack.evaluate import evaluate, format_table, parse_seeds
+    from uavtrack.evaluate import PolicyOptions, evaluate, format_table, parse_seeds
 
     seeds = parse_seeds(args.seeds)
     scenario = load_scenario(args.config)
@@ -146,20 +195,32 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         _writable_file(args.json, "--json")
     if args.plots is not None:
         _writable_dir(args.plots, "--plots")
-    result = evaluate(scenario, args.policy, seeds, progress=None if args.quiet else sys.stderr)
-    print(format_table(result))
+    options = PolicyOptions(
+        use_mda=args.partition == "mda",
+        use_intent=not args.no_intent,
+        policy_file=args.policy_file,
+    )
+    if args.policy_file is not None and args.policy not in ("nashq", "iql"):
+        raise ConfigError("--policy-file: only for --policy nashq or iql")
+    result = evaluate(
+        scenario, args.policy, seeds, progress=None if args.quiet else sys.stderr, options=options
+    )
+    # Files first: the table goes to stdout, which may be a closed pipe.
+    written: list[str] = []
     if args.json is not None:
         args.json.write_text(json.dumps(result.to_json(), indent=2) + "\n", encoding="utf-8")
-        print(f"results: {args.json}")
+        written.append(f"results: {args.json}")
         if result.intent_log:
             log = args.json.with_name(args.json.stem + "_intent.csv")
             _write_csv(log, result.intent_log)
-            print(f"intent log: {log}")
+            written.append(f"intent log: {log}")
     if args.plots is not None:
         from uavtrack.plots import write_run_plots
 
-        for path in write_run_plots(result.first_record, args.plots):
-            print(f"plot: {path}")
+        written += [f"plot: {path}" for path in write_run_plots(result.first_record, args.plots)]
+    print(format_table(result))
+    for line in written:
+        print(line)
     return 0
 
 
@@ -180,6 +241,75 @@ def _cmd_partition(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_train(args: argparse.Namespace) -> int:
+    from planner.training import train
+    from uavtrack.config_io import load_scenario
+    from uavtrack.plots import plot_q_curve
+    from uavtrack.policy_io import save_policy
+
+    scenario = load_scenario(args.config)
+    a = scenario.algorithm
+    cycles = a.learning_cycles if args.cycles is None else args.cycles
+    steps = a.learning_steps if args.steps is None else args.steps
+    sigma = a.sigma if args.sigma is None else args.sigma
+    gamma = a.gamma if args.gamma is None else args.gamma
+    epsilon = a.initial_exploration if args.epsilon is None else args.epsilon
+    if cycles < 1 or steps < 1:
+        raise ConfigError("--cycles and --steps must be >= 1")
+    if args.seed < 0:
+        raise ConfigError("--seed must be >= 0")
+    for flag, value in (("--sigma", sigma), ("--gamma", gamma), ("--epsilon", epsilon)):
+        if not 0.0 <= value <= 1.0:
+            raise ConfigError(f"{flag} {value:g}: must be in [0, 1]")
+    if args.out.suffix.lower() != ".json":
+        raise ConfigError(f"--out {args.out}: policy files are .json")
+    _writable_file(args.out, "--out")
+    interactive = sys.stderr.isatty()
+    every = max(1, cycles // 20)
+
+    def progress(done: int, total: int, avg_q: float) -> None:
+        if interactive:
+            bar = "#" * int(30 * done / total)
+            print(
+                f"\rtraining {args.kind} [{bar:<30}] {done}/{total} avg Q {avg_q:9.2f}",
+                end="" if done < total else "\n",
+                file=sys.stderr,
+                flush=True,
+            )
+        elif done % every == 0 or done == total:
+            print(
+                f"training {args.kind}: cycle {done}/{total}, average Q {avg_q:.2f}",
+                file=sys.stderr,
+                flush=True,
+            )
+
+    result = train(scenario, args.kind, cycles, steps, args.seed, sigma, gamma, epsilon, progress)
+    training = {
+        "cycles": cycles,
+        "steps": steps,
+        "seed": args.seed,
+        "sigma": sigma,
+        "gamma": gamma,
+        "initial_exploration": epsilon,
+        "world_seeds": [result.seeds[0], result.seeds[-1]],
+    }
+    save_policy(args.out, result.policy.to_json(scenario, training))
+    stem = args.out.with_suffix("")
+    csv_path = stem.with_name(stem.name + "_q.csv")
+    _write_csv(
+        csv_path,
+        [
+            {"cycle": c + 1, "average_q": round(q, 6), "phi": round(p, 6)}
+            for c, (q, p) in enumerate(zip(result.average_q, result.mean_reward_phi, strict=True))
+        ],
+    )
+    png_path = stem.with_name(stem.name + "_q.png")
+    plot_q_curve(result.average_q, f"{scenario.name}: {args.kind} average Q", png_path)
+    print(f"policy: {args.out} ({args.out.stat().st_size} bytes)")
+    print(f"average-Q curve: {csv_path}, {png_path}")
+    return 0
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from uavtrack.bench import format_records, run_bench
 
@@ -191,6 +321,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    from planner.nashq import PolicyFileError
     from uavtrack.evaluate import UsageError
 
     parser = _build_parser()
@@ -202,14 +333,21 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _cmd_partition(args)
         if args.command == "bench":
             return _cmd_bench(args)
+        if args.command == "train":
+            return _cmd_train(args)
         parser.error(f"unknown command {args.command!r}")
-    except (ConfigError, UsageError) as exc:
+    except (ConfigError, UsageError, PolicyFileError) as exc:
         print(f"uavtrack: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
         print("uavtrack: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:
+        # The reader went away (e.g. `| head`); files are already written. Point stdout at
+        # /dev/null so that the interpreter's final flush does not fail again.
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
     return 0
 

@@ -5,8 +5,9 @@ from __future__ import annotations
 import math
 import re
 import sys
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import TextIO
 
 import numpy as np
@@ -24,21 +25,33 @@ class UsageError(ValueError):
     """A bad command-line value; the message is one line."""
 
 
-#: Policy name -> factory. Later policies (strategy, nashq, iql) register here.
-POLICIES: dict[str, Callable[[Scenario], Policy]] = {
-    "passive": lambda scenario: PassivePolicy(),
-    "strategy": lambda scenario: StrategyPolicy(),
-}
+POLICIES = ("passive", "strategy", "nashq", "iql")
 
 
-def make_policy(name: str, scenario: Scenario) -> Policy:
-    try:
-        factory = POLICIES[name]
-    except KeyError:
-        raise UsageError(
-            f"unknown policy {name!r}; available: {', '.join(sorted(POLICIES))}"
-        ) from None
-    return factory(scenario)
+@dataclass(frozen=True)
+class PolicyOptions:
+    """Ablation switches and the policy file for the learned policies."""
+
+    use_mda: bool = True
+    use_intent: bool = True
+    policy_file: Path | None = None
+
+
+def make_policy(name: str, scenario: Scenario, options: PolicyOptions | None = None) -> Policy:
+    """A fresh policy. nashq / iql load ``options.policy_file`` or the scenario's shipped file."""
+    from uavtrack.policy_io import load_policy, shipped_policy_path
+
+    opt = options or PolicyOptions()
+    if name == "passive":
+        return PassivePolicy()
+    if name == "strategy":
+        return StrategyPolicy(use_mda=opt.use_mda, use_intent=opt.use_intent)
+    if name in ("nashq", "iql"):
+        path = opt.policy_file or shipped_policy_path(scenario, name)
+        policy = load_policy(path, scenario, name)
+        policy.use_mda, policy.use_intent = opt.use_mda, opt.use_intent
+        return policy
+    raise UsageError(f"unknown policy {name!r}; available: {', '.join(POLICIES)}")
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -75,6 +88,7 @@ class Evaluation:
     metrics: tuple[RunMetrics, ...]
     first_record: RunRecord
     intent_log: tuple[dict[str, object], ...] = ()
+    extras: tuple[dict[str, object], ...] = ()
 
     def summary(self) -> dict[str, object]:
         return summarise(self.metrics, [t.target_id for t in self.scenario.targets])
@@ -85,7 +99,10 @@ class Evaluation:
             "scenario": self.scenario.name,
             "policy": self.policy,
             "seeds": [m.seed for m in self.metrics],
-            "results": [m.to_json() for m in self.metrics],
+            "results": [
+                {**m.to_json(), **(self.extras[k] if k < len(self.extras) else {})}
+                for k, m in enumerate(self.metrics)
+            ],
             "summary": self.summary(),
         }
 
@@ -140,6 +157,7 @@ def evaluate(
     policy_name: str,
     seeds: Iterable[int],
     progress: TextIO | None = sys.stderr,
+    options: PolicyOptions | None = None,
 ) -> Evaluation:
     """Run ``scenario`` once per seed with a fresh policy; report progress one line per seed."""
     seed_list = list(seeds)
@@ -149,8 +167,9 @@ def evaluate(
     results: list[RunMetrics] = []
     first: RunRecord | None = None
     intent_rows: list[dict[str, object]] = []
+    extras: list[dict[str, object]] = []
     for i, seed in enumerate(seed_list):
-        policy = make_policy(policy_name, scenario)
+        policy = make_policy(policy_name, scenario, options)
         record = sim.run(policy, seed)
         if first is None:
             first = record
@@ -158,6 +177,12 @@ def evaluate(
         results.append(metrics)
         for row in getattr(policy, "intent_log", ()):
             intent_rows.append({"seed": seed, **row})
+        decisions = getattr(policy, "decisions", 0)
+        extra: dict[str, object] = {}
+        if decisions:
+            # How often the learned values changed the strategy policy's action.
+            extra["learned_override_share"] = round(policy.overrides / decisions, 6)  # type: ignore[attr-defined]
+        extras.append(extra)
         if progress is not None:
             loss = ", ".join(f"{k}={v}" for k, v in metrics.tracking_loss.items())
             print(
@@ -167,7 +192,9 @@ def evaluate(
                 flush=True,
             )
     assert first is not None
-    return Evaluation(scenario, policy_name, tuple(results), first, tuple(intent_rows))
+    return Evaluation(
+        scenario, policy_name, tuple(results), first, tuple(intent_rows), tuple(extras)
+    )
 
 
 def format_table(ev: Evaluation) -> str:

@@ -269,3 +269,16 @@ def plot_partition(
     fig.tight_layout()
     fig.savefig(path, dpi=130)
     plt.close(fig)
+
+
+def plot_q_curve(average_q: tuple[float, ...] | list[float], title: str, path: Path) -> None:
+    """The average Q value per learning cycle (the paper's Fig. 7c / 8c)."""
+    fig, ax = plt.subplots(figsize=(6, 3.2))
+    cycles = np.arange(1, len(average_q) + 1)
+    ax.plot(cycles, average_q, color="tab:blue", lw=1.0)
+    ax.set_xlabel("learning cycle")
+    ax.set_ylabel("average Q")
+    ax.set_title(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

@@ -1,0 +1,383 @@
+"""Nash Q-learning (Sect. 4, eq. 22-30), factored into pairwise stage games, and independent Q.
+
+State (eq. 25, extended; docs/paper-notes.md, "Nash-Q state"): the paper's state is only the
+section of the distance from the UAV to its virtual tracking point P̃ (width d̄). A policy that
+does not know where P̃ lies cannot steer toward it, so each UAV's state is (distance section,
+bearing sector of P̃ relative to the heading (8 x 45°), near flag (margin to d_min below
+``NEAR_MARGIN_M`` from an obstacle or a UAV)). Actions: the 13 of eq. (26).
+
+Factoring (eq. 23-24): a joint table over 13^N actions cannot be learned at N = 5, so every UAV
+plays a two-player stage game with its *partner*, the nearest other UAV. The game's payoffs are a
+Q table shared by all UAVs (roles are symmetric): Q[s_i, p_ij, a_i, a_j], where p_ij is the
+partner's place relative to the UAV (distance band x bearing quadrant). The row player's matrix
+is A = Q[s_i, p_ij], the column player's B = Q[s_j, p_ji]^T; :func:`planner.nash.solve_bimatrix`
+gives the equilibrium (x, y), NashQ^i(s') = x^T A y (eq. 24) enters the update of eq. (23), and the
+UAV plays its best response to y among the safe actions (the most probable action of x when it
+is safe). Independent Q-learning (``iql``) uses Q[s_i, a_i] and eq. (22).
+
+Both take P̃ from the strategy policy (Sect. 3) and keep the safety filter of
+:mod:`planner.actions`: an unsafe action is never flown, learned or not. Where the learned values
+tie (as in every state never visited, all zero) the strategy policy's own action wins, so
+``overrides / decisions`` measures how often learning changed what the UAVs do.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planner.actions import ACTIONS_RAD, SAFETY_MARGIN_M, action_margins_m
+from planner.config import Scenario
+from planner.nash import solve_bimatrix
+from planner.reward import cycle_rewards, distance_section, step_reward, tracking_contribution
+from planner.snapshot import Snapshot
+from planner.strategy_policy import StrategyPolicy
+
+FloatArray = NDArray[np.float64]
+
+POLICY_FORMAT = "uavtrack-q-policy"
+POLICY_VERSION = 1
+BEARING_SECTORS = 8
+NEAR_MARGIN_M = 10.0
+PARTNER_BANDS_M = (20.0, 60.0)  # partner distance bands: < 20, < 60, beyond
+PARTNER_QUADRANTS = 4
+N_ACTIONS = len(ACTIONS_RAD)
+
+
+class PolicyFileError(ValueError):
+    """A policy file that cannot be used; the message is one line."""
+
+
+def scenario_hash(scenario: Scenario) -> str:
+    """A hash of everything in the scenario but the file name it was read from."""
+    text = repr(replace(scenario, source=""))
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def sections_for(scenario: Scenario) -> int:
+    """H of eq. (25): enough sections of width d̄ to span the arena's diagonal."""
+    diag = math.hypot(scenario.arena.width_m, scenario.arena.height_m)
+    return max(1, int(math.ceil(diag / scenario.algorithm.d_bar_m)))
+
+
+def _sector(angle_rad: float, sectors: int) -> int:
+    a = (angle_rad + math.pi / sectors) % (2 * math.pi)
+    return int(a // (2 * math.pi / sectors)) % sectors
+
+
+@dataclass(frozen=True)
+class StateSpace:
+    sections: int
+    d_bar_m: float
+
+    @property
+    def size(self) -> int:
+        return self.sections * BEARING_SECTORS * 2
+
+    @property
+    def partner_size(self) -> int:
+        return (len(PARTNER_BANDS_M) + 1) * PARTNER_QUADRANTS
+
+    def own(
+        self, position_m: FloatArray, heading_rad: float, target_m: FloatArray, near: bool
+    ) -> int:
+        d = target_m - position_m
+        dist = float(np.hypot(d[0], d[1]))
+        sec = distance_section(dist, self.d_bar_m, self.sections)
+        bearing = math.atan2(d[1], d[0]) - heading_rad if dist > 1e-9 else 0.0
+        return (sec * BEARING_SECTORS + _sector(bearing, BEARING_SECTORS)) * 2 + int(near)
+
+    def partner(self, position_m: FloatArray, heading_rad: float, other_m: FloatArray) -> int:
+        d = other_m - position_m
+        dist = float(np.hypot(d[0], d[1]))
+        band = int(np.searchsorted(PARTNER_BANDS_M, dist))
+        quad = _sector(math.atan2(d[1], d[0]) - heading_rad, PARTNER_QUADRANTS)
+        return band * PARTNER_QUADRANTS + quad
+
+
+@dataclass
+class _Step:
+    """What a UAV did at step k, kept to compute its reward at k+1."""
+
+    state: int
+    partner_state: int
+    partner: int
+    action: int
+    partner_action: int
+    d_uo: float
+    d_ut: float
+    d_s: float
+    aim_m: FloatArray
+
+
+@dataclass
+class QPolicy:
+    """Nash-Q (``kind='nashq'``) or independent Q (``kind='iql'``) action selection on top of the
+    strategy policy's virtual tracking points. With ``learning`` on it updates its tables from
+    the rewards of eq. (29) as it flies (ε-greedy with ``epsilon``)."""
+
+    kind: str = "nashq"
+    learning: bool = False
+    epsilon: float = 0.0
+    sigma: float = 0.6
+    gamma: float = 0.9
+    use_mda: bool = True
+    use_intent: bool = True
+    q: FloatArray | None = None
+    space: StateSpace | None = None
+    name: str = ""
+    taken_q: list[float] = field(default_factory=list)
+    decisions: int = 0  # UAV decisions taken
+    overrides: int = 0  # ... of which differ from the strategy policy's action
+
+    def __post_init__(self) -> None:
+        if self.kind not in ("nashq", "iql"):
+            raise ValueError(f"unknown Q policy kind {self.kind!r}")
+        self.name = self.name or self.kind
+
+    # ------------------------------------------------------------------ tables
+
+    def ensure_tables(self, scenario: Scenario) -> None:
+        if self.space is None:
+            self.space = StateSpace(sections_for(scenario), scenario.algorithm.d_bar_m)
+        if self.q is None:
+            s = self.space
+            shape = (
+                (s.size, s.partner_size, N_ACTIONS, N_ACTIONS)
+                if self.kind == "nashq"
+                else (s.size, N_ACTIONS)
+            )
+            self.q = np.zeros(shape)
+
+    def reset(self, scenario: Scenario, rng: np.random.Generator) -> None:
+        self.ensure_tables(scenario)
+        self._rng = rng
+        self._strategy = StrategyPolicy(use_mda=self.use_mda, use_intent=self.use_intent)
+        self._strategy.reset(scenario, rng)
+        self._last: list[_Step | None] = []
+        self._scenario = scenario
+        self._sensing: list[FloatArray] = []
+        self._flight: list[FloatArray] = []
+        self._prev_pos: FloatArray | None = None
+        self.intent_log = self._strategy.intent_log
+
+    # ------------------------------------------------------------------ stage games
+
+    def _stage(self, s_i: int, p_ij: int, s_j: int, p_ji: int) -> tuple[FloatArray, FloatArray]:
+        assert self.q is not None
+        return self.q[s_i, p_ij], self.q[s_j, p_ji].T
+
+    def _value(self, s_i: int, p_ij: int, s_j: int, p_ji: int) -> float:
+        assert self.q is not None
+        if self.kind == "iql":
+            return float(self.q[s_i].max())
+        a, b = self._stage(s_i, p_ij, s_j, p_ji)
+        x, y = solve_bimatrix(a, b)
+        return float(x @ a @ y)
+
+    # ------------------------------------------------------------------ decision
+
+    def decide(self, snapshot: Snapshot) -> NDArray[np.float64]:
+        assert self.q is not None and self.space is not None
+        prior = self._strategy.decide(snapshot)
+        info = self._strategy.last_info
+        assert info is not None
+        a = snapshot.algorithm
+        world = snapshot.world
+        pos = snapshot.uav_positions_m()
+        head = snapshot.uav_headings_rad()
+        speeds = np.array([u.speed_mps for u in snapshot.uavs])
+        n = len(pos)
+        aims = np.array([p.virtual_point_m for p in info.plans])
+        sep = np.linalg.norm(pos[:, None] - pos[None], axis=2)
+        np.fill_diagonal(sep, np.inf)
+        d_obs = world.obstacle_distance_m(pos)
+        d_uo = np.minimum(d_obs, sep.min(axis=1))
+        d_s = np.where(np.isfinite(sep), sep, 0.0).sum(axis=1)
+        partner = np.argmin(sep, axis=1) if n > 1 else np.zeros(n, dtype=np.int64)
+        margins = []
+        states = np.zeros(n, dtype=np.int64)
+        pstates = np.zeros(n, dtype=np.int64)
+        for i in range(n):
+            others = np.delete(np.arange(n), i)
+            m = action_margins_m(
+                pos[i],
+                float(head[i]),
+                float(speeds[i]),
+                snapshot.dt_s,
+                world,
+                pos[others],
+                head[others],
+                speeds[others],
+                a.d_min_m,
+            )
+            limit = snapshot.uavs[i].turn_limit_rad
+            m = np.where(np.abs(ACTIONS_RAD) <= limit + 1e-9, m, -np.inf)
+            margins.append(m)
+            near = bool(d_uo[i] - a.d_min_m < NEAR_MARGIN_M)
+            states[i] = self.space.own(pos[i], float(head[i]), aims[i], near)
+            pstates[i] = self.space.partner(pos[i], float(head[i]), pos[partner[i]]) if n > 1 else 0
+
+        # Eq. (22)/(23): learn from the step that has just ended.
+        if self.learning and self._last:
+            for i, last in enumerate(self._last):
+                if last is None:
+                    continue
+                d_ut_now = float(np.linalg.norm(last.aim_m - pos[i]))
+                r = step_reward(
+                    last.d_uo, float(d_uo[i]), last.d_ut, d_ut_now, last.d_s, float(d_s[i])
+                )
+                j = last.partner
+                nxt = self._value(int(states[i]), int(pstates[i]), int(states[j]), int(pstates[j]))
+                self._update(last, r + self.gamma * nxt)
+
+        chosen = np.zeros(n, dtype=np.int64)
+        predicted_partner = np.zeros(n, dtype=np.int64)
+        for i in range(n):
+            safe = margins[i] >= SAFETY_MARGIN_M
+            j = int(partner[i])
+            # Ties (and untrained states, all zero) go to the strategy policy's own action.
+            prior_k = int(np.argmin(np.abs(ACTIONS_RAD - prior[i])))
+            if self.kind == "iql":
+                prefs = self.q[states[i]].copy()
+                y = None
+            else:
+                am, bm = self._stage(
+                    int(states[i]), int(pstates[i]), int(states[j]), int(pstates[j])
+                )
+                x, y = solve_bimatrix(am, bm)
+                prefs = am @ y  # the row player's payoff against the partner's equilibrium mix
+                predicted_partner[i] = int(np.argmax(y))
+            prefs[prior_k] += 1e-6
+            if self.learning and self._rng.random() < self.epsilon:
+                pool = np.nonzero(safe)[0] if safe.any() else np.nonzero(np.isfinite(margins[i]))[0]
+                k = int(self._rng.choice(pool))
+            elif safe.any():
+                k = int(np.argmax(np.where(safe, prefs, -np.inf)))
+            else:
+                k = int(np.argmax(margins[i]))
+            chosen[i] = k
+            self.decisions += 1
+            self.overrides += int(k != prior_k)
+            if self.kind == "iql":
+                self.taken_q.append(float(self.q[states[i], k]))
+            else:
+                self.taken_q.append(float(self.q[states[i], pstates[i], k, predicted_partner[i]]))
+
+        self._last = [
+            _Step(
+                int(states[i]),
+                int(pstates[i]),
+                int(partner[i]),
+                int(chosen[i]),
+                int(chosen[partner[i]]),
+                float(d_uo[i]),
+                float(np.linalg.norm(aims[i] - pos[i])),
+                float(d_s[i]),
+                aims[i].copy(),
+            )
+            for i in range(n)
+        ]
+        # Bookkeeping for eq. (30).
+        radius = np.array([u.sensing_radius_m for u in snapshot.uavs])
+        tracks = snapshot.track_positions_m()
+        if len(tracks):
+            from planner.sensing import sensing_performance
+
+            self._sensing.append(sensing_performance(pos, tracks, radius, world).sum(axis=1))
+        if self._prev_pos is not None:
+            self._flight.append(np.linalg.norm(pos - self._prev_pos, axis=1))
+        self._prev_pos = pos.copy()
+        return ACTIONS_RAD[chosen].astype(float)
+
+    def _update(self, last: _Step, target: float) -> None:
+        assert self.q is not None
+        if self.kind == "iql":
+            idx: tuple[int, ...] = (last.state, last.action)
+        else:
+            idx = (last.state, last.partner_state, last.action, last.partner_action)
+        self.q[idx] += self.sigma * (target - self.q[idx])
+
+    def finish_cycle(self, sensing_total: float) -> None:
+        """End of a learning cycle: the final step's reward gets each UAV's share of the Φ-band
+        term (eq. 29), split by tracking contribution (eq. 30); no bootstrap after the end."""
+        if not (self.learning and self._last):
+            return
+        a = self._scenario.algorithm
+        n = len(self._last)
+        sens = np.array(self._sensing) if self._sensing else np.zeros((1, n))
+        flight = np.array(self._flight) if self._flight else np.ones((1, n))
+        shares = cycle_rewards(
+            sensing_total, a.sensing_threshold, a.xi, tracking_contribution(sens, flight)
+        )
+        for i, last in enumerate(self._last):
+            if last is not None:
+                self._update(last, float(shares[i]))
+        self._last = []
+
+    # ------------------------------------------------------------------ files
+
+    def to_json(self, scenario: Scenario, training: dict[str, object]) -> dict[str, object]:
+        assert self.q is not None and self.space is not None
+        flat = self.q.ravel()
+        nz = np.nonzero(np.abs(flat) > 1e-9)[0]
+        return {
+            "format": POLICY_FORMAT,
+            "version": POLICY_VERSION,
+            "kind": self.kind,
+            "scenario": scenario.name,
+            "scenario_hash": scenario_hash(scenario),
+            "training": training,
+            "state_space": {
+                "sections": self.space.sections,
+                "d_bar_m": self.space.d_bar_m,
+                "bearing_sectors": BEARING_SECTORS,
+                "near_margin_m": NEAR_MARGIN_M,
+                "partner_bands_m": list(PARTNER_BANDS_M),
+                "partner_quadrants": PARTNER_QUADRANTS,
+            },
+            "shape": list(self.q.shape),
+            "q_index": nz.tolist(),
+            "q_value": [round(float(v), 4) for v in flat[nz]],
+        }
+
+    @classmethod
+    def from_json(
+        cls, data: object, scenario: Scenario, source: str, kind: str | None = None
+    ) -> QPolicy:
+        """Rebuild a trained policy; refuses files of another format, version, kind or scenario."""
+        if not isinstance(data, dict) or data.get("format") != POLICY_FORMAT:
+            raise PolicyFileError(f"{source}: not a uavtrack policy file")
+        if data.get("version") != POLICY_VERSION:
+            raise PolicyFileError(
+                f"{source}: policy file version {data.get('version')} is not supported"
+            )
+        if kind is not None and data.get("kind") != kind:
+            raise PolicyFileError(f"{source}: holds a {data.get('kind')} policy, not {kind}")
+        if data.get("scenario_hash") != scenario_hash(scenario):
+            raise PolicyFileError(
+                f"{source}: trained for scenario {data.get('scenario')!r} (hash"
+                f" {data.get('scenario_hash')}), not for {scenario.source} (hash"
+                f" {scenario_hash(scenario)}); retrain it with `uavtrack train`"
+            )
+        try:
+            shape = [int(k) for k in data["shape"]]
+            q = np.zeros(int(np.prod(shape)))
+            q[np.asarray(data["q_index"], dtype=np.int64)] = np.asarray(data["q_value"], float)
+            q = q.reshape(shape)
+            space = StateSpace(
+                int(data["state_space"]["sections"]), float(data["state_space"]["d_bar_m"])
+            )
+        except (KeyError, TypeError, ValueError, IndexError) as exc:
+            raise PolicyFileError(f"{source}: damaged policy file ({exc})") from None
+        policy = cls(kind=str(data["kind"]), q=q, space=space)
+        expected = cls(kind=policy.kind)
+        expected.ensure_tables(scenario)
+        assert expected.q is not None
+        if expected.q.shape != q.shape:
+            raise PolicyFileError(f"{source}: table shape {shape} does not fit this version")
+        return policy

@@ -1,0 +1,66 @@
+"""Training a Q policy in the in-process simulator (Sect. 4 and 5: 500 cycles of 80 steps).
+
+Cycle c flies the scenario for ``steps`` decision steps from its start with world seed
+``seeds[c]`` (seeds disjoint from every evaluation range: see :data:`TRAINING_SEED_BASE`),
+learning as it flies, then closes the cycle with the Φ-band reward (eq. 29-30). The exploration
+rate starts at the paper's 1/8 ("probability of the initial action selection") and falls
+linearly to 0 over the cycles. Same arguments, same tables.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from planner.config import Scenario
+from planner.nashq import QPolicy
+from planner.simulator import Simulator
+
+#: Training seeds are TRAINING_SEED_BASE + seed * 100_000 + cycle: never 0-99_999, where the
+#: evaluation seeds (0-19, 100-119, 1000-1049) live.
+TRAINING_SEED_BASE = 1_000_000
+
+
+@dataclass(frozen=True)
+class TrainingResult:
+    policy: QPolicy
+    seeds: tuple[int, ...]
+    average_q: tuple[float, ...]  # per cycle: mean Q of the (state, action) entries taken
+    mean_reward_phi: tuple[float, ...]  # per cycle: Φ, the total sensing performance
+
+
+def training_seeds(seed: int, cycles: int) -> list[int]:
+    return [TRAINING_SEED_BASE + seed * 100_000 + c for c in range(cycles)]
+
+
+def train(
+    scenario: Scenario,
+    kind: str,
+    cycles: int,
+    steps: int,
+    seed: int,
+    sigma: float,
+    gamma: float,
+    epsilon0: float,
+    progress: Callable[[int, int, float], None] | None = None,
+) -> TrainingResult:
+    sim = Simulator(scenario)
+    policy = QPolicy(kind=kind, learning=True, sigma=sigma, gamma=gamma)
+    seeds = training_seeds(seed, cycles)
+    avg_q: list[float] = []
+    phis: list[float] = []
+    for c, world_seed in enumerate(seeds):
+        policy.epsilon = epsilon0 * (1.0 - c / max(cycles, 1))
+        policy.taken_q = []
+        record = sim.run(policy, world_seed, steps=steps)
+        phi = float(record.sensing.sum())
+        policy.finish_cycle(phi)
+        avg_q.append(float(np.mean(policy.taken_q)) if policy.taken_q else 0.0)
+        phis.append(phi)
+        if progress is not None:
+            progress(c + 1, cycles, avg_q[-1])
+    policy.learning = False
+    policy.epsilon = 0.0
+    return TrainingResult(policy, tuple(seeds), tuple(avg_q), tuple(phis))

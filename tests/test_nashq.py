@@ -1,0 +1,104 @@
+"""Nash-Q / independent Q policies: state encoding, training, policy files, evaluation."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from planner.config import scenario_from_mapping
+from planner.metrics import run_metrics
+from planner.nashq import PolicyFileError, QPolicy, StateSpace, scenario_hash
+from planner.simulator import Simulator
+from planner.training import TRAINING_SEED_BASE, train, training_seeds
+from uavtrack.cli import main
+
+
+def test_state_encoding():
+    space = StateSpace(sections=5, d_bar_m=100.0)
+    assert space.size == 5 * 8 * 2 and space.partner_size == 12
+    here = np.array([0.0, 0.0])
+    # P̃ 150 m straight ahead: section 1, sector 0, not near -> (1 * 8 + 0) * 2 + 0.
+    assert space.own(here, 0.0, np.array([150.0, 0.0]), False) == 16
+    # 50 m to the left (+90 deg): section 0, sector 2, near -> (0 + 2) * 2 + 1.
+    assert space.own(here, 0.0, np.array([0.0, 50.0]), True) == 5
+    # Partner 30 m behind: band 1 (20-60 m), quadrant 2 (behind) -> 1 * 4 + 2.
+    assert space.partner(here, 0.0, np.array([-30.0, 0.0])) == 6
+
+
+def test_training_seeds_are_disjoint_from_evaluation_seeds():
+    seeds = training_seeds(3, 500)
+    assert min(seeds) >= TRAINING_SEED_BASE
+    assert not set(seeds) & set(range(0, 100_000))
+
+
+@pytest.mark.parametrize("kind", ["nashq", "iql"])
+def test_training_is_deterministic_and_learns_something(small_mapping, kind):
+    sc = scenario_from_mapping(small_mapping, "small")
+    a = train(sc, kind, cycles=3, steps=12, seed=1, sigma=0.6, gamma=0.9, epsilon0=0.125)
+    b = train(sc, kind, cycles=3, steps=12, seed=1, sigma=0.6, gamma=0.9, epsilon0=0.125)
+    ja = json.dumps(a.policy.to_json(sc, {}), sort_keys=True)
+    assert ja == json.dumps(b.policy.to_json(sc, {}), sort_keys=True)
+    assert len(a.average_q) == 3 and np.count_nonzero(a.policy.q) > 0
+    c = train(sc, kind, cycles=3, steps=12, seed=2, sigma=0.6, gamma=0.9, epsilon0=0.125)
+    assert json.dumps(c.policy.to_json(sc, {}), sort_keys=True) != ja
+
+
+def test_policy_file_round_trip_and_refusals(small_mapping):
+    sc = scenario_from_mapping(small_mapping, "small")
+    trained = train(sc, "nashq", cycles=2, steps=10, seed=0, sigma=0.6, gamma=0.9, epsilon0=0.1)
+    data = trained.policy.to_json(sc, {"cycles": 2})
+    loaded = QPolicy.from_json(json.loads(json.dumps(data)), sc, "p.json", "nashq")
+    assert np.allclose(loaded.q, np.round(trained.policy.q, 4))
+    with pytest.raises(PolicyFileError, match="holds a nashq policy, not iql"):
+        QPolicy.from_json(data, sc, "p.json", "iql")
+    other = dict(small_mapping, name="other")
+    other_sc = scenario_from_mapping(other, "other.yaml")
+    assert scenario_hash(other_sc) != scenario_hash(sc)
+    with pytest.raises(PolicyFileError, match="trained for scenario 'small'"):
+        QPolicy.from_json(data, other_sc, "p.json", "nashq")
+    with pytest.raises(PolicyFileError, match="not a uavtrack policy file"):
+        QPolicy.from_json({"format": "x"}, sc, "p.json", "nashq")
+    with pytest.raises(PolicyFileError, match="damaged"):
+        QPolicy.from_json(dict(data, q_index=["x"]), sc, "p.json", "nashq")
+
+
+def test_untrained_policy_flies_like_the_strategy_and_stays_safe(small_mapping):
+    small_mapping["time"]["steps"] = 30
+    sc = scenario_from_mapping(small_mapping, "small")
+    from planner.strategy_policy import StrategyPolicy
+
+    q = QPolicy(kind="nashq")
+    rec_q = Simulator(sc).run(q, 5)
+    rec_s = Simulator(sc).run(StrategyPolicy(), 5)
+    assert q.overrides == 0 and q.decisions == 30 * len(sc.uavs)
+    assert np.allclose(rec_q.uav_position_m, rec_s.uav_position_m)
+    m = run_metrics(rec_q)
+    assert m.min_uav_separation_m >= 5 and m.min_obstacle_clearance_m >= 5
+    assert set(np.round(np.degrees(rec_q.heading_change_rad.ravel())).astype(int)) <= set(
+        range(-90, 91, 15)
+    )
+    assert math.isfinite(m.track_rmse_m)
+
+
+def test_train_cli_writes_policy_curve_and_refuses_bad_flags(
+    tmp_path, small_mapping, write_config, capsys
+):
+    cfg = write_config(small_mapping)
+    out = tmp_path / "pol" / "small_nashq.json"
+    assert main(["train", str(cfg), "--out", str(out), "--cycles", "2", "--steps", "8"]) == 0
+    captured = capsys.readouterr()
+    assert "training nashq: cycle 2/2" in captured.err
+    data = json.loads(out.read_text())
+    assert data["format"] == "uavtrack-q-policy" and data["version"] == 1
+    assert data["training"]["cycles"] == 2 and data["training"]["sigma"] == 0.6
+    assert (tmp_path / "pol" / "small_nashq_q.csv").read_text().startswith("cycle,average_q,phi")
+    assert (tmp_path / "pol" / "small_nashq_q.png").read_bytes()[:4] == b"\x89PNG"
+    assert main(["evaluate", str(cfg), "--policy", "nashq", "--policy-file", str(out),
+                 "--seeds", "0", "--quiet"]) == 0
+    capsys.readouterr()
+    assert main(["train", str(cfg), "--out", str(tmp_path / "x.json"), "--sigma", "2"]) == 2
+    assert "--sigma 2: must be in [0, 1]" in capsys.readouterr().err
+    assert main(["evaluate", str(cfg), "--policy", "nashq", "--policy-file",
+                 str(tmp_path / "missing.json"), "--seeds", "0"]) == 2
+    assert "missing.json: no such policy file" in capsys.readouterr().err

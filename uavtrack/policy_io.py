@@ -1,0 +1,34 @@
+"""Policy files on disk: JSON, small, versioned, tied to one scenario by its hash."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from planner.config import Scenario
+from planner.nashq import PolicyFileError, QPolicy
+
+POLICY_DIR = Path(__file__).resolve().parents[1] / "configs" / "policies"
+
+
+def shipped_policy_path(scenario: Scenario, kind: str) -> Path:
+    """configs/policies/<scenario name>_<kind>.json"""
+    return POLICY_DIR / f"{scenario.name}_{kind}.json"
+
+
+def load_policy(path: Path, scenario: Scenario, kind: str) -> QPolicy:
+    try:
+        data = json.loads(Path(path).read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        hint = " (train one with `uavtrack train`, or `make policies`)" if kind else ""
+        raise PolicyFileError(f"{path}: no such policy file{hint}") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise PolicyFileError(f"{path}: not a policy file ({exc})") from None
+    return QPolicy.from_json(data, scenario, str(path), kind)
+
+
+def save_policy(path: Path, data: dict[str, object]) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(
+        json.dumps(data, sort_keys=True, separators=(",", ":")) + "\n", encoding="utf-8"
+    )

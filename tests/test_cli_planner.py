@@ -33,10 +33,18 @@ def test_bench_json_records(capsys):
     assert main(["bench", "--json", "--quick", "--repeats", "3"]) == 0
     records = json.loads(capsys.readouterr().out)
     names = [r["name"] for r in records]
-    assert names == ["decision_step", "partition_grid", "simulator_step"]
+    assert names == [
+        "decision_step",
+        "partition_grid",
+        "stage_game_solve",
+        "train_scenario2",
+        "simulator_step",
+    ]
     step = records[0]
     assert step["params"] == {"N": 5, "M": 2} and step["repeats"] == 3
     assert 0 < step["p50_ms"] <= step["p99_ms"]
+    train = records[3]
+    assert train["total_s"] > 0 and train["projected_full_training_s"] > train["total_s"]
 
 
 def test_evaluate_strategy_writes_intent_log(tmp_path, small_mapping, write_config, capsys):

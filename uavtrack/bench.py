@@ -4,8 +4,11 @@ Each record is ``{"name": str, "params": {...}, "p50_ms": float, "p99_ms": float
 float, "repeats": int}``. ``decision_step`` times one full decision of the strategy policy for N
 UAVs and M targets on the paper's 250 m x 400 m arena with scenario 2's two obstacles;
 ``partition_grid`` times the 1 m grid MDA-Voronoi partition (eq. 16) with the coverage holes of
-Def. 4; ``simulator_step`` times one decision step of the in-process simulator (10 physics
-sub-steps, four ground-station filters per target) with the passive policy on scenario 2.
+Def. 4; ``stage_game_solve`` the five 13 x 13 stage games of one Nash-Q decision at N = 5;
+``train_scenario2`` a short Nash-Q training on scenario 2 (``total_s``, ``steps_per_s`` and the
+projection to the full 500 x 80 steps); ``simulator_step`` one decision step of the in-process
+simulator (10 physics sub-steps, four ground-station filters per target) with the passive
+policy on scenario 2.
 Wall-clock times on a shared machine: compare runs on the same machine only.
 """
 
@@ -106,6 +109,33 @@ def run_bench(repeats: int = 30, quick: bool = False) -> list[dict[str, object]]
                 )
                 times.append(time.perf_counter() - t0)
             records.append(_stats("partition_grid", {"N": n, "resolution_cm": 100}, times))
+    # Nash-Q: the stage games of one decision step at N = 5 (one 13 x 13 game per UAV), on
+    # random payoffs: half general-sum, half zero-sum (which rarely have pure equilibria and so
+    # take the Lemke-Howson path).
+    from planner.nash import solve_bimatrix
+
+    times = []
+    for k in range(max(repeats, 10) * 3):
+        games = [rng.normal(size=(13, 13)) for _ in range(5)]
+        t0 = time.perf_counter()
+        for g in games:
+            solve_bimatrix(g, -g if k % 2 else rng.normal(size=(13, 13)))
+        times.append(time.perf_counter() - t0)
+    records.append(_stats("stage_game_solve", {"N": 5, "actions": 13}, times))
+
+    from planner.training import train
+
+    cycles, steps_per = (1, 10) if quick else (3, scenario.algorithm.learning_steps)
+    t0 = time.perf_counter()
+    train(scenario, "nashq", cycles, steps_per, 0, a.sigma, a.gamma, a.initial_exploration)
+    total = time.perf_counter() - t0
+    rec = _stats("train_scenario2", {"cycles": cycles, "steps": steps_per}, [total])
+    rec["total_s"] = round(total, 3)
+    rec["steps_per_s"] = round(cycles * steps_per / total, 1)
+    full = a.learning_cycles * a.learning_steps
+    rec["projected_full_training_s"] = round(full / (cycles * steps_per) * total, 1)
+    records.append(rec)
+
     sim = Simulator(scenario)
     steps = 20 if quick else 100
     t0 = time.perf_counter()

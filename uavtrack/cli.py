@@ -140,6 +140,20 @@ def _build_parser() -> argparse.ArgumentParser:
         help="initial exploration rate (default: config, the paper's 1/8)",
     )
 
+    rp = sub.add_parser(
+        "report",
+        help="re-run the paper's comparison over many seeds and write a Markdown report",
+        description=(
+            "Runs passive, strategy, iql and nashq (the shipped policies) on both paper"
+            " scenarios over --seeds and writes OUT (Markdown: per target mean ± 95%% interval"
+            " of the tracking loss, escape probability, smallest separations, the paper's"
+            " single-run figures) and OUT-stem_figures/ (PNG, first seed)."
+        ),
+    )
+    rp.add_argument("--out", type=Path, required=True, metavar="FILE.md")
+    rp.add_argument("--seeds", default="1000-1049", help="evaluation seeds (default 1000-1049)")
+    rp.add_argument("--jobs", type=int, default=2, help="parallel processes (default 2)")
+
     be = sub.add_parser(
         "bench",
         help="time the planner's decision step and the grid partition",
@@ -310,6 +324,27 @@ def _cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_report(args: argparse.Namespace) -> int:
+    from uavtrack.config_io import load_scenario
+    from uavtrack.evaluate import parse_seeds
+    from uavtrack.policy_io import load_policy, shipped_policy_path
+    from uavtrack.report import ROOT, SCENARIOS, build_report
+
+    seeds = parse_seeds(args.seeds)
+    if args.jobs < 1:
+        raise ConfigError("--jobs: must be >= 1")
+    if args.out.suffix.lower() != ".md":
+        raise ConfigError(f"--out {args.out}: the report is Markdown (.md)")
+    _writable_file(args.out, "--out")
+    for name in SCENARIOS:  # refuse early, not after an hour of runs
+        scenario = load_scenario(ROOT / "configs" / f"{name}.yaml")
+        for kind in ("nashq", "iql"):
+            load_policy(shipped_policy_path(scenario, kind), scenario, kind)
+    build_report(args.out, seeds, args.jobs)
+    print(f"report: {args.out}")
+    return 0
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from uavtrack.bench import format_records, run_bench
 
@@ -335,6 +370,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _cmd_bench(args)
         if args.command == "train":
             return _cmd_train(args)
+        if args.command == "report":
+            return _cmd_report(args)
         parser.error(f"unknown command {args.command!r}")
     except (ConfigError, UsageError, PolicyFileError) as exc:
         print(f"uavtrack: error: {exc}", file=sys.stderr)

@@ -1,0 +1,115 @@
+"""`uavtrack report`: the paper's comparison, re-run as seeded Monte Carlo, written as Markdown.
+
+Runs passive, strategy, iql and nashq on both paper scenarios over the given seeds (default
+1000-1049, disjoint from every training seed), and writes a table per target (mean ± 95 % interval
+of the tracking loss, escape probability, smallest separation and clearance) beside the paper's
+single-run figures, plus Fig. 7 / Fig. 8 style pictures of the first seed next to it.
+"""
+
+from __future__ import annotations
+
+import shutil
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import TextIO
+
+from planner.metrics import RunMetrics, run_metrics
+from planner.simulator import Simulator
+from uavtrack.config_io import load_scenario
+from uavtrack.evaluate import make_policy, summarise
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIOS = ("scenario1", "scenario2")
+REPORT_POLICIES = ("passive", "strategy", "iql", "nashq")
+#: The paper's single-run tracking losses (Sect. 5): proposed method vs passive.
+PAPER = {
+    ("scenario1", "T1"): {"nashq": 0, "passive": 29},
+    ("scenario2", "T1"): {"nashq": 0, "passive": 112},
+    ("scenario2", "T2"): {"nashq": 3, "passive": 106},
+}
+
+
+def _run_one(job: tuple[str, str, int, str | None]) -> tuple[str, str, int, RunMetrics]:
+    scenario_name, policy_name, seed, plot_dir = job
+    scenario = load_scenario(ROOT / "configs" / f"{scenario_name}.yaml")
+    record = Simulator(scenario).run(make_policy(policy_name, scenario), seed)
+    if plot_dir is not None:
+        from uavtrack.plots import write_run_plots
+
+        write_run_plots(record, Path(plot_dir))
+    return scenario_name, policy_name, seed, run_metrics(record)
+
+
+def _fmt(mean: float, ci: float) -> str:
+    return f"{mean:.1f} ± {ci:.1f}"
+
+
+def build_report(
+    out: Path, seeds: list[int], jobs: int, progress: TextIO | None = sys.stderr
+) -> str:
+    figures = out.parent / (out.stem + "_figures")
+    figures.mkdir(parents=True, exist_ok=True)
+    work = [
+        (s, p, seed, str(figures) if seed == seeds[0] else None)
+        for s in SCENARIOS
+        for p in REPORT_POLICIES
+        for seed in seeds
+    ]
+    results: dict[tuple[str, str], list[RunMetrics]] = {}
+    with ProcessPoolExecutor(max_workers=max(1, jobs)) as pool:
+        for k, (s, p, seed, metrics) in enumerate(pool.map(_run_one, work), start=1):
+            results.setdefault((s, p), []).append(metrics)
+            if progress is not None:
+                loss = ", ".join(f"{t}={v}" for t, v in metrics.tracking_loss.items())
+                print(f"[{k}/{len(work)}] {s} {p} seed {seed}: {loss}", file=progress, flush=True)
+    for s in SCENARIOS:
+        q_png = ROOT / "configs" / "policies" / f"{s}_nashq_q.png"
+        if q_png.exists():
+            shutil.copy(q_png, figures / q_png.name)
+
+    lines = [
+        "# Results: the paper's comparison as seeded Monte Carlo",
+        "",
+        f"Seeds {seeds[0]}-{seeds[-1]} ({len(seeds)} runs per cell; training used seeds"
+        " >= 1,000,000). Regenerate with `uavtrack report --out docs/results.md`.",
+        "Tracking loss: decision steps (of 160 in scenario 1, 200 in scenario 2) at whose end"
+        " no UAV senses the target; mean ± half-width of the 95 % confidence interval (Student t).",
+        "The paper's figures are single runs of its own (unpublished) target paths; ours are"
+        " means over seeds on the target paths of `configs/`.",
+        "",
+        "| scenario | target | policy | tracking loss | escape probability | min UAV-UAV (m) |"
+        " min UAV-obstacle (m) | paper (single run) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    verdict = []
+    for s in SCENARIOS:
+        targets = list(results[(s, "passive")][0].tracking_loss)
+        summaries = {p: summarise(results[(s, p)], targets) for p in REPORT_POLICIES}
+        for t in targets:
+            for p in REPORT_POLICIES:
+                sm = summaries[p]
+                paper = PAPER.get((s, t), {}).get(p)
+                lines.append(
+                    f"| {s} | {t} | {p} | "
+                    f"{_fmt(sm['tracking_loss_mean'][t], sm['tracking_loss_ci95'][t])} | "  # type: ignore[index]
+                    f"{sm['escape_probability_mean'][t]:.3f} | "  # type: ignore[index]
+                    f"{sm['min_uav_separation_m']} | {sm['min_obstacle_clearance_m']} | "
+                    f"{'' if paper is None else paper} |"
+                )
+            nq = summaries["nashq"]["tracking_loss_mean"][t]  # type: ignore[index]
+            pa = summaries["passive"]["tracking_loss_mean"][t]  # type: ignore[index]
+            st = summaries["strategy"]["tracking_loss_mean"][t]  # type: ignore[index]
+            verdict.append(
+                f"- {s} {t}: nashq {nq:.1f} vs passive {pa:.1f} (ratio {nq / pa if pa else 0:.2f};"
+                f" goal <= 0.25: {'met' if nq <= 0.25 * pa else 'not met'}), vs strategy"
+                f" {st:.1f} ({'no worse' if nq <= st else 'worse'})."
+            )
+        seps = [summaries[p]["min_uav_separation_m"] for p in ("nashq",)]
+        verdict.append(f"- {s}: smallest nashq separation {seps[0]} m (d_min = 5 m).")
+    lines += ["", "## Against the goal", "", *verdict, "", "## Figures (first seed)", ""]
+    for png in sorted(figures.glob("*.png")):
+        lines.append(f"![{png.stem}]({figures.name}/{png.name})")
+    text = "\n".join(lines) + "\n"
+    out.write_text(text, encoding="utf-8")
+    return text

@@ -34,6 +34,7 @@ from planner.actions import ACTIONS_RAD, SAFETY_MARGIN_M, action_margins_m
 from planner.config import Scenario
 from planner.nash import solve_bimatrix
 from planner.reward import cycle_rewards, distance_section, step_reward, tracking_contribution
+from planner.sensing import sensing_performance
 from planner.snapshot import Snapshot
 from planner.strategy_policy import StrategyPolicy
 
@@ -286,8 +287,6 @@ class QPolicy:
         radius = np.array([u.sensing_radius_m for u in snapshot.uavs])
         tracks = snapshot.track_positions_m()
         if len(tracks):
-            from planner.sensing import sensing_performance
-
             self._sensing.append(sensing_performance(pos, tracks, radius, world).sum(axis=1))
         if self._prev_pos is not None:
             self._flight.append(np.linalg.norm(pos - self._prev_pos, axis=1))

@@ -94,38 +94,14 @@ def test_train_cli_writes_policy_curve_and_refuses_bad_flags(
     assert data["training"]["cycles"] == 2 and data["training"]["sigma"] == 0.6
     assert (tmp_path / "pol" / "small_nashq_q.csv").read_text().startswith("cycle,average_q,phi")
     assert (tmp_path / "pol" / "small_nashq_q.png").read_bytes()[:4] == b"\x89PNG"
-    assert (
-        main(
-            [
-                "evaluate",
-                str(cfg),
-                "--policy",
-                "nashq",
-                "--policy-file",
-                str(out),
-                "--seeds",
-                "0",
-                "--quiet",
-            ]
-        )
-        == 0
-    )
+
+    def evaluate_with(policy_file):
+        argv = ["evaluate", str(cfg), "--policy", "nashq", "--policy-file", str(policy_file)]
+        return main([*argv, "--seeds", "0", "--quiet"])
+
+    assert evaluate_with(out) == 0
     capsys.readouterr()
     assert main(["train", str(cfg), "--out", str(tmp_path / "x.json"), "--sigma", "2"]) == 2
     assert "--sigma 2: must be in [0, 1]" in capsys.readouterr().err
-    assert (
-        main(
-            [
-                "evaluate",
-                str(cfg),
-                "--policy",
-                "nashq",
-                "--policy-file",
-                str(tmp_path / "missing.json"),
-                "--seeds",
-                "0",
-            ]
-        )
-        == 2
-    )
+    assert evaluate_with(tmp_path / "missing.json") == 2
     assert "missing.json: no such policy file" in capsys.readouterr().err

@@ -295,7 +295,6 @@ class StrategyPolicy:
                 uav.sensing_radius_m,
                 uav.speed_mps,
                 snapshot.dt_s,
-                track_pos,
                 snapshot,
             )
             route = mda_to_points(pm, pos[i], float(head[i]), vp[None])
@@ -357,7 +356,6 @@ class StrategyPolicy:
         sensing_radius_m: float,
         speed_mps: float,
         dt_s: float,
-        track_pos: FloatArray,
         snapshot: Snapshot,
     ) -> FloatArray:
         if choice is None:

@@ -20,6 +20,9 @@ install: $(STAMP)
 demo: $(STAMP)
 	$(BIN)/uavtrack evaluate configs/scenario1.yaml --policy passive --seeds 0-4 \
 		--json out/demo/scenario1_passive.json --plots out/demo
+	$(BIN)/uavtrack evaluate configs/scenario1.yaml --policy strategy --seeds 0-4 \
+		--json out/demo/scenario1_strategy.json --plots out/demo
+	$(BIN)/uavtrack partition configs/scenario1.yaml --time 30 --out out/demo/scenario1_partition_t30.png
 
 test: $(STAMP)
 	$(BIN)/python -m pytest

@@ -41,6 +41,10 @@ def _run_one(job: tuple[str, str, int, str | None]) -> tuple[str, str, int, RunM
     return scenario_name, policy_name, seed, run_metrics(record)
 
 
+def _m(x: object) -> str:
+    return "n/a" if x is None else f"{float(x):.2f}"  # type: ignore[arg-type]
+
+
 def _fmt(mean: float, ci: float) -> str:
     return f"{mean:.1f} ± {ci:.1f}"
 
@@ -94,7 +98,7 @@ def build_report(
                     f"| {s} | {t} | {p} | "
                     f"{_fmt(sm['tracking_loss_mean'][t], sm['tracking_loss_ci95'][t])} | "  # type: ignore[index]
                     f"{sm['escape_probability_mean'][t]:.3f} | "  # type: ignore[index]
-                    f"{sm['min_uav_separation_m']} | {sm['min_obstacle_clearance_m']} | "
+                    f"{_m(sm['min_uav_separation_m'])} | {_m(sm['min_obstacle_clearance_m'])} | "
                     f"{'' if paper is None else paper} |"
                 )
             nq = summaries["nashq"]["tracking_loss_mean"][t]  # type: ignore[index]
@@ -106,7 +110,7 @@ def build_report(
                 f" {st:.1f} ({'no worse' if nq <= st else 'worse'})."
             )
         seps = [summaries[p]["min_uav_separation_m"] for p in ("nashq",)]
-        verdict.append(f"- {s}: smallest nashq separation {seps[0]} m (d_min = 5 m).")
+        verdict.append(f"- {s}: smallest nashq separation {_m(seps[0])} m (d_min = 5 m).")
     lines += ["", "## Against the goal", "", *verdict, "", "## Figures (first seed)", ""]
     for png in sorted(figures.glob("*.png")):
         lines.append(f"![{png.stem}]({figures.name}/{png.name})")

@@ -8,7 +8,7 @@ def test_report_on_one_seed(tmp_path, capsys):
     assert main(["report", "--out", str(out), "--seeds", "7", "--jobs", "2"]) == 0
     assert f"report: {out}" in capsys.readouterr().out
     text = out.read_text()
-    rows = [line for line in text.splitlines() if line.startswith("| scenario")]
+    rows = [line for line in text.splitlines() if line.startswith(("| scenario1", "| scenario2"))]
     assert len(rows) == 12  # (scenario 1: T1; scenario 2: T1, T2) x 4 policies
     assert "| scenario2 | T2 | passive |" in text and text.count("| nashq |") == 3
     assert "## Against the goal" in text

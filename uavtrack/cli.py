@@ -42,7 +42,7 @@ def _build_parser() -> argparse.ArgumentParser:
         help="run a scenario once per seed with one policy and report tracking loss",
         description=(
             "Run CONFIG once per seed with POLICY in the in-process simulator. Prints a table per"
-            " target (mean, std, min, max and 95%% interval of the tracking loss, escape"
+            " target (mean, std, min, max and 95% interval of the tracking loss, escape"
             " probability) and the smallest UAV-UAV separation and UAV-obstacle clearance seen."
             " Progress goes to stderr, one line per seed."
         ),
@@ -145,7 +145,7 @@ def _build_parser() -> argparse.ArgumentParser:
         help="re-run the paper's comparison over many seeds and write a Markdown report",
         description=(
             "Runs passive, strategy, iql and nashq (the shipped policies) on both paper"
-            " scenarios over --seeds and writes OUT (Markdown: per target mean ± 95%% interval"
+            " scenarios over --seeds and writes OUT (Markdown: per target mean ± 95% interval"
             " of the tracking loss, escape probability, smallest separations, the paper's"
             " single-run figures) and OUT-stem_figures/ (PNG, first seed)."
         ),

@@ -65,6 +65,9 @@ class RunRecord:
     heading_change_rad: FloatArray
     min_uav_separation_m: float
     min_obstacle_clearance_m: float
+    #: (S, M): each target's true behaviour mode at the start of step k (destination, cover,
+    #: flee, hold-course) — ground truth for judging the intent estimates; policies never see it.
+    target_mode: tuple[tuple[str, ...], ...] = ()
 
 
 class Simulator:
@@ -120,6 +123,7 @@ class Simulator:
 
         min_sep = math.inf
         min_clear = math.inf
+        modes: list[tuple[str, ...]] = []
 
         def sample(index: int, time_s: float) -> FloatArray:
             """Observe, filter, fuse and record at one physics instant; returns D (N, M)."""
@@ -148,6 +152,7 @@ class Simulator:
         index = 0
         for k in range(n_steps):
             t0 = k * sc.time.dt_s
+            modes.append(tuple(mv.mode for mv in movers))
             snap = self._snapshot(k, t0, pos, heading, speed, radius, limit, fusion, histories)
             dpsi = np.asarray(policy.decide(snap), dtype=float).reshape(-1)
             if dpsi.shape != (n,) or not np.all(np.isfinite(dpsi)):
@@ -185,6 +190,7 @@ class Simulator:
             heading_change_rad=applied,
             min_uav_separation_m=min_sep,
             min_obstacle_clearance_m=min_clear,
+            target_mode=tuple(modes),
         )
 
     def _snapshot(

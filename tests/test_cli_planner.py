@@ -71,6 +71,17 @@ def test_evaluate_strategy_writes_intent_log(tmp_path, small_mapping, write_conf
     assert f"intent log: {log}" in capsys.readouterr().out
     rows = list(csv.DictReader(log.open()))
     assert len(rows) == 2 * 15  # two seeds, one target, one row per step
-    assert rows[0].keys() >= {"seed", "step", "target", "f", "motion", "eta", "h", "dt_p_s"}
+    assert rows[0].keys() >= {
+        "seed",
+        "step",
+        "target",
+        "f",
+        "motion",
+        "eta",
+        "h",
+        "dt_p_s",
+        "true_mode",
+    }
+    assert {r["true_mode"] for r in rows} <= {"destination", "cover", "flee", "hold-course"}
     assert {r["motion"] for r in rows} <= {"maintain", "trend", "reverse"}
     assert json.loads(out.read_text())["policy"] == "strategy"

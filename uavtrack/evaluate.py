@@ -175,8 +175,12 @@ def evaluate(
             first = record
         metrics = run_metrics(record)
         results.append(metrics)
+        target_index = {t: j for j, t in enumerate(record.target_ids)}
         for row in getattr(policy, "intent_log", ()):
-            intent_rows.append({"seed": seed, **row})
+            # The target's true behaviour mode at that step, to judge the estimate against.
+            step, j = int(row["step"]), target_index[str(row["target"])]  # type: ignore[call-overload]
+            truth = record.target_mode[step][j] if step < len(record.target_mode) else ""
+            intent_rows.append({"seed": seed, **row, "true_mode": truth})
         decisions = getattr(policy, "decisions", 0)
         extra: dict[str, object] = {}
         if decisions:

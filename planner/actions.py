@@ -114,8 +114,3 @@ def safe_action_toward(
         choice = int(np.argmin(np.where(safe, gap, np.inf)))
         return float(actions[choice]), True
     return float(actions[int(np.argmax(margins))]), False
-
-
-def nearest_action(dpsi_rad: float) -> float:
-    """The action of eq. (26) nearest to a heading change."""
-    return float(ACTIONS_RAD[int(np.argmin(np.abs(ACTIONS_RAD - dpsi_rad)))])

@@ -76,18 +76,6 @@ class WorldMap:
             dtype=float,
         )
 
-    def nearest_obstacle_points_m(self, points_m: FloatArray) -> FloatArray:
-        """For each point, the closest point on the nearest obstacle's boundary (K, 2).
-
-        Eq. (5) and eq. (10) use "the coordinates of the nearest obstacle"; we read that as
-        the nearest point of its surface (docs/paper-notes.md)."""
-        pts = np.asarray(points_m, dtype=float).reshape(-1, 2)
-        if self._union is None:
-            return np.full_like(pts, np.nan)
-        lines = shapely.shortest_line(shapely.points(pts), self._union)
-        coords = shapely.get_coordinates(lines).reshape(-1, 2, 2)
-        return coords[:, 1, :]
-
     def inside_obstacle(self, points_m: FloatArray) -> NDArray[np.bool_]:
         pts = np.asarray(points_m, dtype=float).reshape(-1, 2)
         if self._union is None:
@@ -113,16 +101,3 @@ class WorldMap:
             return np.ones(len(a), dtype=bool)
         segments = shapely.linestrings(np.stack([a, b], axis=1))
         return ~np.asarray(shapely.intersects(self._union, segments), dtype=bool)
-
-    def segment_hits_obstacle(
-        self, a_m: FloatArray, b_m: FloatArray, inflate_m: float = 0.0
-    ) -> NDArray[np.bool_]:
-        """True where segment a->b meets an obstacle grown by ``inflate_m``."""
-        if self._union is None:
-            return np.zeros(len(np.asarray(a_m).reshape(-1, 2)), dtype=bool)
-        if inflate_m <= 0:
-            return ~self.line_of_sight(a_m, b_m)
-        a = np.asarray(a_m, dtype=float).reshape(-1, 2)
-        b = np.asarray(b_m, dtype=float).reshape(-1, 2)
-        segments = shapely.linestrings(np.stack([a, b], axis=1))
-        return np.asarray(shapely.dwithin(self._union, segments, inflate_m), dtype=bool)

@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.config import Scenario
-from planner.fusion import FusionCenter, observe
+from planner.fusion import FusionCenter, fuse, observe
 from planner.geometry import WorldMap
 from planner.kinematics import advance_uavs, clamp_heading_change, wrap_angle_rad
 from planner.policy import Policy
@@ -124,6 +124,7 @@ class Simulator:
         min_sep = math.inf
         min_clear = math.inf
         modes: list[tuple[str, ...]] = []
+        latest_cov = [np.eye(4) for _ in range(m)]  # fused covariance at the last sample
 
         def sample(index: int, time_s: float) -> FloatArray:
             """Observe, filter, fuse and record at one physics instant; returns D (N, M)."""
@@ -132,11 +133,11 @@ class Simulator:
             for i, mv in enumerate(movers):
                 st = np.concatenate([mv.state.position_m, mv.state.velocity_mps])
                 fusion.update(target_ids[i], observe(st, sc.ground_stations, world_rng))
-                xs, _ = fusion.station_estimates(target_ids[i])
+                xs, ps = fusion.station_estimates(target_ids[i])
                 rec_station[index, :, i] = xs[:, :2]
-                fused = fusion.fused(target_ids[i], time_s)
-                rec_fused[index, i] = fused.state
-                histories[i].append(tuple(float(x) for x in (time_s, *fused.state)))
+                state, latest_cov[i] = fuse(xs, ps, fusion.method)
+                rec_fused[index, i] = state
+                histories[i].append(tuple(float(x) for x in (time_s, *state)))
             perf = sensing_performance(pos, truth, radius, world)
             rec_t[index] = time_s
             rec_uav[index] = pos
@@ -153,7 +154,7 @@ class Simulator:
         for k in range(n_steps):
             t0 = k * sc.time.dt_s
             modes.append(tuple(mv.mode for mv in movers))
-            snap = self._snapshot(k, t0, pos, heading, speed, radius, limit, fusion, histories)
+            snap = self._snapshot(k, t0, pos, heading, speed, radius, limit, histories, latest_cov)
             dpsi = np.asarray(policy.decide(snap), dtype=float).reshape(-1)
             if dpsi.shape != (n,) or not np.all(np.isfinite(dpsi)):
                 raise ValueError(
@@ -202,18 +203,17 @@ class Simulator:
         speed: FloatArray,
         radius: FloatArray,
         limit: FloatArray,
-        fusion: FusionCenter,
         histories: list[deque[tuple[float, ...]]],
+        covariances: list[FloatArray],
     ) -> Snapshot:
         sc = self.scenario
         tracks = []
-        for i, tid in enumerate(fusion.target_ids):
+        for i, target in enumerate(sc.targets):
             # The history's last sample is the fused estimate at this instant.
             hist = np.array(histories[i], dtype=float).reshape(-1, 5)
-            fused = fusion.fused(tid, time_s)
             tracks.append(
                 TrackView.from_history(
-                    tid, hist[:, 0], hist[:, 1:3], hist[:, 3:5], fused.covariance
+                    target.target_id, hist[:, 0], hist[:, 1:3], hist[:, 3:5], covariances[i]
                 )
             )
         uavs = tuple(

@@ -20,8 +20,9 @@ def load_policy(path: Path, scenario: Scenario, kind: str) -> QPolicy:
     try:
         data = json.loads(Path(path).read_text(encoding="utf-8"))
     except FileNotFoundError:
-        hint = " (train one with `uavtrack train`, or `make policies`)" if kind else ""
-        raise PolicyFileError(f"{path}: no such policy file{hint}") from None
+        raise PolicyFileError(
+            f"{path}: no such policy file (train one with `uavtrack train`, or `make policies`)"
+        ) from None
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise PolicyFileError(f"{path}: not a policy file ({exc})") from None
     return QPolicy.from_json(data, scenario, str(path), kind)

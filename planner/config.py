@@ -184,6 +184,34 @@ class AlgorithmParams:
 
 
 @dataclass(frozen=True)
+class LinkSpec:
+    """How the MAVLink stack is laid out (section ``mavlink``, all optional).
+
+    Vehicle s (system id = UAV id) binds ``vehicle_port_base + s`` and streams to its companion
+    at ``companion_port_base + s`` (PX4's multi-vehicle layout: 14540 + instance), and to a GCS
+    at ``gcs_port``. The mock feeds the ground-station service (sensor observations and every
+    vehicle's telemetry) at ``groundstation_port``; companions reach the service at
+    ``groundstation_companion_port``. ``autopilot`` decides the HEARTBEAT identity, the mode
+    numbers and how heading setpoints are sent (PX4: offboard velocity + yaw; ArduPilot:
+    guided MAV_CMD_GUIDED_CHANGE_HEADING). ``home_*`` is the geodetic origin of the arena's
+    south-west corner, so that maps show the vehicles.
+    """
+
+    autopilot: str = "px4"
+    home_lat_deg: float = 47.397742
+    home_lon_deg: float = 8.545594
+    home_alt_m: float = 488.0
+    flight_alt_m: float = 30.0
+    host: str = "127.0.0.1"
+    vehicle_port_base: int = 14579
+    companion_port_base: int = 14539
+    gcs_port: int = 14550
+    groundstation_port: int = 14560
+    groundstation_companion_port: int = 14570
+    lockstep_timeout_s: float = 5.0
+
+
+@dataclass(frozen=True)
 class Scenario:
     """A whole validated scenario."""
 
@@ -198,6 +226,7 @@ class Scenario:
     fusion: FusionSpec
     algorithm: AlgorithmParams
     description: str = field(default="")
+    link: LinkSpec = field(default_factory=LinkSpec)
 
 
 # --------------------------------------------------------------------------- reading
@@ -499,6 +528,33 @@ def _read_algorithm(f: _Fields) -> AlgorithmParams:
     return params
 
 
+def _read_link(f: _Fields) -> LinkSpec:
+    d = LinkSpec()
+
+    def port(key: str) -> int:
+        value = f.integer(key, getattr(d, key), ge=1)
+        if value > 65535:
+            f.fail(f"must be a UDP port in 1..65535, got {value}", f.where(key))
+        return value
+
+    link = LinkSpec(
+        autopilot=f.string("autopilot", d.autopilot, choices=("px4", "ardupilot")),
+        home_lat_deg=f.number("home_lat_deg", d.home_lat_deg, ge=-89.0, le=89.0),
+        home_lon_deg=f.number("home_lon_deg", d.home_lon_deg, ge=-180.0, le=180.0),
+        home_alt_m=f.number("home_alt_m", d.home_alt_m),
+        flight_alt_m=f.number("flight_alt_m", d.flight_alt_m, gt=0),
+        host=f.string("host", d.host),
+        vehicle_port_base=port("vehicle_port_base"),
+        companion_port_base=port("companion_port_base"),
+        gcs_port=port("gcs_port"),
+        groundstation_port=port("groundstation_port"),
+        groundstation_companion_port=port("groundstation_companion_port"),
+        lockstep_timeout_s=f.number("lockstep_timeout_s", d.lockstep_timeout_s, gt=0),
+    )
+    f.finish()
+    return link
+
+
 def _unique(f: _Fields, key: str, ids: Sequence[object]) -> None:
     seen: set[object] = set()
     for i, value in enumerate(ids):
@@ -540,6 +596,7 @@ def scenario_from_mapping(data: Any, source: str) -> Scenario:
     )
     fu.finish()
     algorithm = _read_algorithm(top.sub("algorithm"))
+    link = _read_link(_Fields(top.raw("mavlink", {}), "mavlink", source))
     top.finish()
 
     _unique(top, "obstacles", [o.obstacle_id for o in obstacles])
@@ -559,6 +616,7 @@ def scenario_from_mapping(data: Any, source: str) -> Scenario:
         fusion=fusion,
         algorithm=algorithm,
         description=description,
+        link=link,
     )
     _check_geometry(scenario, WorldMap.from_scenario(scenario))
     return scenario

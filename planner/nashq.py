@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import hashlib
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -54,8 +54,14 @@ class PolicyFileError(ValueError):
 
 
 def scenario_hash(scenario: Scenario) -> str:
-    """A hash of everything in the scenario but the file name it was read from."""
-    text = repr(replace(scenario, source=""))
+    """A hash of everything in the scenario but the file name it was read from and the MAVLink
+    layout (ports and addresses do not change what a policy learns)."""
+    plain = replace(scenario, source="")
+    # The dataclass repr without the ``link`` field (policy files written before it existed
+    # keep their hash).
+    text = "Scenario(" + ", ".join(
+        f"{f.name}={getattr(plain, f.name)!r}" for f in fields(plain) if f.name != "link"
+    ) + ")"
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 

@@ -15,28 +15,22 @@ numbers does not change the world's noise.
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
 from planner.config import Scenario
-from planner.fusion import FusionCenter, fuse, observe
+from planner.fusion import FusionCenter, fuse
 from planner.geometry import WorldMap
-from planner.kinematics import advance_uavs, clamp_heading_change, wrap_angle_rad
+from planner.kinematics import clamp_heading_change, wrap_angle_rad
 from planner.policy import Policy
-from planner.sensing import sensing_performance
 from planner.separation import min_pairwise_separation_m, obstacle_clearance_m
-from planner.snapshot import Snapshot, TrackView, UavPose, frozen_array
-from planner.target_motion import TargetMover
+from planner.snapshot import Snapshot, TrackHistory, TrackView, UavPose, frozen_array
+from planner.wire import commanded_heading_rad, telemetry_pose
+from planner.world import World
 
 FloatArray = NDArray[np.float64]
-
-#: Seconds of fused track history carried in each snapshot: two observation windows of the
-#: largest size the intent estimator can ask for (h̄ samples at η = 1 over Δt_o), plus a step.
-HISTORY_MARGIN_S = 1.0
-
 
 @dataclass(frozen=True)
 class RunRecord:
@@ -79,35 +73,24 @@ class Simulator:
 
     def run(self, policy: Policy, seed: int, steps: int | None = None) -> RunRecord:
         sc = self.scenario
-        world = self.world
         n_steps = sc.time.steps if steps is None else steps
         substeps = sc.time.substeps
-        dt_phys = sc.time.physics_dt_s
         world_seq, policy_seq = np.random.SeedSequence(seed).spawn(2)
-        world_rng = np.random.default_rng(world_seq)
+        world = World(sc, self.world, np.random.default_rng(world_seq))
         policy.reset(sc, np.random.default_rng(policy_seq))
 
         uav_ids = tuple(u.uav_id for u in sc.uavs)
         target_ids = tuple(t.target_id for t in sc.targets)
         n, m, z = len(sc.uavs), len(sc.targets), len(sc.ground_stations)
-        pos = np.array([u.position_m for u in sc.uavs], dtype=float)
-        heading = wrap_angle_rad(np.radians([u.heading_deg for u in sc.uavs]))
-        speed = np.array([u.speed_mps for u in sc.uavs], dtype=float)
-        radius = np.array([u.sensing_radius_m for u in sc.uavs], dtype=float)
-        limit = np.radians([u.turn_limit_deg for u in sc.uavs])
-        rate = np.array(
-            [
-                math.inf if u.turn_rate_deg_s is None else math.radians(u.turn_rate_deg_s)
-                for u in sc.uavs
-            ]
-        )
-        movers = [TargetMover(t, world) for t in sc.targets]
         fusion = FusionCenter(
-            sc.ground_stations, target_ids, dt_phys, sc.fusion.process_noise_mps2, sc.fusion.method
+            sc.ground_stations,
+            target_ids,
+            world.physics_dt_s,
+            sc.fusion.process_noise_mps2,
+            sc.fusion.method,
         )
-        history_s = 2.0 * sc.algorithm.dt_o_s + HISTORY_MARGIN_S
-        history_len = max(2, int(math.ceil(history_s / dt_phys)) + 1)
-        histories: list[deque[tuple[float, ...]]] = [deque(maxlen=history_len) for _ in range(m)]
+        history = TrackHistory(target_ids, sc.algorithm.dt_o_s, world.physics_dt_s)
+        autopilot = sc.link.autopilot
 
         total = n_steps * substeps + 1
         rec_t = np.empty(total)
@@ -124,53 +107,59 @@ class Simulator:
         min_sep = math.inf
         min_clear = math.inf
         modes: list[tuple[str, ...]] = []
-        latest_cov = [np.eye(4) for _ in range(m)]  # fused covariance at the last sample
 
-        def sample(index: int, time_s: float) -> FloatArray:
+        def sample(index: int) -> FloatArray:
             """Observe, filter, fuse and record at one physics instant; returns D (N, M)."""
             nonlocal min_sep, min_clear
-            truth = np.array([mv.state.position_m for mv in movers])
-            for i, mv in enumerate(movers):
-                st = np.concatenate([mv.state.position_m, mv.state.velocity_mps])
-                fusion.update(target_ids[i], observe(st, sc.ground_stations, world_rng))
+            time_s = world.time_s
+            truth = world.target_states()[:, :2]
+            for i, obs in enumerate(world.observe()):
+                fusion.update(target_ids[i], obs)
                 xs, ps = fusion.station_estimates(target_ids[i])
                 rec_station[index, :, i] = xs[:, :2]
-                state, latest_cov[i] = fuse(xs, ps, fusion.method)
+                state, cov = fuse(xs, ps, fusion.method)
                 rec_fused[index, i] = state
-                histories[i].append(tuple(float(x) for x in (time_s, *state)))
-            perf = sensing_performance(pos, truth, radius, world)
+                history.append(target_ids[i], time_s, state, cov)
+            pos = world.position_m
+            perf = world.sensing()
             rec_t[index] = time_s
             rec_uav[index] = pos
-            rec_head[index] = heading
+            rec_head[index] = world.heading_rad
             rec_tgt[index] = truth
             rec_sensed[index] = perf > 0
             min_sep = min(min_sep, min_pairwise_separation_m(pos))
-            if world.polygons:
-                min_clear = min(min_clear, float(obstacle_clearance_m(pos, world).min()))
+            if self.world.polygons:
+                min_clear = min(min_clear, float(obstacle_clearance_m(pos, self.world).min()))
             return perf
 
-        sample(0, 0.0)
+        sample(0)
         index = 0
         for k in range(n_steps):
-            t0 = k * sc.time.dt_s
-            modes.append(tuple(mv.mode for mv in movers))
-            snap = self._snapshot(k, t0, pos, heading, speed, radius, limit, histories, latest_cov)
+            modes.append(world.target_modes())
+            # The team as its telemetry shows it (planner/wire.py): what a companion sees.
+            poses = [
+                telemetry_pose(float(p[0]), float(p[1]), float(h))
+                for p, h in zip(world.position_m, world.heading_rad, strict=True)
+            ]
+            snap = build_snapshot(sc, self.world, k, k * sc.time.dt_s, poses, history.views())
             dpsi = np.asarray(policy.decide(snap), dtype=float).reshape(-1)
             if dpsi.shape != (n,) or not np.all(np.isfinite(dpsi)):
                 raise ValueError(
                     f"policy {policy.name!r} returned {dpsi!r}; expected {n} finite heading changes"
                 )
-            dpsi = clamp_heading_change(dpsi, limit)
+            dpsi = clamp_heading_change(dpsi, world.turn_limit_rad)
             applied[k] = dpsi
-            commanded = wrap_angle_rad(heading + dpsi)
+            world.commanded_rad = np.array(
+                [
+                    commanded_heading_rad(float(wrap_angle_rad(pose[2] + d)), autopilot)
+                    for pose, d in zip(poses, dpsi, strict=True)
+                ]
+            )
             perf = np.zeros((n, m))
-            for s in range(substeps):
-                t = t0 + s * dt_phys
-                for mv in movers:
-                    mv.step(t, dt_phys, pos, world_rng)
-                pos, heading = advance_uavs(pos, heading, commanded, speed, rate, dt_phys)
+            for _ in range(substeps):
+                world.advance()
                 index += 1
-                perf = sample(index, t0 + (s + 1) * dt_phys)
+                perf = sample(index)
             sensing[k] = perf
 
         return RunRecord(
@@ -194,45 +183,34 @@ class Simulator:
             target_mode=tuple(modes),
         )
 
-    def _snapshot(
-        self,
-        step: int,
-        time_s: float,
-        pos: FloatArray,
-        heading: FloatArray,
-        speed: FloatArray,
-        radius: FloatArray,
-        limit: FloatArray,
-        histories: list[deque[tuple[float, ...]]],
-        covariances: list[FloatArray],
-    ) -> Snapshot:
-        sc = self.scenario
-        tracks = []
-        for i, target in enumerate(sc.targets):
-            # The history's last sample is the fused estimate at this instant.
-            hist = np.array(histories[i], dtype=float).reshape(-1, 5)
-            tracks.append(
-                TrackView.from_history(
-                    target.target_id, hist[:, 0], hist[:, 1:3], hist[:, 3:5], covariances[i]
-                )
-            )
-        uavs = tuple(
-            UavPose(
-                uav_id=u.uav_id,
-                position_m=frozen_array(pos[j]),
-                heading_rad=float(heading[j]),
-                speed_mps=float(speed[j]),
-                sensing_radius_m=float(radius[j]),
-                turn_limit_rad=float(limit[j]),
-            )
-            for j, u in enumerate(sc.uavs)
+
+def build_snapshot(
+    scenario: Scenario,
+    world_map: WorldMap,
+    step: int,
+    time_s: float,
+    poses: list[tuple[float, float, float]],
+    tracks: tuple[TrackView, ...],
+) -> Snapshot:
+    """The snapshot of decision step ``step``: the UAVs at ``poses`` (x, y, heading), in the
+    scenario's UAV order, with their fixed parameters from the scenario, and the fused tracks."""
+    uavs = tuple(
+        UavPose(
+            uav_id=u.uav_id,
+            position_m=frozen_array(pose[:2]),
+            heading_rad=float(pose[2]),
+            speed_mps=float(u.speed_mps),
+            sensing_radius_m=float(u.sensing_radius_m),
+            turn_limit_rad=math.radians(u.turn_limit_deg),
         )
-        return Snapshot(
-            step=step,
-            time_s=time_s,
-            dt_s=sc.time.dt_s,
-            tracks=tuple(tracks),
-            uavs=uavs,
-            world=self.world,
-            algorithm=sc.algorithm,
-        )
+        for u, pose in zip(scenario.uavs, poses, strict=True)
+    )
+    return Snapshot(
+        step=step,
+        time_s=time_s,
+        dt_s=scenario.time.dt_s,
+        tracks=tracks,
+        uavs=uavs,
+        world=world_map,
+        algorithm=scenario.algorithm,
+    )

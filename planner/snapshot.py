@@ -102,3 +102,53 @@ class Snapshot:
 
     def track_positions_m(self) -> FloatArray:
         return np.array([t.position_m for t in self.tracks], dtype=float).reshape(-1, 2)
+
+
+#: Seconds of fused track history carried in each snapshot beyond two observation windows of the
+#: largest size the intent estimator can ask for (h̄ samples at η = 1 over Δt_o).
+HISTORY_MARGIN_S = 1.0
+
+
+class TrackHistory:
+    """The recent fused states of every target, at the filter rate, for building snapshots.
+
+    The in-process simulator appends what its fusion centre produces; the companion appends the
+    tracks it hears from the ground station. Both then build identical :class:`TrackView` s.
+    """
+
+    def __init__(self, target_ids: tuple[str, ...], dt_o_s: float, sample_dt_s: float) -> None:
+        history_s = 2.0 * dt_o_s + HISTORY_MARGIN_S
+        self.length = max(2, int(np.ceil(history_s / sample_dt_s)) + 1)
+        self.target_ids = tuple(target_ids)
+        self._samples: dict[str, list[tuple[float, ...]]] = {t: [] for t in self.target_ids}
+        self._covariance: dict[str, FloatArray] = {t: np.eye(4) for t in self.target_ids}
+
+    def append(
+        self, target_id: str, time_s: float, state: FloatArray, covariance: FloatArray
+    ) -> None:
+        """Add one fused sample [x, y, vx, vy]; a sample not newer than the last is ignored."""
+        samples = self._samples[target_id]
+        if samples and time_s <= samples[-1][0]:
+            return
+        samples.append((float(time_s), *(float(x) for x in state)))
+        if len(samples) > self.length:
+            del samples[0]
+        self._covariance[target_id] = np.asarray(covariance, dtype=float)
+
+    def latest_time_s(self, target_id: str) -> float | None:
+        samples = self._samples[target_id]
+        return samples[-1][0] if samples else None
+
+    def views(self) -> tuple[TrackView, ...]:
+        """One view per target that has at least one sample, in target order."""
+        out = []
+        for tid in self.target_ids:
+            if not self._samples[tid]:
+                continue
+            hist = np.array(self._samples[tid], dtype=float).reshape(-1, 5)
+            out.append(
+                TrackView.from_history(
+                    tid, hist[:, 0], hist[:, 1:3], hist[:, 3:5], self._covariance[tid]
+                )
+            )
+        return tuple(out)

@@ -84,6 +84,7 @@ def test_simulator_step_equals_eq1_with_instant_turns(small_mapping):
         1.0,
         np.radians([90, 90]),
     )
-    assert rec.uav_position_m[-1] == pytest.approx(expected, abs=1e-9)
+    # The commanded heading passes through a float32 MAVLink field (planner/wire.py): ~1e-7 rad.
+    assert rec.uav_position_m[-1] == pytest.approx(expected, abs=1e-6)
     assert rec.heading_change_rad[0].tolist() == pytest.approx([math.radians(45), -math.pi / 2])
     assert rec.uav_position_m.shape == (11, 2, 2)  # physics rate finer than the decision rate

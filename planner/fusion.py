@@ -140,15 +140,21 @@ class FusionCenter:
     def update(self, target_id: str, observations: FloatArray) -> None:
         """Feed one observation (Z, 4) of ``target_id`` from every station, in station order."""
         for j, z in enumerate(np.asarray(observations, dtype=float)):
-            key = (j, target_id)
-            kf = self.filters.get(key)
-            if kf is None:
-                self.filters[key] = make_station_filter(
-                    self.stations[j], z, self.dt_s, self.process_noise_mps2
-                )
-                continue
-            kf.predict()
-            kf.update(z.reshape(4, 1))
+            self.update_station(j, target_id, z)
+
+    def update_station(self, station_index: int, target_id: str, observation: FloatArray) -> None:
+        """Feed one station's observation (4,) of ``target_id``: predict, then update (the
+        station's first observation starts its filter)."""
+        z = np.asarray(observation, dtype=float).reshape(4)
+        key = (station_index, target_id)
+        kf = self.filters.get(key)
+        if kf is None:
+            self.filters[key] = make_station_filter(
+                self.stations[station_index], z, self.dt_s, self.process_noise_mps2
+            )
+            return
+        kf.predict()
+        kf.update(z.reshape(4, 1))
 
     def station_estimates(self, target_id: str) -> tuple[FloatArray, FloatArray]:
         """(Z, 4) states and (Z, 4, 4) covariances of the stations that have a filter for it."""

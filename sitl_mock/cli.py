@@ -1,0 +1,114 @@
+"""``sitl-mock``: the mock autopilots and the world, speaking MAVLink 2 over UDP."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from uavtrack import service
+
+
+def build_parser() -> service.Parser:
+    from sitl_mock.server import CLOCKS
+
+    p = service.Parser(
+        prog="sitl-mock",
+        description=(
+            "Mock autopilots (one MAVLink 2 system per UAV of CONFIG) and the simulated world:"
+            " targets, obstacles and the ground stations' sensors. Vehicle s listens on UDP"
+            " vehicle_port_base+s and streams to its companion at companion_port_base+s and to a"
+            " GCS at gcs_port (the config's mavlink section; PX4's multi-vehicle layout by"
+            " default). Writes sitl-mock.tlog and result.json under --out."
+        ),
+    )
+    service.add_common(p)
+    p.add_argument("--seed", type=int, default=0, help="world seed (default 0)")
+    p.add_argument(
+        "--clock",
+        choices=CLOCKS,
+        default="lockstep",
+        help="realtime: world time = wall time x --speed; fast: the same with --speed 10 by"
+        " default; lockstep (default): a decision step advances only when every live companion"
+        " and the ground station have answered it",
+    )
+    p.add_argument("--speed", type=float, help="world seconds per wall second (realtime/fast)")
+    p.add_argument("--steps", type=int, help="decision steps to run (default: the config's)")
+    p.add_argument(
+        "--autopilot",
+        choices=("px4", "ardupilot"),
+        help="override the config's mavlink.autopilot",
+    )
+    p.add_argument(
+        "--start-timeout",
+        type=float,
+        default=120.0,
+        metavar="S",
+        help="lockstep: seconds to wait for the companions' first answer (default 120)",
+    )
+    p.add_argument(
+        "--no-groundstation",
+        action="store_true",
+        help="lockstep: do not wait for a ground-station service",
+    )
+    p.add_argument(
+        "--companions",
+        metavar="IDS",
+        help="lockstep: comma-separated system ids whose companions to wait for (default all;"
+        " 'none' for none)",
+    )
+    p.add_argument("--out", type=Path, default=Path("out/stack"), help="output directory")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+
+    async def go() -> int:
+        from dataclasses import replace
+
+        from sitl_mock.server import MockOptions, MockServer
+
+        scenario = service.load(args.config)
+        if args.autopilot:
+            scenario = replace(scenario, link=replace(scenario.link, autopilot=args.autopilot))
+        if args.steps is not None and args.steps < 1:
+            raise service.UsageError(f"--steps must be >= 1, got {args.steps}")
+        speed = args.speed if args.speed is not None else (10.0 if args.clock == "fast" else 1.0)
+        if speed <= 0:
+            raise service.UsageError(f"--speed must be > 0, got {speed}")
+        expect = None
+        if args.companions:
+            try:
+                expect = () if args.companions == "none" else tuple(
+                    int(x) for x in args.companions.split(",")
+                )
+            except ValueError:
+                raise service.UsageError(f"--companions: bad list {args.companions!r}") from None
+            known = {u.uav_id for u in scenario.uavs}
+            if not set(expect) <= known:
+                raise service.UsageError(
+                    f"--companions: {sorted(set(expect) - known)} not in {args.config}"
+                )
+        try:
+            args.out.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise service.UsageError(f"--out {args.out}: {exc.strerror}") from None
+        options = MockOptions(
+            seed=args.seed,
+            clock=args.clock,
+            speed=speed,
+            steps=args.steps,
+            out_dir=args.out,
+            start_timeout_s=args.start_timeout,
+            expect_groundstation=not args.no_groundstation,
+            expect_companions=expect,
+        )
+        await MockServer(scenario, options).run()
+        return 0
+
+    return service.run("sitl-mock", args.log_level, go)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

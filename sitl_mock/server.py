@@ -1,0 +1,345 @@
+"""The mock's event loop: the world (planner/world.py), one MAVLink vehicle per UAV, the clock.
+
+Links (all UDP, MAVLink 2, the generated uavtrack dialect; see planner.config.LinkSpec):
+vehicle s binds ``vehicle_port_base + s`` and streams to its companion at
+``companion_port_base + s``, answering on whatever address it hears from; one GCS link streams
+every vehicle to ``gcs_port`` (QGroundControl, MAVProxy); one ground-station link feeds the
+ground-station service the stations' observations, every vehicle's LOCAL_POSITION_NED and
+ATTITUDE at every physics step, and a UAVTRACK_WORLD_TICK at every decision step.
+
+Clock: ``realtime`` and ``fast`` advance one physics step every ``physics_dt / speed`` seconds of
+wall time; ``lockstep`` advances a decision step only when every live companion and the ground
+station have sent UAVTRACK_LOCKSTEP_ACK for the current one (a participant silent for
+``lockstep_timeout_s`` is left out until it is heard again). Times in messages are world time.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import logging
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from planner.config import Scenario
+from planner.geometry import WorldMap
+from planner.metrics import tracking_loss
+from planner.separation import min_pairwise_separation_m, obstacle_clearance_m
+from planner.world import World
+from sitl_mock.vehicle import LOITER_RATE_RAD_S, MockVehicle
+from uavtrack.link import ids
+from uavtrack.link.udp import Endpoint, LinkUrl, TlogWriter
+
+log = logging.getLogger("sitl-mock")
+
+CLOCKS = ("realtime", "fast", "lockstep")
+
+
+@dataclass(frozen=True)
+class MockOptions:
+    seed: int = 0
+    clock: str = "lockstep"
+    speed: float = 1.0
+    steps: int | None = None
+    out_dir: Path = Path("out/stack")
+    start_timeout_s: float = 120.0
+    #: Wait for a ground-station service in lockstep (tests of the mock alone turn it off).
+    expect_groundstation: bool = True
+    #: Companions to wait for in lockstep (default: one per UAV).
+    expect_companions: tuple[int, ...] | None = None
+
+
+class MockServer:
+    def __init__(self, scenario: Scenario, options: MockOptions) -> None:
+        self.scenario = scenario
+        self.options = options
+        self.link = scenario.link
+        self.map = WorldMap.from_scenario(scenario)
+        world_seq, _ = np.random.SeedSequence(options.seed).spawn(2)
+        self.world = World(scenario, self.map, np.random.default_rng(world_seq))
+        self.world.moving[:] = False
+        self.vehicles = [MockVehicle(u, self.link) for u in scenario.uavs]
+        self.by_sysid = {v.sysid: v for v in self.vehicles}
+        self.steps = scenario.time.steps if options.steps is None else options.steps
+        self.vehicle_links: dict[int, Endpoint] = {}
+        self.gcs: Endpoint | None = None
+        self.gs: Endpoint | None = None
+        self.tlog: TlogWriter | None = None
+        self.acked: dict[str, int] = {}
+        self.live: set[str] = set()
+        self.ack_event = asyncio.Event()
+        self.done = asyncio.Event()
+        n, m = len(scenario.uavs), len(scenario.targets)
+        self.sensing = np.zeros((self.steps, n, m))
+        self.decision_positions = np.zeros((self.steps + 1, n, 2))
+        self.min_sep = math.inf
+        self.min_clear = math.inf
+        self.dropped: list[dict[str, Any]] = []
+        self.wall_start = 0.0
+
+    # ------------------------------------------------------------------ sockets
+
+    async def open(self) -> None:
+        link = self.link
+        out = self.options.out_dir
+        self.tlog = TlogWriter(out / "sitl-mock.tlog")
+        for v in self.vehicles:
+            url = LinkUrl("udpin", link.host, link.vehicle_port_base + v.sysid)
+            ep = await Endpoint.open(
+                f"vehicle {v.sysid}", url, self._vehicle_handler(v), self.tlog
+            )
+            ep.peer = (link.host, link.companion_port_base + v.sysid)
+            self.vehicle_links[v.sysid] = ep
+            log.info(
+                "vehicle %d: MAVLink on udp %s:%d, streaming to %s:%d",
+                v.sysid, link.host, url.port, link.host, ep.peer[1],
+            )
+        self.gcs = await Endpoint.open(
+            "gcs", LinkUrl("udpin", link.host, 0), self._on_gcs, self.tlog
+        )
+        self.gcs.peer = (link.host, link.gcs_port)
+        self.gs = await Endpoint.open(
+            "groundstation", LinkUrl("udpin", link.host, 0), self._on_gs, self.tlog
+        )
+        self.gs.peer = (link.host, link.groundstation_port)
+        log.info(
+            "GCS link to %s:%d; ground-station feed to %s:%d; clock %s",
+            link.host, link.gcs_port, link.host, link.groundstation_port, self.options.clock,
+        )
+
+    def close(self) -> None:
+        for ep in [*self.vehicle_links.values(), self.gcs, self.gs]:
+            if ep is not None:
+                ep.close()
+        if self.tlog is not None:
+            self.tlog.close()
+
+    def _send_vehicle(self, v: MockVehicle, msg: Any, addr: Any = None) -> None:
+        self.vehicle_links[v.sysid].send(msg, v.sysid, ids.AUTOPILOT_COMPID, addr)
+
+    def _vehicle_handler(self, v: MockVehicle):  # noqa: ANN202
+        def on_message(msg: Any, addr: Any) -> None:
+            ep = self.vehicle_links[v.sysid]
+            ep.peer = addr  # answer on the address heard from
+            self._heard(msg)
+            for reply in v.handle(msg, self.world.time_s):
+                ep.send(reply, v.sysid, ids.AUTOPILOT_COMPID, addr)
+                if reply.get_type() == "STATUSTEXT" and self.gcs is not None:
+                    self.gcs.send(reply, v.sysid, ids.AUTOPILOT_COMPID)
+
+        return on_message
+
+    def _on_gcs(self, msg: Any, addr: Any) -> None:
+        assert self.gcs is not None
+        self.gcs.peer = addr
+        target = getattr(msg, "target_system", None)
+        for v in self.vehicles:
+            if target in (None, 0, v.sysid):
+                for reply in v.handle(msg, self.world.time_s):
+                    self.gcs.send(reply, v.sysid, ids.AUTOPILOT_COMPID, addr)
+
+    def _on_gs(self, msg: Any, addr: Any) -> None:
+        self._heard(msg)
+
+    def _heard(self, msg: Any) -> None:
+        """Lockstep bookkeeping: who answered which step; a silent participant heard again is
+        live again."""
+        who = self._participant(msg)
+        if who is None:
+            return
+        if who not in self.live and who in self.acked:
+            log.info("%s is heard again; waiting for it again", who)
+        self.live.add(who)
+        if msg.get_type() == "UAVTRACK_LOCKSTEP_ACK":
+            self.acked[who] = max(self.acked.get(who, -1), int(msg.step))
+            self.ack_event.set()
+
+    @staticmethod
+    def _participant(msg: Any) -> str | None:
+        if msg.get_srcComponent() == ids.COMPANION_COMPID:
+            return f"companion {msg.get_srcSystem()}"
+        if msg.get_srcSystem() == ids.GROUNDSTATION_SYSID:
+            return "groundstation"
+        return None
+
+    # ------------------------------------------------------------------ publishing
+
+    def _publish_sample(self) -> None:
+        """Observations, telemetry and the separation record at the world's current instant."""
+        assert self.gs is not None and self.gcs is not None
+        w = self.world
+        t = w.time_s
+        usec = int(round(t * 1e6))
+        mav = self.gs.mav
+        for i, obs in enumerate(w.observe()):
+            for j, z in enumerate(obs):
+                self.gs.send(
+                    mav.MAVLink_uavtrack_observation_message(usec, j, i, *map(float, z)),
+                    ids.WORLD_SYSID,
+                    ids.WORLD_COMPID,
+                )
+        for j, v in enumerate(self.vehicles):
+            pos, heading = w.position_m[j], float(w.heading_rad[j])
+            speed = float(w.speed_mps[j]) if w.moving[j] else 0.0
+            for name in ("LOCAL_POSITION_NED", "ATTITUDE"):
+                self.gs.send(v.telemetry(name, t, pos, heading, speed), v.sysid, 1)
+            for name in v.due_streams(t):
+                msg = v.telemetry(name, t, pos, heading, speed)
+                self._send_vehicle(v, msg)
+                self.gcs.send(msg, v.sysid, ids.AUTOPILOT_COMPID)
+        pos = w.position_m
+        self.min_sep = min(self.min_sep, min_pairwise_separation_m(pos))
+        if self.map.polygons:
+            self.min_clear = min(self.min_clear, float(obstacle_clearance_m(pos, self.map).min()))
+
+    def _tick(self, step: int) -> None:
+        assert self.gs is not None
+        usec = int(round(self.world.time_s * 1e6))
+        msg = self.gs.mav.MAVLink_uavtrack_world_tick_message(
+            usec, step, self.steps, self.options.seed
+        )
+        self.gs.send(msg, ids.WORLD_SYSID, ids.WORLD_COMPID)
+
+    async def heartbeats(self) -> None:
+        """HEARTBEAT of every vehicle at 1 Hz of wall time, on every link."""
+        assert self.gs is not None and self.gcs is not None
+        while not self.done.is_set():
+            for v in self.vehicles:
+                hb = v.heartbeat()
+                self._send_vehicle(v, hb)
+                self.gcs.send(hb, v.sysid, ids.AUTOPILOT_COMPID)
+                self.gs.send(hb, v.sysid, ids.AUTOPILOT_COMPID)
+            try:
+                await asyncio.wait_for(self.done.wait(), 1.0)
+            except TimeoutError:
+                pass
+
+    # ------------------------------------------------------------------ the clock
+
+    def _apply_vehicle_states(self) -> None:
+        """Per physics step: failsafes, then each vehicle's mode decides how it flies."""
+        w = self.world
+        for j, v in enumerate(self.vehicles):
+            for text in v.check_failsafes(w.time_s):
+                self._send_vehicle(v, text)
+                assert self.gcs is not None
+                self.gcs.send(text, v.sysid, ids.AUTOPILOT_COMPID)
+                log.warning("vehicle %d: %s", v.sysid, text.text)
+            w.moving[j] = v.armed
+            if v.armed and v.autonomous and v.commanded_heading_rad is not None:
+                w.commanded_rad[j] = v.commanded_heading_rad
+            elif v.armed:  # hold / loiter: circle at the vehicle's turn rate
+                rate = min(float(w.turn_rate_rad_s[j]), LOITER_RATE_RAD_S)
+                w.commanded_rad[j] = w.heading_rad[j] + rate * w.physics_dt_s
+
+    def _advance_step(self, k: int) -> None:
+        for _ in range(self.world.substeps):
+            self._apply_vehicle_states()
+            self.world.advance()
+            self._publish_sample()
+        self.sensing[k] = self.world.sensing()
+        self.decision_positions[k + 1] = self.world.position_m
+
+    async def _await_step(self, k: int) -> None:
+        """Lockstep: wait until every live participant has answered step ``k``."""
+        loop = asyncio.get_running_loop()
+        timeout = self.options.start_timeout_s if k == 0 else self.link.lockstep_timeout_s
+        deadline = loop.time() + timeout
+        expected = self.options.expect_companions
+        if expected is None:
+            expected = tuple(v.sysid for v in self.vehicles)
+        if k == 0:
+            self.live = {f"companion {s}" for s in expected}
+            if self.options.expect_groundstation:
+                self.live.add("groundstation")
+        while True:
+            waiting = sorted(p for p in self.live if self.acked.get(p, -1) < k)
+            if not waiting:
+                return
+            remaining = deadline - loop.time()
+            if remaining <= 0:
+                for p in waiting:
+                    self.live.discard(p)
+                    self.dropped.append({"participant": p, "step": k})
+                    log.warning("no answer from %s for step %d; going on without it", p, k)
+                return
+            self.ack_event.clear()
+            try:
+                await asyncio.wait_for(self.ack_event.wait(), remaining)
+            except TimeoutError:
+                pass
+
+    async def clock(self) -> None:
+        opts = self.options
+        self.wall_start = time.perf_counter()
+        self.decision_positions[0] = self.world.position_m
+        self._publish_sample()
+        self._tick(0)
+        period = self.world.physics_dt_s / max(opts.speed, 1e-9)
+        next_wall = time.perf_counter()
+        for k in range(self.steps):
+            if opts.clock == "lockstep":
+                await self._await_step(k)
+                self._advance_step(k)
+                await asyncio.sleep(0)
+            else:
+                for _ in range(self.world.substeps):
+                    next_wall += period
+                    await asyncio.sleep(max(0.0, next_wall - time.perf_counter()))
+                    self._apply_vehicle_states()
+                    self.world.advance()
+                    self._publish_sample()
+                self.sensing[k] = self.world.sensing()
+                self.decision_positions[k + 1] = self.world.position_m
+            self._tick(k + 1)
+            if (k + 1) % 20 == 0 or k + 1 == self.steps:
+                log.info("step %d/%d (world time %.1f s)", k + 1, self.steps, self.world.time_s)
+        await asyncio.sleep(0.2)  # let the last frames go out
+        self.done.set()
+
+    def result(self) -> dict[str, Any]:
+        loss = tracking_loss(self.sensing)
+        wall = time.perf_counter() - self.wall_start
+        return {
+            "scenario": self.scenario.name,
+            "seed": self.options.seed,
+            "clock": self.options.clock,
+            "steps": self.steps,
+            "uav_ids": [v.sysid for v in self.vehicles],
+            "target_ids": [t.target_id for t in self.scenario.targets],
+            "tracking_loss": [int(x) for x in loss],
+            "min_uav_separation_m": self.min_sep,
+            "min_obstacle_clearance_m": None if math.isinf(self.min_clear) else self.min_clear,
+            "decision_positions_m": self.decision_positions.tolist(),
+            "wall_s": wall,
+            "wall_per_step_ms": 1000.0 * wall / max(1, self.steps),
+            "dropped_participants": self.dropped,
+            "failsafes": {str(v.sysid): v.failsafe for v in self.vehicles if v.failsafe},
+            "bad_frames": int(
+                sum(ep.counts["bad_frames"] for ep in self.vehicle_links.values())
+            ),
+        }
+
+    async def run(self) -> dict[str, Any]:
+        await self.open()
+        try:
+            async with asyncio.TaskGroup() as tg:
+                tg.create_task(self.heartbeats())
+                tg.create_task(self.clock())
+        finally:
+            self.close()
+        result = self.result()
+        path = self.options.out_dir / "result.json"
+        path.write_text(json.dumps(result, indent=1))
+        log.info(
+            "run complete: tracking loss %s; wrote %s and %s",
+            dict(zip(result["target_ids"], result["tracking_loss"], strict=True)),
+            path,
+            self.options.out_dir / "sitl-mock.tlog",
+        )
+        return result

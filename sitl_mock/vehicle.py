@@ -1,0 +1,390 @@
+"""One mock autopilot: arming, modes, commands and their ACKs, setpoints, failsafes, telemetry.
+
+No sockets and no clock here: :meth:`MockVehicle.handle` takes a received message and the world
+time and returns the replies; :meth:`MockVehicle.telemetry` returns the messages due at a world
+time. The server (sitl_mock/server.py) moves bytes and applies :attr:`commanded_heading_rad`
+to the world.
+
+Behaviour follows the real autopilots where the stack depends on it (DESIGN.md section 4):
+PX4 offboard takes SET_POSITION_TARGET_LOCAL_NED velocity + yaw and needs setpoints before the
+switch; without a setpoint for 1 s it falls back to hold. ArduPlane GUIDED takes
+MAV_CMD_GUIDED_CHANGE_HEADING (FAILED outside GUIDED, DENIED outside [0, 360)). Both loiter when
+the companion (component 191) has not been heard for 3 s.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from planner.config import LinkSpec, UavSpec
+from planner.wire import decode_heading_command, encode_pose, heading_to_yaw_rad
+from uavtrack.link import ids
+from uavtrack.link.dialect import load
+
+EARTH_RADIUS_M = 6_378_137.0
+SETPOINT_TIMEOUT_S = 1.0
+COMPANION_TIMEOUT_S = 3.0
+#: Loiter circle turn rate when the vehicle's own rate is unlimited.
+LOITER_RATE_RAD_S = math.radians(20.0)
+TIME_TOLERANCE_S = 1e-6
+
+#: Messages the vehicle streams, with their default intervals (s).
+STREAMS = {
+    "GLOBAL_POSITION_INT": 0.1,
+    "LOCAL_POSITION_NED": 0.1,
+    "ATTITUDE": 0.1,
+    "SYS_STATUS": 1.0,
+}
+STREAM_IDS = {33: "GLOBAL_POSITION_INT", 32: "LOCAL_POSITION_NED", 30: "ATTITUDE", 1: "SYS_STATUS"}
+
+
+@dataclass(frozen=True)
+class Param:
+    name: str
+    value: float
+
+
+def arena_to_geodetic(link: LinkSpec, x_m: float, y_m: float) -> tuple[float, float]:
+    """Latitude, longitude (degrees) of an arena point, flat-earth about the home point (the
+    arena's origin): fine over a few hundred metres."""
+    lat = link.home_lat_deg + math.degrees(y_m / EARTH_RADIUS_M)
+    lon = link.home_lon_deg + math.degrees(
+        x_m / (EARTH_RADIUS_M * math.cos(math.radians(link.home_lat_deg)))
+    )
+    return lat, lon
+
+
+@dataclass
+class MockVehicle:
+    """State of one mock autopilot (system id = the UAV's id)."""
+
+    spec: UavSpec
+    link: LinkSpec
+    armed: bool = False
+    mode: str = ""
+    commanded_heading_rad: float | None = None
+    last_setpoint_s: float = -math.inf
+    companion_seen_s: float | None = None
+    failsafe: str | None = None
+    intervals_s: dict[str, float] = field(default_factory=lambda: dict(STREAMS))
+    next_due_s: dict[str, float] = field(default_factory=dict)
+    acks: dict[int, int] = field(default_factory=dict)
+    #: The latest offboard setpoint's heading (PX4 streams them before the mode switch).
+    setpoint_heading_rad: float | None = None
+    #: Replies of kinds the tests and the operator want to see.
+    statustexts: list[str] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        self.mav = load()
+        self.autopilot = self.link.autopilot
+        if not self.mode:
+            self.mode = ids.HOLD_MODE[self.autopilot]
+        self.params = [
+            Param("SYSID_THISMAV", float(self.spec.uav_id)),
+            Param("UAVT_SPEED", float(self.spec.speed_mps)),
+            Param("UAVT_TURN_RATE", float(self.spec.turn_rate_deg_s or 0.0)),
+            Param("UAVT_TURN_LIM", float(self.spec.turn_limit_deg)),
+            Param("UAVT_SENS_R", float(self.spec.sensing_radius_m)),
+        ]
+
+    @property
+    def sysid(self) -> int:
+        return self.spec.uav_id
+
+    @property
+    def autonomous(self) -> bool:
+        """In offboard (PX4) or guided (ArduPilot): follows the companion's commands."""
+        return self.mode == ids.AUTONOMOUS_MODE[self.autopilot]
+
+    # ------------------------------------------------------------------ messages out
+
+    def heartbeat(self) -> Any:
+        base = ids.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+        if self.armed:
+            base |= ids.MAV_MODE_FLAG_SAFETY_ARMED
+        if self.autonomous:
+            base |= ids.MAV_MODE_FLAG_GUIDED_ENABLED
+        status = ids.MAV_STATE_ACTIVE if self.armed else ids.MAV_STATE_STANDBY
+        if self.failsafe:
+            status = ids.MAV_STATE_CRITICAL
+        return self.mav.MAVLink_heartbeat_message(
+            ids.MAV_TYPE_FIXED_WING,
+            ids.MAV_AUTOPILOT[self.autopilot],
+            base,
+            ids.MODES[self.autopilot][self.mode],
+            status,
+            3,
+        )
+
+    def _statustext(self, severity: int, text: str) -> Any:
+        self.statustexts.append(text)
+        return self.mav.MAVLink_statustext_message(severity, text[:50].encode(), 0, 0)
+
+    def autopilot_version(self) -> Any:
+        caps = 8192 | 8 | 128 | 2 | 4  # MAVLINK2, COMMAND_INT, SET_POSITION_TARGET_LOCAL_NED, ...
+        return self.mav.MAVLink_autopilot_version_message(
+            caps, 0x01000000, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0, self.sysid, [0] * 18
+        )
+
+    def home_position(self) -> Any:
+        lat, lon = arena_to_geodetic(self.link, 0.0, 0.0)
+        return self.mav.MAVLink_home_position_message(
+            int(round(lat * 1e7)),
+            int(round(lon * 1e7)),
+            int(round(self.link.home_alt_m * 1000)),
+            0.0,
+            0.0,
+            0.0,
+            [1.0, 0.0, 0.0, 0.0],
+            0.0,
+            0.0,
+            0.0,
+            0,
+        )
+
+    def telemetry(
+        self, name: str, time_s: float, position_m: Any, heading_rad: float, speed_mps: float
+    ) -> Any:
+        """One telemetry message of the vehicle's state at world time ``time_s``."""
+        ms = int(round(time_s * 1000))
+        x, y = float(position_m[0]), float(position_m[1])
+        vx_e = speed_mps * math.cos(heading_rad)
+        vy_n = speed_mps * math.sin(heading_rad)
+        north, east, yaw = encode_pose(x, y, heading_rad)
+        if name == "LOCAL_POSITION_NED":
+            return self.mav.MAVLink_local_position_ned_message(
+                ms, north, east, -self.link.flight_alt_m, vy_n, vx_e, 0.0
+            )
+        if name == "ATTITUDE":
+            return self.mav.MAVLink_attitude_message(ms, 0.0, 0.0, yaw, 0.0, 0.0, 0.0)
+        if name == "GLOBAL_POSITION_INT":
+            lat, lon = arena_to_geodetic(self.link, x, y)
+            hdg = int(round(math.degrees(heading_to_yaw_rad(heading_rad)) * 100)) % 36000
+            return self.mav.MAVLink_global_position_int_message(
+                ms,
+                int(round(lat * 1e7)),
+                int(round(lon * 1e7)),
+                int(round((self.link.home_alt_m + self.link.flight_alt_m) * 1000)),
+                int(round(self.link.flight_alt_m * 1000)),
+                int(round(vy_n * 100)),
+                int(round(vx_e * 100)),
+                0,
+                hdg,
+            )
+        if name == "SYS_STATUS":
+            return self.mav.MAVLink_sys_status_message(
+                0, 0, 0, 100, 16000, 500, 90, 0, 0, 0, 0, 0, 0, 0, 0, 0
+            )
+        raise KeyError(name)
+
+    def due_streams(self, time_s: float) -> list[str]:
+        """The streams whose interval has come round at ``time_s`` (world time)."""
+        due = []
+        for name, interval in self.intervals_s.items():
+            if interval <= 0:
+                continue
+            nxt = self.next_due_s.get(name, 0.0)
+            if time_s + TIME_TOLERANCE_S >= nxt:
+                due.append(name)
+                self.next_due_s[name] = max(nxt + interval, time_s + interval - 1e-9)
+        return due
+
+    # ------------------------------------------------------------------ messages in
+
+    def _ack(self, command: int, result: int, msg: Any) -> Any:
+        self.acks[command] = result
+        return self.mav.MAVLink_command_ack_message(
+            command, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent()
+        )
+
+    def _for_me(self, msg: Any) -> bool:
+        target = getattr(msg, "target_system", 0)
+        return target in (0, self.sysid)
+
+    def handle(self, msg: Any, now_s: float) -> list[Any]:
+        """React to one message heard at world time ``now_s``; returns the replies."""
+        kind = msg.get_type()
+        if msg.get_srcComponent() == ids.COMPANION_COMPID and msg.get_srcSystem() == self.sysid:
+            self.companion_seen_s = now_s
+            if self.failsafe == "companion lost" and kind == "HEARTBEAT":
+                self.failsafe = None
+        if kind in ("COMMAND_LONG", "COMMAND_INT"):
+            if not self._for_me(msg):
+                return []
+            return self._command(msg, now_s)
+        if kind == "SET_POSITION_TARGET_LOCAL_NED":
+            if not self._for_me(msg):
+                return []
+            return self._setpoint(msg, now_s)
+        if kind == "SET_MODE":
+            if msg.target_system != self.sysid:
+                return []
+            return self._set_custom_mode(int(msg.custom_mode), now_s, None, msg)
+        if kind == "PARAM_REQUEST_LIST" and self._for_me(msg):
+            return [self._param_value(i) for i in range(len(self.params))]
+        if kind == "PARAM_REQUEST_READ" and self._for_me(msg):
+            index = int(msg.param_index)
+            if index < 0:
+                name = msg.param_id.rstrip("\x00") if isinstance(msg.param_id, str) else ""
+                index = next((i for i, p in enumerate(self.params) if p.name == name), -1)
+            return [self._param_value(index)] if 0 <= index < len(self.params) else []
+        if kind == "PARAM_SET" and self._for_me(msg):
+            name = msg.param_id.rstrip("\x00") if isinstance(msg.param_id, str) else ""
+            index = next((i for i, p in enumerate(self.params) if p.name == name), -1)
+            # Parameters are read-only here: answer with the value kept, as an autopilot does
+            # for a value it refuses.
+            return [self._param_value(index)] if index >= 0 else []
+        if kind == "MISSION_REQUEST_LIST" and self._for_me(msg):
+            return [
+                self.mav.MAVLink_mission_count_message(
+                    msg.get_srcSystem(), msg.get_srcComponent(), 0, msg.mission_type
+                )
+            ]
+        return []
+
+    def _param_value(self, index: int) -> Any:
+        p = self.params[index]
+        return self.mav.MAVLink_param_value_message(
+            p.name.encode(), p.value, 9, len(self.params), index
+        )
+
+    def _setpoint(self, msg: Any, now_s: float) -> list[Any]:
+        mask = int(msg.type_mask)
+        heading = None
+        if not mask & ids.TYPE_MASK_IGNORE_YAW and math.isfinite(msg.yaw):
+            heading = decode_heading_command(float(msg.yaw), "px4")
+        elif not mask & ids.TYPE_MASK_IGNORE_VELOCITY and math.hypot(msg.vx, msg.vy) > 1e-6:
+            heading = math.atan2(float(msg.vx), float(msg.vy))  # NED: vx north, vy east
+        if heading is None or msg.coordinate_frame not in (1, 7):  # LOCAL_NED, LOCAL_OFFSET_NED
+            return []
+        self.last_setpoint_s = now_s
+        self.setpoint_heading_rad = heading
+        if self.autopilot == "px4" and self.autonomous:
+            self.commanded_heading_rad = heading
+        return []
+
+    def _command(self, msg: Any, now_s: float) -> list[Any]:
+        cmd = int(msg.command)
+        p1, p2, p3, p4 = (float(getattr(msg, f"param{i}")) for i in range(1, 5))
+        if cmd == ids.MAV_CMD_COMPONENT_ARM_DISARM:
+            if p1 not in (0.0, 1.0):
+                return [self._ack(cmd, ids.MAV_RESULT_DENIED, msg)]
+            arm = p1 == 1.0
+            out = [self._ack(cmd, ids.MAV_RESULT_ACCEPTED, msg)]
+            if arm != self.armed:
+                self.armed = arm
+                out.append(self._statustext(6, "Armed" if arm else "Disarmed"))
+                if not arm:
+                    self.mode = ids.HOLD_MODE[self.autopilot]
+                    self.commanded_heading_rad = None
+            return out
+        if cmd == ids.MAV_CMD_DO_SET_MODE:
+            if not int(p1) & ids.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+                return [self._ack(cmd, ids.MAV_RESULT_DENIED, msg)]
+            if self.autopilot == "px4":
+                custom = int(p2) << 16 | int(p3) << 24
+            else:
+                custom = int(p2)
+            return self._set_custom_mode(custom, now_s, cmd, msg)
+        if cmd == ids.MAV_CMD_GUIDED_CHANGE_HEADING:
+            if self.autopilot != "ardupilot" or not self.autonomous:
+                return [self._ack(cmd, ids.MAV_RESULT_FAILED, msg)]
+            if not (0.0 <= p2 < 360.0) or not math.isfinite(p2):
+                return [self._ack(cmd, ids.MAV_RESULT_DENIED, msg)]
+            self.commanded_heading_rad = decode_heading_command(p2, "ardupilot")
+            self.last_setpoint_s = now_s
+            return [self._ack(cmd, ids.MAV_RESULT_ACCEPTED, msg)]
+        if cmd == ids.MAV_CMD_CONDITION_YAW:
+            if not self.autonomous:
+                return [self._ack(cmd, ids.MAV_RESULT_FAILED, msg)]
+            if not math.isfinite(p1) or not 0.0 <= p1 <= 360.0:
+                return [self._ack(cmd, ids.MAV_RESULT_DENIED, msg)]
+            yaw = math.radians(p1)
+            if p4 == 1.0:  # relative: param3 -1 counter-clockwise, 1 clockwise
+                current = self.commanded_heading_rad
+                base = 0.0 if current is None else heading_to_yaw_rad(current)
+                yaw = base + (-1.0 if p3 < 0 else 1.0) * yaw
+            self.commanded_heading_rad = decode_heading_command(yaw, "px4")
+            self.last_setpoint_s = now_s
+            return [self._ack(cmd, ids.MAV_RESULT_ACCEPTED, msg)]
+        if cmd in (ids.MAV_CMD_REQUEST_MESSAGE, ids.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES,
+                   ids.MAV_CMD_GET_HOME_POSITION):
+            wanted = int(p1) if cmd == ids.MAV_CMD_REQUEST_MESSAGE else (
+                148 if cmd == ids.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES else 242
+            )
+            reply = self._requested(wanted)
+            if reply is None:
+                return [self._ack(cmd, ids.MAV_RESULT_DENIED, msg)]
+            return [self._ack(cmd, ids.MAV_RESULT_ACCEPTED, msg), reply]
+        if cmd == ids.MAV_CMD_SET_MESSAGE_INTERVAL:
+            name = STREAM_IDS.get(int(p1))
+            if name is None:
+                return [self._ack(cmd, ids.MAV_RESULT_DENIED, msg)]
+            if p2 == -1:
+                self.intervals_s[name] = 0.0
+            elif p2 == 0:
+                self.intervals_s[name] = STREAMS[name]
+            elif p2 > 0:
+                self.intervals_s[name] = p2 / 1e6
+            else:
+                return [self._ack(cmd, ids.MAV_RESULT_DENIED, msg)]
+            return [self._ack(cmd, ids.MAV_RESULT_ACCEPTED, msg)]
+        return [self._ack(cmd, ids.MAV_RESULT_UNSUPPORTED, msg)]
+
+    def _requested(self, message_id: int) -> Any | None:
+        if message_id == 148:
+            return self.autopilot_version()
+        if message_id == 242:
+            return self.home_position()
+        if message_id == 0:
+            return self.heartbeat()
+        return None
+
+    def _set_custom_mode(self, custom: int, now_s: float, cmd: int | None, msg: Any) -> list[Any]:
+        names = {v: k for k, v in ids.MODES[self.autopilot].items()}
+        name = names.get(custom)
+        out: list[Any] = []
+        if name is None:
+            result = ids.MAV_RESULT_DENIED
+        elif name == ids.AUTONOMOUS_MODE[self.autopilot] and self.autopilot == "px4" and (
+            now_s - self.last_setpoint_s > SETPOINT_TIMEOUT_S + TIME_TOLERANCE_S
+        ):
+            # PX4 refuses offboard unless setpoints are already streaming.
+            result = ids.MAV_RESULT_TEMPORARILY_REJECTED
+        else:
+            result = ids.MAV_RESULT_ACCEPTED
+            if name != self.mode:
+                self.mode = name
+                out.append(self._statustext(6, f"Mode {name.upper()}"))
+            if self.autonomous:
+                self.failsafe = None
+                if self.autopilot == "px4" and self.setpoint_heading_rad is not None:
+                    self.commanded_heading_rad = self.setpoint_heading_rad
+        if cmd is not None:
+            out.insert(0, self._ack(cmd, result, msg))
+        return out
+
+    # ------------------------------------------------------------------ failsafes
+
+    def check_failsafes(self, now_s: float) -> list[Any]:
+        """Called every physics step: offboard setpoints lost -> hold (PX4); companion silent for
+        3 s -> loiter (both). Returns STATUSTEXTs to send."""
+        if not self.armed or not self.autonomous:
+            return []
+        reason = None
+        if self.companion_seen_s is not None and (
+            now_s - self.companion_seen_s > COMPANION_TIMEOUT_S + TIME_TOLERANCE_S
+        ):
+            reason = "companion lost"
+        elif self.autopilot == "px4" and (
+            now_s - self.last_setpoint_s > SETPOINT_TIMEOUT_S + TIME_TOLERANCE_S
+        ):
+            reason = "offboard setpoints lost"
+        if reason is None:
+            return []
+        self.failsafe = reason
+        self.mode = ids.HOLD_MODE[self.autopilot]
+        self.commanded_heading_rad = None
+        return [self._statustext(2, f"Failsafe: {reason}, {self.mode}")]

@@ -1,0 +1,91 @@
+"""What the three MAVLink services share at their edges: argument parsing that prints one line
+for a bad value, logging to stderr, and an asyncio run that stops cleanly on SIGINT / SIGTERM.
+
+Exit status: 0 done, 2 bad input (flag, config, address, port in use), 130 interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import logging
+import signal
+import sys
+from collections.abc import Awaitable, Callable
+from pathlib import Path
+
+from planner.config import ConfigError, Scenario
+from uavtrack.link.udp import LinkError
+
+EXIT_USAGE = 2
+EXIT_INTERRUPTED = 130
+
+
+class UsageError(Exception):
+    """Bad input found after parsing (a sysid not in the config, an unreadable policy file)."""
+
+
+class Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see --help)\n")
+
+
+def add_common(parser: argparse.ArgumentParser, config_required: bool = True) -> None:
+    parser.add_argument(
+        "--config",
+        required=config_required,
+        default=None if config_required else "configs/scenario1.yaml",
+        metavar="CONFIG",
+        help="scenario YAML (the same file for every process of a run)"
+        + ("" if config_required else "; default configs/scenario1.yaml"),
+    )
+    parser.add_argument(
+        "--log-level",
+        default="INFO",
+        choices=("DEBUG", "INFO", "WARNING", "ERROR"),
+        help="log verbosity on stderr (default INFO)",
+    )
+
+
+def load(path: str) -> Scenario:
+    from uavtrack.config_io import load_scenario
+
+    return load_scenario(Path(path))
+
+
+def run(prog: str, level: str, main: Callable[[], Awaitable[int | None]]) -> int:
+    """Run ``main`` on a fresh event loop; turn known failures into one line and an exit code."""
+    logging.basicConfig(
+        level=getattr(logging, level),
+        format=f"%(asctime)s {prog} %(levelname)s %(message)s",
+        datefmt="%H:%M:%S",
+        stream=sys.stderr,
+    )
+
+    async def guarded() -> int | None:
+        loop = asyncio.get_running_loop()
+        task = asyncio.current_task()
+        assert task is not None
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            loop.add_signal_handler(sig, task.cancel)
+        return await main()
+
+    try:
+        code = asyncio.run(guarded())
+    except BaseException as exc:  # noqa: BLE001 - sorted below, unknown ones re-raised
+        leaves = _leaves(exc)
+        known = [e for e in leaves if isinstance(e, (ConfigError, LinkError, UsageError))]
+        if known:
+            print(f"{prog}: error: {known[0]}", file=sys.stderr)
+            return EXIT_USAGE
+        if all(isinstance(e, (KeyboardInterrupt, asyncio.CancelledError)) for e in leaves):
+            print(f"{prog}: stopped", file=sys.stderr)
+            return EXIT_INTERRUPTED
+        raise
+    return int(code or 0)
+
+
+def _leaves(exc: BaseException) -> list[BaseException]:
+    if isinstance(exc, BaseExceptionGroup):
+        return [leaf for inner in exc.exceptions for leaf in _leaves(inner)]
+    return [exc]

@@ -152,12 +152,12 @@ class MockServer:
         who = self._participant(msg)
         if who is None:
             return
-        if who not in self.live and who in self.acked:
+        if who not in self.live and any(d["participant"] == who for d in self.dropped):
             log.info("%s is heard again; waiting for it again", who)
         self.live.add(who)
         if msg.get_type() == "UAVTRACK_LOCKSTEP_ACK":
             self.acked[who] = max(self.acked.get(who, -1), int(msg.step))
-            self.ack_event.set()
+        self.ack_event.set()
 
     @staticmethod
     def _participant(msg: Any) -> str | None:
@@ -250,13 +250,6 @@ class MockServer:
         loop = asyncio.get_running_loop()
         timeout = self.options.start_timeout_s if k == 0 else self.link.lockstep_timeout_s
         deadline = loop.time() + timeout
-        expected = self.options.expect_companions
-        if expected is None:
-            expected = tuple(v.sysid for v in self.vehicles)
-        if k == 0:
-            self.live = {f"companion {s}" for s in expected}
-            if self.options.expect_groundstation:
-                self.live.add("groundstation")
         while True:
             waiting = sorted(p for p in self.live if self.acked.get(p, -1) < k)
             if not waiting:
@@ -274,8 +267,43 @@ class MockServer:
             except TimeoutError:
                 pass
 
+    def expected_participants(self) -> set[str]:
+        expected = self.options.expect_companions
+        if expected is None:
+            expected = tuple(v.sysid for v in self.vehicles)
+        out = {f"companion {s}" for s in expected}
+        if self.options.expect_groundstation:
+            out.add("groundstation")
+        return out
+
+    async def _await_start(self) -> None:
+        """Lockstep: the world starts when every expected participant has been heard."""
+        loop = asyncio.get_running_loop()
+        expected = self.expected_participants()
+        deadline = loop.time() + self.options.start_timeout_s
+        announced = 0.0
+        while not expected <= self.live:
+            now = loop.time()
+            if now >= deadline:
+                for p in sorted(expected - self.live):
+                    self.dropped.append({"participant": p, "step": 0})
+                    log.warning("%s never came; starting without it", p)
+                break
+            if now - announced >= 5.0:
+                log.info("waiting for %s", ", ".join(sorted(expected - self.live)))
+                announced = now
+            self.ack_event.clear()
+            try:
+                await asyncio.wait_for(self.ack_event.wait(), min(1.0, deadline - now))
+            except TimeoutError:
+                pass
+        self.live &= expected
+        log.info("all here; world starts (%d steps)", self.steps)
+
     async def clock(self) -> None:
         opts = self.options
+        if opts.clock == "lockstep":
+            await self._await_start()
         self.wall_start = time.perf_counter()
         self.decision_positions[0] = self.world.position_m
         self._publish_sample()

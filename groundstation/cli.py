@@ -1,0 +1,45 @@
+"""``groundstation``: the ground-station operator service (filtering, fusion, track broadcast)."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+
+from uavtrack import service
+
+
+def build_parser() -> service.Parser:
+    p = service.Parser(
+        prog="groundstation",
+        description=(
+            "Receives the ground stations' observations (UAVTRACK_OBSERVATION) and the team's"
+            " telemetry on UDP groundstation_port, runs one Kalman filter per station and target,"
+            " fuses them, and broadcasts fused tracks, the team picture and the world's ticks to"
+            " every companion that sends it a HEARTBEAT on groundstation_companion_port (ports"
+            " from the config's mavlink section)."
+        ),
+    )
+    service.add_common(p)
+    p.add_argument(
+        "--keep-running",
+        action="store_true",
+        help="do not exit when the world announces the end of the run",
+    )
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+
+    async def go() -> int:
+        from groundstation.service import GroundStationService
+
+        scenario = service.load(args.config)
+        await GroundStationService(scenario).run(exit_at_end=not args.keep_running)
+        return 0
+
+    return service.run("groundstation", args.log_level, go)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

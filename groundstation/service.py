@@ -1,0 +1,238 @@
+"""The ground-station service: filter each station's observations, fuse, broadcast tracks.
+
+It listens for the world's feed (sitl-mock, or real sensors speaking the same dialect) on
+``groundstation_port``: UAVTRACK_OBSERVATION per station and target, every vehicle's
+LOCAL_POSITION_NED / ATTITUDE / HEARTBEAT, and UAVTRACK_WORLD_TICK at each decision step. It
+runs the planner's FusionCenter (one Kalman filter per station and target, then fusion) and sends
+every fused sample as UAVTRACK_TRACK (>= 10 Hz with the default physics rate) to every companion
+that has sent it a HEARTBEAT on ``groundstation_companion_port``. At each tick it sends the team
+picture (UAVTRACK_TEAM_MEMBER per UAV, the telemetry fields as heard), forwards the tick, and
+answers the world with UAVTRACK_LOCKSTEP_ACK.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import time
+from collections import deque
+from typing import Any
+
+import numpy as np
+
+from planner.config import Scenario
+from planner.fusion import FusionCenter, fuse
+from planner.snapshot import TrackHistory
+from uavtrack.link import ids
+from uavtrack.link.udp import Address, Endpoint, LinkUrl
+
+log = logging.getLogger("groundstation")
+
+COMPANION_SILENT_S = 3.0
+_UPPER = np.triu_indices(4)
+
+
+class GroundStationService:
+    def __init__(self, scenario: Scenario) -> None:
+        self.scenario = scenario
+        self.link = scenario.link
+        self.target_ids = tuple(t.target_id for t in scenario.targets)
+        self.n_stations = len(scenario.ground_stations)
+        self.fusion = FusionCenter(
+            scenario.ground_stations,
+            self.target_ids,
+            scenario.time.physics_dt_s,
+            scenario.fusion.process_noise_mps2,
+            scenario.fusion.method,
+        )
+        #: (time_usec, target index) -> {station index: observation}
+        self.pending: dict[tuple[int, int], dict[int, np.ndarray]] = {}
+        self.last_sample_usec = [-1] * len(self.target_ids)
+        #: sysid -> (address, wall time last heard)
+        self.companions: dict[int, tuple[Address, float]] = {}
+        #: sysid -> {"LOCAL_POSITION_NED": (ms, north, east), "ATTITUDE": (ms, yaw), ...}
+        self.telemetry: dict[int, dict[str, Any]] = {}
+        self.feed: Endpoint | None = None
+        self.team: Endpoint | None = None
+        self.world_addr: Address | None = None
+        self.counts = {"tracks_sent": 0, "ticks": 0, "rejected": 0}
+        # What a companion that joins late is sent first: the recent tracks (enough history for
+        # the planner's observation windows) and the last team picture and tick.
+        history = TrackHistory(
+            self.target_ids, scenario.algorithm.dt_o_s, scenario.time.physics_dt_s
+        )
+        self.recent_tracks: deque[Any] = deque(maxlen=history.length * len(self.target_ids))
+        self.last_picture: list[Any] = []
+        self.done = asyncio.Event()
+
+    async def open(self) -> None:
+        link = self.link
+        self.feed = await Endpoint.open(
+            "feed", LinkUrl("udpin", link.host, link.groundstation_port), self._on_feed
+        )
+        self.team = await Endpoint.open(
+            "companions",
+            LinkUrl("udpin", link.host, link.groundstation_companion_port),
+            self._on_companion,
+        )
+        log.info(
+            "listening for the world's feed on udp %s:%d and for companions on udp %s:%d",
+            link.host, link.groundstation_port, link.host, link.groundstation_companion_port,
+        )
+
+    def close(self) -> None:
+        for ep in (self.feed, self.team):
+            if ep is not None:
+                ep.close()
+
+    # ------------------------------------------------------------------ companions
+
+    def _on_companion(self, msg: Any, addr: Address) -> None:
+        if msg.get_type() == "HEARTBEAT" and msg.get_srcComponent() == ids.COMPANION_COMPID:
+            sysid = msg.get_srcSystem()
+            if sysid not in {u.uav_id for u in self.scenario.uavs}:
+                self.counts["rejected"] += 1
+                return
+            known = self.companions.get(sysid)
+            if known is None or known[0] != addr:
+                log.info("companion %d joined from %s:%d", sysid, *addr)
+                assert self.team is not None
+                for m in [*self.recent_tracks, *self.last_picture]:
+                    self.team.send(m, ids.GROUNDSTATION_SYSID, ids.GROUNDSTATION_COMPID, addr)
+            self.companions[sysid] = (addr, time.monotonic())
+
+    def _to_companions(self, msg: Any) -> None:
+        assert self.team is not None
+        for addr, _ in self.companions.values():
+            self.team.send(msg, ids.GROUNDSTATION_SYSID, ids.GROUNDSTATION_COMPID, addr)
+
+    # ------------------------------------------------------------------ the world's feed
+
+    def _on_feed(self, msg: Any, addr: Address) -> None:
+        kind = msg.get_type()
+        self.world_addr = addr
+        if kind == "UAVTRACK_OBSERVATION":
+            self._observation(msg)
+            return
+        if kind in ("LOCAL_POSITION_NED", "ATTITUDE", "HEARTBEAT"):
+            src = msg.get_srcSystem()
+            if src in {u.uav_id for u in self.scenario.uavs}:
+                self.telemetry.setdefault(src, {})[kind] = msg
+        elif kind == "UAVTRACK_WORLD_TICK":
+            self._tick(msg, addr)
+
+    def _observation(self, msg: Any) -> None:
+        i, j = int(msg.target_index), int(msg.station_index)
+        values = np.array([msg.x, msg.y, msg.vx, msg.vy], dtype=float)
+        if i >= len(self.target_ids) or j >= self.n_stations or not np.all(np.isfinite(values)):
+            self.counts["rejected"] += 1
+            return
+        usec = int(msg.time_usec)
+        if usec <= self.last_sample_usec[i]:
+            self.counts["rejected"] += 1  # late or repeated
+            return
+        # An older sample of this target that never completed is fused with what came.
+        for key in sorted(k for k in self.pending if k[1] == i and k[0] < usec):
+            self._fuse(key)
+        bucket = self.pending.setdefault((usec, i), {})
+        bucket[j] = values
+        if len(bucket) == self.n_stations:
+            self._fuse((usec, i))
+
+    def _fuse(self, key: tuple[int, int]) -> None:
+        usec, i = key
+        bucket = self.pending.pop(key)
+        tid = self.target_ids[i]
+        for j in sorted(bucket):
+            self.fusion.update_station(j, tid, bucket[j])
+        self.last_sample_usec[i] = usec
+        xs, ps = self.fusion.station_estimates(tid)
+        state, cov = fuse(xs, ps, self.fusion.method)
+        assert self.team is not None
+        msg = self.team.mav.MAVLink_uavtrack_track_message(
+            usec, i, len(self.target_ids), *map(float, state), [float(c) for c in cov[_UPPER]]
+        )
+        self._to_companions(msg)
+        self.recent_tracks.append(msg)
+        self.counts["tracks_sent"] += 1
+
+    def _tick(self, msg: Any, addr: Address) -> None:
+        assert self.team is not None and self.feed is not None
+        self.counts["ticks"] += 1
+        now = time.monotonic()
+        members = []
+        for u in self.scenario.uavs:
+            tel = self.telemetry.get(u.uav_id, {})
+            lp, att, hb = tel.get("LOCAL_POSITION_NED"), tel.get("ATTITUDE"), tel.get("HEARTBEAT")
+            if lp is None or att is None:
+                continue
+            status = 0
+            if hb is not None:
+                status |= 1 if hb.base_mode & ids.MAV_MODE_FLAG_SAFETY_ARMED else 0
+                status |= 2 if hb.base_mode & ids.MAV_MODE_FLAG_GUIDED_ENABLED else 0
+            seen = self.companions.get(u.uav_id)
+            if seen is not None and now - seen[1] <= COMPANION_SILENT_S:
+                status |= 4
+            members.append((u.uav_id, lp, att, status))
+        mav = self.team.mav
+        picture = [
+            mav.MAVLink_uavtrack_team_member_message(
+                int(lp.time_boot_ms) * 1000, sysid, len(members), lp.x, lp.y, att.yaw, status
+            )
+            for sysid, lp, att, status in members
+        ]
+        picture.append(
+            mav.MAVLink_uavtrack_world_tick_message(
+                msg.time_usec, msg.step, msg.total_steps, msg.seed
+            )
+        )
+        for m in picture:
+            self._to_companions(m)
+        self.last_picture = picture
+        self.feed.send(
+            mav.MAVLink_uavtrack_lockstep_ack_message(msg.time_usec, msg.step),
+            ids.GROUNDSTATION_SYSID,
+            ids.GROUNDSTATION_COMPID,
+            addr,
+        )
+        if int(msg.step) % 20 == 0 or msg.step == msg.total_steps:
+            log.info(
+                "step %d/%d: %d tracks sent, %d companions, %d team members",
+                msg.step, msg.total_steps, self.counts["tracks_sent"], len(self.companions),
+                len(members),
+            )
+        if msg.step >= msg.total_steps:
+            self.done.set()
+
+    async def heartbeats(self) -> None:
+        assert self.team is not None and self.feed is not None
+        hb = self.team.mav.MAVLink_heartbeat_message(ids.MAV_TYPE_GCS, 8, 0, 0, 4, 3)
+        while not self.done.is_set():
+            self._to_companions(hb)
+            if self.world_addr is not None:
+                self.feed.send(
+                    hb, ids.GROUNDSTATION_SYSID, ids.GROUNDSTATION_COMPID, self.world_addr
+                )
+            try:
+                await asyncio.wait_for(self.done.wait(), 1.0)
+            except TimeoutError:
+                pass
+
+    async def run(self, exit_at_end: bool = True) -> None:
+        await self.open()
+        try:
+            async with asyncio.TaskGroup() as tg:
+                tg.create_task(self.heartbeats())
+                if exit_at_end:
+                    await self.done.wait()
+                    await asyncio.sleep(0.3)  # the last frames
+                    self.done.set()
+                else:
+                    await asyncio.Event().wait()
+        finally:
+            self.close()
+        log.info(
+            "done: %d tracks sent over %d ticks; %d frames rejected",
+            self.counts["tracks_sent"], self.counts["ticks"], self.counts["rejected"],
+        )
+

@@ -15,14 +15,14 @@ from collections.abc import Awaitable, Callable
 from pathlib import Path
 
 from planner.config import ConfigError, Scenario
+from planner.nashq import PolicyFileError
+from uavtrack.evaluate import UsageError
 from uavtrack.link.udp import LinkError
+
+KNOWN_ERRORS = (ConfigError, LinkError, UsageError, PolicyFileError)
 
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
-
-
-class UsageError(Exception):
-    """Bad input found after parsing (a sysid not in the config, an unreadable policy file)."""
 
 
 class Parser(argparse.ArgumentParser):
@@ -72,9 +72,12 @@ def run(prog: str, level: str, main: Callable[[], Awaitable[int | None]]) -> int
 
     try:
         code = asyncio.run(guarded())
-    except BaseException as exc:  # noqa: BLE001 - sorted below, unknown ones re-raised
+    except KNOWN_ERRORS as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except BaseException as exc:  # sorted below; unknown ones are re-raised
         leaves = _leaves(exc)
-        known = [e for e in leaves if isinstance(e, (ConfigError, LinkError, UsageError))]
+        known = [e for e in leaves if isinstance(e, KNOWN_ERRORS)]
         if known:
             print(f"{prog}: error: {known[0]}", file=sys.stderr)
             return EXIT_USAGE

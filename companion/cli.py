@@ -1,0 +1,75 @@
+"""``companion --sysid N``: the companion-computer app of one UAV."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from uavtrack import service
+
+
+def build_parser() -> service.Parser:
+    p = service.Parser(
+        prog="companion",
+        description=(
+            "The companion app of UAV N: receives fused tracks from the ground-station service,"
+            " runs intent estimation, the MDA-Voronoi assignment and the policy every decision"
+            " step, and flies its vehicle by heading setpoints (PX4 offboard velocity + yaw, or"
+            " ArduPilot guided MAV_CMD_GUIDED_CHANGE_HEADING). Logs one line per decision."
+        ),
+    )
+    p.add_argument("--sysid", type=int, required=True, help="this UAV's id (its MAVLink sysid)")
+    service.add_common(p, config_required=False)
+    p.add_argument(
+        "--policy",
+        default="strategy",
+        choices=("strategy", "nashq", "iql", "passive"),
+        help="strategy (default), nashq / iql (the scenario's shipped policy file unless"
+        " --policy-file), or passive (fly at the target)",
+    )
+    p.add_argument("--policy-file", type=Path, metavar="FILE", help="a `uavtrack train` file")
+    p.add_argument(
+        "--connect",
+        metavar="URL",
+        help="the vehicle's link (default udpin://HOST:companion_port_base+N from the config)",
+    )
+    p.add_argument(
+        "--groundstation",
+        metavar="URL",
+        help="the ground-station service (default udpout://HOST:groundstation_companion_port)",
+    )
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+
+    async def go() -> int:
+        from companion.app import CompanionApp
+        from uavtrack.evaluate import PolicyOptions, make_policy
+        from uavtrack.link.udp import LinkUrl
+
+        scenario = service.load(args.config)
+        ids = [u.uav_id for u in scenario.uavs]
+        if args.sysid not in ids:
+            raise service.UsageError(
+                f"--sysid {args.sysid}: no such UAV in {args.config} (its UAVs: "
+                f"{', '.join(map(str, ids))})"
+            )
+        link = scenario.link
+        vehicle = LinkUrl.parse(
+            args.connect or f"udpin://{link.host}:{link.companion_port_base + args.sysid}"
+        )
+        gs = LinkUrl.parse(
+            args.groundstation or f"udpout://{link.host}:{link.groundstation_companion_port}"
+        )
+        policy = make_policy(args.policy, scenario, PolicyOptions(policy_file=args.policy_file))
+        await CompanionApp(scenario, args.sysid, policy, vehicle, gs).run()
+        return 0
+
+    return service.run(f"companion[{args.sysid}]", args.log_level, go)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

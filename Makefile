@@ -10,18 +10,18 @@ STAMP  := $(VENV)/.installed
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 
-$(STAMP): $(BIN)/python pyproject.toml
+$(STAMP): $(BIN)/python pyproject.toml uavtrack/link/uavtrack.xml
 	$(BIN)/python -m pip install --upgrade --quiet pip
 	$(BIN)/python -m pip install --quiet -e '.[test]'
+	$(BIN)/python -m uavtrack.link.dialect
 	touch $(STAMP)
 
 install: $(STAMP)
 
+# The main job: the whole MAVLink stack as separate processes on scenario 1 (strategy, the best
+# policy measured there), checked against the in-process simulator; then the partition picture.
 demo: $(STAMP)
-	$(BIN)/uavtrack evaluate configs/scenario1.yaml --policy passive --seeds 0-4 \
-		--json out/demo/scenario1_passive.json --plots out/demo
-	$(BIN)/uavtrack evaluate configs/scenario1.yaml --policy strategy --seeds 0-4 \
-		--json out/demo/scenario1_strategy.json --plots out/demo
+	$(BIN)/uavtrack demo configs/scenario1.yaml --policy strategy --seed 0 --out out/demo
 	$(BIN)/uavtrack partition configs/scenario1.yaml --time 30 --out out/demo/scenario1_partition_t30.png
 
 test: $(STAMP)

@@ -50,7 +50,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         from uavtrack.evaluate import PolicyOptions, make_policy
         from uavtrack.link.udp import LinkUrl
 
-        scenario = service.load(args.config)
+        scenario = service.load(args.config, args.port_offset)
         ids = [u.uav_id for u in scenario.uavs]
         if args.sysid not in ids:
             raise service.UsageError(

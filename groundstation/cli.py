@@ -34,7 +34,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     async def go() -> int:
         from groundstation.service import GroundStationService
 
-        scenario = service.load(args.config)
+        scenario = service.load(args.config, args.port_offset)
         await GroundStationService(scenario).run(exit_at_end=not args.keep_running)
         return 0
 

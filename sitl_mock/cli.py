@@ -69,7 +69,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         from sitl_mock.server import MockOptions, MockServer
 
-        scenario = service.load(args.config)
+        scenario = service.load(args.config, args.port_offset)
         if args.autopilot:
             scenario = replace(scenario, link=replace(scenario.link, autopilot=args.autopilot))
         if args.steps is not None and args.steps < 1:

@@ -167,6 +167,36 @@ def _build_parser() -> argparse.ArgumentParser:
     be.add_argument("--json", action="store_true", help="print a JSON list of records")
     be.add_argument("--repeats", type=int, default=30, help="timed repeats per case (default 30)")
     be.add_argument("--quick", action="store_true", help="only N = 5, M = 2 (for tests)")
+    de = sub.add_parser(
+        "demo",
+        help="run the whole MAVLink stack (separate processes) and compare with in-process",
+        description=(
+            "Start groundstation, sitl-mock (lockstep) and one companion per UAV as separate"
+            " processes talking MAVLink 2 over loopback UDP, run CONFIG to the end, stop them"
+            " all, and print the per-target tracking loss beside the in-process simulator's for"
+            " the same seed and policy. Logs, the .tlog and result.json go to OUT/stack/, plots"
+            " to OUT/."
+        ),
+    )
+    de.add_argument(
+        "config",
+        metavar="CONFIG",
+        nargs="?",
+        default="configs/scenario1.yaml",
+        help="scenario YAML (default configs/scenario1.yaml)",
+    )
+    de.add_argument(
+        "--policy",
+        default="strategy",
+        choices=("strategy", "nashq", "iql", "passive"),
+        help="the companions' policy (default strategy, the best measured on scenario 1;"
+        " docs/results.md)",
+    )
+    de.add_argument("--policy-file", type=Path, metavar="FILE", help="for nashq / iql")
+    de.add_argument("--seed", type=int, default=0, help="world seed (default 0)")
+    de.add_argument("--steps", type=int, help="decision steps (default: the config's)")
+    de.add_argument("--port-offset", type=int, default=0, metavar="K", help="shift all ports")
+    de.add_argument("--out", type=Path, default=Path("out/demo"), help="output directory")
     return parser
 
 
@@ -355,6 +385,46 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from uavtrack.config_io import load_scenario
+    from uavtrack.demo import StackFailure, compare, format_comparison, run_stack
+    from uavtrack.evaluate import PolicyOptions, make_policy
+    from uavtrack.plots import write_run_plots
+
+    config = Path(args.config)
+    scenario = load_scenario(config)
+    make_policy(args.policy, scenario, PolicyOptions(policy_file=args.policy_file))  # refuse early
+    if args.steps is not None and args.steps < 1:
+        raise ConfigError("--steps: must be >= 1")
+    if args.seed < 0:
+        raise ConfigError("--seed: must be >= 0")
+    _writable_dir(args.out, "--out")
+    stack_dir = args.out / "stack"
+    print(
+        f"starting the stack for {scenario.name}: groundstation, sitl-mock, "
+        f"{len(scenario.uavs)} companions (logs in {stack_dir})",
+        file=sys.stderr,
+    )
+    try:
+        result = run_stack(
+            config, args.policy, args.seed, stack_dir, args.steps, args.port_offset,
+            args.policy_file,
+        )
+    except StackFailure as exc:
+        print(f"uavtrack demo: {exc}", file=sys.stderr)
+        return 1
+    print("stack finished; running the same seed in-process", file=sys.stderr)
+    cmp = compare(config, args.policy, args.seed, result, args.policy_file)
+    plots = write_run_plots(cmp["record"], args.out)
+    print(format_comparison(config, args.policy, args.seed, result, cmp))
+    tlog, res = stack_dir / "sitl-mock.tlog", stack_dir / "result.json"
+    print(f"files: {tlog}, {res}, logs in {stack_dir}")
+    for path in plots:
+        print(f"plot: {path}")
+    agree = cmp["stack_loss"] == cmp["in_process_loss"] and cmp["max_position_diff_m"] <= 1.0
+    return 0 if agree else 1
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     from planner.nashq import PolicyFileError
     from uavtrack.evaluate import UsageError
@@ -372,6 +442,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _cmd_train(args)
         if args.command == "report":
             return _cmd_report(args)
+        if args.command == "demo":
+            return _cmd_demo(args)
         parser.error(f"unknown command {args.command!r}")
     except (ConfigError, UsageError, PolicyFileError) as exc:
         print(f"uavtrack: error: {exc}", file=sys.stderr)

@@ -12,6 +12,7 @@ import logging
 import signal
 import sys
 from collections.abc import Awaitable, Callable
+from dataclasses import replace
 from pathlib import Path
 
 from planner.config import ConfigError, Scenario
@@ -40,6 +41,14 @@ def add_common(parser: argparse.ArgumentParser, config_required: bool = True) ->
         + ("" if config_required else "; default configs/scenario1.yaml"),
     )
     parser.add_argument(
+        "--port-offset",
+        type=int,
+        default=0,
+        metavar="K",
+        help="add K to every UDP port of the config's mavlink section (several stacks on one"
+        " machine); default 0",
+    )
+    parser.add_argument(
         "--log-level",
         default="INFO",
         choices=("DEBUG", "INFO", "WARNING", "ERROR"),
@@ -47,10 +56,28 @@ def add_common(parser: argparse.ArgumentParser, config_required: bool = True) ->
     )
 
 
-def load(path: str) -> Scenario:
+PORT_FIELDS = (
+    "vehicle_port_base",
+    "companion_port_base",
+    "gcs_port",
+    "groundstation_port",
+    "groundstation_companion_port",
+)
+
+
+def load(path: str, port_offset: int = 0) -> Scenario:
+    """The scenario, with every link port moved by ``port_offset``."""
     from uavtrack.config_io import load_scenario
 
-    return load_scenario(Path(path))
+    scenario = load_scenario(Path(path))
+    if port_offset:
+        link = scenario.link
+        moved = {name: getattr(link, name) + port_offset for name in PORT_FIELDS}
+        highest = max(moved.values()) + max(u.uav_id for u in scenario.uavs)
+        if min(moved.values()) < 1 or highest > 65535:
+            raise UsageError(f"--port-offset {port_offset} puts a port outside 1..65535")
+        scenario = replace(scenario, link=replace(link, **moved))
+    return scenario
 
 
 def run(prog: str, level: str, main: Callable[[], Awaitable[int | None]]) -> int:

@@ -93,3 +93,13 @@ def write_config(tmp_path: Path):
         return path
 
     return write
+
+
+# Port offsets for tests that open a whole stack on loopback: each call gets a fresh block of
+# 100 ports, away from the default layout and from other test runs (by process id).
+_PORT_BLOCKS = iter(range(2000 + (__import__("os").getpid() % 200) * 200, 60000, 100))
+
+
+@pytest.fixture
+def port_offset() -> int:
+    return next(_PORT_BLOCKS)

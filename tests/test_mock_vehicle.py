@@ -1,0 +1,164 @@
+"""The mock autopilot's command handling, ACK results and failsafes (sitl_mock/vehicle.py),
+message by message, without sockets: frames are packed and parsed as on the wire."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import pytest
+
+from planner.config import scenario_from_mapping
+from sitl_mock.vehicle import MockVehicle
+from uavtrack.link import ids
+from uavtrack.link.dialect import load
+
+MAV = load()
+
+
+def wire(message, sysid=1, compid=ids.COMPANION_COMPID):
+    """``message`` as a receiver sees it: packed by (sysid, compid), parsed back."""
+    frame = message.pack(MAV.MAVLink(None, sysid, compid))
+    (parsed,) = MAV.MAVLink(None).parse_buffer(frame)
+    return parsed
+
+
+def command(cmd, *params, target=1, kind="long"):
+    p = [*params, *([0.0] * (7 - len(params)))]
+    if kind == "long":
+        return wire(MAV.MAVLink_command_long_message(target, 1, cmd, 0, *p))
+    return wire(MAV.MAVLink_command_int_message(target, 1, 0, cmd, 0, 0, *p[:4], 0, 0, 0.0))
+
+
+def setpoint(yaw_rad, time_ms=0, mask=ids.TYPE_MASK_VELOCITY_YAW):
+    return wire(
+        MAV.MAVLink_set_position_target_local_ned_message(
+            time_ms, 1, 1, 1, mask, 0, 0, 0, 1.0, 0.0, 0, 0, 0, 0, yaw_rad, 0
+        )
+    )
+
+
+def acks(replies):
+    return [(r.command, r.result) for r in replies if r.get_type() == "COMMAND_ACK"]
+
+
+@pytest.fixture
+def scenario(small_mapping):
+    return scenario_from_mapping(small_mapping, "small")
+
+
+@pytest.fixture
+def px4(scenario):
+    return MockVehicle(scenario.uavs[0], scenario.link)
+
+
+@pytest.fixture
+def ardupilot(scenario):
+    return MockVehicle(scenario.uavs[0], replace(scenario.link, autopilot="ardupilot"))
+
+
+def test_heartbeat_shows_px4_identity_mode_and_arming(px4):
+    hb = wire(px4.heartbeat(), compid=1)
+    assert (hb.autopilot, hb.type) == (12, ids.MAV_TYPE_FIXED_WING)
+    assert hb.custom_mode == 50593792  # AUTO.LOITER, PX4's hold
+    assert hb.base_mode & ids.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+    assert not hb.base_mode & ids.MAV_MODE_FLAG_SAFETY_ARMED
+    assert acks(px4.handle(command(400, 1.0), 0.0)) == [(400, ids.MAV_RESULT_ACCEPTED)]
+    assert px4.heartbeat().base_mode & ids.MAV_MODE_FLAG_SAFETY_ARMED
+    # Arming again (MAVSDK retries) is the same command: accepted again, nothing changes.
+    assert acks(px4.handle(command(400, 1.0), 0.1)) == [(400, ids.MAV_RESULT_ACCEPTED)]
+    assert acks(px4.handle(command(400, 7.0), 0.1)) == [(400, ids.MAV_RESULT_DENIED)]
+
+
+def test_px4_offboard_needs_a_setpoint_stream_first(px4):
+    px4.handle(command(400, 1.0), 0.0)
+    offboard = command(176, 1.0, ids.PX4_MAIN_OFFBOARD)
+    assert acks(px4.handle(offboard, 0.0)) == [(176, ids.MAV_RESULT_TEMPORARILY_REJECTED)]
+    px4.handle(setpoint(0.0), 0.5)  # yaw 0 = north
+    assert acks(px4.handle(offboard, 0.6)) == [(176, ids.MAV_RESULT_ACCEPTED)]
+    assert px4.heartbeat().custom_mode == 393216
+    assert px4.commanded_heading_rad == pytest.approx(math.pi / 2)
+    # An unknown mode is denied and changes nothing.
+    assert acks(px4.handle(command(176, 1.0, 9.0), 0.7)) == [(176, ids.MAV_RESULT_DENIED)]
+    assert px4.autonomous
+
+
+def test_px4_setpoint_with_yaw_ignored_steers_by_velocity(px4):
+    px4.handle(command(400, 1.0), 0.0)
+    px4.handle(setpoint(0.0, mask=ids.TYPE_MASK_VELOCITY_YAW | ids.TYPE_MASK_IGNORE_YAW), 0.0)
+    # velocity (north 1, east 0) -> arena heading +90 degrees
+    assert px4.setpoint_heading_rad == pytest.approx(math.pi / 2)
+
+
+def test_unknown_and_unsupported_commands(px4):
+    assert acks(px4.handle(command(21), 0.0)) == [(21, ids.MAV_RESULT_UNSUPPORTED)]  # LAND
+    # 43002 is an ArduPlane command: a PX4 vehicle fails it.
+    assert acks(px4.handle(command(43002, 1, 90, 5, kind="int"), 0.0)) == [
+        (43002, ids.MAV_RESULT_FAILED)
+    ]
+    # Not for this vehicle: no answer at all.
+    assert px4.handle(command(400, 1.0, target=7), 0.0) == []
+
+
+def test_ardupilot_guided_change_heading_rules(ardupilot):
+    v = ardupilot
+    assert wire(v.heartbeat(), compid=1).autopilot == 3
+    v.handle(command(400, 1.0), 0.0)
+    change = command(43002, 1.0, 90.0, 5.0, kind="int")
+    assert acks(v.handle(change, 0.0)) == [(43002, ids.MAV_RESULT_FAILED)]  # not in GUIDED
+    assert acks(v.handle(command(176, 1.0, ids.ARDUPLANE_GUIDED), 0.0)) == [
+        (176, ids.MAV_RESULT_ACCEPTED)
+    ]
+    assert v.heartbeat().custom_mode == 15
+    assert acks(v.handle(command(43002, 1.0, 360.0, 5.0, kind="int"), 0.1)) == [
+        (43002, ids.MAV_RESULT_DENIED)
+    ]
+    assert acks(v.handle(change, 0.2)) == [(43002, ids.MAV_RESULT_ACCEPTED)]
+    assert v.commanded_heading_rad == pytest.approx(0.0, abs=1e-7)  # 90 deg compass = east
+
+
+def test_requests_answer_with_the_message(px4):
+    replies = px4.handle(command(512, 148.0), 0.0)
+    assert acks(replies) == [(512, ids.MAV_RESULT_ACCEPTED)]
+    assert [r.get_type() for r in replies][1] == "AUTOPILOT_VERSION"
+    replies = px4.handle(command(512, 242.0), 0.0)
+    home = replies[1]
+    assert home.get_type() == "HOME_POSITION"
+    assert home.latitude == round(px4.link.home_lat_deg * 1e7)
+    assert acks(px4.handle(command(512, 9999.0), 0.0)) == [(512, ids.MAV_RESULT_DENIED)]
+    assert acks(px4.handle(command(511, 33.0, 500000.0), 0.0)) == [(511, ids.MAV_RESULT_ACCEPTED)]
+    assert px4.intervals_s["GLOBAL_POSITION_INT"] == 0.5
+    assert acks(px4.handle(command(511, 33.0, -1.0), 0.0)) == [(511, ids.MAV_RESULT_ACCEPTED)]
+    assert px4.due_streams(10.0).count("GLOBAL_POSITION_INT") == 0
+
+
+def test_param_list_is_short_and_real(px4):
+    replies = px4.handle(wire(MAV.MAVLink_param_request_list_message(1, 1), 255, 230), 0.0)
+    names = [r.param_id for r in replies]
+    assert names[0] == "SYSID_THISMAV" and replies[0].param_value == 1.0
+    assert all(r.param_count == len(replies) for r in replies)
+    read = px4.handle(wire(MAV.MAVLink_param_request_read_message(1, 1, b"UAVT_SPEED", -1)), 0.0)
+    assert read[0].param_value == pytest.approx(1.5)
+
+
+def test_offboard_setpoint_loss_falls_back_to_hold(px4):
+    px4.handle(command(400, 1.0), 0.0)
+    px4.handle(setpoint(0.0), 0.0)
+    px4.handle(command(176, 1.0, ids.PX4_MAIN_OFFBOARD), 0.0)
+    assert px4.check_failsafes(1.0) == []  # exactly 1 s: not yet
+    texts = px4.check_failsafes(1.1)
+    assert "offboard setpoints lost" in texts[0].text
+    assert px4.mode == "hold" and px4.heartbeat().custom_mode == ids.PX4_HOLD
+
+
+def test_silent_companion_makes_the_vehicle_loiter(ardupilot):
+    v = ardupilot
+    v.handle(wire(MAV.MAVLink_heartbeat_message(18, 8, 0, 0, 4, 3)), 0.0)  # the companion
+    v.handle(command(400, 1.0), 0.0)
+    v.handle(command(176, 1.0, ids.ARDUPLANE_GUIDED), 0.0)
+    v.handle(command(43002, 1.0, 90.0, 5.0, kind="int"), 0.0)
+    assert v.check_failsafes(2.9) == []  # ArduPlane holds the heading without setpoints
+    texts = v.check_failsafes(3.1)
+    assert "companion lost" in texts[0].text
+    assert v.heartbeat().custom_mode == ids.ARDUPLANE_LOITER
+    assert v.heartbeat().system_status == ids.MAV_STATE_CRITICAL

@@ -1,0 +1,202 @@
+"""The whole stack as separate OS processes over loopback UDP (real MAVLink 2 frames).
+
+The agreement tests are the strongest check of the MAVLink layer: for one seed the multi-process
+lockstep run must give the in-process simulator's tracking loss per target and the same UAV
+tracks (within 1 m; MAVLink carries float32, and planner/wire.py makes both sides see the same
+float32 values, so in practice they are identical).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from uavtrack.config_io import load_scenario
+from uavtrack.demo import run_stack
+from uavtrack.evaluate import evaluate
+
+ROOT = Path(__file__).resolve().parents[1]
+
+PY = sys.executable
+
+
+def _in_process(config: Path, policy: str, seed: int):
+    scenario = load_scenario(config)
+    ev = evaluate(scenario, policy, [seed], progress=None)
+    record = ev.first_record
+    return (
+        [int(ev.metrics[0].tracking_loss[t]) for t in record.target_ids],
+        record.uav_position_m[:: scenario.time.substeps],
+    )
+
+
+def _children_of_offset(offset: int) -> list[int]:
+    """PIDs of live stack processes started with this port offset."""
+    pids = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            cmd = (entry / "cmdline").read_bytes().split(b"\0")
+            state = (entry / "stat").read_text().split()[2]
+        except OSError:
+            continue
+        if state == "Z":
+            continue
+        text = [c.decode(errors="replace") for c in cmd]
+        if "--port-offset" in text and text[text.index("--port-offset") + 1] == str(offset):
+            if any(m in text for m in ("sitl_mock.cli", "groundstation.cli", "companion.cli")):
+                pids.append(int(entry.name))
+    return pids
+
+
+def test_demo_scenario1_agrees_with_evaluate(tmp_path, port_offset):
+    config = ROOT / "configs" / "scenario1.yaml"
+    out = subprocess.run(
+        [PY, "-m", "uavtrack.cli", "demo", str(config), "--policy", "strategy", "--seed", "3",
+         "--port-offset", str(port_offset), "--out", str(tmp_path)],
+        capture_output=True, text=True, timeout=600, cwd=ROOT,
+    )  # fmt: skip
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert "agree" in out.stdout and "DISAGREE" not in out.stdout
+    result = json.loads((tmp_path / "stack" / "result.json").read_text())
+    loss, positions = _in_process(config, "strategy", 3)
+    assert result["tracking_loss"] == loss
+    stack_positions = np.array(result["decision_positions_m"])
+    assert stack_positions.shape == positions.shape
+    assert np.abs(stack_positions - positions).max() <= 1.0
+    # The UAVs flew (not a run of parked vehicles that trivially agree).
+    assert np.linalg.norm(stack_positions[-1] - stack_positions[0], axis=1).min() > 100.0
+    assert result["dropped_participants"] == []
+    tlog = tmp_path / "stack" / "sitl-mock.tlog"
+    assert tlog.stat().st_size > 10_000
+    assert (tmp_path / "scenario1_strategy_seed3_trajectories.png").stat().st_size > 0
+    assert _children_of_offset(port_offset) == []
+
+
+def test_stack_scenario2_learned_policy_agrees(tmp_path, port_offset):
+    config = ROOT / "configs" / "scenario2.yaml"
+    result = run_stack(config, "nashq", 1, tmp_path, port_offset=port_offset, progress=None)
+    loss, positions = _in_process(config, "nashq", 1)
+    assert result["tracking_loss"] == loss
+    assert np.abs(np.array(result["decision_positions_m"]) - positions).max() <= 1.0
+    assert result["steps"] == 200 and len(loss) == 2
+    # Each companion logged one line per decision.
+    lines = (tmp_path / "companion3.log").read_text().splitlines()
+    assert sum(" step " in line and "action" in line for line in lines) == 200
+
+
+def test_tlog_reads_back_with_pymavlink(tmp_path, port_offset):
+    config = ROOT / "configs" / "scenario1.yaml"
+    run_stack(config, "passive", 0, tmp_path, steps=5, port_offset=port_offset, progress=None)
+    from pymavlink import mavutil
+
+    log = mavutil.mavlink_connection(str(tmp_path / "sitl-mock.tlog"))
+    kinds: dict[str, int] = {}
+    last_t = 0.0
+    while (msg := log.recv_match()) is not None:
+        kinds[msg.get_type()] = kinds.get(msg.get_type(), 0) + 1
+        assert msg._timestamp >= last_t - 1.0  # wall-clock stamps, in order
+        last_t = msg._timestamp
+    for kind in ("HEARTBEAT", "GLOBAL_POSITION_INT", "SET_POSITION_TARGET_LOCAL_NED",
+                 "COMMAND_ACK"):
+        assert kinds.get(kind, 0) > 0, kinds
+
+
+def _start_demo(tmp_path: Path, port_offset: int) -> subprocess.Popen[str]:
+    return subprocess.Popen(
+        [PY, "-m", "uavtrack.cli", "demo", str(ROOT / "configs" / "scenario1.yaml"),
+         "--port-offset", str(port_offset), "--out", str(tmp_path)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT,
+    )  # fmt: skip
+
+
+def _wait_for_decisions(tmp_path: Path, timeout_s: float = 120.0) -> None:
+    log = tmp_path / "stack" / "companion2.log"
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if log.exists() and " step 3:" in log.read_text(errors="replace"):
+            return
+        time.sleep(0.1)
+    raise AssertionError("the stack never reached step 3")
+
+
+def test_demo_reports_a_dead_companion_and_stops_the_rest(tmp_path, port_offset):
+    demo = _start_demo(tmp_path, port_offset)
+    try:
+        _wait_for_decisions(tmp_path)
+        victim = next(
+            pid for pid in _children_of_offset(port_offset)
+            if "--sysid\x002\x00" in Path(f"/proc/{pid}/cmdline").read_text()
+        )  # fmt: skip
+        os.kill(victim, signal.SIGKILL)
+        _, err = demo.communicate(timeout=60)
+    finally:
+        demo.kill()
+    assert demo.returncode == 1
+    assert "companion 2 died" in err
+    assert _children_of_offset(port_offset) == []
+
+
+def test_demo_ctrl_c_stops_every_process(tmp_path, port_offset):
+    demo = _start_demo(tmp_path, port_offset)
+    try:
+        _wait_for_decisions(tmp_path)
+        assert len(_children_of_offset(port_offset)) == 6  # mock, ground station, 4 companions
+        demo.send_signal(signal.SIGINT)
+        demo.communicate(timeout=60)
+    finally:
+        demo.kill()
+    assert demo.returncode == 130
+    assert _children_of_offset(port_offset) == []
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["companion", "--sysid", "9"], "--sysid 9: no such UAV"),
+        (["companion", "--sysid", "1", "--policy", "nashq", "--policy-file", "nope.json"],
+         "nope.json"),
+        (["companion", "--sysid", "1", "--connect", "tcp://1.2.3.4"], "bad link address"),
+        (["sitl-mock", "--config", "configs/missing.yaml"], "no such file"),
+        (["sitl-mock", "--config", "configs/scenario1.yaml", "--speed", "-1", "--clock", "fast"],
+         "--speed must be > 0"),
+        (["groundstation", "--config", "configs/scenario1.yaml", "--port-offset", "60000"],
+         "outside 1..65535"),
+    ],
+)
+def test_services_refuse_bad_input_in_one_line(argv, message):
+    module = {"companion": "companion.cli", "sitl-mock": "sitl_mock.cli",
+              "groundstation": "groundstation.cli"}[argv[0]]  # fmt: skip
+    out = subprocess.run(
+        [PY, "-m", module, *argv[1:]], capture_output=True, text=True, timeout=60, cwd=ROOT
+    )
+    assert out.returncode == 2
+    assert message in out.stderr
+    assert "Traceback" not in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1
+
+
+def test_port_in_use_is_reported(port_offset):
+    import socket
+
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.bind(("127.0.0.1", 14560 + port_offset))  # the ground station's feed port
+    try:
+        out = subprocess.run(
+            [PY, "-m", "groundstation.cli", "--config", "configs/scenario1.yaml",
+             "--port-offset", str(port_offset)],
+            capture_output=True, text=True, timeout=60, cwd=ROOT,
+        )  # fmt: skip
+    finally:
+        sock.close()
+    assert out.returncode == 2
+    assert "cannot open udpin://127.0.0.1:" in out.stderr and "in use" in out.stderr

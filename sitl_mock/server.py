@@ -347,13 +347,19 @@ class MockServer:
             "wall_s": wall,
             "wall_per_step_ms": 1000.0 * wall / max(1, self.steps),
             "dropped_participants": self.dropped,
-            "failsafes": {str(v.sysid): v.failsafe for v in self.vehicles if v.failsafe},
+            "complete": self.done.is_set(),
+            "steps_done": self.world.step,
+            "vehicles": {
+                str(v.sysid): {"armed": v.armed, "mode": v.mode, "failsafe": v.failsafe}
+                for v in self.vehicles
+            },
             "bad_frames": int(
                 sum(ep.counts["bad_frames"] for ep in self.vehicle_links.values())
             ),
         }
 
     async def run(self) -> dict[str, Any]:
+        """Run to the end; on a stop (SIGINT/SIGTERM) the result so far is still written."""
         await self.open()
         try:
             async with asyncio.TaskGroup() as tg:
@@ -361,9 +367,9 @@ class MockServer:
                 tg.create_task(self.clock())
         finally:
             self.close()
-        result = self.result()
-        path = self.options.out_dir / "result.json"
-        path.write_text(json.dumps(result, indent=1))
+            result = self.result()
+            path = self.options.out_dir / "result.json"
+            path.write_text(json.dumps(result, indent=1))
         log.info(
             "run complete: tracking loss %s; wrote %s and %s",
             dict(zip(result["target_ids"], result["tracking_loss"], strict=True)),

@@ -1,0 +1,150 @@
+"""Real MAVLink peers against the mock: MAVSDK (the C++ library) and MAVProxy (a real GCS).
+
+The mock runs as its own process on a real clock; the peers talk to it over loopback UDP exactly
+as they would to a PX4 SITL instance (companion link 14540 + instance, GCS link 14550).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import math
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from sitl_mock.vehicle import arena_to_geodetic
+from uavtrack.config_io import load_scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIG = ROOT / "configs" / "scenario1.yaml"
+
+
+def _start_mock(tmp_path: Path, port_offset: int, steps: int) -> subprocess.Popen[bytes]:
+    log = (tmp_path / "mock.log").open("wb")
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "sitl_mock.cli", "--config", str(CONFIG), "--clock", "realtime",
+         "--steps", str(steps), "--port-offset", str(port_offset), "--out", str(tmp_path / "out")],
+        stdout=log, stderr=subprocess.STDOUT, cwd=ROOT,
+    )  # fmt: skip
+    deadline = time.monotonic() + 30
+    while "GCS link" not in (tmp_path / "mock.log").read_text():
+        assert proc.poll() is None and time.monotonic() < deadline, "mock did not start"
+        time.sleep(0.05)
+    return proc
+
+
+def _stop(proc: subprocess.Popen[bytes]) -> None:
+    proc.terminate()
+    try:
+        proc.wait(10)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+
+
+def _metres_between(lat1, lon1, lat2, lon2) -> tuple[float, float]:
+    """(east, north) metres from point 1 to point 2, flat earth."""
+    north = math.radians(lat2 - lat1) * 6_378_137.0
+    east = math.radians(lon2 - lon1) * 6_378_137.0 * math.cos(math.radians(lat1))
+    return east, north
+
+
+def test_mavsdk_connects_arms_and_flies_offboard(tmp_path, port_offset):
+    from mavsdk.asyncio import Configuration, Mavsdk
+    from mavsdk.asyncio.plugins.action import ActionAsync
+    from mavsdk.asyncio.plugins.offboard import OffboardAsync, VelocityNedYaw
+    from mavsdk.asyncio.plugins.telemetry import FlightMode, TelemetryAsync
+
+    scenario = load_scenario(CONFIG)
+    uav = scenario.uavs[0]
+    port = scenario.link.companion_port_base + uav.uav_id + port_offset
+    mock = _start_mock(tmp_path, port_offset, steps=40)
+
+    async def fly() -> dict[str, object]:
+        seen: dict[str, object] = {}
+        # As a companion: the vehicle's system id, component 191 (DESIGN.md section 4).
+        async with Mavsdk(Configuration.create_manual(uav.uav_id, 191, True)) as mavsdk:
+            await mavsdk.add_any_connection(f"udpin://127.0.0.1:{port}")
+            system = await mavsdk.first_autopilot(timeout_s=15.0)
+            assert system is not None, "MAVSDK did not discover the mock autopilot"
+            telemetry = TelemetryAsync(system)
+            async for p in telemetry.subscribe_position():
+                seen["start"] = (p.latitude_deg, p.longitude_deg, p.relative_altitude_m)
+                break
+            await ActionAsync(system).arm()
+            offboard = OffboardAsync(system)
+            # Due east (yaw 90 degrees) at the UAV's speed.
+            await offboard.set_velocity_ned(VelocityNedYaw(0.0, uav.speed_mps, 0.0, 90.0))
+            await offboard.start()
+            async for mode in telemetry.subscribe_flight_mode():
+                if mode == FlightMode.OFFBOARD:
+                    seen["mode"] = mode
+                    break
+            async for armed in telemetry.subscribe_armed():
+                if armed:
+                    seen["armed"] = True
+                    break
+            t0 = time.monotonic()
+            await asyncio.sleep(4.0)
+            async for p in telemetry.subscribe_position():
+                seen["end"] = (p.latitude_deg, p.longitude_deg)
+                seen["elapsed"] = time.monotonic() - t0
+                break
+            await offboard.stop()
+        return seen
+
+    try:
+        seen = asyncio.run(asyncio.wait_for(fly(), 60))
+    finally:
+        _stop(mock)
+    lat0, lon0 = arena_to_geodetic(scenario.link, *uav.position_m)
+    start_lat, start_lon, rel_alt = seen["start"]  # type: ignore[misc]
+    # The position MAVSDK reads is the mock's state: the UAV's start, 1e-7 degrees (~1 cm) steps.
+    assert abs(start_lat - lat0) < 2e-7 and abs(start_lon - lon0) < 2e-7
+    assert rel_alt == pytest.approx(scenario.link.flight_alt_m, abs=0.01)
+    assert seen["mode"] == FlightMode.OFFBOARD and seen["armed"] is True
+    east, north = _metres_between(start_lat, start_lon, *seen["end"])  # type: ignore[misc]
+    # It turned from its start heading (-45 degrees) to east and flew ~speed x time that way.
+    assert east > 3.0 and east > 3 * abs(north), (east, north)
+    assert east <= uav.speed_mps * (float(seen["elapsed"]) + 3.0)
+
+
+def test_mavproxy_lists_the_vehicles_mode_and_arming(tmp_path, port_offset):
+    scenario = load_scenario(CONFIG)
+    gcs_port = scenario.link.gcs_port + port_offset
+    mock = _start_mock(tmp_path, port_offset, steps=40)
+    mavproxy = Path(sys.executable).with_name("mavproxy.py")
+    proc = subprocess.Popen(
+        [sys.executable, str(mavproxy), f"--master=udpin:127.0.0.1:{gcs_port}", "--nowait",
+         "--target-system=1", f"--state-basedir={tmp_path}"],
+        stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, cwd=tmp_path,
+    )  # fmt: skip
+    assert proc.stdin is not None
+    try:
+        time.sleep(4.0)
+        proc.stdin.write(b"arm throttle\n")
+        proc.stdin.flush()
+        time.sleep(3.0)
+        proc.stdin.write(b"exit\n")
+        proc.stdin.flush()
+        try:
+            out, _ = proc.communicate(timeout=15)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            out, _ = proc.communicate()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        _stop(mock)
+    text = out.decode(errors="replace")
+    for sysid in (1, 2, 3, 4):
+        assert f"Detected vehicle {sysid}:1" in text, text[-2000:]
+    assert "Mode LOITER" in text  # PX4 AUTO.LOITER (hold), as MAVProxy names it
+    assert "COMPONENT_ARM_DISARM: ACCEPTED" in text and "ARMED" in text
+    # The arm command reached the vehicle (the mock writes its state when stopped).
+    result = json.loads((tmp_path / "out" / "result.json").read_text())
+    assert result["complete"] is False
+    assert result["vehicles"]["1"]["armed"] is True and result["vehicles"]["2"]["armed"] is False

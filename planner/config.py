@@ -618,8 +618,33 @@ def scenario_from_mapping(data: Any, source: str) -> Scenario:
         description=description,
         link=link,
     )
+    _check_ports(scenario)
     _check_geometry(scenario, WorldMap.from_scenario(scenario))
     return scenario
+
+
+def _check_ports(scenario: Scenario) -> None:
+    """Every UDP port of the stack is used for one thing only (a vehicle's own port must not be
+    another vehicle's companion port, as happens in PX4's layout beyond 40 vehicles)."""
+    link = scenario.link
+    uses: dict[int, str] = {}
+    named = [
+        (link.gcs_port, "gcs_port"),
+        (link.groundstation_port, "groundstation_port"),
+        (link.groundstation_companion_port, "groundstation_companion_port"),
+    ]
+    for u in scenario.uavs:
+        named.append((link.vehicle_port_base + u.uav_id, f"vehicle {u.uav_id}'s port"))
+        named.append((link.companion_port_base + u.uav_id, f"companion {u.uav_id}'s port"))
+    for port, what in named:
+        if port > 65535:
+            raise ConfigError(f"{scenario.source}: mavlink: {what} would be {port} (> 65535)")
+        if port in uses:
+            raise ConfigError(
+                f"{scenario.source}: mavlink: port {port} is both {uses[port]} and {what};"
+                " move vehicle_port_base or companion_port_base"
+            )
+        uses[port] = what
 
 
 def _check_geometry(scenario: Scenario, world: WorldMap) -> None:

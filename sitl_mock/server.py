@@ -81,6 +81,7 @@ class MockServer:
         self.min_clear = math.inf
         self.dropped: list[dict[str, Any]] = []
         self.wall_start = 0.0
+        self.cpu_start = 0.0
 
     # ------------------------------------------------------------------ sockets
 
@@ -305,6 +306,7 @@ class MockServer:
         if opts.clock == "lockstep":
             await self._await_start()
         self.wall_start = time.perf_counter()
+        self.cpu_start = time.process_time()
         self.decision_positions[0] = self.world.position_m
         self._publish_sample()
         self._tick(0)
@@ -346,6 +348,7 @@ class MockServer:
             "decision_positions_m": self.decision_positions.tolist(),
             "wall_s": wall,
             "wall_per_step_ms": 1000.0 * wall / max(1, self.steps),
+            "cpu_s": time.process_time() - self.cpu_start,
             "dropped_participants": self.dropped,
             "complete": self.done.is_set(),
             "steps_done": self.world.step,

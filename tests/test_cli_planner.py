@@ -39,12 +39,17 @@ def test_bench_json_records(capsys):
         "stage_game_solve",
         "train_scenario2",
         "simulator_step",
+        "stack_scenario1",
+        "mock_50_vehicles",
     ]
     step = records[0]
     assert step["params"] == {"N": 5, "M": 2} and step["repeats"] == 3
     assert 0 < step["p50_ms"] <= step["p99_ms"]
     train = records[3]
     assert train["total_s"] > 0 and train["projected_full_training_s"] > train["total_s"]
+    stack, fifty = records[5], records[6]
+    assert stack["params"]["steps"] == 10 and stack["wall_s"] > stack["world_loop_s"] > 0
+    assert 0 < fifty["cpu_percent"] < 100 * 2  # at most the machine's two cores
 
 
 def test_evaluate_strategy_writes_intent_log(tmp_path, small_mapping, write_config, capsys):

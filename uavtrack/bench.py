@@ -144,6 +144,61 @@ def run_bench(repeats: int = 30, quick: bool = False) -> list[dict[str, object]]
     rec = _stats("simulator_step", {"scenario": 2, "steps": steps}, [total / steps])
     rec["steps_per_s"] = round(steps / total, 1)
     records.append(rec)
+    records += stack_records(quick)
+    return records
+
+
+def stack_records(quick: bool) -> list[dict[str, object]]:
+    """The MAVLink stack: ``stack_scenario1`` (the whole multi-process lockstep run of
+    scenario 1 with the strategy policy: ``wall_s`` and per step) and ``mock_50_vehicles``
+    (sitl-mock alone with 50 vehicles streaming 10 Hz telemetry in real time: ``cpu_percent``
+    of one core while it runs)."""
+    import json
+    import subprocess
+    import sys
+    import tempfile
+
+    import yaml
+
+    from uavtrack.demo import run_stack
+
+    records: list[dict[str, object]] = []
+    config = SCENARIO.with_name("scenario1.yaml")
+    with tempfile.TemporaryDirectory() as tmp:
+        steps = 10 if quick else None
+        result = run_stack(config, "strategy", 0, Path(tmp) / "stack", steps=steps,
+                           port_offset=7000, progress=None)
+        wall = float(result["stack_wall_s"])
+        rec = _stats("stack_scenario1", {"steps": result["steps"], "clock": "lockstep"},
+                     [wall / result["steps"]])
+        rec["wall_s"] = round(wall, 2)
+        rec["world_loop_s"] = round(float(result["wall_s"]), 2)
+        records.append(rec)
+
+        data = yaml.safe_load(config.read_text())
+        base = data["uavs"][0]
+        data["uavs"] = [
+            {**base, "id": k + 1, "heading_deg": 0,
+             "position_m": [10.0 + 23.0 * (k % 10), 10.0 + 18.0 * (k // 10)]}
+            for k in range(50)
+        ]  # fmt: skip
+        data["mavlink"] = {"vehicle_port_base": 21000, "companion_port_base": 21100,
+                           "gcs_port": 21250, "groundstation_port": 21260,
+                           "groundstation_companion_port": 21270}  # fmt: skip
+        cfg = Path(tmp) / "fifty.yaml"
+        cfg.write_text(yaml.safe_dump(data))
+        seconds = 3 if quick else 10
+        subprocess.run(
+            [sys.executable, "-m", "sitl_mock.cli", "--config", str(cfg), "--clock", "realtime",
+             "--steps", str(seconds), "--out", str(Path(tmp) / "fifty"), "--log-level",
+             "WARNING"],
+            check=True, timeout=120,
+        )  # fmt: skip
+        fifty = json.loads((Path(tmp) / "fifty" / "result.json").read_text())
+        rec = _stats("mock_50_vehicles", {"vehicles": 50, "telemetry_hz": 10, "seconds": seconds},
+                     [fifty["wall_s"] / (seconds * 10)])
+        rec["cpu_percent"] = round(100.0 * fifty["cpu_s"] / fifty["wall_s"], 1)
+        records.append(rec)
     return records
 
 

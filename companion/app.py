@@ -208,10 +208,17 @@ class CompanionApp:
                 value,
                 0.0,
             )
-        rate = math.radians(self.spec.turn_rate_deg_s or 90.0)
+        # param3: the lateral acceleration of the vehicle's own turn rate (never 0: ArduPlane
+        # would barely turn).
+        rate = self.spec.turn_rate_deg_s
+        accel = (
+            self.spec.speed_mps * math.radians(rate) * 1.001
+            if rate
+            else ids.UNLIMITED_LATERAL_ACCEL_MPS2
+        )
         return mav.MAVLink_command_int_message(
             self.sysid, ids.AUTOPILOT_COMPID, 0, ids.MAV_CMD_GUIDED_CHANGE_HEADING, 0, 0,
-            1.0, value, self.spec.speed_mps * rate, 0.0, 0, 0, 0.0,
+            1.0, value, accel, 0.0, 0, 0, 0.0,
         )  # fmt: skip
 
     async def command(self, command: int, *params: float) -> int | None:

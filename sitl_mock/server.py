@@ -233,7 +233,12 @@ class MockServer:
                 log.warning("vehicle %d: %s", v.sysid, text.text)
             w.moving[j] = v.armed
             if v.armed and v.autonomous and v.commanded_heading_rad is not None:
-                w.commanded_rad[j] = v.commanded_heading_rad
+                target = v.commanded_heading_rad
+                if v.turn_rate_limit_rad_s is not None:  # 43002 param3 asked for a slower turn
+                    step = v.turn_rate_limit_rad_s * w.physics_dt_s
+                    error = math.remainder(target - float(w.heading_rad[j]), 2 * math.pi)
+                    target = float(w.heading_rad[j]) + max(-step, min(step, error))
+                w.commanded_rad[j] = target
             elif v.armed:  # hold / loiter: circle at the vehicle's turn rate
                 rate = min(float(w.turn_rate_rad_s[j]), LOITER_RATE_RAD_S)
                 w.commanded_rad[j] = w.heading_rad[j] + rate * w.physics_dt_s

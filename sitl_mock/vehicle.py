@@ -71,6 +71,8 @@ class MockVehicle:
     intervals_s: dict[str, float] = field(default_factory=lambda: dict(STREAMS))
     next_due_s: dict[str, float] = field(default_factory=dict)
     acks: dict[int, int] = field(default_factory=dict)
+    #: A turn-rate limit lower than the vehicle's own, from 43002's param3 (None: its own).
+    turn_rate_limit_rad_s: float | None = None
     #: The latest offboard setpoint's heading (PX4 streams them before the mode switch).
     setpoint_heading_rad: float | None = None
     #: Replies of kinds the tests and the operator want to see.
@@ -295,6 +297,13 @@ class MockVehicle:
                 return [self._ack(cmd, ids.MAV_RESULT_DENIED, msg)]
             self.commanded_heading_rad = decode_heading_command(p2, "ardupilot")
             self.last_setpoint_s = now_s
+            # param3: the largest lateral acceleration for the turn (m/s^2): rate = a / V. A
+            # value at or above V x the vehicle's own rate leaves that rate in force.
+            accel = p3 if math.isfinite(p3) and p3 > 0 else 0.0
+            own = math.radians(self.spec.turn_rate_deg_s) if self.spec.turn_rate_deg_s else math.inf
+            rate = accel / self.spec.speed_mps
+            unlimited = rate >= own * (1 - 1e-6) or accel >= ids.UNLIMITED_LATERAL_ACCEL_MPS2
+            self.turn_rate_limit_rad_s = None if unlimited else max(rate, 1e-3)
             return [self._ack(cmd, ids.MAV_RESULT_ACCEPTED, msg)]
         if cmd == ids.MAV_CMD_CONDITION_YAW:
             if not self.autonomous:

@@ -162,3 +162,15 @@ def test_silent_companion_makes_the_vehicle_loiter(ardupilot):
     assert "companion lost" in texts[0].text
     assert v.heartbeat().custom_mode == ids.ARDUPLANE_LOITER
     assert v.heartbeat().system_status == ids.MAV_STATE_CRITICAL
+
+
+def test_guided_change_heading_param3_limits_the_turn(ardupilot):
+    v = ardupilot
+    v.handle(command(400, 1.0), 0.0)
+    v.handle(command(176, 1.0, ids.ARDUPLANE_GUIDED), 0.0)
+    speed = v.spec.speed_mps
+    v.handle(command(43002, 1.0, 90.0, speed * math.radians(10.0), kind="int"), 0.0)
+    assert v.turn_rate_limit_rad_s == pytest.approx(math.radians(10.0))
+    # Asking for the vehicle's own rate (or more) leaves its own limit in force.
+    v.handle(command(43002, 1.0, 90.0, 1000.0, kind="int"), 0.0)
+    assert v.turn_rate_limit_rad_s is None

@@ -200,3 +200,24 @@ def test_port_in_use_is_reported(port_offset):
         sock.close()
     assert out.returncode == 2
     assert "cannot open udpin://127.0.0.1:" in out.stderr and "in use" in out.stderr
+
+
+def test_ardupilot_vehicles_fly_the_stack_by_guided_change_heading(tmp_path, port_offset):
+    import yaml
+
+    data = yaml.safe_load((ROOT / "configs" / "scenario1.yaml").read_text())
+    data["mavlink"] = {"autopilot": "ardupilot"}
+    config = tmp_path / "ardu.yaml"
+    config.write_text(yaml.safe_dump(data))
+    result = run_stack(config, "strategy", 2, tmp_path / "stack", steps=40,
+                       port_offset=port_offset, progress=None)  # fmt: skip
+    scenario = load_scenario(config)
+    from planner.simulator import Simulator
+    from uavtrack.evaluate import make_policy
+
+    record = Simulator(scenario).run(make_policy("strategy", scenario), 2, 40)
+    positions = record.uav_position_m[:: scenario.time.substeps]
+    assert np.abs(np.array(result["decision_positions_m"]) - positions).max() <= 1.0
+    assert all(v["mode"] == "guided" and v["armed"] for v in result["vehicles"].values())
+    log = (tmp_path / "stack" / "companion1.log").read_text()
+    assert "vehicle 1 heard (ardupilot)" in log and "armed, in guided" in log

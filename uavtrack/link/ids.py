@@ -66,3 +66,7 @@ MAV_CMD_GET_HOME_POSITION = 410
 TYPE_MASK_VELOCITY_YAW = 2503
 TYPE_MASK_IGNORE_VELOCITY = 0b111000
 TYPE_MASK_IGNORE_YAW = 1024
+
+#: MAV_CMD_GUIDED_CHANGE_HEADING param3 at or above this (m/s^2, ~10 g) sets no turn limit of
+#: its own: what the companion sends for a vehicle whose turn rate is unlimited.
+UNLIMITED_LATERAL_ACCEL_MPS2 = 100.0

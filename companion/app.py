@@ -23,8 +23,9 @@ import numpy as np
 
 from planner.config import Scenario
 from planner.geometry import WorldMap
-from planner.kinematics import wrap_angle_rad
+from planner.kinematics import clamp_heading_change, wrap_angle_rad
 from planner.policy import Policy
+from planner.safety import enforce_safety
 from planner.simulator import build_snapshot
 from planner.snapshot import TrackHistory
 from planner.wire import decode_pose, encode_heading_command, heading_to_yaw_rad
@@ -93,6 +94,7 @@ class CompanionApp:
         self.setpoint: Any = None
         self.policy_seed: int | None = None
         self.decisions = 0
+        self.safety_replacements = 0
         self.done = asyncio.Event()
 
     # ------------------------------------------------------------------ links
@@ -311,7 +313,10 @@ class CompanionApp:
                 tick = self.ticks.get_nowait()
             reported = time.monotonic()
             if tick.step >= tick.total_steps:
-                log.info("run complete after %d decisions", self.decisions)
+                log.info(
+                    "run complete after %d decisions (%d replaced by the safety layer)",
+                    self.decisions, self.safety_replacements,
+                )
                 return
             await self.decide(tick)
 
@@ -334,12 +339,25 @@ class CompanionApp:
         if len(snap.tracks) < len(self.target_ids):
             log.warning("step %d: no track yet for %d target(s); holding course", step,
                         len(self.target_ids) - len(snap.tracks))
-            dpsi = 0.0
+            joint = np.zeros(len(sc.uavs))
         else:
             actions = await asyncio.to_thread(self.policy.decide, snap)
-            dpsi = float(np.asarray(actions, dtype=float).reshape(-1)[self.index])
-        limit = math.radians(self.spec.turn_limit_deg)
-        dpsi = float(np.clip(dpsi, -limit, limit)) if math.isfinite(dpsi) else 0.0
+            joint = np.asarray(actions, dtype=float).reshape(-1)
+            if joint.shape != (len(sc.uavs),) or not np.all(np.isfinite(joint)):
+                log.error("step %d: the policy returned %r; holding course", step, joint)
+                joint = np.zeros(len(sc.uavs))
+        limits = np.radians([u.turn_limit_deg for u in sc.uavs])
+        joint = clamp_heading_change(joint, limits)
+        # The safety layer, exactly as the in-process simulator applies it.
+        safe = enforce_safety(snap, joint, sc.time.substeps)
+        dpsi = float(safe.heading_change_rad[self.index])
+        if safe.replaced[self.index]:
+            self.safety_replacements += 1
+            log.warning(
+                "step %d: safety layer replaced action %+.0f deg by %+.0f deg (margin %.1f m)",
+                step, math.degrees(joint[self.index]), math.degrees(dpsi),
+                safe.margin_m[self.index],
+            )
         own = poses[self.index]
         heading = float(wrap_angle_rad(own[2] + dpsi))
         self.setpoint = self._setpoint_message(heading, step * sc.time.dt_s)

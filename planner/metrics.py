@@ -82,6 +82,8 @@ class RunMetrics:
     track_rmse_m: float
     flight_distance_m: dict[str, float]
     mean_sensing: dict[str, float]
+    #: Decisions (UAV x step) whose action the safety layer replaced.
+    safety_replacements: int = 0
 
     def to_json(self) -> dict[str, object]:
         def num(x: float) -> float | None:
@@ -97,6 +99,7 @@ class RunMetrics:
             "track_rmse_m": num(self.track_rmse_m),
             "flight_distance_m": {k: num(v) for k, v in self.flight_distance_m.items()},
             "mean_sensing": {k: num(v) for k, v in self.mean_sensing.items()},
+            "safety_replacements": self.safety_replacements,
         }
 
 
@@ -117,4 +120,7 @@ def run_metrics(record: RunRecord) -> RunMetrics:
         mean_sensing={
             str(u): float(s) for u, s in zip(record.uav_ids, per_uav_sensing, strict=True)
         },
+        safety_replacements=(
+            0 if record.safety_replaced is None else int(record.safety_replaced.sum())
+        ),
     )

@@ -25,6 +25,7 @@ from planner.fusion import FusionCenter, fuse
 from planner.geometry import WorldMap
 from planner.kinematics import clamp_heading_change, wrap_angle_rad
 from planner.policy import Policy
+from planner.safety import enforce_safety
 from planner.separation import min_pairwise_separation_m, obstacle_clearance_m
 from planner.snapshot import Snapshot, TrackHistory, TrackView, UavPose, frozen_array
 from planner.wire import commanded_heading_rad, telemetry_pose
@@ -62,6 +63,8 @@ class RunRecord:
     #: (S, M): each target's true behaviour mode at the start of step k (destination, cover,
     #: flee, hold-course) — ground truth for judging the intent estimates; policies never see it.
     target_mode: tuple[tuple[str, ...], ...] = ()
+    #: (S, N): the safety layer replaced the policy's action of UAV j at step k.
+    safety_replaced: NDArray[np.bool_] | None = None
 
 
 class Simulator:
@@ -102,6 +105,7 @@ class Simulator:
         rec_sensed = np.zeros((total, n, m), dtype=bool)
         sensing = np.zeros((n_steps, n, m))
         applied = np.zeros((n_steps, n))
+        replaced = np.zeros((n_steps, n), dtype=bool)
         decision_t = np.arange(n_steps) * sc.time.dt_s
 
         min_sep = math.inf
@@ -148,6 +152,10 @@ class Simulator:
                     f"policy {policy.name!r} returned {dpsi!r}; expected {n} finite heading changes"
                 )
             dpsi = clamp_heading_change(dpsi, world.turn_limit_rad)
+            # The safety layer (planner/safety.py): the companion runs the same check.
+            safe = enforce_safety(snap, dpsi, substeps)
+            dpsi = safe.heading_change_rad
+            replaced[k] = safe.replaced
             applied[k] = dpsi
             world.commanded_rad = np.array(
                 [
@@ -181,6 +189,7 @@ class Simulator:
             min_uav_separation_m=min_sep,
             min_obstacle_clearance_m=min_clear,
             target_mode=tuple(modes),
+            safety_replaced=replaced,
         )
 
 
@@ -202,6 +211,9 @@ def build_snapshot(
             speed_mps=float(u.speed_mps),
             sensing_radius_m=float(u.sensing_radius_m),
             turn_limit_rad=math.radians(u.turn_limit_deg),
+            turn_rate_rad_s=(
+                math.inf if u.turn_rate_deg_s is None else math.radians(u.turn_rate_deg_s)
+            ),
         )
         for u, pose in zip(scenario.uavs, poses, strict=True)
     )

@@ -80,6 +80,8 @@ class UavPose:
     speed_mps: float
     sensing_radius_m: float
     turn_limit_rad: float
+    #: Heading rate limit inside a step (inf: the turn is taken at once, eq. 1).
+    turn_rate_rad_s: float = float("inf")
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,152 @@
+"""The safety layer: the last check on every heading change, whatever policy chose it.
+
+Both harnesses run it on the policy's joint action before any command goes out (the in-process
+simulator in ``Simulator.run``, the companion before its setpoint), so the same snapshot gives
+the same flown actions in both. For each UAV, in snapshot order, the next ``LOOKAHEAD_STEPS``
+decision steps are simulated at the physics rate exactly as the vehicle flies them (turn toward
+the commanded heading at the turn-rate limit, fixed speed; after the first step, straight on),
+and the margin is the smallest of
+
+* clearance from every obstacle minus d_min (Sect. 2.4),
+* distance from every other UAV minus d_min, time-aligned, each other UAV flying the action
+  already settled for it (earlier UAVs) or proposed (later ones) — so two UAVs are never each
+  "safe" against the other's old plan,
+* distance from stationary bystanders (vehicles heard but not in the plan) minus d_min,
+* distance inside the arena (the geofence).
+
+An action whose margin is below ``SAFETY_FILTER_MARGIN_M`` is replaced by the safest of the 13
+actions of eq. (26) within the turn limit: first those that keep the static margin (obstacles,
+geofence), among them the largest overall margin; if none does, the largest static margin;
+ties go to the action nearest the proposal.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planner.actions import ACTIONS_RAD
+from planner.geometry import WorldMap
+from planner.kinematics import wrap_angle_rad
+from planner.snapshot import Snapshot
+
+FloatArray = NDArray[np.float64]
+
+#: Sampling slack: at 10 Hz a 1.5 m/s UAV moves 0.15 m between checked points.
+SAFETY_FILTER_MARGIN_M = 0.25
+LOOKAHEAD_STEPS = 3
+
+
+@dataclass(frozen=True)
+class SafetyResult:
+    heading_change_rad: FloatArray  # (N,) what is flown
+    replaced: NDArray[np.bool_]  # (N,) the policy's action was unsafe and replaced
+    margin_m: FloatArray  # (N,) margin of the flown action
+
+
+def flown_path_m(
+    position_m: FloatArray,
+    heading_rad: float,
+    dpsi_rad: FloatArray,
+    speed_mps: float,
+    turn_rate_rad_s: float,
+    dt_s: float,
+    substeps: int,
+    steps: int = LOOKAHEAD_STEPS,
+) -> FloatArray:
+    """(A, steps * substeps, 2): positions after each physics sub-step for each heading change
+    in ``dpsi_rad`` (A,), flown as planner.kinematics.advance_uavs flies them."""
+    dpsi = np.atleast_1d(np.asarray(dpsi_rad, dtype=float))
+    commanded = wrap_angle_rad(heading_rad + dpsi)
+    h = np.full(dpsi.shape, float(heading_rad))
+    p = np.repeat(np.asarray(position_m, dtype=float)[None, :], len(dpsi), axis=0)
+    sub_dt = dt_s / substeps
+    limit = turn_rate_rad_s * sub_dt
+    out = np.empty((len(dpsi), steps * substeps, 2))
+    for k in range(steps * substeps):
+        error = wrap_angle_rad(commanded - h)
+        h = wrap_angle_rad(h + np.clip(error, -limit, limit))
+        p = p + speed_mps * sub_dt * np.stack([np.cos(h), np.sin(h)], axis=1)
+        out[:, k] = p
+    return out
+
+
+def _margins(
+    paths: FloatArray,
+    world: WorldMap,
+    d_min_m: float,
+    others: list[FloatArray],
+    bystanders_m: FloatArray,
+) -> tuple[FloatArray, FloatArray]:
+    """(static, moving) margins (A,): to obstacles and the geofence; to the other UAVs."""
+    a, k, _ = paths.shape
+    flat = paths.reshape(-1, 2)
+    static = np.minimum.reduce(
+        [flat[:, 0], world.width_m - flat[:, 0], flat[:, 1], world.height_m - flat[:, 1]]
+    ).reshape(a, k)
+    if world.polygons:
+        static = np.minimum(static, world.obstacle_distance_m(flat).reshape(a, k) - d_min_m)
+    moving = np.full((a, k), np.inf)
+    for other in others:  # (k, 2), time-aligned
+        moving = np.minimum(moving, np.linalg.norm(paths - other[None], axis=2) - d_min_m)
+    if len(bystanders_m):
+        d = np.linalg.norm(flat[:, None, :] - bystanders_m[None, :, :], axis=2).min(axis=1)
+        moving = np.minimum(moving, d.reshape(a, k) - d_min_m)
+    return static.min(axis=1), moving.min(axis=1)
+
+
+def _score(static: FloatArray, moving: FloatArray) -> FloatArray:
+    """Obstacles and the geofence first (they are certain and do not move out of the way);
+    then the other UAVs (which run this same check after or before this one)."""
+    ok = static >= SAFETY_FILTER_MARGIN_M
+    return np.where(ok, 1e6 + np.minimum(moving, static), static)
+
+
+def enforce_safety(
+    snapshot: Snapshot,
+    dpsi_rad: FloatArray,
+    substeps: int,
+    bystanders_m: FloatArray | None = None,
+) -> SafetyResult:
+    """Check the joint action ``dpsi_rad`` (N,), already bounded to each turn limit; replace
+    every unsafe action (see the module docstring)."""
+    uavs = snapshot.uavs
+    d_min = snapshot.algorithm.d_min_m
+    world = snapshot.world
+    dt = snapshot.dt_s
+    chosen = np.asarray(dpsi_rad, dtype=float).reshape(-1).copy()
+    by = np.zeros((0, 2)) if bystanders_m is None else np.asarray(bystanders_m).reshape(-1, 2)
+
+    def path(j: int, dpsi: FloatArray) -> FloatArray:
+        u = uavs[j]
+        return flown_path_m(
+            u.position_m, u.heading_rad, dpsi, u.speed_mps, u.turn_rate_rad_s, dt, substeps,
+            LOOKAHEAD_STEPS,
+        )  # fmt: skip
+
+    planned = [path(j, chosen[j : j + 1])[0] for j in range(len(uavs))]
+    replaced = np.zeros(len(uavs), dtype=bool)
+    margins = np.zeros(len(uavs))
+    for j, u in enumerate(uavs):
+        others = [planned[i] for i in range(len(uavs)) if i != j]
+        st, mv = _margins(planned[j][None], world, d_min, others, by)
+        m = float(min(st[0], mv[0]))
+        if m < SAFETY_FILTER_MARGIN_M:
+            allowed = ACTIONS_RAD[np.abs(ACTIONS_RAD) <= u.turn_limit_rad + 1e-9]
+            cand = path(j, allowed)
+            cst, cmv = _margins(cand, world, d_min, others, by)
+            score = _score(cst, cmv)
+            best = float(score.max())
+            # The safest; among (nearly) equally safe ones, the nearest to the proposal.
+            near = np.flatnonzero(score >= best - 1e-9)
+            pick = int(near[np.argmin(np.abs(allowed[near] - chosen[j]))])
+            if score[pick] > _score(st, mv)[0]:
+                chosen[j] = float(allowed[pick])
+                planned[j] = cand[pick]
+                replaced[j] = True
+                m = float(min(cst[pick], cmv[pick]))
+        margins[j] = m
+    return SafetyResult(chosen, replaced, margins)
+

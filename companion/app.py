@@ -30,7 +30,9 @@ from planner.simulator import build_snapshot
 from planner.snapshot import TrackHistory
 from planner.wire import decode_pose, encode_heading_command, heading_to_yaw_rad
 from uavtrack.link import ids
+from uavtrack.link.signing import Signing
 from uavtrack.link.udp import Endpoint, LinkUrl
+from uavtrack.service import log_link_stats
 
 log = logging.getLogger("companion")
 
@@ -67,8 +69,10 @@ class CompanionApp:
         policy: Policy,
         vehicle_url: LinkUrl,
         groundstation_url: LinkUrl,
+        signing_key: bytes | None = None,
     ) -> None:
         self.scenario = scenario
+        self.signing_key = signing_key
         self.sysid = sysid
         self.index = [u.uav_id for u in scenario.uavs].index(sysid)
         self.spec = scenario.uavs[self.index]
@@ -100,10 +104,15 @@ class CompanionApp:
     # ------------------------------------------------------------------ links
 
     async def open(self) -> None:
+        key = self.signing_key
         self.vehicle_link = await Endpoint.open(
-            f"vehicle {self.sysid}", self.vehicle_url, self._on_vehicle
-        )
-        self.gs_link = await Endpoint.open("groundstation", self.gs_url, self._on_groundstation)
+            f"vehicle {self.sysid}", self.vehicle_url, self._on_vehicle,
+            signing=None if key is None else Signing(key, 6),
+        )  # fmt: skip
+        self.gs_link = await Endpoint.open(
+            "groundstation", self.gs_url, self._on_groundstation,
+            signing=None if key is None else Signing(key, 7),
+        )  # fmt: skip
         log.info(
             "UAV %d: vehicle link %s, ground station %s, policy %s",
             self.sysid, self.vehicle_url, self.gs_url, self.policy.name,
@@ -395,3 +404,4 @@ class CompanionApp:
                 self.done.set()
         finally:
             self.close()
+            log_link_stats(log, [ep for ep in (self.vehicle_link, self.gs_link) if ep is not None])

@@ -65,7 +65,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             args.groundstation or f"udpout://{link.host}:{link.groundstation_companion_port}"
         )
         policy = make_policy(args.policy, scenario, PolicyOptions(policy_file=args.policy_file))
-        await CompanionApp(scenario, args.sysid, policy, vehicle, gs).run()
+        prog = f"companion[{args.sysid}]"
+        key = service.signing_key(scenario, args.config, args.signing_key, prog)
+        await CompanionApp(scenario, args.sysid, policy, vehicle, gs, key).run()
         return 0
 
     return service.run(f"companion[{args.sysid}]", args.log_level, go)

@@ -35,7 +35,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         from groundstation.service import GroundStationService
 
         scenario = service.load(args.config, args.port_offset)
-        await GroundStationService(scenario).run(exit_at_end=not args.keep_running)
+        key = service.signing_key(scenario, args.config, args.signing_key, "groundstation")
+        await GroundStationService(scenario, key).run(exit_at_end=not args.keep_running)
         return 0
 
     return service.run("groundstation", args.log_level, go)

@@ -24,7 +24,9 @@ from planner.config import Scenario
 from planner.fusion import FusionCenter, fuse
 from planner.snapshot import TrackHistory
 from uavtrack.link import ids
+from uavtrack.link.signing import Signing
 from uavtrack.link.udp import Address, Endpoint, LinkUrl
+from uavtrack.service import log_link_stats
 
 log = logging.getLogger("groundstation")
 
@@ -33,8 +35,9 @@ _UPPER = np.triu_indices(4)
 
 
 class GroundStationService:
-    def __init__(self, scenario: Scenario) -> None:
+    def __init__(self, scenario: Scenario, signing_key: bytes | None = None) -> None:
         self.scenario = scenario
+        self.signing_key = signing_key
         self.link = scenario.link
         self.target_ids = tuple(t.target_id for t in scenario.targets)
         self.n_stations = len(scenario.ground_stations)
@@ -67,13 +70,16 @@ class GroundStationService:
 
     async def open(self) -> None:
         link = self.link
+        key = self.signing_key
         self.feed = await Endpoint.open(
-            "feed", LinkUrl("udpin", link.host, link.groundstation_port), self._on_feed
-        )
+            "feed", LinkUrl("udpin", link.host, link.groundstation_port), self._on_feed,
+            signing=None if key is None else Signing(key, 4),
+        )  # fmt: skip
         self.team = await Endpoint.open(
             "companions",
             LinkUrl("udpin", link.host, link.groundstation_companion_port),
             self._on_companion,
+            signing=None if key is None else Signing(key, 5),
         )
         log.info(
             "listening for the world's feed on udp %s:%d and for companions on udp %s:%d",
@@ -231,6 +237,7 @@ class GroundStationService:
                     await asyncio.Event().wait()
         finally:
             self.close()
+            log_link_stats(log, [ep for ep in (self.feed, self.team) if ep is not None])
         log.info(
             "done: %d tracks sent over %d ticks; %d frames rejected",
             self.counts["tracks_sent"], self.counts["ticks"], self.counts["rejected"],

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -209,6 +210,11 @@ class LinkSpec:
     groundstation_port: int = 14560
     groundstation_companion_port: int = 14570
     lockstep_timeout_s: float = 5.0
+    #: MAVLink 2 signing key file (relative to the config file), or None: unsigned links.
+    signing_key: str | None = None
+    #: Links of sitl-mock that take unsigned frames even with a key ("gcs", "vehicle1", ...):
+    #: for peers that cannot sign, such as MAVSDK.
+    unsigned_links: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -550,9 +556,21 @@ def _read_link(f: _Fields) -> LinkSpec:
         groundstation_port=port("groundstation_port"),
         groundstation_companion_port=port("groundstation_companion_port"),
         lockstep_timeout_s=f.number("lockstep_timeout_s", d.lockstep_timeout_s, gt=0),
+        signing_key=None if f.raw("signing_key", None) is None else f.string("signing_key"),
+        unsigned_links=_unsigned_links(f),
     )
     f.finish()
     return link
+
+
+def _unsigned_links(f: _Fields) -> tuple[str, ...]:
+    value = f.raw("unsigned_links", [])
+    if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+        f.fail(f"expected a list of link names, got {_fmt(value)}", f.where("unsigned_links"))
+    for v in value:
+        if not re.fullmatch(r"gcs|vehicle\d+", v):
+            f.fail(f"unknown link {v!r}: use gcs or vehicleN", f.where("unsigned_links"))
+    return tuple(value)
 
 
 def _unique(f: _Fields, key: str, ids: Sequence[object]) -> None:

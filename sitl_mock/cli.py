@@ -94,7 +94,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             args.out.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise service.UsageError(f"--out {args.out}: {exc.strerror}") from None
+        key = service.signing_key(scenario, args.config, args.signing_key, "sitl-mock")
         options = MockOptions(
+            signing_key=key,
             seed=args.seed,
             clock=args.clock,
             speed=speed,

@@ -33,7 +33,9 @@ from planner.separation import min_pairwise_separation_m, obstacle_clearance_m
 from planner.world import World
 from sitl_mock.vehicle import LOITER_RATE_RAD_S, MockVehicle
 from uavtrack.link import ids
+from uavtrack.link.signing import Signing
 from uavtrack.link.udp import Endpoint, LinkUrl, TlogWriter
+from uavtrack.service import log_link_stats
 
 log = logging.getLogger("sitl-mock")
 
@@ -52,6 +54,8 @@ class MockOptions:
     expect_groundstation: bool = True
     #: Companions to wait for in lockstep (default: one per UAV).
     expect_companions: tuple[int, ...] | None = None
+    #: MAVLink 2 signing key (None: unsigned links).
+    signing_key: bytes | None = None
 
 
 class MockServer:
@@ -85,6 +89,15 @@ class MockServer:
 
     # ------------------------------------------------------------------ sockets
 
+    def _signing(self, link_id: int, name: str) -> Signing | None:
+        key = self.options.signing_key
+        if key is None:
+            return None
+        unsigned = name in self.link.unsigned_links
+        if unsigned:
+            log.warning("link %s takes unsigned frames (mavlink.unsigned_links)", name)
+        return Signing(key, link_id, allow_unsigned=unsigned)
+
     async def open(self) -> None:
         link = self.link
         out = self.options.out_dir
@@ -92,8 +105,9 @@ class MockServer:
         for v in self.vehicles:
             url = LinkUrl("udpin", link.host, link.vehicle_port_base + v.sysid)
             ep = await Endpoint.open(
-                f"vehicle {v.sysid}", url, self._vehicle_handler(v), self.tlog
-            )
+                f"vehicle {v.sysid}", url, self._vehicle_handler(v), self.tlog,
+                self._signing(1, f"vehicle{v.sysid}"),
+            )  # fmt: skip
             ep.peer = (link.host, link.companion_port_base + v.sysid)
             self.vehicle_links[v.sysid] = ep
             log.info(
@@ -101,12 +115,13 @@ class MockServer:
                 v.sysid, link.host, url.port, link.host, ep.peer[1],
             )
         self.gcs = await Endpoint.open(
-            "gcs", LinkUrl("udpin", link.host, 0), self._on_gcs, self.tlog
+            "gcs", LinkUrl("udpin", link.host, 0), self._on_gcs, self.tlog, self._signing(2, "gcs")
         )
         self.gcs.peer = (link.host, link.gcs_port)
         self.gs = await Endpoint.open(
-            "groundstation", LinkUrl("udpin", link.host, 0), self._on_gs, self.tlog
-        )
+            "groundstation", LinkUrl("udpin", link.host, 0), self._on_gs, self.tlog,
+            self._signing(3, "groundstation"),
+        )  # fmt: skip
         self.gs.peer = (link.host, link.groundstation_port)
         log.info(
             "GCS link to %s:%d; ground-station feed to %s:%d; clock %s",
@@ -361,9 +376,11 @@ class MockServer:
                 str(v.sysid): {"armed": v.armed, "mode": v.mode, "failsafe": v.failsafe}
                 for v in self.vehicles
             },
-            "bad_frames": int(
-                sum(ep.counts["bad_frames"] for ep in self.vehicle_links.values())
-            ),
+            "links": {
+                ep.name: ep.stats()
+                for ep in [*self.vehicle_links.values(), self.gcs, self.gs]
+                if ep is not None
+            },
         }
 
     async def run(self) -> dict[str, Any]:
@@ -375,6 +392,9 @@ class MockServer:
                 tg.create_task(self.clock())
         finally:
             self.close()
+            log_link_stats(
+                log, [ep for ep in [*self.vehicle_links.values(), self.gcs, self.gs] if ep]
+            )
             result = self.result()
             path = self.options.out_dir / "result.json"
             path.write_text(json.dumps(result, indent=1))

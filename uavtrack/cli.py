@@ -197,6 +197,25 @@ def _build_parser() -> argparse.ArgumentParser:
     de.add_argument("--steps", type=int, help="decision steps (default: the config's)")
     de.add_argument("--port-offset", type=int, default=0, metavar="K", help="shift all ports")
     de.add_argument("--out", type=Path, default=Path("out/demo"), help="output directory")
+    de.add_argument(
+        "--signing-key",
+        type=Path,
+        metavar="FILE",
+        help="sign every link with this key (default: a fresh key for the run in"
+        " OUT/stack/signing.key)",
+    )
+    de.add_argument("--unsigned", action="store_true", help="run the links unsigned")
+    kg = sub.add_parser(
+        "keygen",
+        help="write a new MAVLink 2 signing key",
+        description=(
+            "Write a new 32-byte MAVLink 2 signing secret to FILE as 64 hex digits, readable by"
+            " its owner only (mode 0600). Give the same file to every process of a stack"
+            " (--signing-key FILE, or mavlink.signing_key in the config). An existing file is"
+            " never overwritten."
+        ),
+    )
+    kg.add_argument("file", metavar="FILE", type=Path)
     return parser
 
 
@@ -400,6 +419,20 @@ def _cmd_demo(args: argparse.Namespace) -> int:
         raise ConfigError("--seed: must be >= 0")
     _writable_dir(args.out, "--out")
     stack_dir = args.out / "stack"
+    if args.unsigned and args.signing_key:
+        raise ConfigError("--unsigned and --signing-key: choose one")
+    key_file = args.signing_key
+    if key_file is None and not args.unsigned:
+        from uavtrack.link.signing import write_key
+
+        stack_dir.mkdir(parents=True, exist_ok=True)
+        key_file = stack_dir / "signing.key"
+        key_file.unlink(missing_ok=True)
+        write_key(key_file)
+    elif key_file is not None:
+        from uavtrack.link.signing import read_key
+
+        read_key(key_file)  # refuse a bad key before starting anything
     print(
         f"starting the stack for {scenario.name}: groundstation, sitl-mock, "
         f"{len(scenario.uavs)} companions (logs in {stack_dir})",
@@ -408,7 +441,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     try:
         result = run_stack(
             config, args.policy, args.seed, stack_dir, args.steps, args.port_offset,
-            args.policy_file,
+            args.policy_file, signing_key=key_file,
         )
     except StackFailure as exc:
         print(f"uavtrack demo: {exc}", file=sys.stderr)
@@ -428,6 +461,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 def main(argv: Sequence[str] | None = None) -> int:
     from planner.nashq import PolicyFileError
     from uavtrack.evaluate import UsageError
+    from uavtrack.link.udp import LinkError
 
     parser = _build_parser()
     args = parser.parse_args(argv)
@@ -444,8 +478,14 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _cmd_report(args)
         if args.command == "demo":
             return _cmd_demo(args)
+        if args.command == "keygen":
+            from uavtrack.link.signing import write_key
+
+            write_key(args.file)
+            print(f"signing key: {args.file} (mode 0600)")
+            return 0
         parser.error(f"unknown command {args.command!r}")
-    except (ConfigError, UsageError, PolicyFileError) as exc:
+    except (ConfigError, UsageError, PolicyFileError, LinkError) as exc:
         print(f"uavtrack: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:

@@ -98,6 +98,7 @@ def run_stack(
     policy_file: Path | None = None,
     progress: IO[str] | None = sys.stderr,
     timeout_s: float = 900.0,
+    signing_key: Path | None = None,
 ) -> dict[str, Any]:
     """Run the multi-process stack once; returns the mock's result.json (plus ``stack_wall_s``).
 
@@ -109,6 +110,8 @@ def run_stack(
     out_dir.mkdir(parents=True, exist_ok=True)
     py = sys.executable
     common = ["--config", str(config), "--port-offset", str(port_offset)]
+    if signing_key is not None:
+        common += ["--signing-key", str(signing_key)]
     components = [
         Component("groundstation", [py, "-m", "groundstation.cli", *common],
                   out_dir / "groundstation.log"),

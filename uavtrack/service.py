@@ -49,6 +49,13 @@ def add_common(parser: argparse.ArgumentParser, config_required: bool = True) ->
         " machine); default 0",
     )
     parser.add_argument(
+        "--signing-key",
+        metavar="FILE",
+        help="MAVLink 2 signing key (uavtrack keygen FILE): sign every frame sent, drop every"
+        " unsigned, wrongly signed or replayed one; default: the config's mavlink.signing_key,"
+        " else unsigned",
+    )
+    parser.add_argument(
         "--log-level",
         default="INFO",
         choices=("DEBUG", "INFO", "WARNING", "ERROR"),
@@ -119,3 +126,29 @@ def _leaves(exc: BaseException) -> list[BaseException]:
     if isinstance(exc, BaseExceptionGroup):
         return [leaf for inner in exc.exceptions for leaf in _leaves(inner)]
     return [exc]
+
+
+def signing_key(scenario: Scenario, config_path: str, flag: str | None, prog: str) -> bytes | None:
+    """The key from ``--signing-key``, else the config's ``mavlink.signing_key`` (relative to
+    the config file), else None, said once at start."""
+    from uavtrack.link.signing import read_key
+
+    if flag:
+        return read_key(Path(flag))
+    if scenario.link.signing_key:
+        path = Path(scenario.link.signing_key)
+        if not path.is_absolute():
+            path = Path(config_path).parent / path
+        return read_key(path)
+    logging.getLogger(prog).warning(
+        "no signing key: MAVLink links are unsigned and accept frames from anyone"
+    )
+    return None
+
+
+def log_link_stats(logger: logging.Logger, endpoints: list[object]) -> None:
+    for ep in endpoints:
+        stats = ep.stats()  # type: ignore[attr-defined]
+        logger.info(
+            "link %s: %s", ep.name, ", ".join(f"{k} {v}" for k, v in stats.items())  # type: ignore[attr-defined]
+        )

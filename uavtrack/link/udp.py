@@ -17,9 +17,12 @@ from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from uavtrack.link.dialect import load
+
+if TYPE_CHECKING:
+    from uavtrack.link.signing import Signing
 
 log = logging.getLogger(__name__)
 
@@ -81,8 +84,15 @@ OnMessage = Callable[[Any, Address], None]
 class Endpoint(asyncio.DatagramProtocol):
     """One UDP socket speaking the uavtrack dialect of MAVLink 2."""
 
-    def __init__(self, name: str, on_message: OnMessage, tlog: TlogWriter | None = None) -> None:
+    def __init__(
+        self,
+        name: str,
+        on_message: OnMessage,
+        tlog: TlogWriter | None = None,
+        signing: Signing | None = None,
+    ) -> None:
         self.name = name
+        self.signing = signing
         self.on_message = on_message
         self.tlog = tlog
         self.mav = load()
@@ -102,6 +112,7 @@ class Endpoint(asyncio.DatagramProtocol):
         url: LinkUrl,
         on_message: OnMessage,
         tlog: TlogWriter | None = None,
+        signing: Signing | None = None,
     ) -> Endpoint:
         loop = asyncio.get_running_loop()
         bind = (url.host, url.port) if url.mode == "udpin" else ("127.0.0.1", 0)
@@ -109,7 +120,7 @@ class Endpoint(asyncio.DatagramProtocol):
             bind = ("0.0.0.0", 0)
         try:
             _, proto = await loop.create_datagram_endpoint(
-                lambda: cls(name, on_message, tlog), local_addr=bind
+                lambda: cls(name, on_message, tlog, signing), local_addr=bind
             )
         except OSError as exc:
             raise LinkError(f"{name}: cannot open {url}: {exc.strerror or exc}") from exc
@@ -135,6 +146,18 @@ class Endpoint(asyncio.DatagramProtocol):
             if msg.get_type() == "BAD_DATA":
                 self.counts["bad_frames"] += 1
                 continue
+            if self.signing is not None:
+                verdict = self.signing.check(msg)
+                if verdict is not None:
+                    self.counts[verdict] += 1
+                    if self.counts[verdict] == 1:
+                        log.warning(
+                            "%s: dropped a %s %s from %s:%d (system %d, component %d); further"
+                            " ones are only counted",
+                            self.name, verdict.replace("_", " "), msg.get_type(), *addr,
+                            msg.get_srcSystem(), msg.get_srcComponent(),
+                        )  # fmt: skip
+                    continue
             self.counts["received"] += 1
             try:
                 self.on_message(msg, addr)
@@ -158,12 +181,20 @@ class Endpoint(asyncio.DatagramProtocol):
         dest = addr or self.peer
         if dest is None or self.transport is None or self.transport.is_closing():
             return False
-        frame = msg.pack(self._packer(sysid, compid))
+        packer = self._packer(sysid, compid)
+        if self.signing is not None:
+            self.signing.prepare(packer)
+        frame = msg.pack(packer)
         self.transport.sendto(frame, dest)
         self.counts["sent"] += 1
         if self.tlog is not None:
             self.tlog.write(frame)
         return True
+
+    def stats(self) -> dict[str, int]:
+        keys = ("received", "sent", "bad_frames", "unsigned", "bad_signature", "replayed",
+                "handler_errors")  # fmt: skip
+        return {k: int(self.counts[k]) for k in keys}
 
     def close(self) -> None:
         if self.transport is not None:

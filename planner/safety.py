@@ -37,6 +37,10 @@ FloatArray = NDArray[np.float64]
 #: Sampling slack: at 10 Hz a 1.5 m/s UAV moves 0.15 m between checked points.
 SAFETY_FILTER_MARGIN_M = 0.25
 LOOKAHEAD_STEPS = 3
+#: Sweeps over the team: a UAV settled early is checked again against the later ones' choices.
+PASSES = 2
+#: "static": obstacles and geofence before the other UAVs; "min": the smallest margin of all.
+PRIORITY = "static"
 
 
 @dataclass(frozen=True)
@@ -100,6 +104,8 @@ def _margins(
 def _score(static: FloatArray, moving: FloatArray) -> FloatArray:
     """Obstacles and the geofence first (they are certain and do not move out of the way);
     then the other UAVs (which run this same check after or before this one)."""
+    if PRIORITY == "min":
+        return np.minimum(moving, static)
     ok = static >= SAFETY_FILTER_MARGIN_M
     return np.where(ok, 1e6 + np.minimum(moving, static), static)
 
@@ -129,7 +135,9 @@ def enforce_safety(
     planned = [path(j, chosen[j : j + 1])[0] for j in range(len(uavs))]
     replaced = np.zeros(len(uavs), dtype=bool)
     margins = np.zeros(len(uavs))
-    for j, u in enumerate(uavs):
+    order = [j for _ in range(PASSES) for j in range(len(uavs))]
+    for j in order:
+        u = uavs[j]
         others = [planned[i] for i in range(len(uavs)) if i != j]
         st, mv = _margins(planned[j][None], world, d_min, others, by)
         m = float(min(st[0], mv[0]))

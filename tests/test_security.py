@@ -230,7 +230,8 @@ def _frame_strategy():
         payload = draw(st.binary(min_size=0, max_size=255))
         seq, sysid, compid = draw(st.integers(0, 255)), draw(st.integers(0, 255)), draw(
             st.integers(0, 255))  # fmt: skip
-        header = bytes([0xFD, len(payload), 0, 0, seq, sysid, compid]) + msg_id.to_bytes(3, "little")
+        header = bytes([0xFD, len(payload), 0, 0, seq, sysid, compid])
+        header += msg_id.to_bytes(3, "little")
         crc_extra = MAV.mavlink_map[msg_id].crc_extra if msg_id in MAV.mavlink_map else 0
         crc = MAV.x25crc(header[1:] + payload + bytes([crc_extra])).crc
         return header + payload + crc.to_bytes(2, "little")

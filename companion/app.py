@@ -16,11 +16,13 @@ import asyncio
 import logging
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
+from planner import search
+from planner.actions import safe_action_toward
 from planner.config import Scenario
 from planner.geometry import WorldMap
 from planner.kinematics import clamp_heading_change, wrap_angle_rad
@@ -39,6 +41,9 @@ log = logging.getLogger("companion")
 ACK_TIMEOUT_S = 0.5
 ACK_RETRIES = 3
 STREAM_PERIOD_S = 0.2
+#: How long a tick from the vehicle waits for the ground station's tick of the same step.
+GS_WAIT_S = 2.0
+VEHICLE_SILENT_S = 3.0
 WAIT_REPORT_S = 5.0
 
 
@@ -48,6 +53,7 @@ class VehicleView:
 
     heartbeat: Any = None
     heard_wall_s: float = -math.inf
+    heartbeat_wall_s: float = -math.inf
     pose: tuple[float, float, float] | None = None
     acks: dict[int, int] = field(default_factory=dict)
     ack_event: asyncio.Event = field(default_factory=asyncio.Event)
@@ -94,7 +100,15 @@ class CompanionApp:
             u.uav_id: (u.position_m[0], u.position_m[1], math.radians(u.heading_deg))
             for u in scenario.uavs
         }
-        self.ticks: asyncio.Queue[Any] = asyncio.Queue()
+        self.ticks: asyncio.Queue[tuple[Any, str]] = asyncio.Queue()
+        #: The newest step the ground station has ticked, and an event for its next tick.
+        self.gs_step = -1
+        self.gs_event = asyncio.Event()
+        self.member_status: dict[int, int] = {}
+        self.in_plan: dict[int, bool] = {}
+        self.stale = False
+        self.vehicle_silent = False
+        self.engaged_wall_s = -math.inf
         self.setpoint: Any = None
         self.policy_seed: int | None = None
         self.decisions = 0
@@ -138,6 +152,7 @@ class CompanionApp:
         v.heard_wall_s = time.monotonic()
         if kind == "HEARTBEAT":
             v.heartbeat = msg
+            v.heartbeat_wall_s = v.heard_wall_s
         elif kind == "COMMAND_ACK" and msg.target_system in (0, self.sysid):
             v.acks[int(msg.command)] = int(msg.result)
             v.ack_event.set()
@@ -148,6 +163,8 @@ class CompanionApp:
             v.pose = (v.pose[0], v.pose[1], decode_pose(0.0, 0.0, msg.yaw)[2])
         elif kind == "STATUSTEXT":
             log.info("vehicle %d says: %s", self.sysid, msg.text)
+        elif kind == "UAVTRACK_WORLD_TICK":
+            self.ticks.put_nowait((msg, "vehicle"))
 
     def _on_groundstation(self, msg: Any, addr: Any) -> None:
         if msg.get_srcSystem() != ids.GROUNDSTATION_SYSID:
@@ -172,7 +189,9 @@ class CompanionApp:
             if all(math.isfinite(x) for x in values):
                 self.team.setdefault(int(msg.time_usec), {})[int(msg.member_sysid)] = msg
         elif kind == "UAVTRACK_WORLD_TICK":
-            self.ticks.put_nowait(msg)
+            self.gs_step = max(self.gs_step, int(msg.step))
+            self.gs_event.set()
+            self.ticks.put_nowait((msg, "groundstation"))
 
     # ------------------------------------------------------------------ periodic senders
 
@@ -305,31 +324,109 @@ class CompanionApp:
             if self.autopilot == "px4":
                 self._send_vehicle(self.setpoint)
             await asyncio.sleep(0.5)
+        self.engaged_wall_s = time.monotonic()
         log.info("vehicle %d armed, in %s", self.sysid, ids.AUTONOMOUS_MODE[self.autopilot])
 
     async def control(self) -> None:
         await self._wait_for_vehicle()
         await self.engage()
         reported = time.monotonic()
+        decided = -1
         while True:
             try:
-                tick = await asyncio.wait_for(self.ticks.get(), WAIT_REPORT_S)
+                tick, source = await asyncio.wait_for(self.ticks.get(), WAIT_REPORT_S)
             except TimeoutError:
-                log.info("waiting for the ground station at %s (no tick for %.0f s)",
-                         self.gs_url, time.monotonic() - reported)
+                log.info("waiting for the world's next step (no tick for %.0f s; ground station"
+                         " %s, vehicle %s)", time.monotonic() - reported, self.gs_url,
+                         self.vehicle_url)  # fmt: skip
                 continue
             while not self.ticks.empty():  # behind (realtime): decide on the newest only
-                tick = self.ticks.get_nowait()
+                nxt, nsource = self.ticks.get_nowait()
+                if nxt.step >= tick.step:
+                    tick, source = nxt, nsource
             reported = time.monotonic()
-            if tick.step >= tick.total_steps:
+            step = int(tick.step)
+            if step >= tick.total_steps:
                 log.info(
                     "run complete after %d decisions (%d replaced by the safety layer)",
                     self.decisions, self.safety_replacements,
                 )
                 return
-            await self.decide(tick)
+            if step <= decided:  # a tick said again (lossy links): answer again
+                self._answer(tick)
+                continue
+            if source == "vehicle" and self.gs_step < step:
+                # The ground station's tick carries the fresh team picture and follows the
+                # tracks: wait a little for it before deciding without it.
+                deadline = time.monotonic() + GS_WAIT_S
+                while self.gs_step < step and time.monotonic() < deadline:
+                    self.gs_event.clear()
+                    try:
+                        await asyncio.wait_for(self.gs_event.wait(), deadline - time.monotonic())
+                    except TimeoutError:
+                        break
+            self._watch_vehicle_link()
+            if not self._engaged():
+                log.warning("vehicle %d is not armed in %s (failsafe?); engaging it again",
+                            self.sysid, ids.AUTONOMOUS_MODE[self.autopilot])  # fmt: skip
+                await self.engage()
+            await self.decide(tick, fresh=self.gs_step >= step)
+            decided = step
 
-    async def decide(self, tick: Any) -> None:
+    def _engaged(self) -> bool:
+        hb = self.vehicle.heartbeat
+        if hb is None:
+            return False
+        if self.vehicle.heartbeat_wall_s <= self.engaged_wall_s:
+            return True  # no heartbeat since the vehicle accepted arm and mode
+        autonomous = ids.MODES[self.autopilot][ids.AUTONOMOUS_MODE[self.autopilot]]
+        return self.vehicle.armed and int(hb.custom_mode) == autonomous
+
+    def _watch_vehicle_link(self) -> None:
+        silent = time.monotonic() - self.vehicle.heard_wall_s > VEHICLE_SILENT_S
+        if silent and not self.vehicle_silent:
+            log.warning("vehicle %d silent for %.0f s; still sending, waiting for it",
+                        self.sysid, VEHICLE_SILENT_S)  # fmt: skip
+        elif not silent and self.vehicle_silent:
+            log.info("vehicle %d heard again", self.sysid)
+        self.vehicle_silent = silent
+
+    def _answer(self, tick: Any) -> None:
+        """The setpoint and the lockstep answer for a step already decided, sent again."""
+        assert self.vehicle_link is not None
+        if self.setpoint is not None:
+            self._send_vehicle(self.setpoint)
+        self._send_vehicle(
+            self.vehicle_link.mav.MAVLink_uavtrack_lockstep_ack_message(tick.time_usec, tick.step)
+        )
+
+    def _team(self, usec: int, fresh: bool) -> tuple[list[int], list[tuple[float, float, float]]]:
+        """Who is in the plan (this UAV, and every teammate whose companion the ground station
+        hears) and everybody's pose."""
+        sc = self.scenario
+        members = self.team.pop(usec, {}) if fresh else {}
+        for old in [t for t in self.team if t <= usec]:
+            del self.team[old]
+        for sysid, m in members.items():
+            self.last_pose[sysid] = decode_pose(m.north, m.east, m.yaw)
+            self.member_status[sysid] = int(m.status)
+        if not fresh and self.vehicle.pose is not None:
+            self.last_pose[self.sysid] = self.vehicle.pose
+        in_plan = []
+        for u in sc.uavs:
+            alive = u.uav_id == self.sysid or bool(self.member_status.get(u.uav_id, 4) & 4)
+            if alive != self.in_plan.get(u.uav_id, True):
+                if alive:
+                    log.info("teammate %d is back in the plan", u.uav_id)
+                else:
+                    log.warning("teammate %d left the plan (its companion is silent);"
+                                " partitioning without it", u.uav_id)  # fmt: skip
+            self.in_plan[u.uav_id] = alive
+            if alive:
+                in_plan.append(u.uav_id)
+        return in_plan, [self.last_pose[u.uav_id] for u in sc.uavs]
+
+    async def decide(self, tick: Any, fresh: bool = True) -> None:
         assert self.vehicle_link is not None
         sc = self.scenario
         if self.policy_seed is None:
@@ -337,50 +434,76 @@ class CompanionApp:
             _, policy_seq = np.random.SeedSequence(self.policy_seed).spawn(2)
             self.policy.reset(sc, np.random.default_rng(policy_seq))
         usec = int(tick.time_usec)
-        members = self.team.pop(usec, {})
-        for old in [t for t in self.team if t < usec]:
-            del self.team[old]
-        for sysid, m in members.items():
-            self.last_pose[sysid] = decode_pose(m.north, m.east, m.yaw)
-        poses = [self.last_pose[u.uav_id] for u in sc.uavs]
         step = int(tick.step)
-        snap = build_snapshot(sc, self.map, step, step * sc.time.dt_s, poses, self.history.views())
-        if len(snap.tracks) < len(self.target_ids):
-            log.warning("step %d: no track yet for %d target(s); holding course", step,
-                        len(self.target_ids) - len(snap.tracks))
-            joint = np.zeros(len(sc.uavs))
+        time_s = step * sc.time.dt_s
+        in_plan, poses = self._team(usec, fresh)
+        plan_idx = [j for j, u in enumerate(sc.uavs) if u.uav_id in in_plan]
+        sub = replace(sc, uavs=tuple(sc.uavs[j] for j in plan_idx))
+        me = [sc.uavs[j].uav_id for j in plan_idx].index(self.sysid)
+        snap = build_snapshot(sub, self.map, step, time_s, [poses[j] for j in plan_idx],
+                              self.history.views())  # fmt: skip
+        bystanders = np.array(
+            [poses[j][:2] for j in range(len(sc.uavs)) if j not in plan_idx]
+        ).reshape(-1, 2)
+        ages = [search.track_age_s(t, time_s) for t in snap.tracks]
+        stale = len(snap.tracks) < len(self.target_ids) or min(ages) > search.STALE_AFTER_S
+        if stale and snap.tracks:
+            joint, state, target = self._search(snap, me, time_s), "search", None
+        elif stale:
+            log.warning("step %d: no track yet; holding course", step)
+            joint, state, target = np.zeros(len(snap.uavs)), "no-track", None
         else:
+            if self.stale:
+                log.info("step %d: tracks are back; planning again", step)
             actions = await asyncio.to_thread(self.policy.decide, snap)
             joint = np.asarray(actions, dtype=float).reshape(-1)
-            if joint.shape != (len(sc.uavs),) or not np.all(np.isfinite(joint)):
+            if joint.shape != (len(snap.uavs),) or not np.all(np.isfinite(joint)):
                 log.error("step %d: the policy returned %r; holding course", step, joint)
-                joint = np.zeros(len(sc.uavs))
-        limits = np.radians([u.turn_limit_deg for u in sc.uavs])
+                joint = np.zeros(len(snap.uavs))
+            state, target = self._plan()
+        self.stale = stale and bool(snap.tracks)
+        limits = np.array([u.turn_limit_rad for u in snap.uavs])
         joint = clamp_heading_change(joint, limits)
         # The safety layer, exactly as the in-process simulator applies it.
-        safe = enforce_safety(snap, joint, sc.time.substeps)
-        dpsi = float(safe.heading_change_rad[self.index])
-        if safe.replaced[self.index]:
+        safe = enforce_safety(snap, joint, sc.time.substeps, bystanders)
+        dpsi = float(safe.heading_change_rad[me])
+        if safe.replaced[me]:
             self.safety_replacements += 1
             log.warning(
                 "step %d: safety layer replaced action %+.0f deg by %+.0f deg (margin %.1f m)",
-                step, math.degrees(joint[self.index]), math.degrees(dpsi),
-                safe.margin_m[self.index],
-            )
+                step, math.degrees(joint[me]), math.degrees(dpsi), safe.margin_m[me],
+            )  # fmt: skip
         own = poses[self.index]
         heading = float(wrap_angle_rad(own[2] + dpsi))
-        self.setpoint = self._setpoint_message(heading, step * sc.time.dt_s)
-        self._send_vehicle(self.setpoint)
-        self._send_vehicle(
-            self.vehicle_link.mav.MAVLink_uavtrack_lockstep_ack_message(usec, step)
-        )
+        self.setpoint = self._setpoint_message(heading, time_s)
+        self._answer(tick)
         self.decisions += 1
-        state, target = self._plan()
         log.info(
             "step %d: state %s, action %+.0f deg, target %s, course %.1f deg",
             step, state, math.degrees(dpsi), target or "-",
             math.degrees(heading_to_yaw_rad(heading)) % 360.0,
         )
+
+    def _search(self, snap: Any, me: int, time_s: float) -> np.ndarray:
+        """Stale tracks: fly to the nearest target's dead-reckoned position and circle it."""
+        u = snap.uavs[me]
+        centres = [search.predicted_position_m(t, time_s, snap.world) for t in snap.tracks]
+        centre = min(centres, key=lambda c: float(np.hypot(*(c - u.position_m))))
+        if not self.stale:
+            log.warning("tracks stale (newest fused sample %.1f s old): searching around the"
+                        " predicted position (%.0f, %.0f)",
+                        min(search.track_age_s(t, time_s) for t in snap.tracks), *centre)
+        aim = search.search_aim_m(u.position_m, centre, u.sensing_radius_m / 2)
+        others = [v for j, v in enumerate(snap.uavs) if j != me]
+        dpsi, _ = safe_action_toward(
+            u.position_m, u.heading_rad, u.speed_mps, u.turn_limit_rad, snap.dt_s, aim,
+            snap.world, np.array([v.position_m for v in others]).reshape(-1, 2),
+            np.array([v.heading_rad for v in others]), np.array([v.speed_mps for v in others]),
+            snap.algorithm.d_min_m,
+        )  # fmt: skip
+        joint = np.zeros(len(snap.uavs))
+        joint[me] = dpsi
+        return joint
 
     def _plan(self) -> tuple[str, str | None]:
         info = getattr(self.policy, "last_info", None)

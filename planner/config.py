@@ -185,6 +185,20 @@ class AlgorithmParams:
 
 
 @dataclass(frozen=True)
+class FaultSpec:
+    """A fault sitl-mock injects on one of its links (``link``: ``all``, ``gcs``,
+    ``groundstation`` or ``vehicleN``): each frame, either way, is lost with probability
+    ``loss``; frames sent are delayed by ``latency_ms``; from world time ``cut_at_s`` for
+    ``cut_for_s`` seconds nothing passes at all."""
+
+    link: str = "all"
+    loss: float = 0.0
+    latency_ms: float = 0.0
+    cut_at_s: float | None = None
+    cut_for_s: float = float("inf")
+
+
+@dataclass(frozen=True)
 class LinkSpec:
     """How the MAVLink stack is laid out (section ``mavlink``, all optional).
 
@@ -215,6 +229,8 @@ class LinkSpec:
     #: Links of sitl-mock that take unsigned frames even with a key ("gcs", "vehicle1", ...):
     #: for peers that cannot sign, such as MAVSDK.
     unsigned_links: tuple[str, ...] = ()
+    #: Faults sitl-mock injects on its links (reliability tests; none by default).
+    faults: tuple[FaultSpec, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -558,9 +574,25 @@ def _read_link(f: _Fields) -> LinkSpec:
         lockstep_timeout_s=f.number("lockstep_timeout_s", d.lockstep_timeout_s, gt=0),
         signing_key=None if f.raw("signing_key", None) is None else f.string("signing_key"),
         unsigned_links=_unsigned_links(f),
+        faults=tuple(_read_fault(x) for x in f.items("faults")),
     )
     f.finish()
     return link
+
+
+def _read_fault(f: _Fields) -> FaultSpec:
+    link = f.string("link", "all")
+    if not re.fullmatch(r"all|gcs|groundstation|vehicle\d+", link):
+        f.fail(f"unknown link {link!r}: use all, gcs, groundstation or vehicleN", f.where("link"))
+    fault = FaultSpec(
+        link=link,
+        loss=f.number("loss", 0.0, ge=0.0, lt=1.0),
+        latency_ms=f.number("latency_ms", 0.0, ge=0.0, le=10_000.0),
+        cut_at_s=f.optional_number("cut_at_s"),
+        cut_for_s=f.number("cut_for_s", float("inf"), gt=0.0),
+    )
+    f.finish()
+    return fault
 
 
 def _unsigned_links(f: _Fields) -> tuple[str, ...]:

@@ -57,8 +57,50 @@ def build_parser() -> service.Parser:
         help="lockstep: comma-separated system ids whose companions to wait for (default all;"
         " 'none' for none)",
     )
+    p.add_argument(
+        "--loss", type=float, metavar="P", help="fault injection: lose each frame on every link"
+        " with probability P (0 <= P < 1), both ways"
+    )  # fmt: skip
+    p.add_argument("--latency-ms", type=float, metavar="MS", help="fault injection: delay every"
+                   " frame sent by MS milliseconds")  # fmt: skip
+    p.add_argument(
+        "--cut",
+        action="append",
+        default=[],
+        metavar="LINK@T[+D]",
+        help="fault injection: cut LINK (all, gcs, groundstation, vehicleN) at world time T s"
+        " for D s (default: for good); repeatable. Faults may also be given in the config's"
+        " mavlink.faults",
+    )
     p.add_argument("--out", type=Path, default=Path("out/stack"), help="output directory")
     return p
+
+
+def _faults_from_flags(args: object) -> list[object]:
+    import re
+
+    from planner.config import FaultSpec
+
+    out: list[object] = []
+    loss, latency = getattr(args, "loss", None), getattr(args, "latency_ms", None)
+    if loss is not None and not 0.0 <= loss < 1.0:
+        raise service.UsageError(f"--loss {loss:g}: must be in [0, 1)")
+    if latency is not None and not 0.0 <= latency <= 10_000.0:
+        raise service.UsageError(f"--latency-ms {latency:g}: must be in [0, 10000]")
+    if loss or latency:
+        out.append(FaultSpec("all", loss or 0.0, latency or 0.0))
+    for text in getattr(args, "cut", []):
+        m = re.fullmatch(r"(all|gcs|groundstation|vehicle\d+)@([0-9.]+)(?:\+([0-9.]+))?", text)
+        if not m:
+            raise service.UsageError(
+                f"--cut {text!r}: expected LINK@T or LINK@T+D, e.g. groundstation@30+10"
+            )
+        try:
+            at, dur = float(m.group(2)), float(m.group(3)) if m.group(3) else float("inf")
+        except ValueError:
+            raise service.UsageError(f"--cut {text!r}: bad number") from None
+        out.append(FaultSpec(m.group(1), 0.0, 0.0, at, dur))
+    return out
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -72,6 +114,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         scenario = service.load(args.config, args.port_offset)
         if args.autopilot:
             scenario = replace(scenario, link=replace(scenario.link, autopilot=args.autopilot))
+        faults = list(scenario.link.faults) + _faults_from_flags(args)
+        scenario = replace(scenario, link=replace(scenario.link, faults=tuple(faults)))
         if args.steps is not None and args.steps < 1:
             raise service.UsageError(f"--steps must be >= 1, got {args.steps}")
         speed = args.speed if args.speed is not None else (10.0 if args.clock == "fast" else 1.0)

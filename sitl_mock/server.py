@@ -34,12 +34,14 @@ from planner.world import World
 from sitl_mock.vehicle import LOITER_RATE_RAD_S, MockVehicle
 from uavtrack.link import ids
 from uavtrack.link.signing import Signing
-from uavtrack.link.udp import Endpoint, LinkUrl, TlogWriter
+from uavtrack.link.udp import Endpoint, FaultModel, LinkUrl, TlogWriter
 from uavtrack.service import log_link_stats
 
 log = logging.getLogger("sitl-mock")
 
 CLOCKS = ("realtime", "fast", "lockstep")
+#: Lockstep: while waiting for answers, the current tick is sent again this often (wall s).
+TICK_RESEND_S = 0.25
 
 
 @dataclass(frozen=True)
@@ -86,6 +88,7 @@ class MockServer:
         self.dropped: list[dict[str, Any]] = []
         self.wall_start = 0.0
         self.cpu_start = 0.0
+        self.fault_rng = np.random.default_rng(np.random.SeedSequence(options.seed).spawn(3)[2])
 
     # ------------------------------------------------------------------ sockets
 
@@ -123,10 +126,31 @@ class MockServer:
             self._signing(3, "groundstation"),
         )  # fmt: skip
         self.gs.peer = (link.host, link.groundstation_port)
+        self._apply_faults()
         log.info(
             "GCS link to %s:%d; ground-station feed to %s:%d; clock %s",
             link.host, link.gcs_port, link.host, link.groundstation_port, self.options.clock,
         )
+
+    def _apply_faults(self) -> None:
+        faults = self.link.faults
+        if not faults:
+            return
+        named = [(f"vehicle{s}", ep) for s, ep in self.vehicle_links.items()]
+        named += [("gcs", self.gcs), ("groundstation", self.gs)]
+        for name, ep in named:
+            specs = [f for f in faults if f.link in ("all", name)]
+            if specs and ep is not None:
+                ep.fault = FaultModel(specs, lambda: self.world.time_s, self.fault_rng)
+                log.warning(
+                    "fault injection on %s: %s", name,
+                    "; ".join(
+                        f"loss {f.loss:.0%}, latency {f.latency_ms:g} ms"
+                        + (f", cut at {f.cut_at_s:g} s for {f.cut_for_s:g} s"
+                           if f.cut_at_s is not None else "")
+                        for f in specs
+                    ),
+                )  # fmt: skip
 
     def close(self) -> None:
         for ep in [*self.vehicle_links.values(), self.gcs, self.gs]:
@@ -214,12 +238,18 @@ class MockServer:
             self.min_clear = min(self.min_clear, float(obstacle_clearance_m(pos, self.map).min()))
 
     def _tick(self, step: int) -> None:
+        """The decision step's tick: to the ground station (which forwards it with the team
+        picture) and to every companion directly, so that a companion cut off from the ground
+        station still knows the world moved on."""
         assert self.gs is not None
         usec = int(round(self.world.time_s * 1e6))
         msg = self.gs.mav.MAVLink_uavtrack_world_tick_message(
             usec, step, self.steps, self.options.seed
         )
         self.gs.send(msg, ids.WORLD_SYSID, ids.WORLD_COMPID)
+        for v in self.vehicles:
+            self._send_vehicle(v, msg)
+        self.last_tick = step
 
     async def heartbeats(self) -> None:
         """HEARTBEAT of every vehicle at 1 Hz of wall time, on every link."""
@@ -284,9 +314,9 @@ class MockServer:
                 return
             self.ack_event.clear()
             try:
-                await asyncio.wait_for(self.ack_event.wait(), remaining)
+                await asyncio.wait_for(self.ack_event.wait(), min(remaining, TICK_RESEND_S))
             except TimeoutError:
-                pass
+                self._tick(k)  # lost on the way? (links with loss): say it again
 
     def expected_participants(self) -> set[str]:
         expected = self.options.expect_companions

@@ -19,6 +19,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from uavtrack.link.dialect import load
 
 if TYPE_CHECKING:
@@ -81,6 +83,34 @@ class TlogWriter:
 OnMessage = Callable[[Any, Address], None]
 
 
+class FaultModel:
+    """Faults injected on one link (sitl-mock's fault injection; planner.config.FaultSpec):
+    loss both ways, latency on sending, and cuts, timed by ``clock`` (world seconds)."""
+
+    def __init__(
+        self, specs: list[Any], clock: Callable[[], float], rng: np.random.Generator
+    ) -> None:
+        keep = 1.0
+        for spec in specs:
+            keep *= 1.0 - spec.loss
+        self.loss = 1.0 - keep
+        self.latency_s = sum(spec.latency_ms for spec in specs) / 1000.0
+        self.cuts = [
+            (spec.cut_at_s, spec.cut_at_s + spec.cut_for_s)
+            for spec in specs
+            if spec.cut_at_s is not None
+        ]
+        self.clock = clock
+        self.rng = rng
+
+    def cut(self) -> bool:
+        t = self.clock()
+        return any(start <= t < end for start, end in self.cuts)
+
+    def lose(self) -> bool:
+        return self.cut() or (self.loss > 0.0 and float(self.rng.random()) < self.loss)
+
+
 class Endpoint(asyncio.DatagramProtocol):
     """One UDP socket speaking the uavtrack dialect of MAVLink 2."""
 
@@ -93,6 +123,7 @@ class Endpoint(asyncio.DatagramProtocol):
     ) -> None:
         self.name = name
         self.signing = signing
+        self.fault: FaultModel | None = None
         self.on_message = on_message
         self.tlog = tlog
         self.mav = load()
@@ -135,6 +166,9 @@ class Endpoint(asyncio.DatagramProtocol):
         self.local = (sock[0], sock[1]) if sock else None
 
     def datagram_received(self, data: bytes, addr: Address) -> None:
+        if self.fault is not None and self.fault.lose():
+            self.counts["fault_dropped"] += 1
+            return
         if self.tlog is not None:
             self.tlog.write(data)
         try:
@@ -185,6 +219,20 @@ class Endpoint(asyncio.DatagramProtocol):
         if self.signing is not None:
             self.signing.prepare(packer)
         frame = msg.pack(packer)
+        if self.fault is not None:
+            if self.fault.lose():
+                self.counts["fault_dropped"] += 1
+                return True
+            if self.fault.latency_s > 0:
+                transport = self.transport
+                asyncio.get_running_loop().call_later(
+                    self.fault.latency_s,
+                    lambda: None if transport.is_closing() else transport.sendto(frame, dest),
+                )
+                self.counts["sent"] += 1
+                if self.tlog is not None:
+                    self.tlog.write(frame)
+                return True
         self.transport.sendto(frame, dest)
         self.counts["sent"] += 1
         if self.tlog is not None:
@@ -193,7 +241,7 @@ class Endpoint(asyncio.DatagramProtocol):
 
     def stats(self) -> dict[str, int]:
         keys = ("received", "sent", "bad_frames", "unsigned", "bad_signature", "replayed",
-                "handler_errors")  # fmt: skip
+                "handler_errors", "fault_dropped")  # fmt: skip
         return {k: int(self.counts[k]) for k in keys}
 
     def close(self) -> None:

@@ -589,7 +589,7 @@ def _read_fault(f: _Fields) -> FaultSpec:
         loss=f.number("loss", 0.0, ge=0.0, lt=1.0),
         latency_ms=f.number("latency_ms", 0.0, ge=0.0, le=10_000.0),
         cut_at_s=f.optional_number("cut_at_s"),
-        cut_for_s=f.number("cut_for_s", float("inf"), gt=0.0),
+        cut_for_s=f.optional_number("cut_for_s", gt=0.0) or float("inf"),
     )
     f.finish()
     return fault

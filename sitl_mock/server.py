@@ -301,22 +301,27 @@ class MockServer:
         loop = asyncio.get_running_loop()
         timeout = self.options.start_timeout_s if k == 0 else self.link.lockstep_timeout_s
         deadline = loop.time() + timeout
+        resend = loop.time() + TICK_RESEND_S
         while True:
             waiting = sorted(p for p in self.live if self.acked.get(p, -1) < k)
             if not waiting:
                 return
-            remaining = deadline - loop.time()
+            now = loop.time()
+            remaining = deadline - now
             if remaining <= 0:
                 for p in waiting:
                     self.live.discard(p)
                     self.dropped.append({"participant": p, "step": k})
                     log.warning("no answer from %s for step %d; going on without it", p, k)
                 return
+            if now >= resend:
+                self._tick(k)  # lost on the way? (links with loss): say it again
+                resend = now + TICK_RESEND_S
             self.ack_event.clear()
             try:
-                await asyncio.wait_for(self.ack_event.wait(), min(remaining, TICK_RESEND_S))
+                await asyncio.wait_for(self.ack_event.wait(), min(remaining, resend - now))
             except TimeoutError:
-                self._tick(k)  # lost on the way? (links with loss): say it again
+                pass
 
     def expected_participants(self) -> set[str]:
         expected = self.options.expect_companions

@@ -1,0 +1,124 @@
+"""Faults in flight, injected by sitl-mock (loss, latency, cuts) or by killing a process, on the
+whole multi-process stack in lockstep."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import sys
+import time
+from pathlib import Path
+
+import yaml
+
+from uavtrack.demo import Component, run_stack, stop_all
+from uavtrack.link.signing import write_key
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIG = ROOT / "configs" / "scenario1.yaml"
+PY = sys.executable
+
+
+def _config(tmp_path: Path, faults: list[dict]) -> Path:
+    data = yaml.safe_load(CONFIG.read_text())
+    data["mavlink"] = {"faults": faults}
+    path = tmp_path / "faulty.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def _lines(path: Path) -> str:
+    return path.read_text(errors="replace") if path.exists() else ""
+
+
+def test_run_completes_under_loss_and_latency(tmp_path, port_offset):
+    config = _config(tmp_path, [{"link": "all", "loss": 0.3, "latency_ms": 300}])
+    result = run_stack(config, "strategy", 0, tmp_path / "stack", steps=15,
+                       port_offset=port_offset, progress=None)  # fmt: skip
+    assert result["complete"] and result["steps_done"] == 15
+    assert sum(v["fault_dropped"] for v in result["links"].values()) > 100
+    assert result["min_uav_separation_m"] >= 5.0
+
+
+def test_groundstation_link_lost_companions_search_then_resume(tmp_path, port_offset):
+    config = _config(tmp_path, [{"link": "groundstation", "cut_at_s": 6, "cut_for_s": 8}])
+    result = run_stack(config, "strategy", 0, tmp_path / "stack", steps=22,
+                       port_offset=port_offset, progress=None)  # fmt: skip
+    assert result["complete"]
+    log = _lines(tmp_path / "stack" / "companion1.log")
+    assert "tracks stale" in log and "searching around the predicted position" in log
+    assert "tracks are back" in log
+    stale_steps = [int(line.split("step ")[1].split(":")[0]) for line in log.splitlines()
+                   if "state search" in line]  # fmt: skip
+    # Stale 3 s after the cut at 6 s; fresh again once the link is back at 14 s.
+    assert stale_steps and min(stale_steps) >= 9 and max(stale_steps) <= 15
+
+
+def test_autopilot_link_lost_failsafe_then_companion_reengages(tmp_path, port_offset):
+    config = _config(tmp_path, [{"link": "vehicle2", "cut_at_s": 5, "cut_for_s": 6}])
+    result = run_stack(config, "strategy", 0, tmp_path / "stack", steps=30,
+                       port_offset=port_offset, progress=None)  # fmt: skip
+    assert result["complete"]
+    mock_log = _lines(tmp_path / "stack" / "sitl-mock.log")
+    assert "vehicle 2: Failsafe:" in mock_log
+    comp = _lines(tmp_path / "stack" / "companion2.log")
+    assert "engaging it again" in comp
+    assert result["vehicles"]["2"]["armed"] and result["vehicles"]["2"]["mode"] == "offboard"
+    assert result["vehicles"]["2"]["failsafe"] is None
+
+
+def _wait_for(path: Path, text: str, timeout_s: float, procs: list[Component]) -> None:
+    deadline = time.monotonic() + timeout_s
+    while text not in _lines(path):
+        for c in procs:
+            code = c.returncode()
+            assert code is None or code == 0 or c.name == "companion 2", (c.name, code)
+        assert time.monotonic() < deadline, f"{text!r} never appeared in {path.name}"
+        time.sleep(0.1)
+
+
+def test_killed_companion_loiters_others_replan_and_it_rejoins(tmp_path, port_offset):
+    key = tmp_path / "k"
+    write_key(key)
+    common = ["--config", str(CONFIG), "--port-offset", str(port_offset), "--signing-key",
+              str(key)]  # fmt: skip
+    out = tmp_path / "stack"
+    out.mkdir()
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    gs = Component("groundstation", [PY, "-m", "groundstation.cli", *common], out / "gs.log")
+    comps = {
+        s: Component(f"companion {s}", [PY, "-m", "companion.cli", "--sysid", str(s), *common],
+                     out / f"c{s}.log")
+        for s in (1, 2, 3, 4)
+    }  # fmt: skip
+    mock = Component("sitl-mock", [PY, "-m", "sitl_mock.cli", *common, "--out", str(out)],
+                     out / "mock.log")  # fmt: skip
+    procs = [gs, *comps.values(), mock]
+    try:
+        gs.start(env)
+        _wait_for(gs.log_path, "listening", 60, procs)
+        for c in [*comps.values(), mock]:
+            c.start(env)
+        _wait_for(comps[2].log_path, " step 5:", 120, procs)
+        assert comps[2].process is not None
+        os.kill(comps[2].process.pid, signal.SIGKILL)
+        t_kill = time.monotonic()
+        _wait_for(comps[1].log_path, "teammate 2 left the plan", 30, procs)
+        assert time.monotonic() - t_kill < 10.0
+        _wait_for(mock.log_path, "vehicle 2: Failsafe:", 30, procs)
+        restarted = Component("companion 2", comps[2].argv, out / "c2_restarted.log")
+        procs.append(restarted)
+        restarted.start(env)
+        _wait_for(comps[1].log_path, "teammate 2 is back in the plan", 60, procs)
+        assert mock.process is not None
+        mock.process.wait(300)
+    finally:
+        stop_all(procs)
+    assert mock.returncode() == 0
+    result = json.loads((out / "result.json").read_text())
+    assert result["complete"]
+    assert any(d["participant"] == "companion 2" for d in result["dropped_participants"])
+    assert result["vehicles"]["2"]["armed"] and result["vehicles"]["2"]["mode"] == "offboard"
+    assert result["min_uav_separation_m"] >= 5.0
+    assert "vehicle 2 armed, in offboard" in _lines(out / "c2_restarted.log")

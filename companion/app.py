@@ -34,7 +34,7 @@ from planner.wire import decode_pose, encode_heading_command, heading_to_yaw_rad
 from uavtrack.link import ids
 from uavtrack.link.signing import Signing
 from uavtrack.link.udp import Endpoint, LinkUrl
-from uavtrack.service import log_link_stats
+from uavtrack.service import UNSIGNED_WARNING, log_link_stats
 
 log = logging.getLogger("companion")
 
@@ -519,6 +519,8 @@ class CompanionApp:
 
     async def run(self) -> None:
         await self.open()
+        if self.signing_key is None:
+            log.warning(UNSIGNED_WARNING)
         try:
             async with asyncio.TaskGroup() as tg:
                 tg.create_task(self.heartbeats())

@@ -26,7 +26,7 @@ from planner.snapshot import TrackHistory
 from uavtrack.link import ids
 from uavtrack.link.signing import Signing
 from uavtrack.link.udp import Address, Endpoint, LinkUrl
-from uavtrack.service import log_link_stats
+from uavtrack.service import UNSIGNED_WARNING, log_link_stats
 
 log = logging.getLogger("groundstation")
 
@@ -226,6 +226,8 @@ class GroundStationService:
 
     async def run(self, exit_at_end: bool = True) -> None:
         await self.open()
+        if self.signing_key is None:
+            log.warning(UNSIGNED_WARNING)
         try:
             async with asyncio.TaskGroup() as tg:
                 tg.create_task(self.heartbeats())

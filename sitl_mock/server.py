@@ -35,7 +35,7 @@ from sitl_mock.vehicle import LOITER_RATE_RAD_S, MockVehicle
 from uavtrack.link import ids
 from uavtrack.link.signing import Signing
 from uavtrack.link.udp import Endpoint, FaultModel, LinkUrl, TlogWriter
-from uavtrack.service import log_link_stats
+from uavtrack.service import UNSIGNED_WARNING, log_link_stats
 
 log = logging.getLogger("sitl-mock")
 
@@ -421,6 +421,8 @@ class MockServer:
     async def run(self) -> dict[str, Any]:
         """Run to the end; on a stop (SIGINT/SIGTERM) the result so far is still written."""
         await self.open()
+        if self.options.signing_key is None:
+            log.warning(UNSIGNED_WARNING)
         try:
             async with asyncio.TaskGroup() as tg:
                 tg.create_task(self.heartbeats())

@@ -149,6 +149,7 @@ def summarise(metrics: Sequence[RunMetrics], target_ids: Sequence[str]) -> dict[
         r(min(clears)) if all(map(math.isfinite, clears)) else None
     )
     summary["track_rmse_m_mean"] = r(np.mean([m.track_rmse_m for m in metrics]))
+    summary["safety_replacements"] = int(sum(m.safety_replacements for m in metrics))
     return summary
 
 
@@ -227,4 +228,10 @@ def format_table(ev: Evaluation) -> str:
     lines.append(f"min UAV-UAV separation over all runs:     {flag(s['min_uav_separation_m'])}")
     lines.append(f"min UAV-obstacle clearance over all runs: {flag(s['min_obstacle_clearance_m'])}")
     lines.append(f"mean fused-track position RMSE:           {s['track_rmse_m_mean']:.2f} m")
+    replaced = sum(m.safety_replacements for m in ev.metrics)
+    decisions = sum(m.steps for m in ev.metrics) * len(ev.scenario.uavs)
+    lines.append(
+        f"actions replaced by the safety layer:     {replaced} of {decisions}"
+        f" ({100.0 * replaced / max(1, decisions):.1f} %)"
+    )
     return "\n".join(lines)

@@ -130,7 +130,7 @@ def _leaves(exc: BaseException) -> list[BaseException]:
 
 def signing_key(scenario: Scenario, config_path: str, flag: str | None, prog: str) -> bytes | None:
     """The key from ``--signing-key``, else the config's ``mavlink.signing_key`` (relative to
-    the config file), else None, said once at start."""
+    the config file), else None (each service says so once its links are open)."""
     from uavtrack.link.signing import read_key
 
     if flag:
@@ -140,10 +140,10 @@ def signing_key(scenario: Scenario, config_path: str, flag: str | None, prog: st
         if not path.is_absolute():
             path = Path(config_path).parent / path
         return read_key(path)
-    logging.getLogger(prog).warning(
-        "no signing key: MAVLink links are unsigned and accept frames from anyone"
-    )
     return None
+
+
+UNSIGNED_WARNING = "no signing key: MAVLink links are unsigned and accept frames from anyone"
 
 
 def log_link_stats(logger: logging.Logger, endpoints: list[object]) -> None:

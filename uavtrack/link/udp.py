@@ -11,6 +11,7 @@ from __future__ import annotations
 import asyncio
 import logging
 import re
+import socket
 import struct
 import time
 from collections import Counter
@@ -146,6 +147,14 @@ class Endpoint(asyncio.DatagramProtocol):
         signing: Signing | None = None,
     ) -> Endpoint:
         loop = asyncio.get_running_loop()
+        peer: Address | None = None
+        if url.mode == "udpout":
+            try:
+                infos = await loop.getaddrinfo(url.host, url.port, family=socket.AF_INET,
+                                               type=socket.SOCK_DGRAM)  # fmt: skip
+            except OSError as exc:
+                raise LinkError(f"{name}: cannot resolve {url.host!r} ({url}): {exc}") from None
+            peer = infos[0][4][:2]
         bind = (url.host, url.port) if url.mode == "udpin" else ("127.0.0.1", 0)
         if url.mode == "udpout" and url.host not in ("127.0.0.1", "localhost"):
             bind = ("0.0.0.0", 0)
@@ -155,8 +164,8 @@ class Endpoint(asyncio.DatagramProtocol):
             )
         except OSError as exc:
             raise LinkError(f"{name}: cannot open {url}: {exc.strerror or exc}") from exc
-        if url.mode == "udpout":
-            proto.peer = (url.host, url.port)
+        if peer is not None:
+            proto.peer = peer
         return proto
 
     # asyncio.DatagramProtocol
@@ -201,6 +210,8 @@ class Endpoint(asyncio.DatagramProtocol):
 
     def error_received(self, exc: Exception) -> None:
         self.counts["socket_errors"] += 1
+        if self.counts["socket_errors"] == 1:
+            log.warning("%s: %s (further socket errors are only counted)", self.name, exc)
 
     # sending
     def _packer(self, sysid: int, compid: int) -> Any:
@@ -233,7 +244,11 @@ class Endpoint(asyncio.DatagramProtocol):
                 if self.tlog is not None:
                     self.tlog.write(frame)
                 return True
-        self.transport.sendto(frame, dest)
+        try:
+            self.transport.sendto(frame, dest)
+        except OSError as exc:  # e.g. the network of a udpout peer is unreachable
+            self.error_received(exc)
+            return False
         self.counts["sent"] += 1
         if self.tlog is not None:
             self.tlog.write(frame)

@@ -109,6 +109,8 @@ class CompanionApp:
         self.stale = False
         self.vehicle_silent = False
         self.engaged_wall_s = -math.inf
+        #: ArduPilot: the tick to answer once the vehicle acknowledges this step's heading.
+        self.pending_ack: Any = None
         self.setpoint: Any = None
         self.policy_seed: int | None = None
         self.decisions = 0
@@ -156,6 +158,14 @@ class CompanionApp:
         elif kind == "COMMAND_ACK" and msg.target_system in (0, self.sysid):
             v.acks[int(msg.command)] = int(msg.result)
             v.ack_event.set()
+            if (
+                int(msg.command) == ids.MAV_CMD_GUIDED_CHANGE_HEADING
+                and int(msg.result) == ids.MAV_RESULT_ACCEPTED
+                and self.pending_ack is not None
+            ):
+                # The vehicle has this step's heading: now the step may be answered.
+                tick, self.pending_ack = self.pending_ack, None
+                self._send_vehicle(self._lockstep_ack(tick))
         elif kind == "LOCAL_POSITION_NED":
             yaw = v.pose[2] if v.pose else math.radians(self.spec.heading_deg)
             v.pose = (float(msg.y), float(msg.x), yaw)
@@ -391,14 +401,23 @@ class CompanionApp:
             log.info("vehicle %d heard again", self.sysid)
         self.vehicle_silent = silent
 
-    def _answer(self, tick: Any) -> None:
-        """The setpoint and the lockstep answer for a step already decided, sent again."""
+    def _lockstep_ack(self, tick: Any) -> Any:
         assert self.vehicle_link is not None
+        return self.vehicle_link.mav.MAVLink_uavtrack_lockstep_ack_message(
+            tick.time_usec, tick.step
+        )
+
+    def _answer(self, tick: Any) -> None:
+        """This step's setpoint, then the lockstep answer (again, when a tick is repeated).
+
+        PX4: the mock counts the answer only once the setpoint stamped with this step's time has
+        arrived. ArduPilot: 43002 is acknowledged, so the answer waits for its COMMAND_ACK."""
         if self.setpoint is not None:
             self._send_vehicle(self.setpoint)
-        self._send_vehicle(
-            self.vehicle_link.mav.MAVLink_uavtrack_lockstep_ack_message(tick.time_usec, tick.step)
-        )
+        if self.autopilot == "ardupilot":
+            self.pending_ack = tick
+            return
+        self._send_vehicle(self._lockstep_ack(tick))
 
     def _team(self, usec: int, fresh: bool) -> tuple[list[int], list[tuple[float, float, float]]]:
         """Who is in the plan (this UAV, and every teammate whose companion the ground station

@@ -88,6 +88,7 @@ class MockServer:
         self.dropped: list[dict[str, Any]] = []
         self.wall_start = 0.0
         self.cpu_start = 0.0
+        self.unconfirmed_acks = 0
         self.fault_rng = np.random.default_rng(np.random.SeedSequence(options.seed).spawn(3)[2])
 
     # ------------------------------------------------------------------ sockets
@@ -196,6 +197,16 @@ class MockServer:
             log.info("%s is heard again; waiting for it again", who)
         self.live.add(who)
         if msg.get_type() == "UAVTRACK_LOCKSTEP_ACK":
+            v = self.by_sysid.get(msg.get_srcSystem()) if who.startswith("companion") else None
+            if (
+                v is not None
+                and v.autopilot == "px4"
+                and v.setpoint_time_ms != round(int(msg.time_usec) / 1000)
+            ):
+                # The answer came but this step's setpoint did not (lost): wait for both.
+                self.unconfirmed_acks += 1
+                self.ack_event.set()
+                return
             self.acked[who] = max(self.acked.get(who, -1), int(msg.step))
         self.ack_event.set()
 
@@ -406,6 +417,7 @@ class MockServer:
             "cpu_s": time.process_time() - self.cpu_start,
             "dropped_participants": self.dropped,
             "complete": self.done.is_set(),
+            "acks_without_setpoint": self.unconfirmed_acks,
             "steps_done": self.world.step,
             "vehicles": {
                 str(v.sysid): {"armed": v.armed, "mode": v.mode, "failsafe": v.failsafe}

@@ -73,8 +73,10 @@ class MockVehicle:
     acks: dict[int, int] = field(default_factory=dict)
     #: A turn-rate limit lower than the vehicle's own, from 43002's param3 (None: its own).
     turn_rate_limit_rad_s: float | None = None
-    #: The latest offboard setpoint's heading (PX4 streams them before the mode switch).
+    #: The latest offboard setpoint's heading (PX4 streams them before the mode switch) and its
+    #: time_boot_ms (lockstep counts a companion's answer only once its setpoint is here).
     setpoint_heading_rad: float | None = None
+    setpoint_time_ms: int = -1
     #: Replies of kinds the tests and the operator want to see.
     statustexts: list[str] = field(default_factory=list)
 
@@ -263,6 +265,7 @@ class MockVehicle:
             return []
         self.last_setpoint_s = now_s
         self.setpoint_heading_rad = heading
+        self.setpoint_time_ms = int(msg.time_boot_ms)
         if self.autopilot == "px4" and self.autonomous:
             self.commanded_heading_rad = heading
         return []

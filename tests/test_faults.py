@@ -38,7 +38,10 @@ def test_run_completes_under_loss_and_latency(tmp_path, port_offset):
                        port_offset=port_offset, progress=None)  # fmt: skip
     assert result["complete"] and result["steps_done"] == 15
     assert sum(v["fault_dropped"] for v in result["links"].values()) > 100
+    # A lost setpoint does not let a UAV fly a step on a stale heading: the step waits for it.
+    assert result["acks_without_setpoint"] > 0
     assert result["min_uav_separation_m"] >= 5.0
+    assert result["min_obstacle_clearance_m"] >= 5.0
 
 
 def test_groundstation_link_lost_companions_search_then_resume(tmp_path, port_offset):

@@ -54,6 +54,7 @@ class VehicleView:
     heartbeat: Any = None
     heard_wall_s: float = -math.inf
     heartbeat_wall_s: float = -math.inf
+    pose_time_s: float = 0.0
     pose: tuple[float, float, float] | None = None
     acks: dict[int, int] = field(default_factory=dict)
     ack_event: asyncio.Event = field(default_factory=asyncio.Event)
@@ -105,6 +106,8 @@ class CompanionApp:
         self.gs_step = -1
         self.gs_event = asyncio.Event()
         self.member_status: dict[int, int] = {}
+        #: World time of each UAV's last known pose (the team picture, or our own telemetry).
+        self.pose_time_s: dict[int, float] = {}
         self.in_plan: dict[int, bool] = {}
         self.stale = False
         self.vehicle_silent = False
@@ -169,6 +172,7 @@ class CompanionApp:
         elif kind == "LOCAL_POSITION_NED":
             yaw = v.pose[2] if v.pose else math.radians(self.spec.heading_deg)
             v.pose = (float(msg.y), float(msg.x), yaw)
+            v.pose_time_s = msg.time_boot_ms / 1000.0
         elif kind == "ATTITUDE" and v.pose is not None:
             v.pose = (v.pose[0], v.pose[1], decode_pose(0.0, 0.0, msg.yaw)[2])
         elif kind == "STATUSTEXT":
@@ -423,14 +427,19 @@ class CompanionApp:
         """Who is in the plan (this UAV, and every teammate whose companion the ground station
         hears) and everybody's pose."""
         sc = self.scenario
-        members = self.team.pop(usec, {}) if fresh else {}
-        for old in [t for t in self.team if t <= usec]:
-            del self.team[old]
-        for sysid, m in members.items():
-            self.last_pose[sysid] = decode_pose(m.north, m.east, m.yaw)
-            self.member_status[sysid] = int(m.status)
-        if not fresh and self.vehicle.pose is not None:
+        time_s = usec / 1e6
+        if fresh:
+            # Every picture up to now, oldest first: with lossy links a member may come late.
+            for t in sorted(t for t in self.team if t <= usec):
+                for sysid, m in self.team.pop(t).items():
+                    self.last_pose[sysid] = decode_pose(m.north, m.east, m.yaw)
+                    self.pose_time_s[sysid] = t / 1e6
+                    self.member_status[sysid] = int(m.status)
+        own_time = self.pose_time_s.get(self.sysid, 0.0)
+        if self.vehicle.pose is not None and own_time < time_s - 1e-9:
+            # Not in this picture (lost, or no ground station): our own telemetry.
             self.last_pose[self.sysid] = self.vehicle.pose
+            self.pose_time_s[self.sysid] = self.vehicle.pose_time_s
         in_plan = []
         for u in sc.uavs:
             alive = u.uav_id == self.sysid or bool(self.member_status.get(u.uav_id, 4) & 4)
@@ -443,7 +452,16 @@ class CompanionApp:
             self.in_plan[u.uav_id] = alive
             if alive:
                 in_plan.append(u.uav_id)
-        return in_plan, [self.last_pose[u.uav_id] for u in sc.uavs]
+        return in_plan, [self._pose_now(u, time_s) for u in sc.uavs]
+
+    def _pose_now(self, uav: Any, time_s: float) -> tuple[float, float, float]:
+        """A UAV's pose at ``time_s``: as heard, flown on straight at its speed if older."""
+        x, y, h = self.last_pose[uav.uav_id]
+        age = time_s - self.pose_time_s.get(uav.uav_id, time_s)
+        if age <= 1e-9:
+            return x, y, h
+        d = uav.speed_mps * min(age, 5.0)
+        return x + d * math.cos(h), y + d * math.sin(h), h
 
     async def decide(self, tick: Any, fresh: bool = True) -> None:
         assert self.vehicle_link is not None

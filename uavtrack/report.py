@@ -81,6 +81,8 @@ def build_report(
         " no UAV senses the target; mean ± half-width of the 95 % confidence interval (Student t).",
         "The paper's figures are single runs of its own (unpublished) target paths; ours are"
         " means over seeds on the target paths of `configs/`.",
+        "Every policy's actions pass the safety layer (`planner/safety.py`) before they are"
+        " flown, as in the companion; passive is therefore \"fly at the target, kept safe\".",
         "",
         "| scenario | target | policy | tracking loss | escape probability | min UAV-UAV (m) |"
         " min UAV-obstacle (m) | paper (single run) |",

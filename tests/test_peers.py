@@ -148,3 +148,54 @@ def test_mavproxy_lists_the_vehicles_mode_and_arming(tmp_path, port_offset):
     result = json.loads((tmp_path / "out" / "result.json").read_text())
     assert result["complete"] is False
     assert result["vehicles"]["1"]["armed"] is True and result["vehicles"]["2"]["armed"] is False
+
+
+@pytest.mark.parametrize("opened", [True, False])
+def test_mavsdk_on_a_signed_mock_only_where_the_config_opens_a_link(tmp_path, port_offset, opened):
+    # MAVSDK cannot sign. With a key, the mock drops its frames unless the config names the link
+    # in mavlink.unsigned_links.
+    import yaml
+    from mavsdk.asyncio import Configuration, Mavsdk
+    from mavsdk.asyncio.plugins.action import ActionAsync
+
+    from uavtrack.link.signing import write_key
+
+    key = tmp_path / "fleet.key"
+    write_key(key)
+    data = yaml.safe_load(CONFIG.read_text())
+    data["mavlink"] = {"signing_key": str(key), "unsigned_links": ["vehicle1"] if opened else []}
+    config = tmp_path / "signed.yaml"
+    config.write_text(yaml.safe_dump(data))
+    scenario = load_scenario(config)
+    port = scenario.link.companion_port_base + 1 + port_offset
+    log = (tmp_path / "mock.log").open("wb")
+    mock = subprocess.Popen(
+        [sys.executable, "-m", "sitl_mock.cli", "--config", str(config), "--clock", "realtime",
+         "--steps", "30", "--port-offset", str(port_offset), "--out", str(tmp_path / "out")],
+        stdout=log, stderr=subprocess.STDOUT, cwd=ROOT,
+    )  # fmt: skip
+
+    async def arm() -> bool:
+        async with Mavsdk(Configuration.create_manual(1, 191, True)) as mavsdk:
+            await mavsdk.add_any_connection(f"udpin://127.0.0.1:{port}")
+            system = await mavsdk.first_autopilot(timeout_s=20.0)
+            assert system is not None  # it hears the signed vehicle either way
+            try:
+                await asyncio.wait_for(ActionAsync(system).arm(), 10.0)
+                return True
+            except Exception:  # MAVSDK's arm times out: nothing answered
+                return False
+
+    try:
+        armed = asyncio.run(asyncio.wait_for(arm(), 60))
+    finally:
+        _stop(mock)
+    result = json.loads((tmp_path / "out" / "result.json").read_text())
+    link = result["links"]["vehicle 1"]
+    assert armed is opened
+    assert result["vehicles"]["1"]["armed"] is opened
+    if opened:
+        assert link["unsigned"] == 0
+        assert "takes unsigned frames" in (tmp_path / "mock.log").read_text()
+    else:
+        assert link["unsigned"] > 0

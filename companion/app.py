@@ -25,7 +25,7 @@ from planner import search
 from planner.actions import safe_action_toward
 from planner.config import Scenario
 from planner.geometry import WorldMap
-from planner.kinematics import clamp_heading_change, wrap_angle_rad
+from planner.kinematics import wrap_angle_rad
 from planner.policy import Policy
 from planner.safety import enforce_safety
 from planner.simulator import build_snapshot
@@ -34,7 +34,7 @@ from planner.wire import decode_pose, encode_heading_command, heading_to_yaw_rad
 from uavtrack.link import ids
 from uavtrack.link.signing import Signing
 from uavtrack.link.udp import Endpoint, LinkUrl
-from uavtrack.service import UNSIGNED_WARNING, log_link_stats
+from uavtrack.service import UNSIGNED_WARNING, log_link_stats, repeat_until
 
 log = logging.getLogger("companion")
 
@@ -62,10 +62,6 @@ class VehicleView:
     @property
     def armed(self) -> bool:
         return bool(self.heartbeat and self.heartbeat.base_mode & ids.MAV_MODE_FLAG_SAFETY_ARMED)
-
-    @property
-    def custom_mode(self) -> int | None:
-        return None if self.heartbeat is None else int(self.heartbeat.custom_mode)
 
 
 class CompanionApp:
@@ -126,11 +122,11 @@ class CompanionApp:
         key = self.signing_key
         self.vehicle_link = await Endpoint.open(
             f"vehicle {self.sysid}", self.vehicle_url, self._on_vehicle,
-            signing=None if key is None else Signing(key, 6),
+            signing=Signing.optional(key, 6),
         )  # fmt: skip
         self.gs_link = await Endpoint.open(
             "groundstation", self.gs_url, self._on_groundstation,
-            signing=None if key is None else Signing(key, 7),
+            signing=Signing.optional(key, 7),
         )  # fmt: skip
         log.info(
             "UAV %d: vehicle link %s, ground station %s, policy %s",
@@ -210,27 +206,26 @@ class CompanionApp:
     # ------------------------------------------------------------------ periodic senders
 
     async def heartbeats(self) -> None:
-        assert self.vehicle_link is not None and self.gs_link is not None
+        gs = self.gs_link
+        assert self.vehicle_link is not None and gs is not None
         hb = self.vehicle_link.mav.MAVLink_heartbeat_message(
             ids.MAV_TYPE_ONBOARD_CONTROLLER, 8, 0, 0, ids.MAV_STATE_ACTIVE, 3
         )
-        while not self.done.is_set():
+
+        def beat() -> None:
             self._send_vehicle(hb)
-            self.gs_link.send(hb, self.sysid, ids.COMPANION_COMPID)
-            try:
-                await asyncio.wait_for(self.done.wait(), 1.0)
-            except TimeoutError:
-                pass
+            gs.send(hb, self.sysid, ids.COMPANION_COMPID)
+
+        await repeat_until(self.done, 1.0, beat)
 
     async def streamer(self) -> None:
         """Resend the latest setpoint at 5 Hz (PX4 drops offboard without a stream)."""
-        while not self.done.is_set():
+
+        def resend() -> None:
             if self.setpoint is not None:
                 self._send_vehicle(self.setpoint)
-            try:
-                await asyncio.wait_for(self.done.wait(), STREAM_PERIOD_S)
-            except TimeoutError:
-                pass
+
+        await repeat_until(self.done, STREAM_PERIOD_S, resend)
 
     # ------------------------------------------------------------------ commands
 
@@ -499,16 +494,14 @@ class CompanionApp:
                 joint = np.zeros(len(snap.uavs))
             state, target = self._plan()
         self.stale = stale and bool(snap.tracks)
-        limits = np.array([u.turn_limit_rad for u in snap.uavs])
-        joint = clamp_heading_change(joint, limits)
-        # The safety layer, exactly as the in-process simulator applies it.
+        # The turn limit and the safety layer, exactly as the in-process simulator applies them.
         safe = enforce_safety(snap, joint, sc.time.substeps, bystanders)
         dpsi = float(safe.heading_change_rad[me])
         if safe.replaced[me]:
             self.safety_replacements += 1
             log.warning(
                 "step %d: safety layer replaced action %+.0f deg by %+.0f deg (margin %.1f m)",
-                step, math.degrees(joint[me]), math.degrees(dpsi), safe.margin_m[me],
+                step, math.degrees(safe.proposed_rad[me]), math.degrees(dpsi), safe.margin_m[me],
             )  # fmt: skip
         own = poses[self.index]
         heading = float(wrap_angle_rad(own[2] + dpsi))
@@ -566,4 +559,4 @@ class CompanionApp:
                 self.done.set()
         finally:
             self.close()
-            log_link_stats(log, [ep for ep in (self.vehicle_link, self.gs_link) if ep is not None])
+            log_link_stats(log, [self.vehicle_link, self.gs_link])

@@ -26,7 +26,7 @@ from planner.snapshot import TrackHistory
 from uavtrack.link import ids
 from uavtrack.link.signing import Signing
 from uavtrack.link.udp import Address, Endpoint, LinkUrl
-from uavtrack.service import UNSIGNED_WARNING, log_link_stats
+from uavtrack.service import UNSIGNED_WARNING, log_link_stats, repeat_until
 
 log = logging.getLogger("groundstation")
 
@@ -40,6 +40,7 @@ class GroundStationService:
         self.signing_key = signing_key
         self.link = scenario.link
         self.target_ids = tuple(t.target_id for t in scenario.targets)
+        self.uav_ids = frozenset(u.uav_id for u in scenario.uavs)
         self.n_stations = len(scenario.ground_stations)
         self.fusion = FusionCenter(
             scenario.ground_stations,
@@ -73,13 +74,13 @@ class GroundStationService:
         key = self.signing_key
         self.feed = await Endpoint.open(
             "feed", LinkUrl("udpin", link.host, link.groundstation_port), self._on_feed,
-            signing=None if key is None else Signing(key, 4),
+            signing=Signing.optional(key, 4),
         )  # fmt: skip
         self.team = await Endpoint.open(
             "companions",
             LinkUrl("udpin", link.host, link.groundstation_companion_port),
             self._on_companion,
-            signing=None if key is None else Signing(key, 5),
+            signing=Signing.optional(key, 5),
         )
         log.info(
             "listening for the world's feed on udp %s:%d and for companions on udp %s:%d",
@@ -96,7 +97,7 @@ class GroundStationService:
     def _on_companion(self, msg: Any, addr: Address) -> None:
         if msg.get_type() == "HEARTBEAT" and msg.get_srcComponent() == ids.COMPANION_COMPID:
             sysid = msg.get_srcSystem()
-            if sysid not in {u.uav_id for u in self.scenario.uavs}:
+            if sysid not in self.uav_ids:
                 self.counts["rejected"] += 1
                 return
             known = self.companions.get(sysid)
@@ -122,7 +123,7 @@ class GroundStationService:
             return
         if kind in ("LOCAL_POSITION_NED", "ATTITUDE", "HEARTBEAT"):
             src = msg.get_srcSystem()
-            if src in {u.uav_id for u in self.scenario.uavs}:
+            if src in self.uav_ids:
                 self.telemetry.setdefault(src, {})[kind] = msg
         elif kind == "UAVTRACK_WORLD_TICK":
             self._tick(msg, addr)
@@ -211,18 +212,16 @@ class GroundStationService:
             self.done.set()
 
     async def heartbeats(self) -> None:
-        assert self.team is not None and self.feed is not None
+        feed = self.feed
+        assert self.team is not None and feed is not None
         hb = self.team.mav.MAVLink_heartbeat_message(ids.MAV_TYPE_GCS, 8, 0, 0, 4, 3)
-        while not self.done.is_set():
+
+        def beat() -> None:
             self._to_companions(hb)
             if self.world_addr is not None:
-                self.feed.send(
-                    hb, ids.GROUNDSTATION_SYSID, ids.GROUNDSTATION_COMPID, self.world_addr
-                )
-            try:
-                await asyncio.wait_for(self.done.wait(), 1.0)
-            except TimeoutError:
-                pass
+                feed.send(hb, ids.GROUNDSTATION_SYSID, ids.GROUNDSTATION_COMPID, self.world_addr)
+
+        await repeat_until(self.done, 1.0, beat)
 
     async def run(self, exit_at_end: bool = True) -> None:
         await self.open()
@@ -239,7 +238,7 @@ class GroundStationService:
                     await asyncio.Event().wait()
         finally:
             self.close()
-            log_link_stats(log, [ep for ep in (self.feed, self.team) if ep is not None])
+            log_link_stats(log, [self.feed, self.team])
         log.info(
             "done: %d tracks sent over %d ticks; %d frames rejected",
             self.counts["tracks_sent"], self.counts["ticks"], self.counts["rejected"],

@@ -29,7 +29,7 @@ from numpy.typing import NDArray
 
 from planner.actions import ACTIONS_RAD
 from planner.geometry import WorldMap
-from planner.kinematics import wrap_angle_rad
+from planner.kinematics import clamp_heading_change, wrap_angle_rad
 from planner.snapshot import Snapshot
 
 FloatArray = NDArray[np.float64]
@@ -45,6 +45,7 @@ PRIORITY = "static"
 
 @dataclass(frozen=True)
 class SafetyResult:
+    proposed_rad: FloatArray  # (N,) the policy's actions, bounded to each turn limit (eq. 1)
     heading_change_rad: FloatArray  # (N,) what is flown
     replaced: NDArray[np.bool_]  # (N,) the policy's action was unsafe and replaced
     margin_m: FloatArray  # (N,) margin of the flown action
@@ -116,13 +117,16 @@ def enforce_safety(
     substeps: int,
     bystanders_m: FloatArray | None = None,
 ) -> SafetyResult:
-    """Check the joint action ``dpsi_rad`` (N,), already bounded to each turn limit; replace
-    every unsafe action (see the module docstring)."""
+    """Bound the policy's joint action ``dpsi_rad`` (N,) to each UAV's turn limit (eq. 1),
+    then replace every unsafe action (see the module docstring)."""
     uavs = snapshot.uavs
     d_min = snapshot.algorithm.d_min_m
     world = snapshot.world
     dt = snapshot.dt_s
-    chosen = np.asarray(dpsi_rad, dtype=float).reshape(-1).copy()
+    proposed = clamp_heading_change(
+        np.asarray(dpsi_rad, dtype=float).reshape(-1), np.array([u.turn_limit_rad for u in uavs])
+    )
+    chosen = proposed.copy()
     by = np.zeros((0, 2)) if bystanders_m is None else np.asarray(bystanders_m).reshape(-1, 2)
 
     def path(j: int, dpsi: FloatArray) -> FloatArray:
@@ -156,5 +160,5 @@ def enforce_safety(
                 replaced[j] = True
                 m = float(min(cst[pick], cmv[pick]))
         margins[j] = m
-    return SafetyResult(chosen, replaced, margins)
+    return SafetyResult(proposed, chosen, replaced, margins)
 

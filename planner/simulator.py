@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 from planner.config import Scenario
 from planner.fusion import FusionCenter, fuse
 from planner.geometry import WorldMap
-from planner.kinematics import clamp_heading_change, wrap_angle_rad
+from planner.kinematics import wrap_angle_rad
 from planner.policy import Policy
 from planner.safety import enforce_safety
 from planner.separation import min_pairwise_separation_m, obstacle_clearance_m
@@ -151,8 +151,7 @@ class Simulator:
                 raise ValueError(
                     f"policy {policy.name!r} returned {dpsi!r}; expected {n} finite heading changes"
                 )
-            dpsi = clamp_heading_change(dpsi, world.turn_limit_rad)
-            # The safety layer (planner/safety.py): the companion runs the same check.
+            # The turn limit and the safety layer (planner/safety.py), as in the companion.
             safe = enforce_safety(snap, dpsi, substeps)
             dpsi = safe.heading_change_rad
             replaced[k] = safe.replaced

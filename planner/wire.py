@@ -18,8 +18,6 @@ import numpy as np
 
 from planner.kinematics import wrap_angle_rad
 
-AUTOPILOTS = ("px4", "ardupilot")
-
 
 def f32(value: float) -> float:
     """The float a MAVLink float32 field gives back (round to nearest, as struct.pack does)."""

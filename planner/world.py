@@ -40,7 +40,6 @@ class World:
         self.heading_rad = wrap_angle_rad(np.radians([u.heading_deg for u in sc.uavs]))
         self.speed_mps = np.array([u.speed_mps for u in sc.uavs], dtype=float)
         self.radius_m = np.array([u.sensing_radius_m for u in sc.uavs], dtype=float)
-        self.turn_limit_rad = np.radians([u.turn_limit_deg for u in sc.uavs])
         self.turn_rate_rad_s = np.array(
             [
                 math.inf if u.turn_rate_deg_s is None else math.radians(u.turn_rate_deg_s)

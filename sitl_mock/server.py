@@ -35,7 +35,7 @@ from sitl_mock.vehicle import LOITER_RATE_RAD_S, MockVehicle
 from uavtrack.link import ids
 from uavtrack.link.signing import Signing
 from uavtrack.link.udp import Endpoint, FaultModel, LinkUrl, TlogWriter
-from uavtrack.service import UNSIGNED_WARNING, log_link_stats
+from uavtrack.service import UNSIGNED_WARNING, log_link_stats, repeat_until
 
 log = logging.getLogger("sitl-mock")
 
@@ -260,21 +260,20 @@ class MockServer:
         self.gs.send(msg, ids.WORLD_SYSID, ids.WORLD_COMPID)
         for v in self.vehicles:
             self._send_vehicle(v, msg)
-        self.last_tick = step
 
     async def heartbeats(self) -> None:
         """HEARTBEAT of every vehicle at 1 Hz of wall time, on every link."""
-        assert self.gs is not None and self.gcs is not None
-        while not self.done.is_set():
+        gcs, gs = self.gcs, self.gs
+        assert gs is not None and gcs is not None
+
+        def beat() -> None:
             for v in self.vehicles:
                 hb = v.heartbeat()
                 self._send_vehicle(v, hb)
-                self.gcs.send(hb, v.sysid, ids.AUTOPILOT_COMPID)
-                self.gs.send(hb, v.sysid, ids.AUTOPILOT_COMPID)
-            try:
-                await asyncio.wait_for(self.done.wait(), 1.0)
-            except TimeoutError:
-                pass
+                gcs.send(hb, v.sysid, ids.AUTOPILOT_COMPID)
+                gs.send(hb, v.sysid, ids.AUTOPILOT_COMPID)
+
+        await repeat_until(self.done, 1.0, beat)
 
     # ------------------------------------------------------------------ the clock
 
@@ -299,11 +298,12 @@ class MockServer:
                 rate = min(float(w.turn_rate_rad_s[j]), LOITER_RATE_RAD_S)
                 w.commanded_rad[j] = w.heading_rad[j] + rate * w.physics_dt_s
 
-    def _advance_step(self, k: int) -> None:
-        for _ in range(self.world.substeps):
-            self._apply_vehicle_states()
-            self.world.advance()
-            self._publish_sample()
+    def _physics_step(self) -> None:
+        self._apply_vehicle_states()
+        self.world.advance()
+        self._publish_sample()
+
+    def _end_step(self, k: int) -> None:
         self.sensing[k] = self.world.sensing()
         self.decision_positions[k + 1] = self.world.position_m
 
@@ -381,17 +381,13 @@ class MockServer:
         for k in range(self.steps):
             if opts.clock == "lockstep":
                 await self._await_step(k)
-                self._advance_step(k)
-                await asyncio.sleep(0)
-            else:
-                for _ in range(self.world.substeps):
+            for _ in range(self.world.substeps):
+                if opts.clock != "lockstep":
                     next_wall += period
                     await asyncio.sleep(max(0.0, next_wall - time.perf_counter()))
-                    self._apply_vehicle_states()
-                    self.world.advance()
-                    self._publish_sample()
-                self.sensing[k] = self.world.sensing()
-                self.decision_positions[k + 1] = self.world.position_m
+                self._physics_step()
+            self._end_step(k)
+            await asyncio.sleep(0)
             self._tick(k + 1)
             if (k + 1) % 20 == 0 or k + 1 == self.steps:
                 log.info("step %d/%d (world time %.1f s)", k + 1, self.steps, self.world.time_s)
@@ -441,9 +437,7 @@ class MockServer:
                 tg.create_task(self.clock())
         finally:
             self.close()
-            log_link_stats(
-                log, [ep for ep in [*self.vehicle_links.values(), self.gcs, self.gs] if ep]
-            )
+            log_link_stats(log, [*self.vehicle_links.values(), self.gcs, self.gs])
             result = self.result()
             path = self.options.out_dir / "result.json"
             path.write_text(json.dumps(result, indent=1))

@@ -70,15 +70,12 @@ class MockVehicle:
     failsafe: str | None = None
     intervals_s: dict[str, float] = field(default_factory=lambda: dict(STREAMS))
     next_due_s: dict[str, float] = field(default_factory=dict)
-    acks: dict[int, int] = field(default_factory=dict)
     #: A turn-rate limit lower than the vehicle's own, from 43002's param3 (None: its own).
     turn_rate_limit_rad_s: float | None = None
     #: The latest offboard setpoint's heading (PX4 streams them before the mode switch) and its
     #: time_boot_ms (lockstep counts a companion's answer only once its setpoint is here).
     setpoint_heading_rad: float | None = None
     setpoint_time_ms: int = -1
-    #: Replies of kinds the tests and the operator want to see.
-    statustexts: list[str] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         self.mav = load()
@@ -123,7 +120,6 @@ class MockVehicle:
         )
 
     def _statustext(self, severity: int, text: str) -> Any:
-        self.statustexts.append(text)
         return self.mav.MAVLink_statustext_message(severity, text[:50].encode(), 0, 0)
 
     def autopilot_version(self) -> Any:
@@ -198,7 +194,6 @@ class MockVehicle:
     # ------------------------------------------------------------------ messages in
 
     def _ack(self, command: int, result: int, msg: Any) -> Any:
-        self.acks[command] = result
         return self.mav.MAVLink_command_ack_message(
             command, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent()
         )

@@ -28,14 +28,18 @@ def _config(tmp_path: Path, faults: list[dict]) -> Path:
     return path
 
 
+def _run_with(tmp_path: Path, port_offset: int, faults: list[dict], steps: int) -> dict:
+    """The whole stack on scenario 1 (strategy, seed 0) with ``faults`` on the mock's links."""
+    return run_stack(_config(tmp_path, faults), "strategy", 0, tmp_path / "stack", steps=steps,
+                     port_offset=port_offset, progress=None)  # fmt: skip
+
+
 def _lines(path: Path) -> str:
     return path.read_text(errors="replace") if path.exists() else ""
 
 
 def test_run_completes_under_loss_and_latency(tmp_path, port_offset):
-    config = _config(tmp_path, [{"link": "all", "loss": 0.3, "latency_ms": 300}])
-    result = run_stack(config, "strategy", 0, tmp_path / "stack", steps=15,
-                       port_offset=port_offset, progress=None)  # fmt: skip
+    result = _run_with(tmp_path, port_offset, [{"link": "all", "loss": 0.3, "latency_ms": 300}], 15)
     assert result["complete"] and result["steps_done"] == 15
     assert sum(v["fault_dropped"] for v in result["links"].values()) > 100
     # A lost setpoint does not let a UAV fly a step on a stale heading: the step waits for it.
@@ -45,9 +49,8 @@ def test_run_completes_under_loss_and_latency(tmp_path, port_offset):
 
 
 def test_groundstation_link_lost_companions_search_then_resume(tmp_path, port_offset):
-    config = _config(tmp_path, [{"link": "groundstation", "cut_at_s": 6, "cut_for_s": 8}])
-    result = run_stack(config, "strategy", 0, tmp_path / "stack", steps=22,
-                       port_offset=port_offset, progress=None)  # fmt: skip
+    cut = {"link": "groundstation", "cut_at_s": 6, "cut_for_s": 8}
+    result = _run_with(tmp_path, port_offset, [cut], 22)
     assert result["complete"]
     log = _lines(tmp_path / "stack" / "companion1.log")
     assert "tracks stale" in log and "searching around the predicted position" in log
@@ -59,9 +62,8 @@ def test_groundstation_link_lost_companions_search_then_resume(tmp_path, port_of
 
 
 def test_autopilot_link_lost_failsafe_then_companion_reengages(tmp_path, port_offset):
-    config = _config(tmp_path, [{"link": "vehicle2", "cut_at_s": 5, "cut_for_s": 6}])
-    result = run_stack(config, "strategy", 0, tmp_path / "stack", steps=30,
-                       port_offset=port_offset, progress=None)  # fmt: skip
+    cut = {"link": "vehicle2", "cut_at_s": 5, "cut_for_s": 6}
+    result = _run_with(tmp_path, port_offset, [cut], 30)
     assert result["complete"]
     mock_log = _lines(tmp_path / "stack" / "sitl-mock.log")
     assert "vehicle 2: Failsafe:" in mock_log

@@ -79,6 +79,15 @@ def _ports(offset: int) -> dict[str, list[int]]:
     }
 
 
+def _await_first_decisions(run_dir: Path, demo: subprocess.Popen[str]) -> None:
+    """Until companion 1 has decided step 1 (the stack is up and flying)."""
+    log = run_dir / "stack" / "companion1.log"
+    deadline = time.monotonic() + 120
+    while not (log.exists() and " step 1:" in log.read_text(errors="replace")):
+        assert time.monotonic() < deadline and demo.poll() is None
+        time.sleep(0.05)
+
+
 def test_keygen_writes_a_private_32_byte_key(tmp_path):
     path = tmp_path / "k"
     out = subprocess.run([PY, "-m", "uavtrack.cli", "keygen", str(path)], capture_output=True,
@@ -125,11 +134,7 @@ def test_attacker_changes_nothing_in_a_signed_run(tmp_path, port_offset):
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sent = 0
     try:
-        log = tmp_path / "run" / "stack" / "companion1.log"
-        deadline = time.monotonic() + 120
-        while not (log.exists() and " step 1:" in log.read_text(errors="replace")):
-            assert time.monotonic() < deadline and demo.poll() is None
-            time.sleep(0.05)
+        _await_first_decisions(tmp_path / "run", demo)
         for _ in range(20):  # bounded: 20 rounds of every frame to every port of its kind
             for kind, frame in frames:
                 for port in ports[kind]:
@@ -279,11 +284,7 @@ def test_hostile_frames_on_every_port_crash_nothing(tmp_path, port_offset):
     ports = [p for group in _ports(port_offset).values() for p in group]
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     try:
-        log = tmp_path / "run" / "stack" / "companion1.log"
-        deadline = time.monotonic() + 120
-        while not (log.exists() and " step 1:" in log.read_text(errors="replace")):
-            assert time.monotonic() < deadline and demo.poll() is None
-            time.sleep(0.05)
+        _await_first_decisions(tmp_path / "run", demo)
 
         @settings(max_examples=400, deadline=None, derandomize=True, database=None,
                   suppress_health_check=list(HealthCheck))  # fmt: skip

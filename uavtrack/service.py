@@ -11,14 +11,14 @@ import asyncio
 import logging
 import signal
 import sys
-from collections.abc import Awaitable, Callable
+from collections.abc import Awaitable, Callable, Sequence
 from dataclasses import replace
 from pathlib import Path
 
 from planner.config import ConfigError, Scenario
 from planner.nashq import PolicyFileError
 from uavtrack.evaluate import UsageError
-from uavtrack.link.udp import LinkError
+from uavtrack.link.udp import Endpoint, LinkError
 
 KNOWN_ERRORS = (ConfigError, LinkError, UsageError, PolicyFileError)
 
@@ -122,6 +122,16 @@ def run(prog: str, level: str, main: Callable[[], Awaitable[int | None]]) -> int
     return int(code or 0)
 
 
+async def repeat_until(done: asyncio.Event, period_s: float, action: Callable[[], None]) -> None:
+    """Call ``action`` now and then every ``period_s`` seconds of wall time until ``done``."""
+    while not done.is_set():
+        action()
+        try:
+            await asyncio.wait_for(done.wait(), period_s)
+        except TimeoutError:
+            pass
+
+
 def _leaves(exc: BaseException) -> list[BaseException]:
     if isinstance(exc, BaseExceptionGroup):
         return [leaf for inner in exc.exceptions for leaf in _leaves(inner)]
@@ -146,9 +156,9 @@ def signing_key(scenario: Scenario, config_path: str, flag: str | None, prog: st
 UNSIGNED_WARNING = "no signing key: MAVLink links are unsigned and accept frames from anyone"
 
 
-def log_link_stats(logger: logging.Logger, endpoints: list[object]) -> None:
+def log_link_stats(logger: logging.Logger, endpoints: Sequence[Endpoint | None]) -> None:
+    """One line per open link: what it received, sent and dropped, by kind."""
     for ep in endpoints:
-        stats = ep.stats()  # type: ignore[attr-defined]
-        logger.info(
-            "link %s: %s", ep.name, ", ".join(f"{k} {v}" for k, v in stats.items())  # type: ignore[attr-defined]
-        )
+        if ep is not None:
+            stats = ", ".join(f"{k} {v}" for k, v in ep.stats().items())
+            logger.info("link %s: %s", ep.name, stats)

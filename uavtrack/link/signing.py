@@ -92,6 +92,11 @@ class Signing:
         self.streams: dict[tuple[int, int, int], int] = {}
         self.counts: Counter[str] = Counter()
 
+    @classmethod
+    def optional(cls, key: bytes | None, link_id: int) -> Signing | None:
+        """Signing with ``key``, or None (an unsigned link) without one."""
+        return None if key is None else cls(key, link_id)
+
     def prepare(self, packer: Any) -> None:
         """Make a pymavlink packer sign its frames, its clock no older than ours."""
         sig = packer.signing

@@ -134,6 +134,7 @@ class QPolicy:
     gamma: float = 0.9
     use_mda: bool = True
     use_intent: bool = True
+    use_relay: bool = True
     q: FloatArray | None = None
     space: StateSpace | None = None
     name: str = ""
@@ -163,7 +164,9 @@ class QPolicy:
     def reset(self, scenario: Scenario, rng: np.random.Generator) -> None:
         self.ensure_tables(scenario)
         self._rng = rng
-        self._strategy = StrategyPolicy(use_mda=self.use_mda, use_intent=self.use_intent)
+        self._strategy = StrategyPolicy(
+            use_mda=self.use_mda, use_intent=self.use_intent, use_relay=self.use_relay
+        )
         self._strategy.reset(scenario, rng)
         self._last: list[_Step | None] = []
         self._scenario = scenario

@@ -109,6 +109,9 @@ class Snapshot:
 #: Seconds of fused track history carried in each snapshot beyond two observation windows of the
 #: largest size the intent estimator can ask for (h̄ samples at η = 1 over Δt_o).
 HISTORY_MARGIN_S = 1.0
+#: Seconds of history the long-horizon trend (the relay planner's extended trunk line) is fitted
+#: over; the history carries at least this much.
+TREND_WINDOW_S = 20.0
 
 
 class TrackHistory:
@@ -119,7 +122,7 @@ class TrackHistory:
     """
 
     def __init__(self, target_ids: tuple[str, ...], dt_o_s: float, sample_dt_s: float) -> None:
-        history_s = 2.0 * dt_o_s + HISTORY_MARGIN_S
+        history_s = max(2.0 * dt_o_s, TREND_WINDOW_S) + HISTORY_MARGIN_S
         self.length = max(2, int(np.ceil(history_s / sample_dt_s)) + 1)
         self.target_ids = tuple(target_ids)
         self._samples: dict[str, list[tuple[float, ...]]] = {t: [] for t in self.target_ids}

@@ -8,6 +8,11 @@ track by Def. 6 / Fig. 6, moves its virtual tracking point P̃ at its speed V al
 and takes the action of eq. (26) that closes best on the first hop of its MDA route to P̃ while
 keeping d_min from obstacles and other UAVs (:mod:`planner.actions`).
 
+Relay planning (:mod:`planner.relay`, Fig. 1b and Theorem 1; on by default): over a longer
+horizon, the team picks which UAV meets which target where on its extended trunk line and then
+flies along it. A UAV whose relay plan adds coverage follows that plan (case ``relay``: aim at
+the meeting point, then ahead along the target's direction); the others keep Def. 6.
+
 Planning horizon (docs/paper-notes.md, "prediction horizon"): with the paper's Δt_p = η Δt̄_p
 (1.5-3 s) a predicted trajectory is only a few metres long, far shorter than r, so Fig. 6 could not
 arise; the eq. (13) window sets the reachable region S̃ (eq. 18) as the paper says, while the
@@ -29,8 +34,15 @@ from planner.intent import IntentEstimate, estimate_intent
 from planner.mda import mda_to_points, nearest_uav_by_mda
 from planner.planning_map import PlanningMap
 from planner.regions import reachable_radius_m
+from planner.relay import (
+    DEFAULT_DISCOUNT_S,
+    RelayPlan,
+    plan_aim_m,
+    plan_relay,
+    predicted_positions,
+)
 from planner.sensing import sensed
-from planner.snapshot import Snapshot, TrackView
+from planner.snapshot import TREND_WINDOW_S, Snapshot, TrackView
 from planner.strategy import (
     NOT_INVOLVED,
     Choice,
@@ -44,6 +56,10 @@ from planner.trunk import BranchMemory, PredictedPath, lce_line, predict_paths, 
 FloatArray = NDArray[np.float64]
 
 GREEN, RED, YELLOW = "green", "red", "yellow"
+#: The case of a UAV that follows its relay plan (planner/relay.py) rather than Def. 6.
+RELAY = "relay"
+#: How far ahead along the target's direction a UAV on the target's line steers (m).
+RELAY_LEAD_M = 10.0
 DEFAULT_PLANNING_HORIZON_S = 20.0
 #: How far ahead a not-involved UAV looks for a place to meet a target.
 DEFAULT_INTERCEPT_HORIZON_S = 120.0
@@ -92,6 +108,7 @@ class TargetPrediction:
     paths: tuple[PredictedPath, ...]
     long_points_m: FloatArray
     long_times_s: FloatArray
+    direction: FloatArray
 
 
 def straight_extension(
@@ -120,6 +137,7 @@ def predict_target(
     memory: BranchMemory | None,
     use_intent: bool = True,
     intercept_horizon_s: float = 120.0,
+    trend_window_s: float = TREND_WINDOW_S,
 ) -> TargetPrediction:
     """Intent (eq. 8-13), the LCE line over h(η) samples (eq. 7, 12) and the predicted paths."""
     a = snapshot.algorithm
@@ -143,10 +161,31 @@ def predict_target(
     line = lce_line(samples, sensing_radius_m)
     speed = float(np.linalg.norm(track.velocity_mps))
     paths = predict_paths(track.target_id, line, speed, horizon_s, world, memory)
-    long_pts, long_t = straight_extension(
-        line.end_m, line.direction, speed, intercept_horizon_s, world
+    direction = trend_direction(track, line.direction, trend_window_s, sensing_radius_m)
+    long_pts, long_t = straight_extension(line.end_m, direction, speed, intercept_horizon_s, world)
+    return TargetPrediction(intent, paths, long_pts, long_t, direction)
+
+
+#: A track counts as straight over the trend window when its net displacement is at least this
+#: share of the path flown.
+STRAIGHTNESS = 0.9
+
+
+def trend_direction(
+    track: TrackView, short_direction: FloatArray, window_s: float, sensing_radius_m: float
+) -> FloatArray:
+    """The direction the long-horizon prediction extends along: the LCE line (eq. 7) of the
+    last ``window_s`` seconds when the track has been nearly straight over them (decoy turns
+    average out), else the short window's LCE direction (the target is turning)."""
+    count = max(2, int(round(window_s)) + 1)
+    samples = resample_window(
+        track.history_time_s, track.history_position_m, track.time_s, window_s, count
     )
-    return TargetPrediction(intent, paths, long_pts, long_t)
+    flown = float(np.linalg.norm(np.diff(samples, axis=0), axis=1).sum())
+    net = float(np.linalg.norm(samples[-1] - samples[0]))
+    if flown <= 1e-9 or net < STRAIGHTNESS * flown:
+        return np.asarray(short_direction, dtype=float)
+    return np.asarray(lce_line(samples, sensing_radius_m).direction, dtype=float)
 
 
 @dataclass
@@ -157,6 +196,10 @@ class StrategyPolicy:
     intercept_horizon_s: float = DEFAULT_INTERCEPT_HORIZON_S
     use_mda: bool = True  # False: Euclidean partition (α̃ = 1, β̃ = 0, no obstacles) for ablations
     use_intent: bool = True  # False: h = h̄ always, Δt_p = Δt̄_p
+    use_relay: bool = True  # False: Def. 6 only (the paper's strategies without relay planning)
+    relay_discount_s: float = DEFAULT_DISCOUNT_S
+    relay_stickiness: float = 0.0
+    trend_window_s: float = TREND_WINDOW_S
     name: str = "strategy"
     intent_log: list[dict[str, object]] = field(default_factory=list)
     last_info: StrategyInfo | None = None
@@ -168,6 +211,7 @@ class StrategyPolicy:
         self._memory = BranchMemory()
         self._pending: dict[str, _Pending] = {}
         self._virtual: dict[int, tuple[str | None, str, FloatArray]] = {}
+        self._relay_targets: dict[int, str] = {}
         self.intent_log = []
         self.last_info = None
 
@@ -216,6 +260,7 @@ class StrategyPolicy:
                 self._memory,
                 self.use_intent,
                 self.intercept_horizon_s,
+                self.trend_window_s,
             )
             predictions[track.target_id] = pred
             for p in pred.paths:
@@ -267,6 +312,7 @@ class StrategyPolicy:
             else np.zeros((n, 0), dtype=bool)
         )
         speeds = np.array([u.speed_mps for u in snapshot.uavs])
+        relay = self._relay_plans(snapshot, predictions, pos, speeds)
         plans = []
         actions = np.zeros(n)
         for i, uav in enumerate(snapshot.uavs):
@@ -287,16 +333,22 @@ class StrategyPolicy:
                         reach,
                     )
             choice = choose_curve(curves, pos[i], uav.sensing_radius_m, uav.speed_mps)
-            vp = self._virtual_point(
-                i,
-                choice,
-                predictions,
-                pos[i],
-                uav.sensing_radius_m,
-                uav.speed_mps,
-                snapshot.dt_s,
-                snapshot,
-            )
+            plan = relay[i] if relay else None
+            if plan is not None and plan.target >= 0:
+                self._virtual.pop(i, None)
+                vp = plan_aim_m(plan, pos[i], RELAY_LEAD_M)
+            else:
+                plan = None
+                vp = self._virtual_point(
+                    i,
+                    choice,
+                    predictions,
+                    pos[i],
+                    uav.sensing_radius_m,
+                    uav.speed_mps,
+                    snapshot.dt_s,
+                    snapshot,
+                )
             route = mda_to_points(pm, pos[i], float(head[i]), vp[None])
             aim = route.first_hop_m[0] if np.isfinite(route.length_m[0]) else vp
             others = np.delete(np.arange(n), i)
@@ -314,7 +366,10 @@ class StrategyPolicy:
                 a.d_min_m,
             )
             actions[i] = action
-            if choice is None:
+            if plan is not None:
+                case, tid = RELAY, snapshot.tracks[plan.target].target_id
+                state = GREEN if sensing_now[i, plan.target] else RED
+            elif choice is None:
                 state, case, tid = YELLOW, NOT_INVOLVED, None
             else:
                 case, tid = choice.case, choice.target_id
@@ -322,7 +377,7 @@ class StrategyPolicy:
                 state = GREEN if j >= 0 and sensing_now[i, j] else RED
             plans.append(UavPlan(uav.uav_id, state, case, tid, vp, aim, action, safe))
         # Fig. 6e: several UAVs on one target's trajectory.
-        chosen = [p.target_id for p in plans if p.case != NOT_INVOLVED]
+        chosen = [p.target_id for p in plans if p.case not in (NOT_INVOLVED, RELAY)]
         plans = [
             UavPlan(
                 p.uav_id,
@@ -334,7 +389,7 @@ class StrategyPolicy:
                 p.action_rad,
                 p.safe,
             )
-            if p.case != NOT_INVOLVED
+            if p.case not in (NOT_INVOLVED, RELAY)
             else p
             for p in plans
         ]
@@ -346,6 +401,51 @@ class StrategyPolicy:
             tuple(plans),
         )
         return actions
+
+    def _relay_plans(
+        self,
+        snapshot: Snapshot,
+        predictions: dict[str, TargetPrediction],
+        pos: FloatArray,
+        speeds: FloatArray,
+    ) -> list[RelayPlan] | None:
+        """The team's relay plans (planner/relay.py) over the intercept horizon, in UAV order;
+        None when relay planning is off or there is no track."""
+        if not self.use_relay or not snapshot.tracks:
+            return None
+        horizon = self.intercept_horizon_s
+        futures, directions = [], []
+        for track in snapshot.tracks:
+            future, direction = self.long_future(track, predictions[track.target_id], horizon)
+            futures.append(future)
+            directions.append(direction)
+        radii = np.array([u.sensing_radius_m for u in snapshot.uavs])
+        ids = [t.target_id for t in snapshot.tracks]
+        previous = {i: ids.index(t) for i, t in self._relay_targets.items() if t in ids}
+        plans = plan_relay(
+            pos,
+            speeds,
+            radii,
+            futures,
+            directions,
+            horizon_s=horizon,
+            discount_s=self.relay_discount_s,
+            previous=previous,
+            stickiness=self.relay_stickiness,
+        )
+        self._relay_targets = {i: ids[p.target] for i, p in enumerate(plans) if p.target >= 0}
+        return plans
+
+    def long_future(
+        self, track: TrackView, prediction: TargetPrediction, horizon_s: float
+    ) -> tuple[FloatArray, FloatArray]:
+        """The target's predicted positions every second up to ``horizon_s`` (T, 2) and its
+        direction of travel, for relay planning: the extended trunk line."""
+        del track
+        future = predicted_positions(
+            prediction.long_points_m, prediction.long_times_s, horizon_s, 1.0
+        )
+        return future, prediction.direction
 
     def _virtual_point(
         self,

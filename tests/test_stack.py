@@ -73,8 +73,10 @@ def test_demo_scenario1_agrees_with_evaluate(tmp_path, port_offset):
     stack_positions = np.array(result["decision_positions_m"])
     assert stack_positions.shape == positions.shape
     assert np.abs(stack_positions - positions).max() <= 1.0
-    # The UAVs flew (not a run of parked vehicles that trivially agree).
-    assert np.linalg.norm(stack_positions[-1] - stack_positions[0], axis=1).min() > 100.0
+    # The UAVs flew (not a run of parked vehicles that trivially agree): 160 steps at 1.5 m/s
+    # are 240 m each; turning shortens a step's chord a little.
+    flown = np.linalg.norm(np.diff(stack_positions, axis=0), axis=2).sum(axis=0)
+    assert flown.min() > 200.0
     assert result["dropped_participants"] == []
     tlog = tmp_path / "stack" / "sitl-mock.tlog"
     assert tlog.stat().st_size > 10_000

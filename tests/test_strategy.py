@@ -175,7 +175,7 @@ def test_policy_states_and_fig6e(small_mapping):
     # U3 far away is not involved (yellow).
     uavs = [pose(1, [80.0, 80.0]), pose(2, [150.0, 80.0]), pose(3, [280.0, 290.0])]
     snap = _snapshot(uavs, [_track("T1", [70.0, 100.0], [5.0, 0.0])], world, sc.algorithm)
-    policy = StrategyPolicy()
+    policy = StrategyPolicy(use_relay=False)  # Def. 6 alone (relay planning: test_relay.py)
     policy.reset(sc, np.random.default_rng(0))
     actions = policy.decide(snap)
     assert actions.shape == (3,) and set(actions) <= set(ACTIONS_RAD)

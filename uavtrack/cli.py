@@ -53,7 +53,9 @@ def _build_parser() -> argparse.ArgumentParser:
         default="passive",
         choices=POLICIES,
         help="which policy flies the UAVs (default: passive); nashq and iql use the scenario's"
-        " shipped policy in configs/policies/ unless --policy-file names another",
+        " shipped policy in configs/policies/ unless --policy-file names another; route-oracle"
+        " is a reference, not a controller: the strategy policy told the targets' scripted"
+        " routes (what perfect long-range prediction could give)",
     )
     ev.add_argument(
         "--policy-file",
@@ -71,6 +73,12 @@ def _build_parser() -> argparse.ArgumentParser:
         "--no-intent",
         action="store_true",
         help="ablation: no intent estimation (h = h̄ samples, Δt_p = Δt̄_p)",
+    )
+    ev.add_argument(
+        "--no-relay",
+        action="store_true",
+        help="ablation: no relay planning (planner/relay.py): every UAV follows Def. 6 alone, "
+        "as in the paper",
     )
     ev.add_argument(
         "--seeds",
@@ -261,6 +269,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     options = PolicyOptions(
         use_mda=args.partition == "mda",
         use_intent=not args.no_intent,
+        use_relay=not args.no_relay,
         policy_file=args.policy_file,
     )
     if args.policy_file is not None and args.policy not in ("nashq", "iql"):

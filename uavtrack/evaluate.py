@@ -25,7 +25,7 @@ class UsageError(ValueError):
     """A bad command-line value; the message is one line."""
 
 
-POLICIES = ("passive", "strategy", "nashq", "iql")
+POLICIES = ("passive", "strategy", "nashq", "iql", "route-oracle")
 
 
 @dataclass(frozen=True)
@@ -34,6 +34,7 @@ class PolicyOptions:
 
     use_mda: bool = True
     use_intent: bool = True
+    use_relay: bool = True
     policy_file: Path | None = None
 
 
@@ -45,11 +46,20 @@ def make_policy(name: str, scenario: Scenario, options: PolicyOptions | None = N
     if name == "passive":
         return PassivePolicy()
     if name == "strategy":
-        return StrategyPolicy(use_mda=opt.use_mda, use_intent=opt.use_intent)
+        return StrategyPolicy(
+            use_mda=opt.use_mda, use_intent=opt.use_intent, use_relay=opt.use_relay
+        )
+    if name == "route-oracle":
+        from planner.route_oracle import RouteOraclePolicy
+
+        return RouteOraclePolicy(
+            use_mda=opt.use_mda, use_intent=opt.use_intent, use_relay=opt.use_relay
+        )
     if name in ("nashq", "iql"):
         path = opt.policy_file or shipped_policy_path(scenario, name)
         policy = load_policy(path, scenario, name)
         policy.use_mda, policy.use_intent = opt.use_mda, opt.use_intent
+        policy.use_relay = opt.use_relay
         return policy
     raise UsageError(f"unknown policy {name!r}; available: {', '.join(POLICIES)}")
 

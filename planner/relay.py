@@ -1,0 +1,227 @@
+"""Relay planning: which UAV waits where on which target's predicted path (Fig. 1b, Theorem 1).
+
+The paper's active tracking (Sect. 1, Fig. 1b) has slow UAVs "prepare in advance" on the trend of
+a target's trajectory instead of flying at the target, and Theorem 1 says a UAV that has the
+target in its disc does best by flying along the target's velocity: the faster target then needs
+2r / (v - V) to cross the disc, where a head-on pass lasts only 2r / (v + V). Def. 6 places the
+virtual tracking point on curves inside the maximum reachable region (eq. 18), r + Δt_p V, a few
+metres beyond r; it says nothing of UAVs farther away (the paper's "patrol") nor of how the team
+hands a target on from one UAV to the next. This module fills that gap (docs/paper-notes.md,
+"relay planning"):
+
+* each target's future is its trunk line (eq. 7) extended at its speed over a horizon H;
+* a *plan* of UAV i for target j with meeting time t_m: fly straight to the predicted point
+  P_j(t_m), arriving after τ = |P_j(t_m) - P_i| / V, then fly along the target's direction at V
+  (Theorem 1). ``t_m = 0`` with the target in range is "fly along it now";
+* a plan covers t when the planned UAV position is within ``cover_fraction`` x r of P_j(t);
+* the team's value is, per target, the discounted time covered by at least one UAV,
+  Σ_t w(t) [∪_i covered_i(t)] with w(t) = exp(-t / T_w): near-term coverage counts most because
+  the prediction is least wrong there;
+* plans are chosen greedily, one UAV at a time, each adding the most value to the union (the
+  greedy choice of a monotone submodular cover, within 1 - 1/e of the best set).
+
+Pure numpy, no state: the policies call :func:`plan_relay` every decision step with the current
+predictions, so a plan is re-made as the target moves.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+
+#: How far ahead the plans look (s), the spacing of the time grid and of the meeting times.
+DEFAULT_HORIZON_S = 120.0
+DEFAULT_STEP_S = 1.0
+DEFAULT_MEETING_STEP_S = 4.0
+#: The discount time T_w of w(t) = exp(-t / T_w).
+DEFAULT_DISCOUNT_S = 60.0
+#: A plan counts a time as covered within this fraction of r (slack for prediction error).
+DEFAULT_COVER_FRACTION = 0.85
+
+
+@dataclass(frozen=True)
+class RelayPlan:
+    """UAV i's plan: the target index j (-1: no plan adds value), the meeting time t_m (s), the
+    meeting point P_j(t_m), the arrival time τ (s), the direction flown after arrival, and the
+    discounted covered time the plan adds to the team (s)."""
+
+    target: int
+    meeting_time_s: float
+    meeting_point_m: FloatArray
+    arrival_s: float
+    along: FloatArray
+    gain_s: float
+
+
+def predicted_positions(
+    points_m: FloatArray, times_s: FloatArray, horizon_s: float, step_s: float
+) -> FloatArray:
+    """The predicted target positions on the plan's time grid 0, step, ..., horizon (T, 2):
+    linear interpolation of (times, points); beyond the last point the target is held there (a
+    prediction clipped at the arena's edge ends where the target must stop or turn)."""
+    grid = np.arange(0.0, horizon_s + 1e-9, step_s)
+    pts = np.asarray(points_m, dtype=float).reshape(-1, 2)
+    ts = np.asarray(times_s, dtype=float).reshape(-1)
+    if len(ts) == 1:
+        return np.repeat(pts, len(grid), axis=0)
+    x = np.interp(grid, ts, pts[:, 0])
+    y = np.interp(grid, ts, pts[:, 1])
+    return np.stack([x, y], axis=1)
+
+
+def plan_positions(
+    position_m: FloatArray,
+    speed_mps: float,
+    meeting_m: FloatArray,
+    along: FloatArray,
+    grid_s: FloatArray,
+) -> tuple[FloatArray, FloatArray]:
+    """UAV positions under plans to meet at each of K points (K, 2) then fly ``along`` (K, 2):
+    (K, T, 2) positions on ``grid_s`` (T,), and the arrival times τ (K,)."""
+    p = np.asarray(position_m, dtype=float)
+    to_meet = np.asarray(meeting_m, dtype=float) - p[None, :]
+    dist = np.linalg.norm(to_meet, axis=1)
+    tau = dist / speed_mps
+    direction = np.where(dist[:, None] > 1e-9, to_meet / np.maximum(dist, 1e-9)[:, None], 0.0)
+    t = np.asarray(grid_s, dtype=float)[None, :]
+    before = np.minimum(t, tau[:, None])
+    after = np.maximum(t - tau[:, None], 0.0)
+    pos = (
+        p[None, None, :]
+        + speed_mps * before[:, :, None] * direction[:, None, :]
+        + speed_mps * after[:, :, None] * np.asarray(along, dtype=float)[:, None, :]
+    )
+    return pos, tau
+
+
+def plan_relay(
+    uav_positions_m: FloatArray,
+    uav_speeds_mps: FloatArray,
+    sensing_radii_m: FloatArray,
+    target_futures_m: list[FloatArray],
+    target_directions: list[FloatArray],
+    horizon_s: float = DEFAULT_HORIZON_S,
+    step_s: float = DEFAULT_STEP_S,
+    meeting_step_s: float = DEFAULT_MEETING_STEP_S,
+    discount_s: float = DEFAULT_DISCOUNT_S,
+    cover_fraction: float = DEFAULT_COVER_FRACTION,
+    committed: dict[int, int] | None = None,
+    previous: dict[int, int] | None = None,
+    stickiness: float = 0.0,
+) -> list[RelayPlan]:
+    """One plan per UAV (greedy union cover, see the module docstring).
+
+    ``target_futures_m[j]`` is target j's predicted positions on the grid 0, step, ..., horizon
+    (from :func:`predicted_positions`), ``target_directions[j]`` its unit direction of travel.
+    UAVs whose best plan adds nothing get ``target = -1`` and their own-best plan's point.
+    ``committed`` maps UAVs already given a target (by Def. 6) to it: each takes its own best
+    plan for that target first, and the others are planned round what they cover.
+    """
+    pos = np.asarray(uav_positions_m, dtype=float).reshape(-1, 2)
+    n, m = len(pos), len(target_futures_m)
+    grid = np.arange(0.0, horizon_s + 1e-9, step_s)
+    weight = np.exp(-grid / discount_s) * step_s
+    meet_idx = np.unique(
+        np.round(np.arange(0.0, horizon_s + 1e-9, meeting_step_s) / step_s).astype(int)
+    )
+    meet_idx = meet_idx[meet_idx < len(grid)]
+    k = len(meet_idx)
+    if m == 0 or n == 0:
+        return [RelayPlan(-1, 0.0, pos[i].copy(), 0.0, np.zeros(2), 0.0) for i in range(n)]
+    # covered[i, j, o, t]: plan o of UAV i for target j covers target j at grid time t.
+    # Options: o < k meet at grid index meet_idx[o]; o = k: fly along the target's direction now.
+    covered = np.zeros((n, m, k + 1, len(grid)), dtype=bool)
+    meetings = np.zeros((n, m, k + 1, 2))
+    arrivals = np.zeros((n, m, k + 1))
+    for j, (future, along) in enumerate(zip(target_futures_m, target_directions, strict=True)):
+        fut = np.asarray(future, dtype=float)
+        u = np.asarray(along, dtype=float)
+        pts = np.concatenate([fut[meet_idx], np.zeros((1, 2))])
+        for i in range(n):
+            pts[k] = pos[i]
+            alongs = np.repeat(u[None, :], k + 1, axis=0)
+            plan_pos, tau = plan_positions(pos[i], float(uav_speeds_mps[i]), pts, alongs, grid)
+            gap = np.linalg.norm(plan_pos - fut[None, :, :], axis=2)
+            covered[i, j] = gap <= cover_fraction * float(sensing_radii_m[i])
+            meetings[i, j] = pts
+            arrivals[i, j] = tau
+    union = np.zeros((m, len(grid)), dtype=bool)
+    plans: list[RelayPlan | None] = [None] * n
+    free = list(range(n))
+    for i, j in sorted((committed or {}).items()):
+        own = covered[i, j].astype(float) @ weight  # (O,)
+        o = int(np.argmax(own))
+        gain = float((covered[i, j, o] & ~union[j]).astype(float) @ weight)
+        plans[i] = RelayPlan(
+            j,
+            float(grid[meet_idx[o]]) if o < k else 0.0,
+            meetings[i, j, o].copy(),
+            float(arrivals[i, j, o]),
+            np.asarray(target_directions[j], dtype=float).copy(),
+            gain,
+        )
+        union[j] |= covered[i, j, o]
+        free.remove(i)
+    while free:
+        open_w = (~union).astype(float) * weight[None, :]  # (M, T)
+        gains = np.einsum("ijot,jt->ijo", covered[free].astype(float), open_w)  # (F, M, O)
+        pick = gains
+        if previous and stickiness > 0.0:
+            bonus = np.ones((len(free), m))
+            for f_i, i_u in enumerate(free):
+                if previous.get(i_u, -1) >= 0:
+                    bonus[f_i, previous[i_u]] += stickiness
+            pick = gains * bonus[:, :, None]
+        flat = int(np.argmax(pick))
+        f, j, o = np.unravel_index(flat, gains.shape)
+        best = float(gains[f, j, o])
+        i = free[int(f)]
+        if best <= 0.0:
+            break
+        plans[i] = RelayPlan(
+            int(j),
+            float(grid[meet_idx[o]]) if o < k else 0.0,
+            meetings[i, j, o].copy(),
+            float(arrivals[i, j, o]),
+            np.asarray(target_directions[j], dtype=float).copy(),
+            best,
+        )
+        union[j] |= covered[i, j, o]
+        free.remove(i)
+    for i in free:
+        # Nothing to add: the plan that would cover most on its own (a standby position).
+        own = np.einsum("jot,t->jo", covered[i].astype(float), weight)
+        j, o = np.unravel_index(int(np.argmax(own)), own.shape)
+        plans[i] = RelayPlan(
+            -1,
+            float(grid[meet_idx[o]]) if o < k else 0.0,
+            meetings[i, j, o].copy(),
+            float(arrivals[i, j, o]),
+            np.asarray(target_directions[j], dtype=float).copy(),
+            0.0,
+        )
+    return [p for p in plans if p is not None]
+
+
+def plan_aim_m(plan: RelayPlan, position_m: FloatArray, lead_m: float) -> FloatArray:
+    """Where the UAV steers now under its plan: the meeting point until it is there, then
+    ``lead_m`` ahead along the target's direction."""
+    if float(np.linalg.norm(plan.meeting_point_m - position_m)) > lead_m:
+        return np.asarray(plan.meeting_point_m, dtype=float)
+    along = plan.along
+    if float(np.linalg.norm(along)) < 1e-9:
+        return np.asarray(plan.meeting_point_m, dtype=float)
+    return np.asarray(position_m, dtype=float) + lead_m * along
+
+
+__all__ = [
+    "RelayPlan",
+    "plan_aim_m",
+    "plan_positions",
+    "plan_relay",
+    "predicted_positions",
+]

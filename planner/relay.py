@@ -109,17 +109,12 @@ def plan_relay(
     meeting_step_s: float = DEFAULT_MEETING_STEP_S,
     discount_s: float = DEFAULT_DISCOUNT_S,
     cover_fraction: float = DEFAULT_COVER_FRACTION,
-    committed: dict[int, int] | None = None,
-    previous: dict[int, int] | None = None,
-    stickiness: float = 0.0,
 ) -> list[RelayPlan]:
     """One plan per UAV (greedy union cover, see the module docstring).
 
     ``target_futures_m[j]`` is target j's predicted positions on the grid 0, step, ..., horizon
     (from :func:`predicted_positions`), ``target_directions[j]`` its unit direction of travel.
     UAVs whose best plan adds nothing get ``target = -1`` and their own-best plan's point.
-    ``committed`` maps UAVs already given a target (by Def. 6) to it: each takes its own best
-    plan for that target first, and the others are planned round what they cover.
     """
     pos = np.asarray(uav_positions_m, dtype=float).reshape(-1, 2)
     n, m = len(pos), len(target_futures_m)
@@ -152,31 +147,10 @@ def plan_relay(
     union = np.zeros((m, len(grid)), dtype=bool)
     plans: list[RelayPlan | None] = [None] * n
     free = list(range(n))
-    for i, j in sorted((committed or {}).items()):
-        own = covered[i, j].astype(float) @ weight  # (O,)
-        o = int(np.argmax(own))
-        gain = float((covered[i, j, o] & ~union[j]).astype(float) @ weight)
-        plans[i] = RelayPlan(
-            j,
-            float(grid[meet_idx[o]]) if o < k else 0.0,
-            meetings[i, j, o].copy(),
-            float(arrivals[i, j, o]),
-            np.asarray(target_directions[j], dtype=float).copy(),
-            gain,
-        )
-        union[j] |= covered[i, j, o]
-        free.remove(i)
     while free:
         open_w = (~union).astype(float) * weight[None, :]  # (M, T)
         gains = np.einsum("ijot,jt->ijo", covered[free].astype(float), open_w)  # (F, M, O)
-        pick = gains
-        if previous and stickiness > 0.0:
-            bonus = np.ones((len(free), m))
-            for f_i, i_u in enumerate(free):
-                if previous.get(i_u, -1) >= 0:
-                    bonus[f_i, previous[i_u]] += stickiness
-            pick = gains * bonus[:, :, None]
-        flat = int(np.argmax(pick))
+        flat = int(np.argmax(gains))
         f, j, o = np.unravel_index(flat, gains.shape)
         best = float(gains[f, j, o])
         i = free[int(f)]

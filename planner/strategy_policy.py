@@ -198,7 +198,6 @@ class StrategyPolicy:
     use_intent: bool = True  # False: h = h̄ always, Δt_p = Δt̄_p
     use_relay: bool = True  # False: Def. 6 only (the paper's strategies without relay planning)
     relay_discount_s: float = DEFAULT_DISCOUNT_S
-    relay_stickiness: float = 0.0
     trend_window_s: float = TREND_WINDOW_S
     name: str = "strategy"
     intent_log: list[dict[str, object]] = field(default_factory=list)
@@ -211,7 +210,6 @@ class StrategyPolicy:
         self._memory = BranchMemory()
         self._pending: dict[str, _Pending] = {}
         self._virtual: dict[int, tuple[str | None, str, FloatArray]] = {}
-        self._relay_targets: dict[int, str] = {}
         self.intent_log = []
         self.last_info = None
 
@@ -420,9 +418,7 @@ class StrategyPolicy:
             futures.append(future)
             directions.append(direction)
         radii = np.array([u.sensing_radius_m for u in snapshot.uavs])
-        ids = [t.target_id for t in snapshot.tracks]
-        previous = {i: ids.index(t) for i, t in self._relay_targets.items() if t in ids}
-        plans = plan_relay(
+        return plan_relay(
             pos,
             speeds,
             radii,
@@ -430,11 +426,7 @@ class StrategyPolicy:
             directions,
             horizon_s=horizon,
             discount_s=self.relay_discount_s,
-            previous=previous,
-            stickiness=self.relay_stickiness,
         )
-        self._relay_targets = {i: ids[p.target] for i, p in enumerate(plans) if p.target >= 0}
-        return plans
 
     def long_future(
         self, track: TrackView, prediction: TargetPrediction, horizon_s: float

@@ -82,16 +82,6 @@ def test_the_team_covers_the_union_and_a_hopeless_uav_adds_nothing():
     assert a.gain_s + b.gain_s <= _window(0.0, 121.0) + 1e-6
 
 
-def test_committed_uavs_keep_their_target():
-    near_t0 = np.array([[0.0, -5.0]])
-    futures = [_eastbound(), _eastbound(start_x=0.0, speed=2.0) + np.array([0.0, 300.0])]
-    free = plan_relay(near_t0, np.ones(1), np.full(1, 50.0), futures, [EAST, EAST])
-    held = plan_relay(
-        near_t0, np.ones(1), np.full(1, 50.0), futures, [EAST, EAST], committed={0: 1}
-    )
-    assert free[0].target == 0 and held[0].target == 1 and held[0].gain_s == 0.0
-
-
 def test_no_targets_gives_no_plans_with_value():
     plans = plan_relay(np.array([[1.0, 2.0]]), np.ones(1), np.full(1, 50.0), [], [])
     assert plans[0].target == -1 and plans[0].meeting_point_m.tolist() == [1.0, 2.0]

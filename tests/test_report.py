@@ -9,9 +9,9 @@ def test_report_on_one_seed(tmp_path, capsys):
     assert f"report: {out}" in capsys.readouterr().out
     text = out.read_text()
     rows = [line for line in text.splitlines() if line.startswith(("| scenario1", "| scenario2"))]
-    assert len(rows) == 12  # (scenario 1: T1; scenario 2: T1, T2) x 4 policies
+    assert len(rows) == 15  # (scenario 1: T1; scenario 2: T1, T2) x 5 policies
     assert "| scenario2 | T2 | passive |" in text and text.count("| nashq |") == 3
-    assert "## Against the goal" in text
+    assert "## Against the goal" in text and text.count("| route-oracle |") == 3
     figures = tmp_path / "results_figures"
     pngs = {p.name for p in figures.glob("*.png")}
     assert "scenario2_nashq_seed7_trajectories.png" in pngs

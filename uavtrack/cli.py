@@ -152,9 +152,10 @@ def _build_parser() -> argparse.ArgumentParser:
         "report",
         help="re-run the paper's comparison over many seeds and write a Markdown report",
         description=(
-            "Runs passive, strategy, iql and nashq (the shipped policies) on both paper"
-            " scenarios over --seeds and writes OUT (Markdown: per target mean ± 95% interval"
-            " of the tracking loss, escape probability, smallest separations, the paper's"
+            "Runs passive, strategy, iql and nashq (the shipped policies) and the"
+            " route-oracle reference on both paper scenarios over --seeds and writes OUT"
+            " (Markdown: per target mean ± 95% interval of the tracking loss, escape"
+            " probability, smallest separations, the paper's"
             " single-run figures) and OUT-stem_figures/ (PNG, first seed)."
         ),
     )

@@ -1,8 +1,9 @@
 """`uavtrack report`: the paper's comparison, re-run as seeded Monte Carlo, written as Markdown.
 
-Runs passive, strategy, iql and nashq on both paper scenarios over the given seeds (default
-1000-1049, disjoint from every training seed), and writes a table per target (mean ± 95 % interval
-of the tracking loss, escape probability, smallest separation and clearance) beside the paper's
+Runs passive, strategy, iql, nashq and the route-oracle reference on both paper scenarios over
+the given seeds (default 1000-1049, disjoint from every training seed), and writes a table per
+target (mean ± 95 % interval of the tracking loss, escape probability, smallest separation and
+clearance) beside the paper's
 single-run figures, plus Fig. 7 / Fig. 8 style pictures of the first seed next to it.
 """
 
@@ -21,7 +22,7 @@ from uavtrack.evaluate import make_policy, summarise
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ("scenario1", "scenario2")
-REPORT_POLICIES = ("passive", "strategy", "iql", "nashq")
+REPORT_POLICIES = ("passive", "strategy", "iql", "nashq", "route-oracle")
 #: The paper's single-run tracking losses (Sect. 5): proposed method vs passive.
 PAPER = {
     ("scenario1", "T1"): {"nashq": 0, "passive": 29},
@@ -83,6 +84,9 @@ def build_report(
         " means over seeds on the target paths of `configs/`.",
         "Every policy's actions pass the safety layer (`planner/safety.py`) before they are"
         " flown, as in the companion; passive is therefore \"fly at the target, kept safe\".",
+        "route-oracle is a reference, not a controller: the strategy policy told the targets'"
+        " scripted routes (`planner/route_oracle.py`), what perfect long-range prediction could"
+        " give.",
         "",
         "| scenario | target | policy | tracking loss | escape probability | min UAV-UAV (m) |"
         " min UAV-obstacle (m) | paper (single run) |",
@@ -110,6 +114,11 @@ def build_report(
                 f"- {s} {t}: nashq {nq:.1f} vs passive {pa:.1f} (ratio {nq / pa if pa else 0:.2f};"
                 f" goal <= 0.25: {'met' if nq <= 0.25 * pa else 'not met'}), vs strategy"
                 f" {st:.1f} ({'no worse' if nq <= st else 'worse'})."
+            )
+            verdict.append(
+                f"- {s} {t}: strategy {st:.1f} vs passive {pa:.1f}"
+                f" (ratio {st / pa if pa else 0:.2f}); route-oracle"
+                f" {summaries['route-oracle']['tracking_loss_mean'][t]:.1f}."  # type: ignore[index]
             )
         seps = [summaries[p]["min_uav_separation_m"] for p in ("nashq",)]
         verdict.append(f"- {s}: smallest nashq separation {_m(seps[0])} m (d_min = 5 m).")

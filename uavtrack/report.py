@@ -3,8 +3,8 @@
 Runs passive, strategy, iql, nashq and the route-oracle reference on both paper scenarios over
 the given seeds (default 1000-1049, disjoint from every training seed), and writes a table per
 target (mean ± 95 % interval of the tracking loss, escape probability, smallest separation and
-clearance) beside the paper's
-single-run figures, plus Fig. 7 / Fig. 8 style pictures of the first seed next to it.
+clearance) beside the paper's single-run figures, plus Fig. 7 / Fig. 8 style pictures of the
+first seed next to it.
 """
 
 from __future__ import annotations

@@ -113,11 +113,18 @@ def test_tlog_reads_back_with_pymavlink(tmp_path, port_offset):
         assert kinds.get(kind, 0) > 0, kinds
 
 
+def _default_sigint() -> None:
+    # A test run started in the background (`make test &`) inherits SIGINT ignored, and Python
+    # then never raises KeyboardInterrupt; the demo must see Ctrl-C as a terminal delivers it.
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _start_demo(tmp_path: Path, port_offset: int) -> subprocess.Popen[str]:
     return subprocess.Popen(
         [PY, "-m", "uavtrack.cli", "demo", str(ROOT / "configs" / "scenario1.yaml"),
          "--port-offset", str(port_offset), "--out", str(tmp_path)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT,
+        preexec_fn=_default_sigint,
     )  # fmt: skip
 
 

@@ -18,8 +18,8 @@ $(STAMP): $(BIN)/python pyproject.toml uavtrack/link/uavtrack.xml
 
 install: $(STAMP)
 
-# The main job: the whole MAVLink stack as separate processes on scenario 1 (strategy, the best
-# policy measured there), checked against the in-process simulator; then the partition picture.
+# The main job: the whole MAVLink stack as separate processes on scenario 1 (strategy, the
+# companion's default policy), checked against the in-process simulator; then the partition picture.
 demo: $(STAMP)
 	$(BIN)/uavtrack demo configs/scenario1.yaml --policy strategy --seed 0 --out out/demo
 	$(BIN)/uavtrack partition configs/scenario1.yaml --time 30 --out out/demo/scenario1_partition_t30.png

@@ -97,7 +97,7 @@ class CompanionApp:
             u.uav_id: (u.position_m[0], u.position_m[1], math.radians(u.heading_deg))
             for u in scenario.uavs
         }
-        self.ticks: asyncio.Queue[tuple[Any, str]] = asyncio.Queue()
+        self.ticks: asyncio.Queue[Any] = asyncio.Queue()
         #: The newest step the ground station has ticked, and an event for its next tick.
         self.gs_step = -1
         self.gs_event = asyncio.Event()
@@ -174,7 +174,7 @@ class CompanionApp:
         elif kind == "STATUSTEXT":
             log.info("vehicle %d says: %s", self.sysid, msg.text)
         elif kind == "UAVTRACK_WORLD_TICK":
-            self.ticks.put_nowait((msg, "vehicle"))
+            self.ticks.put_nowait(msg)
 
     def _on_groundstation(self, msg: Any, addr: Any) -> None:
         if msg.get_srcSystem() != ids.GROUNDSTATION_SYSID:
@@ -201,7 +201,7 @@ class CompanionApp:
         elif kind == "UAVTRACK_WORLD_TICK":
             self.gs_step = max(self.gs_step, int(msg.step))
             self.gs_event.set()
-            self.ticks.put_nowait((msg, "groundstation"))
+            self.ticks.put_nowait(msg)
 
     # ------------------------------------------------------------------ periodic senders
 
@@ -343,16 +343,16 @@ class CompanionApp:
         decided = -1
         while True:
             try:
-                tick, source = await asyncio.wait_for(self.ticks.get(), WAIT_REPORT_S)
+                tick = await asyncio.wait_for(self.ticks.get(), WAIT_REPORT_S)
             except TimeoutError:
                 log.info("waiting for the world's next step (no tick for %.0f s; ground station"
                          " %s, vehicle %s)", time.monotonic() - reported, self.gs_url,
                          self.vehicle_url)  # fmt: skip
                 continue
             while not self.ticks.empty():  # behind (realtime): decide on the newest only
-                nxt, nsource = self.ticks.get_nowait()
+                nxt = self.ticks.get_nowait()
                 if nxt.step >= tick.step:
-                    tick, source = nxt, nsource
+                    tick = nxt
             reported = time.monotonic()
             step = int(tick.step)
             if step >= tick.total_steps:
@@ -364,9 +364,10 @@ class CompanionApp:
             if step <= decided:  # a tick said again (lossy links): answer again
                 self._answer(tick)
                 continue
-            if source == "vehicle" and self.gs_step < step:
-                # The ground station's tick carries the fresh team picture and follows the
-                # tracks: wait a little for it before deciding without it.
+            if self.gs_step < step:
+                # Only the vehicle's tick has come (the ground station's would have raised
+                # gs_step first): the ground station's carries the fresh team picture and
+                # follows the tracks, so wait a little for it before deciding without it.
                 deadline = time.monotonic() + GS_WAIT_S
                 while self.gs_step < step and time.monotonic() < deadline:
                     self.gs_event.clear()
@@ -458,7 +459,7 @@ class CompanionApp:
         d = uav.speed_mps * min(age, 5.0)
         return x + d * math.cos(h), y + d * math.sin(h), h
 
-    async def decide(self, tick: Any, fresh: bool = True) -> None:
+    async def decide(self, tick: Any, fresh: bool) -> None:
         assert self.vehicle_link is not None
         sc = self.scenario
         if self.policy_seed is None:

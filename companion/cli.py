@@ -65,8 +65,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             args.groundstation or f"udpout://{link.host}:{link.groundstation_companion_port}"
         )
         policy = make_policy(args.policy, scenario, PolicyOptions(policy_file=args.policy_file))
-        prog = f"companion[{args.sysid}]"
-        key = service.signing_key(scenario, args.config, args.signing_key, prog)
+        key = service.signing_key(scenario, args.config, args.signing_key)
         await CompanionApp(scenario, args.sysid, policy, vehicle, gs, key).run()
         return 0
 

@@ -35,7 +35,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         from groundstation.service import GroundStationService
 
         scenario = service.load(args.config, args.port_offset)
-        key = service.signing_key(scenario, args.config, args.signing_key, "groundstation")
+        key = service.signing_key(scenario, args.config, args.signing_key)
         await GroundStationService(scenario, key).run(exit_at_end=not args.keep_running)
         return 0
 

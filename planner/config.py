@@ -184,6 +184,11 @@ class AlgorithmParams:
     grid_resolution_m: float
 
 
+#: Links a fault can name, and the largest latency a fault may add (ms).
+FAULT_LINKS = r"all|gcs|groundstation|vehicle\d+"
+MAX_LATENCY_MS = 10_000.0
+
+
 @dataclass(frozen=True)
 class FaultSpec:
     """A fault sitl-mock injects on one of its links (``link``: ``all``, ``gcs``,
@@ -582,12 +587,12 @@ def _read_link(f: _Fields) -> LinkSpec:
 
 def _read_fault(f: _Fields) -> FaultSpec:
     link = f.string("link", "all")
-    if not re.fullmatch(r"all|gcs|groundstation|vehicle\d+", link):
+    if not re.fullmatch(FAULT_LINKS, link):
         f.fail(f"unknown link {link!r}: use all, gcs, groundstation or vehicleN", f.where("link"))
     fault = FaultSpec(
         link=link,
         loss=f.number("loss", 0.0, ge=0.0, lt=1.0),
-        latency_ms=f.number("latency_ms", 0.0, ge=0.0, le=10_000.0),
+        latency_ms=f.number("latency_ms", 0.0, ge=0.0, le=MAX_LATENCY_MS),
         cut_at_s=f.optional_number("cut_at_s"),
         cut_for_s=f.optional_number("cut_for_s", gt=0.0) or float("inf"),
     )

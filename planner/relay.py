@@ -114,7 +114,7 @@ def plan_relay(
 
     ``target_futures_m[j]`` is target j's predicted positions on the grid 0, step, ..., horizon
     (from :func:`predicted_positions`), ``target_directions[j]`` its unit direction of travel.
-    UAVs whose best plan adds nothing get ``target = -1`` and their own-best plan's point.
+    UAVs whose best plan adds nothing get ``target = -1`` (no plan: the policy keeps Def. 6).
     """
     pos = np.asarray(uav_positions_m, dtype=float).reshape(-1, 2)
     n, m = len(pos), len(target_futures_m)
@@ -125,8 +125,9 @@ def plan_relay(
     )
     meet_idx = meet_idx[meet_idx < len(grid)]
     k = len(meet_idx)
+    plans = [RelayPlan(-1, 0.0, pos[i].copy(), 0.0, np.zeros(2), 0.0) for i in range(n)]
     if m == 0 or n == 0:
-        return [RelayPlan(-1, 0.0, pos[i].copy(), 0.0, np.zeros(2), 0.0) for i in range(n)]
+        return plans
     # covered[i, j, o, t]: plan o of UAV i for target j covers target j at grid time t.
     # Options: o < k meet at grid index meet_idx[o]; o = k: fly along the target's direction now.
     covered = np.zeros((n, m, k + 1, len(grid)), dtype=bool)
@@ -136,20 +137,20 @@ def plan_relay(
         fut = np.asarray(future, dtype=float)
         u = np.asarray(along, dtype=float)
         pts = np.concatenate([fut[meet_idx], np.zeros((1, 2))])
+        alongs = np.repeat(u[None, :], k + 1, axis=0)
         for i in range(n):
             pts[k] = pos[i]
-            alongs = np.repeat(u[None, :], k + 1, axis=0)
             plan_pos, tau = plan_positions(pos[i], float(uav_speeds_mps[i]), pts, alongs, grid)
             gap = np.linalg.norm(plan_pos - fut[None, :, :], axis=2)
             covered[i, j] = gap <= cover_fraction * float(sensing_radii_m[i])
             meetings[i, j] = pts
             arrivals[i, j] = tau
     union = np.zeros((m, len(grid)), dtype=bool)
-    plans: list[RelayPlan | None] = [None] * n
+    cover_w = covered.astype(float)
     free = list(range(n))
     while free:
         open_w = (~union).astype(float) * weight[None, :]  # (M, T)
-        gains = np.einsum("ijot,jt->ijo", covered[free].astype(float), open_w)  # (F, M, O)
+        gains = np.einsum("ijot,jt->ijo", cover_w[free], open_w)  # (F, M, O)
         flat = int(np.argmax(gains))
         f, j, o = np.unravel_index(flat, gains.shape)
         best = float(gains[f, j, o])
@@ -166,19 +167,7 @@ def plan_relay(
         )
         union[j] |= covered[i, j, o]
         free.remove(i)
-    for i in free:
-        # Nothing to add: the plan that would cover most on its own (a standby position).
-        own = np.einsum("jot,t->jo", covered[i].astype(float), weight)
-        j, o = np.unravel_index(int(np.argmax(own)), own.shape)
-        plans[i] = RelayPlan(
-            -1,
-            float(grid[meet_idx[o]]) if o < k else 0.0,
-            meetings[i, j, o].copy(),
-            float(arrivals[i, j, o]),
-            np.asarray(target_directions[j], dtype=float).copy(),
-            0.0,
-        )
-    return [p for p in plans if p is not None]
+    return plans
 
 
 def plan_aim_m(plan: RelayPlan, position_m: FloatArray, lead_m: float) -> FloatArray:

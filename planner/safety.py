@@ -39,8 +39,6 @@ SAFETY_FILTER_MARGIN_M = 0.25
 LOOKAHEAD_STEPS = 3
 #: Sweeps over the team: a UAV settled early is checked again against the later ones' choices.
 PASSES = 2
-#: "static": obstacles and geofence before the other UAVs; "min": the smallest margin of all.
-PRIORITY = "static"
 
 
 @dataclass(frozen=True)
@@ -105,8 +103,6 @@ def _margins(
 def _score(static: FloatArray, moving: FloatArray) -> FloatArray:
     """Obstacles and the geofence first (they are certain and do not move out of the way);
     then the other UAVs (which run this same check after or before this one)."""
-    if PRIORITY == "min":
-        return np.minimum(moving, static)
     ok = static >= SAFETY_FILTER_MARGIN_M
     return np.where(ok, 1e6 + np.minimum(moving, static), static)
 

@@ -42,7 +42,7 @@ from planner.relay import (
     predicted_positions,
 )
 from planner.sensing import sensed
-from planner.snapshot import TREND_WINDOW_S, Snapshot, TrackView
+from planner.snapshot import TREND_WINDOW_S, Snapshot, TrackView, UavPose
 from planner.strategy import (
     NOT_INVOLVED,
     Choice,
@@ -314,29 +314,13 @@ class StrategyPolicy:
         plans = []
         actions = np.zeros(n)
         for i, uav in enumerate(snapshot.uavs):
-            curves: list[Curve] = []
-            for tid, pred in predictions.items():
-                dt_p = pred.intent.prediction_window_s if self.use_intent else a.dt_p_bar_s
-                reach = reachable_radius_m(uav.sensing_radius_m, dt_p, uav.speed_mps)
-                for b, path in enumerate(pred.paths):
-                    curves += curves_in_reach(
-                        tid,
-                        path.branch,
-                        path.points_m,
-                        path.times_s,
-                        path.probability,
-                        owners[(tid, b)],
-                        i,
-                        pos[i],
-                        reach,
-                    )
-            choice = choose_curve(curves, pos[i], uav.sensing_radius_m, uav.speed_mps)
-            plan = relay[i] if relay else None
-            if plan is not None and plan.target >= 0:
+            plan = relay[i] if relay is not None and relay[i].target >= 0 else None
+            choice: Choice | None = None
+            if plan is not None:
                 self._virtual.pop(i, None)
                 vp = plan_aim_m(plan, pos[i], RELAY_LEAD_M)
             else:
-                plan = None
+                choice = self._def6_choice(i, uav, predictions, owners, pos[i], a.dt_p_bar_s)
                 vp = self._virtual_point(
                     i,
                     choice,
@@ -399,6 +383,35 @@ class StrategyPolicy:
             tuple(plans),
         )
         return actions
+
+    def _def6_choice(
+        self,
+        i: int,
+        uav: UavPose,
+        predictions: dict[str, TargetPrediction],
+        owners: dict[tuple[str, int], NDArray[np.int64]],
+        position_m: FloatArray,
+        dt_p_bar_s: float,
+    ) -> Choice | None:
+        """Def. 6 / Fig. 6: what UAV i tracks among the predicted curves it owns (eq. 15-16)
+        inside its maximum reachable region (eq. 18); None: not involved."""
+        curves: list[Curve] = []
+        for tid, pred in predictions.items():
+            dt_p = pred.intent.prediction_window_s if self.use_intent else dt_p_bar_s
+            reach = reachable_radius_m(uav.sensing_radius_m, dt_p, uav.speed_mps)
+            for b, path in enumerate(pred.paths):
+                curves += curves_in_reach(
+                    tid,
+                    path.branch,
+                    path.points_m,
+                    path.times_s,
+                    path.probability,
+                    owners[(tid, b)],
+                    i,
+                    position_m,
+                    reach,
+                )
+        return choose_curve(curves, position_m, uav.sensing_radius_m, uav.speed_mps)
 
     def _relay_plans(
         self,

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -76,21 +77,21 @@ def build_parser() -> service.Parser:
     return p
 
 
-def _faults_from_flags(args: object) -> list[object]:
+def _faults_from_flags(args: argparse.Namespace) -> list[object]:
     import re
 
-    from planner.config import FaultSpec
+    from planner.config import FAULT_LINKS, MAX_LATENCY_MS, FaultSpec
 
     out: list[object] = []
-    loss, latency = getattr(args, "loss", None), getattr(args, "latency_ms", None)
+    loss, latency = args.loss, args.latency_ms
     if loss is not None and not 0.0 <= loss < 1.0:
         raise service.UsageError(f"--loss {loss:g}: must be in [0, 1)")
-    if latency is not None and not 0.0 <= latency <= 10_000.0:
-        raise service.UsageError(f"--latency-ms {latency:g}: must be in [0, 10000]")
+    if latency is not None and not 0.0 <= latency <= MAX_LATENCY_MS:
+        raise service.UsageError(f"--latency-ms {latency:g}: must be in [0, {MAX_LATENCY_MS:g}]")
     if loss or latency:
         out.append(FaultSpec("all", loss or 0.0, latency or 0.0))
-    for text in getattr(args, "cut", []):
-        m = re.fullmatch(r"(all|gcs|groundstation|vehicle\d+)@([0-9.]+)(?:\+([0-9.]+))?", text)
+    for text in args.cut:
+        m = re.fullmatch(rf"({FAULT_LINKS})@([0-9.]+)(?:\+([0-9.]+))?", text)
         if not m:
             raise service.UsageError(
                 f"--cut {text!r}: expected LINK@T or LINK@T+D, e.g. groundstation@30+10"
@@ -138,7 +139,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             args.out.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise service.UsageError(f"--out {args.out}: {exc.strerror}") from None
-        key = service.signing_key(scenario, args.config, args.signing_key, "sitl-mock")
+        key = service.signing_key(scenario, args.config, args.signing_key)
         options = MockOptions(
             signing_key=key,
             seed=args.seed,

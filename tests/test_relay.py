@@ -9,7 +9,7 @@ from planner.config import scenario_from_mapping
 from planner.geometry import WorldMap
 from planner.relay import plan_aim_m, plan_positions, plan_relay, predicted_positions
 from planner.snapshot import Snapshot, TrackView, UavPose, frozen_array
-from planner.strategy_policy import GREEN, RELAY, YELLOW, StrategyPolicy
+from planner.strategy_policy import GREEN, RED, RELAY, YELLOW, StrategyPolicy
 
 EAST = np.array([1.0, 0.0])
 
@@ -67,17 +67,21 @@ def test_ahead_of_a_faster_target_the_uav_meets_it_then_flies_along():
 
 
 def test_the_team_covers_the_union_and_a_hopeless_uav_adds_nothing():
-    # A flies beside the target now; B waits 150 m ahead for later; C is 200 m behind a faster
-    # target and can never have it in range.
+    # A starts beside the target (it meets the target's line 40 m on, then flies along); B
+    # waits 150 m ahead for later; C is 200 m behind a faster target and can never have it in
+    # range.
     pos = np.array([[0.0, -10.0], [150.0, 0.0], [-200.0, 0.0]])
     plans = plan_relay(pos, np.ones(3), np.full(3, 50.0), [_eastbound()], [EAST])
     a, b, c = plans
     assert a.target == 0 and b.target == 0 and c.target == -1
     assert a.gain_s > 0 and b.gain_s > 0 and c.gain_s == 0.0
-    # B is planned round A: it meets the target later than A does.
-    assert b.meeting_time_s > a.meeting_time_s
+    # B is planned round A: it meets the target later than A does, and adds less than it would
+    # alone (24.6 discounted s), since A already covers the first part.
+    assert (a.meeting_time_s, b.meeting_time_s) == (20.0, 56.0)
+    assert a.meeting_point_m.tolist() == [40.0, 0.0] and b.meeting_point_m.tolist() == [112.0, 0.0]
     alone_b = plan_relay(pos[1:2], np.ones(1), np.full(1, 50.0), [_eastbound()], [EAST])[0]
-    assert b.gain_s <= alone_b.gain_s + 1e-9
+    assert alone_b.gain_s == pytest.approx(24.6, abs=0.05)
+    assert b.gain_s == pytest.approx(21.4, abs=0.05)
     # Every plan's gain together is the discounted union, at most the whole horizon's weight.
     assert a.gain_s + b.gain_s <= _window(0.0, 121.0) + 1e-6
 
@@ -100,13 +104,18 @@ def test_strategy_policy_uses_relay_plans(small_mapping):
     snap = Snapshot(30, 6.0, 1.0, (track,), tuple(uavs), world, sc.algorithm)
     policy = StrategyPolicy()
     policy.reset(sc, np.random.default_rng(0))
-    policy.decide(snap)
+    actions = policy.decide(snap)
     plans = policy.last_info.plans
     # U1 and U2 can have the target in range within the horizon; U3, 200 m off the line where
     # the target reaches the arena's edge in 46 s, cannot: it stays with Def. 6 (not involved).
     assert [p.case for p in plans] == [RELAY, RELAY, "a"]
     assert [p.target_id for p in plans] == ["T1", "T1", None]
-    assert plans[0].state == GREEN and plans[2].state == YELLOW
+    assert [p.state for p in plans] == [GREEN, RED, YELLOW]
+    # They steer by their plans: U1 for 10 m ahead on the target's line, U2 for its meeting
+    # point 80 m farther east (Def. 6 alone would turn both 90° toward the line).
+    np.testing.assert_allclose(plans[0].virtual_point_m, [110.0, 100.0])
+    np.testing.assert_allclose(plans[1].virtual_point_m, [230.0, 100.0])
+    np.testing.assert_allclose(np.degrees(actions), [30.0, 15.0, -90.0], atol=1e-9)
 
 
 def test_remaining_route_starts_at_the_nearest_point():

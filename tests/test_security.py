@@ -112,7 +112,7 @@ def test_bad_key_files_are_refused_in_one_line(tmp_path, content, message):
         out = subprocess.run([PY, "-m", *argv, "--signing-key", str(bad)], capture_output=True,
                              text=True, timeout=60, cwd=ROOT)  # fmt: skip
         assert out.returncode == 2 and message in out.stderr, out.stderr
-        assert "Traceback" not in out.stderr
+        assert len(out.stderr.strip().splitlines()) == 1, out.stderr
     missing = subprocess.run([PY, "-m", "groundstation.cli", "--config", str(CONFIG),
                               "--signing-key", str(tmp_path / "nope")], capture_output=True,
                              text=True, timeout=60, cwd=ROOT)  # fmt: skip
@@ -132,14 +132,12 @@ def test_attacker_changes_nothing_in_a_signed_run(tmp_path, port_offset):
     ports = _ports(port_offset)
     frames = _attack_frames(wrong)
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    sent = 0
     try:
         _await_first_decisions(tmp_path / "run", demo)
         for _ in range(20):  # bounded: 20 rounds of every frame to every port of its kind
             for kind, frame in frames:
                 for port in ports[kind]:
                     sock.sendto(frame, ("127.0.0.1", port))
-                    sent += 1
             time.sleep(0.05)
         out, err = demo.communicate(timeout=300)
     finally:
@@ -154,13 +152,13 @@ def test_attacker_changes_nothing_in_a_signed_run(tmp_path, port_offset):
     positions = ev.first_record.uav_position_m[: 61 * scenario.time.substeps : 10]
     assert np.abs(np.array(result["decision_positions_m"]) - positions).max() == 0.0
     vehicles = result["links"]
-    assert sum(v["unsigned"] for v in vehicles.values()) >= 20 * 4 * 3
-    assert sum(v["bad_signature"] for v in vehicles.values()) >= 20 * 4 * 3
+    # Each round sends 12 unsigned and 12 wrongly signed frames to each of the 4 vehicle ports.
+    assert sum(v["unsigned"] for v in vehicles.values()) == 20 * 4 * 12
+    assert sum(v["bad_signature"] for v in vehicles.values()) == 20 * 4 * 12
     assert all(v["armed"] and v["mode"] == "offboard" for v in result["vehicles"].values())
     gs_log = (tmp_path / "run" / "stack" / "groundstation.log").read_text()
     assert "dropped a unsigned UAVTRACK_OBSERVATION" in gs_log
     assert "dropped a bad signature" in gs_log
-    assert sent > 0
 
 
 def test_replayed_signed_frames_are_dropped(tmp_path, port_offset):
@@ -294,18 +292,20 @@ def test_hostile_frames_on_every_port_crash_nothing(tmp_path, port_offset):
             time.sleep(0.002)
 
         send()
-        _, err = demo.communicate(timeout=300)
+        out, err = demo.communicate(timeout=300)
     finally:
         sock.close()
         demo.kill()
     # Unsigned on purpose: the random payloads reach the handlers. The run still ends (no crash,
     # no hang); what it flew may differ (a random valid disarm is a valid disarm).
-    assert demo.returncode in (0, 1), err[-3000:]
+    assert demo.returncode == 0 or (demo.returncode == 1 and "DISAGREE" in out), err[-3000:]
     assert "died" not in err and "did not finish" not in err
     result = json.loads((tmp_path / "run" / "stack" / "result.json").read_text())
     assert result["complete"] is True and result["steps_done"] == 40
     bad = sum(v["bad_frames"] for v in result["links"].values())
     assert bad > 0
-    for name in ("groundstation", "companion1", "companion2", "companion3", "companion4"):
+    assert sum(v["handler_errors"] for v in result["links"].values()) == 0
+    for name in ("sitl-mock", "groundstation", "companion1", "companion2", "companion3",
+                 "companion4"):  # fmt: skip
         text = (tmp_path / "run" / "stack" / f"{name}.log").read_text()
         assert "Traceback" not in text, text[-2000:]

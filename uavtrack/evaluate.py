@@ -45,16 +45,11 @@ def make_policy(name: str, scenario: Scenario, options: PolicyOptions | None = N
     opt = options or PolicyOptions()
     if name == "passive":
         return PassivePolicy()
-    if name == "strategy":
-        return StrategyPolicy(
-            use_mda=opt.use_mda, use_intent=opt.use_intent, use_relay=opt.use_relay
-        )
-    if name == "route-oracle":
+    if name in ("strategy", "route-oracle"):
         from planner.route_oracle import RouteOraclePolicy
 
-        return RouteOraclePolicy(
-            use_mda=opt.use_mda, use_intent=opt.use_intent, use_relay=opt.use_relay
-        )
+        cls = StrategyPolicy if name == "strategy" else RouteOraclePolicy
+        return cls(use_mda=opt.use_mda, use_intent=opt.use_intent, use_relay=opt.use_relay)
     if name in ("nashq", "iql"):
         path = opt.policy_file or shipped_policy_path(scenario, name)
         policy = load_policy(path, scenario, name)
@@ -238,7 +233,7 @@ def format_table(ev: Evaluation) -> str:
     lines.append(f"min UAV-UAV separation over all runs:     {flag(s['min_uav_separation_m'])}")
     lines.append(f"min UAV-obstacle clearance over all runs: {flag(s['min_obstacle_clearance_m'])}")
     lines.append(f"mean fused-track position RMSE:           {s['track_rmse_m_mean']:.2f} m")
-    replaced = sum(m.safety_replacements for m in ev.metrics)
+    replaced = int(s["safety_replacements"])  # type: ignore[call-overload]
     decisions = sum(m.steps for m in ev.metrics) * len(ev.scenario.uavs)
     lines.append(
         f"actions replaced by the safety layer:     {replaced} of {decisions}"

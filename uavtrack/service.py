@@ -138,7 +138,7 @@ def _leaves(exc: BaseException) -> list[BaseException]:
     return [exc]
 
 
-def signing_key(scenario: Scenario, config_path: str, flag: str | None, prog: str) -> bytes | None:
+def signing_key(scenario: Scenario, config_path: str, flag: str | None) -> bytes | None:
     """The key from ``--signing-key``, else the config's ``mavlink.signing_key`` (relative to
     the config file), else None (each service says so once its links are open)."""
     from uavtrack.link.signing import read_key

@@ -19,7 +19,6 @@ import os
 import secrets
 import stat
 import time
-from collections import Counter
 from pathlib import Path
 from typing import Any
 
@@ -90,7 +89,6 @@ class Signing:
         self.link_id = link_id
         self.allow_unsigned = allow_unsigned
         self.streams: dict[tuple[int, int, int], int] = {}
-        self.counts: Counter[str] = Counter()
 
     @classmethod
     def optional(cls, key: bytes | None, link_id: int) -> Signing | None:

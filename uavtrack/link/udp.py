@@ -20,11 +20,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
 from uavtrack.link.dialect import load
 
 if TYPE_CHECKING:
+    import numpy as np
+
     from uavtrack.link.signing import Signing
 
 log = logging.getLogger(__name__)
@@ -234,21 +234,18 @@ class Endpoint(asyncio.DatagramProtocol):
             if self.fault.lose():
                 self.counts["fault_dropped"] += 1
                 return True
-            if self.fault.latency_s > 0:
-                transport = self.transport
-                asyncio.get_running_loop().call_later(
-                    self.fault.latency_s,
-                    lambda: None if transport.is_closing() else transport.sendto(frame, dest),
-                )
-                self.counts["sent"] += 1
-                if self.tlog is not None:
-                    self.tlog.write(frame)
-                return True
-        try:
-            self.transport.sendto(frame, dest)
-        except OSError as exc:  # e.g. the network of a udpout peer is unreachable
-            self.error_received(exc)
-            return False
+        if self.fault is not None and self.fault.latency_s > 0:
+            transport = self.transport
+            asyncio.get_running_loop().call_later(
+                self.fault.latency_s,
+                lambda: None if transport.is_closing() else transport.sendto(frame, dest),
+            )
+        else:
+            try:
+                self.transport.sendto(frame, dest)
+            except OSError as exc:  # e.g. the network of a udpout peer is unreachable
+                self.error_received(exc)
+                return False
         self.counts["sent"] += 1
         if self.tlog is not None:
             self.tlog.write(frame)

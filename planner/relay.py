@@ -13,12 +13,18 @@ hands a target on from one UAV to the next. This module fills that gap (docs/pap
 * a *plan* of UAV i for target j with meeting time t_m: fly straight to the predicted point
   P_j(t_m), arriving after τ = |P_j(t_m) - P_i| / V, then fly along the target's direction at V
   (Theorem 1). ``t_m = 0`` with the target in range is "fly along it now";
-* a plan covers t when the planned UAV position is within ``cover_fraction`` x r of P_j(t);
-* the team's value is, per target, the discounted time covered by at least one UAV,
-  Σ_t w(t) [∪_i covered_i(t)] with w(t) = exp(-t / T_w): near-term coverage counts most because
-  the prediction is least wrong there;
-* plans are chosen greedily, one UAV at a time, each adding the most value to the union (the
-  greedy choice of a monotone submodular cover, within 1 - 1/e of the best set).
+* the prediction is wrong by more the farther ahead it looks: the target's place at lead time t
+  is taken as P_j(t) with an isotropic error of scale σ(t) = σ₀ + σ̇ t, so a plan covers t with
+  probability p(t) = Φ((r - gap(t)) / σ(t)), gap(t) the planned UAV's distance to P_j(t) and Φ
+  the standard normal distribution (σ → 0: covered exactly when within r);
+* the team's value is, per target, the expected discounted time it is in view of at least one
+  UAV, V_j = Σ_t w(t) (1 - Π_i (1 - p_ij(t))) with w(t) = exp(-t / T_w), treating the UAVs'
+  misses as independent. Unlike a hard "within r" union, a second UAV on the same stretch adds
+  Σ w p (1 - p): some redundancy where the first one's cover is doubtful (late, or at the
+  edge of its disc);
+* plans are chosen greedily, one UAV at a time, each adding the most value (V_j is monotone and
+  submodular in the set of plans, so greedy is within 1 - 1/e of the best set). A UAV whose
+  best plan adds less than ``min_gain_s`` gets none.
 
 Pure numpy, no state: the policies call :func:`plan_relay` every decision step with the current
 predictions, so a plan is re-made as the target moves.
@@ -30,6 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.special import ndtr
 
 FloatArray = NDArray[np.float64]
 
@@ -38,16 +45,19 @@ DEFAULT_HORIZON_S = 120.0
 DEFAULT_STEP_S = 1.0
 DEFAULT_MEETING_STEP_S = 4.0
 #: The discount time T_w of w(t) = exp(-t / T_w).
-DEFAULT_DISCOUNT_S = 60.0
-#: A plan counts a time as covered within this fraction of r (slack for prediction error).
-DEFAULT_COVER_FRACTION = 0.85
+DEFAULT_DISCOUNT_S = 90.0
+#: The prediction error model σ(t) = σ₀ + σ̇ t (m, m/s).
+DEFAULT_ERROR_M = 5.0
+DEFAULT_ERROR_GROWTH_MPS = 0.3
+#: A plan that adds less expected covered time than this (discounted s) is no plan.
+DEFAULT_MIN_GAIN_S = 0.5
 
 
 @dataclass(frozen=True)
 class RelayPlan:
     """UAV i's plan: the target index j (-1: no plan adds value), the meeting time t_m (s), the
     meeting point P_j(t_m), the arrival time τ (s), the direction flown after arrival, and the
-    discounted covered time the plan adds to the team (s)."""
+    expected discounted covered time the plan adds to the team (s)."""
 
     target: int
     meeting_time_s: float
@@ -108,13 +118,16 @@ def plan_relay(
     step_s: float = DEFAULT_STEP_S,
     meeting_step_s: float = DEFAULT_MEETING_STEP_S,
     discount_s: float = DEFAULT_DISCOUNT_S,
-    cover_fraction: float = DEFAULT_COVER_FRACTION,
+    error_m: float = DEFAULT_ERROR_M,
+    error_growth_mps: float = DEFAULT_ERROR_GROWTH_MPS,
+    min_gain_s: float = DEFAULT_MIN_GAIN_S,
 ) -> list[RelayPlan]:
-    """One plan per UAV (greedy union cover, see the module docstring).
+    """One plan per UAV (greedy expected cover, see the module docstring).
 
     ``target_futures_m[j]`` is target j's predicted positions on the grid 0, step, ..., horizon
     (from :func:`predicted_positions`), ``target_directions[j]`` its unit direction of travel.
-    UAVs whose best plan adds nothing get ``target = -1`` (no plan: the policy keeps Def. 6).
+    UAVs whose best plan adds less than ``min_gain_s`` get ``target = -1`` (no plan: the policy
+    keeps Def. 6).
     """
     pos = np.asarray(uav_positions_m, dtype=float).reshape(-1, 2)
     n, m = len(pos), len(target_futures_m)
@@ -128,9 +141,10 @@ def plan_relay(
     plans = [RelayPlan(-1, 0.0, pos[i].copy(), 0.0, np.zeros(2), 0.0) for i in range(n)]
     if m == 0 or n == 0:
         return plans
-    # covered[i, j, o, t]: plan o of UAV i for target j covers target j at grid time t.
-    # Options: o < k meet at grid index meet_idx[o]; o = k: fly along the target's direction now.
-    covered = np.zeros((n, m, k + 1, len(grid)), dtype=bool)
+    sigma = np.maximum(error_m + error_growth_mps * grid, 1e-9)
+    # cover[i, j, o, t]: the probability that plan o of UAV i for target j covers target j at
+    # grid time t. Options: o < k meet at grid index meet_idx[o]; o = k: fly along it now.
+    cover = np.zeros((n, m, k + 1, len(grid)))
     meetings = np.zeros((n, m, k + 1, 2))
     arrivals = np.zeros((n, m, k + 1))
     for j, (future, along) in enumerate(zip(target_futures_m, target_directions, strict=True)):
@@ -142,20 +156,18 @@ def plan_relay(
             pts[k] = pos[i]
             plan_pos, tau = plan_positions(pos[i], float(uav_speeds_mps[i]), pts, alongs, grid)
             gap = np.linalg.norm(plan_pos - fut[None, :, :], axis=2)
-            covered[i, j] = gap <= cover_fraction * float(sensing_radii_m[i])
+            cover[i, j] = ndtr((float(sensing_radii_m[i]) - gap) / sigma[None, :])
             meetings[i, j] = pts
             arrivals[i, j] = tau
-    union = np.zeros((m, len(grid)), dtype=bool)
-    cover_w = covered.astype(float)
+    miss = np.ones((m, len(grid)))  # Π_i (1 - p_ij(t)) over the plans chosen so far
     free = list(range(n))
     while free:
-        open_w = (~union).astype(float) * weight[None, :]  # (M, T)
-        gains = np.einsum("ijot,jt->ijo", cover_w[free], open_w)  # (F, M, O)
+        gains = np.einsum("ijot,jt->ijo", cover[free], miss * weight[None, :])  # (F, M, O)
         flat = int(np.argmax(gains))
         f, j, o = np.unravel_index(flat, gains.shape)
         best = float(gains[f, j, o])
         i = free[int(f)]
-        if best <= 0.0:
+        if best < min_gain_s:
             break
         plans[i] = RelayPlan(
             int(j),
@@ -165,7 +177,7 @@ def plan_relay(
             np.asarray(target_directions[j], dtype=float).copy(),
             best,
         )
-        union[j] |= covered[i, j, o]
+        miss[j] *= 1.0 - cover[i, j, o]
         free.remove(i)
     return plans
 

@@ -20,6 +20,12 @@ def _eastbound(start_x: float = 0.0, speed: float = 2.0, horizon: float = 120.0)
     return predicted_positions(pts, np.array([0.0, horizon]), horizon, 1.0)
 
 
+#: A hard disc: no prediction error (σ ≈ 0), so a plan covers t exactly when within the radius.
+HARD = {"error_m": 1e-9, "error_growth_mps": 0.0, "discount_s": 60.0}
+#: The discount time the hand computations below use.
+T60 = {"discount_s": 60.0}
+
+
 def _window(a: float, b: float, tw: float = 60.0) -> float:
     """∫_a^b exp(-t / T_w) dt: the discounted length of a covered interval."""
     return tw * (math.exp(-a / tw) - math.exp(-b / tw))
@@ -43,7 +49,7 @@ def test_plan_positions_by_hand():
 def test_ahead_of_a_faster_target_the_uav_meets_it_then_flies_along():
     """Fig. 1b / Theorem 1: a UAV 100 m ahead of a target twice as fast.
 
-    r = 50 m, 0.85 r = 42.5 m, V = 1, v = 2, T_w = 60 s. By hand:
+    A hard disc of 42.5 m (no prediction error), V = 1, v = 2, T_w = 60 s. By hand:
     * head-on (fly at the target): covered from (100 - 42.5) / 3 = 19.2 s until the target is
       42.5 m behind, 33.3 + 42.5 / 3 = 47.5 s: 16.4 discounted seconds;
     * fly along now: the gap 100 - t is within 42.5 m for t in [57.5, 120]: 14.9;
@@ -53,7 +59,7 @@ def test_ahead_of_a_faster_target_the_uav_meets_it_then_flies_along():
     head_on, along = _window(19.17, 47.5), _window(57.5, 120.0)
     assert head_on == pytest.approx(16.4, abs=0.1) and along == pytest.approx(14.9, abs=0.1)
     (plan,) = plan_relay(
-        np.array([[100.0, 0.0]]), np.array([1.0]), np.array([50.0]), [_eastbound()], [EAST]
+        np.array([[100.0, 0.0]]), np.array([1.0]), np.array([42.5]), [_eastbound()], [EAST], **HARD
     )
     assert plan.target == 0
     assert plan.meeting_time_s == pytest.approx(40.0)
@@ -71,7 +77,7 @@ def test_the_team_covers_the_union_and_a_hopeless_uav_adds_nothing():
     # waits 150 m ahead for later; C is 200 m behind a faster target and can never have it in
     # range.
     pos = np.array([[0.0, -10.0], [150.0, 0.0], [-200.0, 0.0]])
-    plans = plan_relay(pos, np.ones(3), np.full(3, 50.0), [_eastbound()], [EAST])
+    plans = plan_relay(pos, np.ones(3), np.full(3, 42.5), [_eastbound()], [EAST], **HARD)
     a, b, c = plans
     assert a.target == 0 and b.target == 0 and c.target == -1
     assert a.gain_s > 0 and b.gain_s > 0 and c.gain_s == 0.0
@@ -79,7 +85,7 @@ def test_the_team_covers_the_union_and_a_hopeless_uav_adds_nothing():
     # alone (24.6 discounted s), since A already covers the first part.
     assert (a.meeting_time_s, b.meeting_time_s) == (20.0, 56.0)
     assert a.meeting_point_m.tolist() == [40.0, 0.0] and b.meeting_point_m.tolist() == [112.0, 0.0]
-    alone_b = plan_relay(pos[1:2], np.ones(1), np.full(1, 50.0), [_eastbound()], [EAST])[0]
+    alone_b = plan_relay(pos[1:2], np.ones(1), np.full(1, 42.5), [_eastbound()], [EAST], **HARD)[0]
     assert alone_b.gain_s == pytest.approx(24.6, abs=0.05)
     assert b.gain_s == pytest.approx(21.4, abs=0.05)
     # Every plan's gain together is the discounted union, at most the whole horizon's weight.
@@ -95,7 +101,7 @@ def test_strategy_policy_uses_relay_plans(small_mapping):
     sc = scenario_from_mapping(small_mapping, "small")
     world = WorldMap(300, 300, [])
     pose = lambda i, p: UavPose(i, frozen_array(p), 0.0, 1.5, 40.0, math.radians(90))  # noqa: E731
-    uavs = [pose(1, [80.0, 80.0]), pose(2, [150.0, 80.0]), pose(3, [280.0, 290.0])]
+    uavs = [pose(1, [80.0, 80.0]), pose(2, [150.0, 80.0]), pose(3, [20.0, 290.0])]
     t = np.arange(0.0, 6.01, 0.1)
     vel = np.array([5.0, 0.0])
     track = TrackView.from_history(
@@ -106,16 +112,91 @@ def test_strategy_policy_uses_relay_plans(small_mapping):
     policy.reset(sc, np.random.default_rng(0))
     actions = policy.decide(snap)
     plans = policy.last_info.plans
-    # U1 and U2 can have the target in range within the horizon; U3, 200 m off the line where
-    # the target reaches the arena's edge in 46 s, cannot: it stays with Def. 6 (not involved).
+    # U1 and U2 can have the target in range within the horizon; U3, 190 m off the target's
+    # line and behind it, cannot: it stays with Def. 6 (not involved).
     assert [p.case for p in plans] == [RELAY, RELAY, "a"]
     assert [p.target_id for p in plans] == ["T1", "T1", None]
     assert [p.state for p in plans] == [GREEN, RED, YELLOW]
-    # They steer by their plans: U1 for 10 m ahead on the target's line, U2 for its meeting
-    # point 80 m farther east (Def. 6 alone would turn both 90° toward the line).
-    np.testing.assert_allclose(plans[0].virtual_point_m, [110.0, 100.0])
-    np.testing.assert_allclose(plans[1].virtual_point_m, [230.0, 100.0])
-    np.testing.assert_allclose(np.degrees(actions), [30.0, 15.0, -90.0], atol=1e-9)
+    # They steer by their plans: U1 for its meeting point 80 m on along the target's line
+    # (t_m = 16 s), U2 for one 140 m on (t_m = 28 s, where U1's cover fades); Def. 6 alone
+    # would turn both 90° toward the line. U3 heads for where it comes closest to having the
+    # target in range.
+    np.testing.assert_allclose(plans[0].virtual_point_m, [150.0, 100.0])
+    np.testing.assert_allclose(plans[1].virtual_point_m, [210.0, 100.0])
+    np.testing.assert_allclose(np.degrees(actions), [15.0, 15.0, -75.0], atol=1e-9)
+
+
+def _east_at(t: float) -> tuple[float, float]:
+    """The target of :func:`_eastbound` at time t: 2 m/s east from the origin."""
+    return (2.0 * t, 0.0)
+
+
+def _cover_at(t, uav_m, meet_m, speed=1.0, radius=50.0, sig0=5.0, sig1=0.3):
+    """One plan's cover probability at one instant, by hand: the UAV flies straight to
+    ``meet_m`` at ``speed``, then east; p = Φ((r - gap) / (σ₀ + σ̇ t))."""
+    ux, uy = uav_m
+    dist = math.hypot(meet_m[0] - ux, meet_m[1] - uy)
+    tau = dist / speed
+    dx, dy = ((meet_m[0] - ux) / dist, (meet_m[1] - uy) / dist) if dist > 0 else (0.0, 0.0)
+    before, after = min(t, tau), max(t - tau, 0.0)
+    px = ux + speed * (before * dx + after)
+    py = uy + speed * before * dy
+    tx, ty = _east_at(t)
+    gap = math.hypot(px - tx, py - ty)
+    return 0.5 * (1.0 + math.erf((radius - gap) / ((sig0 + sig1 * t) * math.sqrt(2.0))))
+
+
+def _expected_cover(uav_m, meet_m, miss_at=lambda t: 1.0, **kw):
+    """Σ_t exp(-t / 60) p(t) miss(t) over t = 0, 1, ..., 120, one scalar at a time."""
+    return sum(
+        math.exp(-t / 60.0) * _cover_at(t, uav_m, meet_m, **kw) * miss_at(t) for t in range(121)
+    )
+
+
+def _meeting_point(plan, uav_m):
+    return _east_at(plan.meeting_time_s) if plan.meeting_time_s > 0 else uav_m
+
+
+def test_expected_cover_matches_a_scalar_reference_and_is_the_best_meeting():
+    """With prediction error, a plan's gain is Σ w Φ((r - gap) / σ(t)) (a scalar loop here), and
+    the planner picks the meeting time whose gain is largest."""
+    uav = (100.0, 0.0)
+    (plan,) = plan_relay(
+        np.array([uav]), np.ones(1), np.full(1, 50.0), [_eastbound()], [EAST], **T60
+    )
+    options = {float(tm): _expected_cover(uav, _east_at(tm)) for tm in range(4, 121, 4)}
+    options[0.0] = max(_expected_cover(uav, uav), _expected_cover(uav, _east_at(0)))
+    best = max(options, key=options.__getitem__)
+    assert plan.meeting_time_s == best
+    assert plan.gain_s == pytest.approx(options[best], rel=1e-9)
+    assert best == 40.0  # as on the hard disc of the test above
+    # The error model discounts the far future: the same plan is worth less on a hard disc.
+    assert plan.gain_s < _expected_cover(uav, _east_at(best), sig0=1e-9, sig1=0.0)
+
+
+def test_a_second_uav_on_the_same_stretch_adds_the_doubtful_part():
+    """Two UAVs at one place: the second's gain is Σ w p₂ (1 - p₁) for its own best plan given
+    the first's; with the error model the same meeting as the first's adds 4.4 s.
+
+    On a hard 50 m disc, by hand: the first meets at (80, 0) (t_m = 40 s, there at 20 s) and
+    covers 100 - 3t <= 50 and |t - 60| <= 50, t = 17 ... 110 (at 110 the gap is exactly r: the
+    limit σ -> 0 gives p = 1/2). The second's best is t_m = 44 s, (88, 0), then |t - 76| <= 50:
+    it adds t = 111 ... 120 and the other half of t = 110, Σ e^(-t/60) = 1.460 + 0.080."""
+    uav = (100.0, 0.0)
+    pos = np.array([uav, uav])
+    first, second = plan_relay(pos, np.ones(2), np.full(2, 50.0), [_eastbound()], [EAST], **T60)
+    assert second.target == 0 and 0.5 < second.gain_s < first.gain_s
+    m1, m2 = _meeting_point(first, uav), _meeting_point(second, uav)
+
+    def miss(t):
+        return 1.0 - _cover_at(t, uav, m1)
+
+    assert second.gain_s == pytest.approx(_expected_cover(uav, m2, miss_at=miss), rel=1e-9)
+    assert (first.meeting_time_s, second.meeting_time_s) == (40.0, 40.0)
+    assert second.gain_s == pytest.approx(4.38, abs=0.01)
+    hard = plan_relay(pos, np.ones(2), np.full(2, 50.0), [_eastbound()], [EAST], **HARD)
+    by_hand = sum(math.exp(-t / 60.0) for t in range(111, 121)) + 0.5 * math.exp(-110 / 60.0)
+    assert hard[1].meeting_time_s == 44.0 and hard[1].gain_s == pytest.approx(by_hand, rel=1e-9)
 
 
 def test_remaining_route_starts_at_the_nearest_point():

@@ -100,6 +100,8 @@ def _faults_from_flags(args: argparse.Namespace) -> list[object]:
             at, dur = float(m.group(2)), float(m.group(3)) if m.group(3) else float("inf")
         except ValueError:
             raise service.UsageError(f"--cut {text!r}: bad number") from None
+        if dur <= 0.0:
+            raise service.UsageError(f"--cut {text!r}: the duration D must be more than 0 s")
         out.append(FaultSpec(m.group(1), 0.0, 0.0, at, dur))
     return out
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import sys
 import time
@@ -127,3 +128,30 @@ def test_killed_companion_loiters_others_replan_and_it_rejoins(tmp_path, port_of
     assert result["vehicles"]["2"]["armed"] and result["vehicles"]["2"]["mode"] == "offboard"
     assert result["min_uav_separation_m"] >= 5.0
     assert "vehicle 2 armed, in offboard" in _lines(out / "c2_restarted.log")
+
+
+def test_cut_and_loss_flags_parse_or_are_refused():
+    """sitl-mock's --cut / --loss / --latency-ms flags: good ones become fault specs, bad ones a
+    one-line usage error (no flight starts)."""
+    import pytest
+
+    from sitl_mock.cli import _faults_from_flags, build_parser
+    from uavtrack.service import UsageError
+
+    def faults(*argv: str):
+        return _faults_from_flags(build_parser().parse_args(["--config", str(CONFIG), *argv]))
+
+    (cut,) = faults("--cut", "groundstation@30+10")
+    assert (cut.link, cut.cut_at_s, cut.cut_for_s) == ("groundstation", 30.0, 10.0)
+    (cut,) = faults("--cut", "vehicle2@5")
+    assert (cut.cut_at_s, cut.cut_for_s) == (5.0, float("inf"))
+    (noisy,) = faults("--loss", "0.2", "--latency-ms", "200")
+    assert (noisy.link, noisy.loss, noisy.latency_ms) == ("all", 0.2, 200.0)
+    for bad, message in (
+        (["--cut", "groundstation@30+0"], "more than 0 s"),
+        (["--cut", "groundstation@1.2.3"], "bad number"),
+        (["--cut", "nowhere@30"], "expected LINK@T"),
+        (["--loss", "1"], "must be in [0, 1)"),
+    ):
+        with pytest.raises(UsageError, match=re.escape(message)):
+            faults(*bad)

@@ -101,7 +101,7 @@ def test_keygen_writes_a_private_32_byte_key(tmp_path):
 
 
 @pytest.mark.parametrize(
-    ("content", "message"), [(b"abc", "wrong length"), (b"z" * 64, "wrong length")]
+    ("content", "message"), [(b"abc", "wrong length"), (b"z" * 64, "not hex digits")]
 )
 def test_bad_key_files_are_refused_in_one_line(tmp_path, content, message):
     bad = tmp_path / "bad.key"

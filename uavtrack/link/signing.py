@@ -62,13 +62,19 @@ def read_key(path: Path) -> bytes:
         raise LinkError(f"signing key {path}: cannot read: {exc.strerror}") from None
     text = data.strip()
     key: bytes | None = None
+    not_hex = False
     if len(text) == 2 * KEY_BYTES:
         try:
             key = bytes.fromhex(text.decode("ascii"))
         except (UnicodeDecodeError, ValueError):
-            key = None
+            not_hex = True
     if key is None and len(data) == KEY_BYTES:
         key = data
+    if key is None and not_hex:
+        raise LinkError(
+            f"signing key {path}: {2 * KEY_BYTES} characters but not hex digits; expected 32 bytes"
+            " or 64 hex digits (uavtrack keygen FILE writes one)"
+        )
     if key is None:
         raise LinkError(
             f"signing key {path}: wrong length ({len(data)} bytes); expected 32 bytes or 64 hex"

@@ -59,9 +59,13 @@ def scenario_hash(scenario: Scenario) -> str:
     plain = replace(scenario, source="")
     # The dataclass repr without the ``link`` field (policy files written before it existed
     # keep their hash).
-    text = "Scenario(" + ", ".join(
-        f"{f.name}={getattr(plain, f.name)!r}" for f in fields(plain) if f.name != "link"
-    ) + ")"
+    text = (
+        "Scenario("
+        + ", ".join(
+            f"{f.name}={getattr(plain, f.name)!r}" for f in fields(plain) if f.name != "link"
+        )
+        + ")"
+    )
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -135,6 +139,9 @@ class QPolicy:
     use_mda: bool = True
     use_intent: bool = True
     use_relay: bool = True
+    #: The learned choice is restricted to actions within this angle of the strategy policy's
+    #: own action (180: all 13 actions, the paper's setting); see docs/paper-notes.md.
+    trust_deg: float = 180.0
     q: FloatArray | None = None
     space: StateSpace | None = None
     name: str = ""
@@ -249,6 +256,9 @@ class QPolicy:
         predicted_partner = np.zeros(n, dtype=np.int64)
         for i in range(n):
             safe = margins[i] >= SAFETY_MARGIN_M
+            near = np.abs(ACTIONS_RAD - prior[i]) <= math.radians(self.trust_deg) + 1e-9
+            if (safe & near).any():
+                safe = safe & near
             j = int(partner[i])
             # Ties (and untrained states, all zero) go to the strategy policy's own action.
             prior_k = int(np.argmin(np.abs(ACTIONS_RAD - prior[i])))
@@ -340,6 +350,7 @@ class QPolicy:
             "scenario": scenario.name,
             "scenario_hash": scenario_hash(scenario),
             "training": training,
+            "trust_deg": self.trust_deg,
             "state_space": {
                 "sections": self.space.sections,
                 "d_bar_m": self.space.d_bar_m,
@@ -380,9 +391,12 @@ class QPolicy:
             space = StateSpace(
                 int(data["state_space"]["sections"]), float(data["state_space"]["d_bar_m"])
             )
+            trust = float(data.get("trust_deg", 180.0))
         except (KeyError, TypeError, ValueError, IndexError) as exc:
             raise PolicyFileError(f"{source}: damaged policy file ({exc})") from None
-        policy = cls(kind=str(data["kind"]), q=q, space=space)
+        if not 0.0 <= trust <= 180.0:
+            raise PolicyFileError(f"{source}: trust_deg {trust:g} is not in [0, 180]")
+        policy = cls(kind=str(data["kind"]), q=q, space=space, trust_deg=trust)
         expected = cls(kind=policy.kind)
         expected.ensure_tables(scenario)
         assert expected.q is not None

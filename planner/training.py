@@ -45,9 +45,10 @@ def train(
     gamma: float,
     epsilon0: float,
     progress: Callable[[int, int, float], None] | None = None,
+    trust_deg: float = 180.0,
 ) -> TrainingResult:
     sim = Simulator(scenario)
-    policy = QPolicy(kind=kind, learning=True, sigma=sigma, gamma=gamma)
+    policy = QPolicy(kind=kind, learning=True, sigma=sigma, gamma=gamma, trust_deg=trust_deg)
     seeds = training_seeds(seed, cycles)
     avg_q: list[float] = []
     phis: list[float] = []

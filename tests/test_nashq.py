@@ -103,5 +103,40 @@ def test_train_cli_writes_policy_curve_and_refuses_bad_flags(
     capsys.readouterr()
     assert main(["train", str(cfg), "--out", str(tmp_path / "x.json"), "--sigma", "2"]) == 2
     assert "--sigma 2: must be in [0, 1]" in capsys.readouterr().err
+    assert main(["train", str(cfg), "--out", str(tmp_path / "x.json"), "--trust-deg", "200"]) == 2
+    assert "--trust-deg 200: must be in [0, 180]" in capsys.readouterr().err
     assert evaluate_with(tmp_path / "missing.json") == 2
     assert "missing.json: no such policy file" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("trust_deg", "allowed"), [(0.0, 0), (15.0, 1), (180.0, 12)])
+def test_trust_region_keeps_the_learned_choice_near_the_strategy(small_mapping, trust_deg, allowed):
+    """A table that prefers left turns, the harder the better, everywhere: with a trust region of θ the
+    learned action stays within θ of the strategy policy's own action (0°: exactly it; 180°:
+    the table wins). Unsafe actions stay excluded either way (the safety test above)."""
+    small_mapping["time"]["steps"] = 6
+    sc = scenario_from_mapping(small_mapping, "small")
+    from planner.actions import ACTIONS_RAD
+    from planner.strategy_policy import StrategyPolicy
+
+    q = QPolicy(kind="iql", trust_deg=trust_deg)
+    q.ensure_tables(sc)
+    q.q[:] = 100.0 * ACTIONS_RAD[None, :]  # the more to the left, the better
+    strategy = StrategyPolicy()
+    strategy.reset(sc, np.random.default_rng(0))
+    q.reset(sc, np.random.default_rng(0))
+    rec = Simulator(sc).run(q, 3, steps=1)
+    s_rec = Simulator(sc).run(strategy, 3, steps=1)
+    step = 15.0
+    diff = np.round(np.degrees(rec.heading_change_rad[0] - s_rec.heading_change_rad[0]) / step)
+    assert np.all(np.abs(diff) <= allowed)
+    if trust_deg == 180.0:
+        assert np.all(np.degrees(rec.heading_change_rad[0]) == pytest.approx(90.0))
+    else:
+        # Each UAV turns as far left as the region lets it.
+        want = np.minimum(np.degrees(s_rec.heading_change_rad[0]) + trust_deg, 90.0)
+        np.testing.assert_allclose(np.degrees(rec.heading_change_rad[0]), want)
+    data = q.to_json(sc, {})
+    assert QPolicy.from_json(json.loads(json.dumps(data)), sc, "p.json").trust_deg == trust_deg
+    with pytest.raises(PolicyFileError, match="trust_deg 200 is not in"):
+        QPolicy.from_json(dict(data, trust_deg=200), sc, "p.json")

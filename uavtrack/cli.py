@@ -147,6 +147,14 @@ def _build_parser() -> argparse.ArgumentParser:
         default=None,
         help="initial exploration rate (default: config, the paper's 1/8)",
     )
+    tr.add_argument(
+        "--trust-deg",
+        type=float,
+        default=180.0,
+        metavar="DEG",
+        help="learn and choose only among the actions within DEG of the strategy policy's own"
+        " action (default 180: all 13 actions of eq. 26)",
+    )
 
     rp = sub.add_parser(
         "report",
@@ -334,6 +342,8 @@ def _cmd_train(args: argparse.Namespace) -> int:
     for flag, value in (("--sigma", sigma), ("--gamma", gamma), ("--epsilon", epsilon)):
         if not 0.0 <= value <= 1.0:
             raise ConfigError(f"{flag} {value:g}: must be in [0, 1]")
+    if not 0.0 <= args.trust_deg <= 180.0:
+        raise ConfigError(f"--trust-deg {args.trust_deg:g}: must be in [0, 180]")
     if args.out.suffix.lower() != ".json":
         raise ConfigError(f"--out {args.out}: policy files are .json")
     _writable_file(args.out, "--out")
@@ -356,7 +366,18 @@ def _cmd_train(args: argparse.Namespace) -> int:
                 flush=True,
             )
 
-    result = train(scenario, args.kind, cycles, steps, args.seed, sigma, gamma, epsilon, progress)
+    result = train(
+        scenario,
+        args.kind,
+        cycles,
+        steps,
+        args.seed,
+        sigma,
+        gamma,
+        epsilon,
+        progress,
+        args.trust_deg,
+    )
     training = {
         "cycles": cycles,
         "steps": steps,
@@ -364,6 +385,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
         "sigma": sigma,
         "gamma": gamma,
         "initial_exploration": epsilon,
+        "trust_deg": args.trust_deg,
         "world_seeds": [result.seeds[0], result.seeds[-1]],
     }
     save_policy(args.out, result.policy.to_json(scenario, training))
@@ -450,8 +472,14 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     )
     try:
         result = run_stack(
-            config, args.policy, args.seed, stack_dir, args.steps, args.port_offset,
-            args.policy_file, signing_key=key_file,
+            config,
+            args.policy,
+            args.seed,
+            stack_dir,
+            args.steps,
+            args.port_offset,
+            args.policy_file,
+            signing_key=key_file,
         )
     except StackFailure as exc:
         print(f"uavtrack demo: {exc}", file=sys.stderr)

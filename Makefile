@@ -28,7 +28,9 @@ test: $(STAMP)
 	$(BIN)/python -m pytest
 
 # The shipped policies (configs/policies/): 500 cycles of 80 steps each, the paper's σ, γ and
-# initial exploration, training seed 0. `make -j2 policies` trains two at a time.
+# initial exploration, training seed 0, learned actions within TRUST_DEG of the strategy's own
+# (docs/paper-notes.md, "trust region"). `make -j2 policies` trains two at a time.
+TRUST_DEG ?= 30
 POLICIES := $(foreach s,scenario1 scenario2,$(foreach k,nashq iql,configs/policies/$(s)_$(k).json))
 
 policies: $(STAMP)
@@ -37,7 +39,7 @@ policies: $(STAMP)
 
 configs/policies/%.json: | $(STAMP)
 	$(BIN)/uavtrack train configs/$(firstword $(subst _, ,$*)).yaml \
-		--kind $(lastword $(subst _, ,$*)) --seed 0 --out $@
+		--kind $(lastword $(subst _, ,$*)) --seed 0 --trust-deg $(TRUST_DEG) --out $@
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

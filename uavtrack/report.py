@@ -50,6 +50,29 @@ def _fmt(mean: float, ci: float) -> str:
     return f"{mean:.1f} ± {ci:.1f}"
 
 
+def _learned_lines() -> list[str]:
+    """One line on the shipped policy files the iql / nashq rows used."""
+    import json
+
+    parts = []
+    for s in SCENARIOS:
+        for kind in ("iql", "nashq"):
+            path = ROOT / "configs" / "policies" / f"{s}_{kind}.json"
+            try:
+                data = json.loads(path.read_text(encoding="utf-8"))
+                t = data.get("training", {})
+                trust = float(data.get("trust_deg", 180.0))
+            except (OSError, ValueError, AttributeError):
+                continue
+            parts.append(
+                f"`{path.name}` ({t.get('cycles')} x {t.get('steps')}, seed {t.get('seed')},"
+                f" learned actions within {trust:g}° of the strategy's)"
+            )
+    if not parts:
+        return []
+    return ["iql / nashq use the shipped policies: " + "; ".join(parts) + "."]
+
+
 def build_report(
     out: Path, seeds: list[int], jobs: int, progress: TextIO | None = sys.stderr
 ) -> str:
@@ -87,6 +110,7 @@ def build_report(
         "route-oracle is a reference, not a controller: the strategy policy told the targets'"
         " scripted routes (`planner/route_oracle.py`), what perfect long-range prediction could"
         " give.",
+        *_learned_lines(),
         "",
         "| scenario | target | policy | tracking loss | escape probability | min UAV-UAV (m) |"
         " min UAV-obstacle (m) | paper (single run) |",

@@ -254,11 +254,14 @@ class QPolicy:
 
         chosen = np.zeros(n, dtype=np.int64)
         predicted_partner = np.zeros(n, dtype=np.int64)
+        # The trust region: actions within trust_deg of each UAV's strategy action (N, 13).
+        trusted = (
+            np.abs(ACTIONS_RAD[None, :] - prior[:, None]) <= math.radians(self.trust_deg) + 1e-9
+        )
         for i in range(n):
             safe = margins[i] >= SAFETY_MARGIN_M
-            near = np.abs(ACTIONS_RAD - prior[i]) <= math.radians(self.trust_deg) + 1e-9
-            if (safe & near).any():
-                safe = safe & near
+            if (safe & trusted[i]).any():
+                safe = safe & trusted[i]
             j = int(partner[i])
             # Ties (and untrained states, all zero) go to the strategy policy's own action.
             prior_k = int(np.argmin(np.abs(ACTIONS_RAD - prior[i])))

@@ -11,6 +11,7 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
 import yaml
 
 from uavtrack.demo import Component, run_stack, stop_all
@@ -133,8 +134,6 @@ def test_killed_companion_loiters_others_replan_and_it_rejoins(tmp_path, port_of
 def test_cut_and_loss_flags_parse_or_are_refused():
     """sitl-mock's --cut / --loss / --latency-ms flags: good ones become fault specs, bad ones a
     one-line usage error (no flight starts)."""
-    import pytest
-
     from sitl_mock.cli import _faults_from_flags, build_parser
     from uavtrack.service import UsageError
 

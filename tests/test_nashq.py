@@ -111,9 +111,9 @@ def test_train_cli_writes_policy_curve_and_refuses_bad_flags(
 
 @pytest.mark.parametrize(("trust_deg", "allowed"), [(0.0, 0), (15.0, 1), (180.0, 12)])
 def test_trust_region_keeps_the_learned_choice_near_the_strategy(small_mapping, trust_deg, allowed):
-    """A table that prefers left turns, the harder the better, everywhere: with a trust region of θ the
-    learned action stays within θ of the strategy policy's own action (0°: exactly it; 180°:
-    the table wins). Unsafe actions stay excluded either way (the safety test above)."""
+    """A table that prefers left turns, the harder the better, everywhere: with a trust region
+    of θ the learned action stays within θ of the strategy policy's own action (0°: exactly
+    it; 180°: the table wins). Unsafe actions stay excluded either way (the safety test above)."""
     small_mapping["time"]["steps"] = 6
     sc = scenario_from_mapping(small_mapping, "small")
     from planner.actions import ACTIONS_RAD
@@ -122,13 +122,9 @@ def test_trust_region_keeps_the_learned_choice_near_the_strategy(small_mapping, 
     q = QPolicy(kind="iql", trust_deg=trust_deg)
     q.ensure_tables(sc)
     q.q[:] = 100.0 * ACTIONS_RAD[None, :]  # the more to the left, the better
-    strategy = StrategyPolicy()
-    strategy.reset(sc, np.random.default_rng(0))
-    q.reset(sc, np.random.default_rng(0))
     rec = Simulator(sc).run(q, 3, steps=1)
-    s_rec = Simulator(sc).run(strategy, 3, steps=1)
-    step = 15.0
-    diff = np.round(np.degrees(rec.heading_change_rad[0] - s_rec.heading_change_rad[0]) / step)
+    s_rec = Simulator(sc).run(StrategyPolicy(), 3, steps=1)
+    diff = np.round(np.degrees(rec.heading_change_rad[0] - s_rec.heading_change_rad[0]) / 15.0)
     assert np.all(np.abs(diff) <= allowed)
     if trust_deg == 180.0:
         assert np.all(np.degrees(rec.heading_change_rad[0]) == pytest.approx(90.0))

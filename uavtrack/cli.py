@@ -367,17 +367,9 @@ def _cmd_train(args: argparse.Namespace) -> int:
             )
 
     result = train(
-        scenario,
-        args.kind,
-        cycles,
-        steps,
-        args.seed,
-        sigma,
-        gamma,
-        epsilon,
-        progress,
-        args.trust_deg,
-    )
+        scenario, args.kind, cycles, steps, args.seed, sigma, gamma, epsilon,
+        progress=progress, trust_deg=args.trust_deg,
+    )  # fmt: skip
     training = {
         "cycles": cycles,
         "steps": steps,
@@ -385,7 +377,6 @@ def _cmd_train(args: argparse.Namespace) -> int:
         "sigma": sigma,
         "gamma": gamma,
         "initial_exploration": epsilon,
-        "trust_deg": args.trust_deg,
         "world_seeds": [result.seeds[0], result.seeds[-1]],
     }
     save_policy(args.out, result.policy.to_json(scenario, training))

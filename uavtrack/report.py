@@ -9,6 +9,7 @@ first seed next to it.
 
 from __future__ import annotations
 
+import json
 import shutil
 import sys
 from concurrent.futures import ProcessPoolExecutor
@@ -19,6 +20,7 @@ from planner.metrics import RunMetrics, run_metrics
 from planner.simulator import Simulator
 from uavtrack.config_io import load_scenario
 from uavtrack.evaluate import make_policy, summarise
+from uavtrack.policy_io import POLICY_DIR
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ("scenario1", "scenario2")
@@ -52,12 +54,10 @@ def _fmt(mean: float, ci: float) -> str:
 
 def _learned_lines() -> list[str]:
     """One line on the shipped policy files the iql / nashq rows used."""
-    import json
-
     parts = []
     for s in SCENARIOS:
         for kind in ("iql", "nashq"):
-            path = ROOT / "configs" / "policies" / f"{s}_{kind}.json"
+            path = POLICY_DIR / f"{s}_{kind}.json"
             try:
                 data = json.loads(path.read_text(encoding="utf-8"))
                 t = data.get("training", {})
@@ -92,7 +92,7 @@ def build_report(
                 loss = ", ".join(f"{t}={v}" for t, v in metrics.tracking_loss.items())
                 print(f"[{k}/{len(work)}] {s} {p} seed {seed}: {loss}", file=progress, flush=True)
     for s in SCENARIOS:
-        q_png = ROOT / "configs" / "policies" / f"{s}_nashq_q.png"
+        q_png = POLICY_DIR / f"{s}_nashq_q.png"
         if q_png.exists():
             shutil.copy(q_png, figures / q_png.name)
 
@@ -106,7 +106,7 @@ def build_report(
         "The paper's figures are single runs of its own (unpublished) target paths; ours are"
         " means over seeds on the target paths of `configs/`.",
         "Every policy's actions pass the safety layer (`planner/safety.py`) before they are"
-        " flown, as in the companion; passive is therefore \"fly at the target, kept safe\".",
+        ' flown, as in the companion; passive is therefore "fly at the target, kept safe".',
         "route-oracle is a reference, not a controller: the strategy policy told the targets'"
         " scripted routes (`planner/route_oracle.py`), what perfect long-range prediction could"
         " give.",

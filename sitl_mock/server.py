@@ -35,11 +35,13 @@ from sitl_mock.vehicle import LOITER_RATE_RAD_S, MockVehicle
 from uavtrack.link import ids
 from uavtrack.link.signing import Signing
 from uavtrack.link.udp import Endpoint, FaultModel, LinkUrl, TlogWriter
-from uavtrack.service import UNSIGNED_WARNING, log_link_stats, repeat_until
+from uavtrack.service import UNSIGNED_WARNING, log_link_stats
 
 log = logging.getLogger("sitl-mock")
 
 CLOCKS = ("realtime", "fast", "lockstep")
+#: HEARTBEAT period, in world seconds while the world runs and in wall seconds always (s).
+HEARTBEAT_PERIOD_S = 1.0
 #: Lockstep: while waiting for answers, the current tick is sent again this often (wall s).
 TICK_RESEND_S = 0.25
 
@@ -87,6 +89,8 @@ class MockServer:
         self.min_clear = math.inf
         self.dropped: list[dict[str, Any]] = []
         self.wall_start = 0.0
+        self.beat_wall_s = -math.inf
+        self.beat_world_s = -math.inf
         self.cpu_start = 0.0
         self.unconfirmed_acks = 0
         self.fault_rng = np.random.default_rng(np.random.SeedSequence(options.seed).spawn(3)[2])
@@ -261,19 +265,36 @@ class MockServer:
         for v in self.vehicles:
             self._send_vehicle(v, msg)
 
-    async def heartbeats(self) -> None:
-        """HEARTBEAT of every vehicle at 1 Hz of wall time, on every link."""
+    def _beat(self) -> None:
+        """Every vehicle's HEARTBEAT, on every link."""
         gcs, gs = self.gcs, self.gs
         assert gs is not None and gcs is not None
+        for v in self.vehicles:
+            hb = v.heartbeat()
+            self._send_vehicle(v, hb)
+            gcs.send(hb, v.sysid, ids.AUTOPILOT_COMPID)
+            gs.send(hb, v.sysid, ids.AUTOPILOT_COMPID)
+        self.beat_wall_s = time.monotonic()
+        self.beat_world_s = self.world.time_s
 
-        def beat() -> None:
-            for v in self.vehicles:
-                hb = v.heartbeat()
-                self._send_vehicle(v, hb)
-                gcs.send(hb, v.sysid, ids.AUTOPILOT_COMPID)
-                gs.send(hb, v.sysid, ids.AUTOPILOT_COMPID)
+    def _beat_if_world_due(self) -> None:
+        """1 Hz of world time while the world runs: a lockstep world can run many times faster
+        than wall time, and a mode change (a failsafe) must reach the companion within a world
+        second, as it would on a real vehicle, not after many steps."""
+        if self.world.time_s - self.beat_world_s >= HEARTBEAT_PERIOD_S - 1e-9:
+            self._beat()
 
-        await repeat_until(self.done, 1.0, beat)
+    async def heartbeats(self) -> None:
+        """HEARTBEAT at 1 Hz of wall time as well, so that links stay alive while the world
+        waits (lockstep) or before it starts."""
+        while not self.done.is_set():
+            if time.monotonic() - self.beat_wall_s >= HEARTBEAT_PERIOD_S:
+                self._beat()
+            wait_s = max(0.01, self.beat_wall_s + HEARTBEAT_PERIOD_S - time.monotonic())
+            try:
+                await asyncio.wait_for(self.done.wait(), wait_s)
+            except TimeoutError:
+                pass
 
     # ------------------------------------------------------------------ the clock
 
@@ -302,6 +323,7 @@ class MockServer:
         self._apply_vehicle_states()
         self.world.advance()
         self._publish_sample()
+        self._beat_if_world_due()
 
     def _end_step(self, k: int) -> None:
         self.sensing[k] = self.world.sensing()

@@ -71,6 +71,9 @@ def test_autopilot_link_lost_failsafe_then_companion_reengages(tmp_path, port_of
     assert "vehicle 2: Failsafe:" in mock_log
     comp = _lines(tmp_path / "stack" / "companion2.log")
     assert "engaging it again" in comp
+    # The vehicle's HEARTBEAT goes out every world second, so the companion sees the hold mode
+    # as soon as the link is back (world time 11 s), not after many fast lockstep steps.
+    assert comp.index("engaging it again") < comp.index(" step 12:")
     assert result["vehicles"]["2"]["armed"] and result["vehicles"]["2"]["mode"] == "offboard"
     assert result["vehicles"]["2"]["failsafe"] is None
 

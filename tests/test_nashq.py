@@ -109,6 +109,42 @@ def test_train_cli_writes_policy_curve_and_refuses_bad_flags(
     assert "missing.json: no such policy file" in capsys.readouterr().err
 
 
+def test_train_free_fly_in_a_region_and_evaluate_overrides_it(
+    tmp_path, small_mapping, write_config, capsys
+):
+    """`train --fly-trust-deg` writes the flying region beside the training one without changing
+    what is learned; `evaluate --trust-deg` overrides the file's region (0°: the strategy)."""
+    cfg = write_config(small_mapping)
+    free, limited = tmp_path / "free.json", tmp_path / "limited.json"
+    base = ["train", str(cfg), "--cycles", "2", "--steps", "8"]
+    assert main([*base, "--out", str(free)]) == 0
+    assert main([*base, "--out", str(limited), "--fly-trust-deg", "30"]) == 0
+    a, b = json.loads(free.read_text()), json.loads(limited.read_text())
+    assert a["trust_deg"] == 180 and a["training"]["trust_deg"] == 180
+    assert b["trust_deg"] == 30 and b["training"]["trust_deg"] == 180
+    assert (a["q_index"], a["q_value"]) == (b["q_index"], b["q_value"])
+    capsys.readouterr()
+
+    def run(*extra):
+        out = tmp_path / f"r{len(list(tmp_path.glob('r*.json')))}.json"
+        argv = ["evaluate", str(cfg), "--seeds", "0,1", "--quiet", "--json", str(out), *extra]
+        assert main(argv) == 0
+        keys = ("tracking_loss", "flight_distance_m", "min_uav_separation_m")
+        return [{k: r[k] for k in keys} for r in json.loads(out.read_text())["results"]]
+
+    strategy = run("--policy", "strategy")
+    assert run("--policy", "nashq", "--policy-file", str(free), "--trust-deg", "0") == strategy
+    assert run("--policy", "nashq", "--policy-file", str(free)) != strategy  # 180: the table's
+    capsys.readouterr()
+    assert main(["evaluate", str(cfg), "--policy", "passive", "--trust-deg", "30"]) == 2
+    assert "--trust-deg: only for --policy nashq or iql" in capsys.readouterr().err
+    argv = ["evaluate", str(cfg), "--policy", "iql", "--policy-file", str(free)]
+    assert main([*argv, "--trust-deg", "-5"]) == 2
+    assert "--trust-deg -5: must be in [0, 180]" in capsys.readouterr().err
+    assert main([*base, "--out", str(tmp_path / "x.json"), "--fly-trust-deg", "181"]) == 2
+    assert "--fly-trust-deg 181: must be in [0, 180]" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize(("trust_deg", "allowed"), [(0.0, 0), (15.0, 1), (180.0, 12)])
 def test_trust_region_keeps_the_learned_choice_near_the_strategy(small_mapping, trust_deg, allowed):
     """A table that prefers left turns, the harder the better, everywhere: with a trust region

@@ -81,6 +81,13 @@ def _build_parser() -> argparse.ArgumentParser:
         "as in the paper",
     )
     ev.add_argument(
+        "--trust-deg",
+        type=float,
+        metavar="DEG",
+        help="nashq, iql: fly with this trust region (learned actions only within DEG of the"
+        " strategy policy's own action) instead of the one the policy file names",
+    )
+    ev.add_argument(
         "--seeds",
         default="0-19",
         help="seeds to run: a range 0-19, a list 1,4,9 or both (default: 0-19)",
@@ -152,8 +159,16 @@ def _build_parser() -> argparse.ArgumentParser:
         type=float,
         default=180.0,
         metavar="DEG",
-        help="learn and choose only among the actions within DEG of the strategy policy's own"
-        " action (default 180: all 13 actions of eq. 26)",
+        help="while training, explore and choose only among the actions within DEG of the"
+        " strategy policy's own action (default 180: all 13 actions of eq. 26)",
+    )
+    tr.add_argument(
+        "--fly-trust-deg",
+        type=float,
+        default=None,
+        metavar="DEG",
+        help="the trust region written into the policy file, used when it flies"
+        " (default: --trust-deg)",
     )
 
     rp = sub.add_parser(
@@ -264,6 +279,11 @@ def _write_csv(path: Path, rows: list[dict[str, object]]) -> None:
         writer.writerows(rows)
 
 
+def _check_trust(flag: str, value: float) -> None:
+    if not 0.0 <= value <= 180.0:  # also refuses nan
+        raise ConfigError(f"{flag} {value:g}: must be in [0, 180] degrees")
+
+
 def _cmd_evaluate(args: argparse.Namespace) -> int:
     from uavtrack.config_io import load_scenario
     from uavtrack.evaluate import PolicyOptions, evaluate, format_table, parse_seeds
@@ -280,9 +300,14 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         use_intent=not args.no_intent,
         use_relay=not args.no_relay,
         policy_file=args.policy_file,
+        trust_deg=args.trust_deg,
     )
     if args.policy_file is not None and args.policy not in ("nashq", "iql"):
         raise ConfigError("--policy-file: only for --policy nashq or iql")
+    if args.trust_deg is not None:
+        if args.policy not in ("nashq", "iql"):
+            raise ConfigError("--trust-deg: only for --policy nashq or iql")
+        _check_trust("--trust-deg", args.trust_deg)
     result = evaluate(
         scenario, args.policy, seeds, progress=None if args.quiet else sys.stderr, options=options
     )
@@ -342,8 +367,9 @@ def _cmd_train(args: argparse.Namespace) -> int:
     for flag, value in (("--sigma", sigma), ("--gamma", gamma), ("--epsilon", epsilon)):
         if not 0.0 <= value <= 1.0:
             raise ConfigError(f"{flag} {value:g}: must be in [0, 1]")
-    if not 0.0 <= args.trust_deg <= 180.0:
-        raise ConfigError(f"--trust-deg {args.trust_deg:g}: must be in [0, 180]")
+    _check_trust("--trust-deg", args.trust_deg)
+    fly_trust = args.trust_deg if args.fly_trust_deg is None else args.fly_trust_deg
+    _check_trust("--fly-trust-deg", fly_trust)
     if args.out.suffix.lower() != ".json":
         raise ConfigError(f"--out {args.out}: policy files are .json")
     _writable_file(args.out, "--out")
@@ -378,7 +404,9 @@ def _cmd_train(args: argparse.Namespace) -> int:
         "gamma": gamma,
         "initial_exploration": epsilon,
         "world_seeds": [result.seeds[0], result.seeds[-1]],
+        "trust_deg": args.trust_deg,  # while training; the top-level trust_deg is for flying
     }
+    result.policy.trust_deg = fly_trust
     save_policy(args.out, result.policy.to_json(scenario, training))
     stem = args.out.with_suffix("")
     csv_path = stem.with_name(stem.name + "_q.csv")

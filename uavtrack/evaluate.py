@@ -36,6 +36,8 @@ class PolicyOptions:
     use_intent: bool = True
     use_relay: bool = True
     policy_file: Path | None = None
+    #: Fly a learned policy with this trust region instead of the one its file names.
+    trust_deg: float | None = None
 
 
 def make_policy(name: str, scenario: Scenario, options: PolicyOptions | None = None) -> Policy:
@@ -55,6 +57,8 @@ def make_policy(name: str, scenario: Scenario, options: PolicyOptions | None = N
         policy = load_policy(path, scenario, name)
         policy.use_mda, policy.use_intent = opt.use_mda, opt.use_intent
         policy.use_relay = opt.use_relay
+        if opt.trust_deg is not None:
+            policy.trust_deg = opt.trust_deg
         return policy
     raise UsageError(f"unknown policy {name!r}; available: {', '.join(POLICIES)}")
 

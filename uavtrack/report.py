@@ -62,11 +62,13 @@ def _learned_lines() -> list[str]:
                 data = json.loads(path.read_text(encoding="utf-8"))
                 t = data.get("training", {})
                 trust = float(data.get("trust_deg", 180.0))
+                trained = float(t.get("trust_deg", trust))
             except (OSError, ValueError, AttributeError):
                 continue
             parts.append(
                 f"`{path.name}` ({t.get('cycles')} x {t.get('steps')}, seed {t.get('seed')},"
-                f" learned actions within {trust:g}° of the strategy's)"
+                f" trained with actions within {trained:g}° of the strategy's, flown within"
+                f" {trust:g}°)"
             )
     if not parts:
         return []

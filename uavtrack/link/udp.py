@@ -253,7 +253,7 @@ class Endpoint(asyncio.DatagramProtocol):
 
     def stats(self) -> dict[str, int]:
         keys = ("received", "sent", "bad_frames", "unsigned", "bad_signature", "replayed",
-                "handler_errors", "fault_dropped")  # fmt: skip
+                "handler_errors", "fault_dropped", "socket_errors")  # fmt: skip
         return {k: int(self.counts[k]) for k in keys}
 
     def close(self) -> None:

@@ -23,3 +23,23 @@ def test_report_on_one_seed(tmp_path, capsys):
 def test_report_refuses_a_non_markdown_output(tmp_path, capsys):
     assert main(["report", "--out", str(tmp_path / "r.txt")]) == 2
     assert "the report is Markdown (.md)" in capsys.readouterr().err
+
+
+def test_report_names_each_policy_file_with_its_training_and_flying_regions(
+    tmp_path, monkeypatch
+):
+    import json
+
+    from uavtrack import report
+
+    training = {"cycles": 500, "steps": 80, "seed": 0, "trust_deg": 180.0}
+    (tmp_path / "scenario1_nashq.json").write_text(
+        json.dumps({"training": training, "trust_deg": 45.0})
+    )
+    (tmp_path / "scenario2_iql.json").write_text("{damaged")
+    monkeypatch.setattr(report, "POLICY_DIR", tmp_path)
+    (line,) = report._learned_lines()
+    assert line == (
+        "iql / nashq use the shipped policies: `scenario1_nashq.json` (500 x 80, seed 0, trained"
+        " with actions within 180° of the strategy's, flown within 45°)."
+    )

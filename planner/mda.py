@@ -213,16 +213,42 @@ def _route(
     return MdaField(length, turn, hop, last)
 
 
-def mda_to_points(
-    pm: PlanningMap, position_m: FloatArray, heading_rad: float, points_m: FloatArray
-) -> MdaField:
-    """Shortest routes from one UAV (position, heading) to arbitrary points (Q, 2)."""
+def _point_view(
+    pm: PlanningMap, points_m: FloatArray
+) -> tuple[FloatArray, FloatArray, IntArray, NDArray[np.bool_], NDArray[np.bool_]]:
+    """What routes to points (Q, 2) need whoever flies them: x, y, the hull each lies in, which
+    vertices each sees (Q, K), and whether it is inside an obstacle."""
     pts = np.asarray(points_m, dtype=float).reshape(-1, 2)
     xs, ys = pts[:, 0], pts[:, 1]
     point_hull = pm.hull_index(xs, ys)
     vis = np.ascontiguousarray(pm.vertex_visibility(xs, ys, point_hull).T)
-    in_obs = pm.world.inside_obstacle(pts)
-    return _route(pm, _source(pm, position_m, heading_rad), xs, ys, point_hull, vis, in_obs)
+    return xs, ys, point_hull, vis, pm.world.inside_obstacle(pts)
+
+
+def mda_to_points(
+    pm: PlanningMap, position_m: FloatArray, heading_rad: float, points_m: FloatArray
+) -> MdaField:
+    """Shortest routes from one UAV (position, heading) to arbitrary points (Q, 2)."""
+    return _route(pm, _source(pm, position_m, heading_rad), *_point_view(pm, points_m))
+
+
+def mda_each_to_point(
+    pm: PlanningMap, positions_m: FloatArray, headings_rad: FloatArray, points_m: FloatArray
+) -> MdaField:
+    """UAV i's shortest route to point i (N, 2), for every i, with one visibility pass for all
+    the points: the same numbers as ``mda_to_points`` per UAV."""
+    view = _point_view(pm, points_m)
+    rows = [
+        _route(pm, _source(pm, p, float(h)), *view)
+        for p, h in zip(positions_m, headings_rad, strict=True)
+    ]
+    idx = np.arange(len(rows))
+    return MdaField(
+        np.array([r.length_m[i] for i, r in zip(idx, rows, strict=True)]),
+        np.array([r.turn_rad[i] for i, r in zip(idx, rows, strict=True)]),
+        np.array([r.first_hop_m[i] for i, r in zip(idx, rows, strict=True)]).reshape(-1, 2),
+        np.array([r.last_vertex[i] for i, r in zip(idx, rows, strict=True)], dtype=np.int64),
+    )
 
 
 def route_polyline(
@@ -285,8 +311,9 @@ def nearest_uav_by_mda(
 ) -> tuple[IntArray, list[MdaField]]:
     """Eq. (16) for arbitrary points: the MDA-Voronoi owner of each point (-1 if unreachable),
     and each UAV's routes to the points."""
+    view = _point_view(pm, points_m)  # once for all UAVs
     fields = [
-        mda_to_points(pm, p, float(h), points_m)
+        _route(pm, _source(pm, p, float(h)), *view)
         for p, h in zip(positions_m, headings_rad, strict=True)
     ]
     dist = np.stack([f.mda(alpha_tilde, beta_tilde) for f in fields]).reshape(len(fields), -1)

@@ -31,7 +31,7 @@ from planner.actions import safe_action_toward
 from planner.config import Scenario
 from planner.geometry import WorldMap
 from planner.intent import IntentEstimate, estimate_intent
-from planner.mda import mda_to_points, nearest_uav_by_mda
+from planner.mda import mda_each_to_point, nearest_uav_by_mda
 from planner.planning_map import PlanningMap
 from planner.regions import reachable_radius_m
 from planner.relay import (
@@ -311,8 +311,8 @@ class StrategyPolicy:
         )
         speeds = np.array([u.speed_mps for u in snapshot.uavs])
         relay = self._relay_plans(snapshot, predictions, pos, speeds)
-        plans = []
-        actions = np.zeros(n)
+        # Each UAV's aim: its relay plan's or its Def. 6 virtual tracking point.
+        aims: list[tuple[RelayPlan | None, Choice | None, FloatArray]] = []
         for i, uav in enumerate(snapshot.uavs):
             plan = relay[i] if relay is not None and relay[i].target >= 0 else None
             choice: Choice | None = None
@@ -331,8 +331,13 @@ class StrategyPolicy:
                     snapshot.dt_s,
                     snapshot,
                 )
-            route = mda_to_points(pm, pos[i], float(head[i]), vp[None])
-            aim = route.first_hop_m[0] if np.isfinite(route.length_m[0]) else vp
+            aims.append((plan, choice, vp))
+        routes = mda_each_to_point(pm, pos, head, np.array([vp for _, _, vp in aims]))
+        plans = []
+        actions = np.zeros(n)
+        for i, uav in enumerate(snapshot.uavs):
+            plan, choice, vp = aims[i]
+            aim = routes.first_hop_m[i] if np.isfinite(routes.length_m[i]) else vp
             others = np.delete(np.arange(n), i)
             action, safe = safe_action_toward(
                 pos[i],

@@ -10,6 +10,7 @@ from scipy.spatial import cKDTree
 
 from planner.geometry import WorldMap
 from planner.mda import (
+    mda_each_to_point,
     mda_partition,
     mda_to_grid,
     mda_to_points,
@@ -38,6 +39,24 @@ def test_fig4a_route_round_one_rectangle_by_hand():
     route = route_polyline(pm, np.array([50.0, 100.0]), 0.0, np.array([150.0, 150.0]))
     assert route.tolist() == [[50.0, 100.0], [75.0, 125.0], [150.0, 150.0]]
     assert f.first_hop_m[0].tolist() == [75.0, 125.0]
+
+
+def test_each_uav_to_its_own_point_matches_one_at_a_time():
+    """The batched form (one visibility pass for all points) gives each UAV's own route exactly:
+    round the square (the Fig. 4a route among them), direct, and from inside the inflated hull."""
+    pm = PlanningMap(WorldMap(250, 250, SQUARE), 5.0, 1.0, hull_tolerance_m=0.0)
+    pos = np.array([[50.0, 100.0], [10.0, 10.0], [123.0, 100.0], [200.0, 60.0]])
+    head = np.array([0.0, math.pi / 2, math.pi, -2.0])
+    pts = np.array([[150.0, 150.0], [40.0, 50.0], [60.0, 110.0], [40.0, 140.0]])
+    both = mda_each_to_point(pm, pos, head, pts)
+    assert both.length_m[0] == pytest.approx(math.hypot(25, 25) + math.hypot(75, 25))
+    for i in range(len(pos)):
+        one = mda_to_points(pm, pos[i], float(head[i]), pts[i][None])
+        assert both.length_m[i] == one.length_m[0] and both.turn_rad[i] == one.turn_rad[0]
+        assert both.first_hop_m[i].tolist() == one.first_hop_m[0].tolist()
+        assert both.last_vertex[i] == one.last_vertex[0]
+    assert both.last_vertex[1] == -1 and both.last_vertex[3] >= 0  # direct; round the square
+    assert both.length_m[2] > math.hypot(63, 10)  # first out of the hull, 2 m away
 
 
 def test_direct_line_of_sight_and_initial_turn():

@@ -28,9 +28,15 @@ test: $(STAMP)
 	$(BIN)/python -m pytest
 
 # The shipped policies (configs/policies/): 500 cycles of 80 steps each, the paper's σ, γ and
-# initial exploration, training seed 0, learned actions within TRUST_DEG of the strategy's own
-# (docs/paper-notes.md, "trust region"). `make -j2 policies` trains two at a time.
-TRUST_DEG ?= 30
+# initial exploration, training seed 0. They are trained with the paper's free choice among the
+# 13 actions (TRUST_DEG 180) and fly with the learned choice kept within FLY_TRUST_<file> of the
+# strategy policy's own action, chosen per scenario and kind on development seeds 0-39
+# (docs/paper-notes.md, "Trust region"). `make -j2 policies` trains two at a time.
+TRUST_DEG ?= 180
+FLY_TRUST_scenario1_nashq ?= 60
+FLY_TRUST_scenario1_iql ?= 15
+FLY_TRUST_scenario2_nashq ?= 15
+FLY_TRUST_scenario2_iql ?= 15
 POLICIES := $(foreach s,scenario1 scenario2,$(foreach k,nashq iql,configs/policies/$(s)_$(k).json))
 
 policies: $(STAMP)
@@ -39,7 +45,8 @@ policies: $(STAMP)
 
 configs/policies/%.json: | $(STAMP)
 	$(BIN)/uavtrack train configs/$(firstword $(subst _, ,$*)).yaml \
-		--kind $(lastword $(subst _, ,$*)) --seed 0 --trust-deg $(TRUST_DEG) --out $@
+		--kind $(lastword $(subst _, ,$*)) --seed 0 --trust-deg $(TRUST_DEG) \
+		--fly-trust-deg $(FLY_TRUST_$*) --out $@
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

@@ -202,10 +202,12 @@ class MockServer:
         self.live.add(who)
         if msg.get_type() == "UAVTRACK_LOCKSTEP_ACK":
             v = self.by_sysid.get(msg.get_srcSystem()) if who.startswith("companion") else None
-            if (
-                v is not None
-                and v.autopilot == "px4"
-                and v.setpoint_time_ms != round(int(msg.time_usec) / 1000)
+            tick_s = int(msg.time_usec) / 1e6
+            if v is not None and (
+                (v.autopilot == "px4" and v.setpoint_time_ms != round(tick_s * 1000))
+                # ArduPilot's 43002 carries no time: it must have been accepted during this
+                # step (the world waits at the tick's time), not left over from the last one.
+                or (v.autopilot == "ardupilot" and v.last_setpoint_s < tick_s - 1e-3)
             ):
                 # The answer came but this step's setpoint did not (lost): wait for both.
                 self.unconfirmed_acks += 1

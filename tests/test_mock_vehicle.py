@@ -174,3 +174,32 @@ def test_guided_change_heading_param3_limits_the_turn(ardupilot):
     # Asking for the vehicle's own rate (or more) leaves its own limit in force.
     v.handle(command(43002, 1.0, 90.0, 1000.0, kind="int"), 0.0)
     assert v.turn_rate_limit_rad_s is None
+
+
+@pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])
+def test_lockstep_answer_counts_only_with_this_steps_heading_command(scenario, autopilot):
+    """A companion's answer for step k counts once the vehicle holds step k's heading command:
+    PX4's setpoint carries the step's time; ArduPilot's 43002 must have been accepted while the
+    world waited at step k's time (an ACK left over from step k-1 must not let it through)."""
+    from sitl_mock.server import MockOptions, MockServer
+
+    sc = replace(scenario, link=replace(scenario.link, autopilot=autopilot))
+    server = MockServer(sc, MockOptions(expect_groundstation=False))
+    v = server.vehicles[0]
+    who = f"companion {v.sysid}"
+
+    def answer(step, t_s):
+        msg = MAV.MAVLink_uavtrack_lockstep_ack_message(int(round(t_s * 1e6)), step)
+        server._heard(wire(msg, sysid=v.sysid))
+
+    def command_at(t_s):  # this vehicle receives a heading command at world time t_s
+        v.setpoint_time_ms, v.last_setpoint_s = round(t_s * 1000), t_s
+
+    command_at(0.0)
+    answer(0, 0.0)
+    assert server.acked[who] == 0 and server.unconfirmed_acks == 0
+    answer(1, 1.0)  # step 1's command has not come: the answer waits
+    assert server.acked[who] == 0 and server.unconfirmed_acks == 1
+    command_at(1.0)
+    answer(1, 1.0)
+    assert server.acked[who] == 1 and server.unconfirmed_acks == 1

@@ -235,19 +235,15 @@ def mda_to_points(
 def mda_each_to_point(
     pm: PlanningMap, positions_m: FloatArray, headings_rad: FloatArray, points_m: FloatArray
 ) -> MdaField:
-    """UAV i's shortest route to point i (N, 2), for every i, with one visibility pass for all
-    the points: the same numbers as ``mda_to_points`` per UAV."""
+    """UAV i's shortest route to point i (N >= 1, 2), for every i, with one visibility pass
+    for all the points: the same numbers as ``mda_to_points`` per UAV."""
     view = _point_view(pm, points_m)
     rows = [
-        _route(pm, _source(pm, p, float(h)), *view)
-        for p, h in zip(positions_m, headings_rad, strict=True)
+        _route(pm, _source(pm, p, float(h)), *(a[i : i + 1] for a in view))
+        for i, (p, h) in enumerate(zip(positions_m, headings_rad, strict=True))
     ]
-    idx = np.arange(len(rows))
     return MdaField(
-        np.array([r.length_m[i] for i, r in zip(idx, rows, strict=True)]),
-        np.array([r.turn_rad[i] for i, r in zip(idx, rows, strict=True)]),
-        np.array([r.first_hop_m[i] for i, r in zip(idx, rows, strict=True)]).reshape(-1, 2),
-        np.array([r.last_vertex[i] for i, r in zip(idx, rows, strict=True)], dtype=np.int64),
+        *(np.concatenate([getattr(r, f) for r in rows]) for f in MdaField.__dataclass_fields__)
     )
 
 

@@ -254,17 +254,18 @@ class QPolicy:
 
         chosen = np.zeros(n, dtype=np.int64)
         predicted_partner = np.zeros(n, dtype=np.int64)
-        # The trust region: actions within trust_deg of each UAV's strategy action (N, 13).
-        trusted = (
-            np.abs(ACTIONS_RAD[None, :] - prior[:, None]) <= math.radians(self.trust_deg) + 1e-9
-        )
+        # Each action's angle from each UAV's strategy action (N, 13): the trust region is the
+        # actions within trust_deg of it, and the nearest one is the strategy's own.
+        off_rad = np.abs(ACTIONS_RAD[None, :] - prior[:, None])
+        trusted = off_rad <= math.radians(self.trust_deg) + 1e-9
+        prior_ks = np.argmin(off_rad, axis=1)
         for i in range(n):
             safe = margins[i] >= SAFETY_MARGIN_M
             if (safe & trusted[i]).any():
                 safe = safe & trusted[i]
             j = int(partner[i])
             # Ties (and untrained states, all zero) go to the strategy policy's own action.
-            prior_k = int(np.argmin(np.abs(ACTIONS_RAD - prior[i])))
+            prior_k = int(prior_ks[i])
             if self.kind == "iql":
                 prefs = self.q[states[i]].copy()
                 y = None

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+import shapely
 
 from planner.geometry import WorldMap
 
@@ -452,6 +453,14 @@ def _read_obstacle(f: _Fields, index: int) -> ObstacleSpec:
         )
         if abs(signed) < 1e-9:
             f.fail("polygon has zero area", f.where("vertices_m"))
+        polygon = shapely.Polygon(pts)
+        if not polygon.is_valid:
+            # e.g. "Self-intersection[35 31.4]": the edges cross, so the polygon has no one inside.
+            f.fail(
+                f"not a simple polygon ({shapely.is_valid_reason(polygon)}); list the vertices"
+                " in order round the outline, without crossing edges",
+                f.where("vertices_m"),
+            )
         if signed < 0:
             pts = tuple(reversed(pts))
         vertices = pts
@@ -703,7 +712,11 @@ def _check_ports(scenario: Scenario) -> None:
 
 
 def _check_geometry(scenario: Scenario, world: WorldMap) -> None:
-    """Cross-field checks: positions inside the arena and clear of obstacles, targets faster."""
+    """Cross-field checks (docs/scenario-format.md, "Rules across fields"): obstacles inside the
+    arena and apart from each other; UAVs inside, at least d_min from every obstacle and from
+    each other (Sect. 2.4); target starts and destinations inside and off every obstacle; targets
+    faster than the UAVs; ground stations inside the arena (on an obstacle is allowed: a station
+    on a roof, whose observations of eq. 3 do not depend on line of sight)."""
     src = scenario.source
     d_min = scenario.algorithm.d_min_m
 
@@ -714,6 +727,14 @@ def _check_geometry(scenario: Scenario, world: WorldMap) -> None:
         for v in o.vertices_m:
             if not inside_arena(v):
                 raise ConfigError(f"{src}: obstacles[{i}]: extends outside the arena")
+    for i, poly in enumerate(world.polygons):
+        for j in range(i):
+            if poly.intersects(world.polygons[j]):
+                raise ConfigError(
+                    f"{src}: obstacles[{i}]: overlaps or touches obstacles[{j}]"
+                    f" ({scenario.obstacles[j].obstacle_id}); give overlapping obstacles as one"
+                    " polygon"
+                )
     for i, u in enumerate(scenario.uavs):
         where = f"uavs[{i}].position_m"
         if not inside_arena(u.position_m):
@@ -726,6 +747,13 @@ def _check_geometry(scenario: Scenario, world: WorldMap) -> None:
                 f"{src}: {where}: {list(u.position_m)} is {clearance:.2f} m from an obstacle,"
                 f" closer than d_min_m = {d_min:g}"
             )
+        for j, other in enumerate(scenario.uavs[:i]):
+            gap = math.dist(u.position_m, other.position_m)
+            if gap < d_min:
+                raise ConfigError(
+                    f"{src}: {where}: {list(u.position_m)} is {gap:.2f} m from uavs[{j}]"
+                    f" (UAV {other.uav_id}), closer than d_min_m = {d_min:g}"
+                )
     for i, x in enumerate(scenario.targets):
         where = f"targets[{i}].start_m"
         if not inside_arena(x.start_m):
@@ -739,9 +767,13 @@ def _check_geometry(scenario: Scenario, world: WorldMap) -> None:
                 f" fastest UAV ({fastest:g} m/s); the paper's targets are always faster"
             )
         for j, p in enumerate(x.behaviour.points_m):
+            where = f"targets[{i}].behaviour.points_m[{j}]"
             if not inside_arena(p):
+                raise ConfigError(f"{src}: {where}: {list(p)} is outside the arena")
+            if float(world.obstacle_distance_m(np.asarray([p]))[0]) <= 0:
                 raise ConfigError(
-                    f"{src}: targets[{i}].behaviour.points_m[{j}]: {list(p)} is outside the arena"
+                    f"{src}: {where}: {list(p)} is inside or on an obstacle, where the target"
+                    " can never arrive"
                 )
     for i, g in enumerate(scenario.ground_stations):
         if not inside_arena(g.position_m):

@@ -161,7 +161,11 @@ class TargetMover:
 
     def _hiding_point(self, uav_m: FloatArray) -> FloatArray | None:
         """A point just behind the obstacle nearest to the target, as seen from the UAV; None when
-        that obstacle is more than the cover range away."""
+        there is no obstacle, or the nearest one is more than the cover range away (in the open
+        the target keeps to its destinations, makes its decoy turns, and flees the nearest UAV
+        once its destinations are used up)."""
+        if not self.world.polygons:
+            return None
         pos = self.state.position_m
         dists = self.world.distances_to_each_obstacle_m(pos[None])[0]
         k = int(np.argmin(dists))

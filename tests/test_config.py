@@ -92,8 +92,49 @@ def _bad_cases():
     def bad_point(m):
         m["targets"][0]["start_m"] = [1, 2, 3]
 
+    def self_intersecting(m):
+        bowtie = [[20, 20], [50, 40], [50, 20], [20, 45]]
+        m["obstacles"] = [{"shape": "polygon", "vertices_m": bowtie}]
+        m["uavs"][0]["position_m"] = [100, 20]
+
+    def same_start(m):
+        m["uavs"][1]["position_m"] = list(m["uavs"][0]["position_m"])
+
+    def near_start(m):
+        m["uavs"][1]["position_m"] = [20, 24.9]  # 4.9 m from UAV 1, d_min = 5
+
+    def near_obstacle(m):
+        m["uavs"][0]["position_m"] = [136, 60]  # the box spans x 140-160: 4 m
+
+    def overlapping(m):
+        m["obstacles"].append({"shape": "ellipse", "center_m": [165, 60], "semi_axes_m": [6, 6]})
+
+    def touching(m):
+        m["obstacles"].append({"shape": "rectangle", "center_m": [170, 60], "size_m": [20, 20]})
+
+    def waypoint_inside(m):
+        m["targets"][0]["behaviour"]["points_m"] = [[200, 60], [150, 60]]
+
+    def waypoint_on_edge(m):
+        m["targets"][0]["behaviour"]["points_m"] = [[140, 60]]
+
+    def target_on_edge(m):
+        m["targets"][0]["start_m"] = [160, 55]
+
     return [
         (missing, "uavs[1].sensing_radius_m: missing required field"),
+        (
+            self_intersecting,
+            "obstacles[0].vertices_m: not a simple polygon (Self-intersection[36.666",
+        ),
+        (same_start, "uavs[1].position_m: [20.0, 20.0] is 0.00 m from uavs[0] (UAV 1), closer"),
+        (near_start, "uavs[1].position_m: [20.0, 24.9] is 4.90 m from uavs[0] (UAV 1), closer"),
+        (near_obstacle, "uavs[0].position_m: [136.0, 60.0] is 4.00 m from an obstacle, closer"),
+        (overlapping, "obstacles[1]: overlaps or touches obstacles[0] (box)"),
+        (touching, "obstacles[1]: overlaps or touches obstacles[0] (box)"),
+        (waypoint_inside, "targets[0].behaviour.points_m[1]: [150.0, 60.0] is inside or on an"),
+        (waypoint_on_edge, "targets[0].behaviour.points_m[0]: [140.0, 60.0] is inside or on an"),
+        (target_on_edge, "targets[0].start_m: [160.0, 55.0] is inside an obstacle"),
         (
             misspelt,
             "uavs[0].sensing_radius_m: missing required field (is 'sensing_radius' a misspelling?)",
@@ -118,6 +159,21 @@ def test_bad_field_gives_one_line_and_status_2(
     assert err.startswith(f"uavtrack: error: {path}: ")
     assert message in err
     assert "Traceback" not in err
+
+
+def test_geometry_boundaries_that_are_accepted(small_mapping):
+    m = small_mapping
+    m["uavs"][1]["position_m"] = [20, 25]  # exactly d_min = 5 from UAV 1
+    m["uavs"][0]["position_m"] = [135, 60]  # exactly d_min from the box (x 140-160)
+    m["obstacles"].append({"shape": "rectangle", "center_m": [170.5, 60], "size_m": [20, 20]})
+    m["targets"][0]["behaviour"]["points_m"] = [[139.5, 60]]  # 0.5 m off the box
+    m["ground_stations"][0]["position_m"] = [150, 60]  # on the box's roof: allowed
+    sc = scenario_from_mapping(m, "edge")
+    assert len(sc.obstacles) == 2
+    # A polygon given clockwise is valid and stored counter-clockwise.
+    m["obstacles"] = [{"shape": "polygon", "vertices_m": [[100, 10], [100, 30], [120, 30]]}]
+    sc = scenario_from_mapping(m, "cw")
+    assert sc.obstacles[0].vertices_m == ((120, 30), (100, 30), (100, 10))
 
 
 def test_malformed_yaml(write_config, capsys):

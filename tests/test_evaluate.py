@@ -11,7 +11,7 @@ from planner.config import scenario_from_mapping
 from planner.simulator import Simulator
 from tests.conftest import ROOT
 from uavtrack.cli import main
-from uavtrack.evaluate import evaluate, parse_seeds
+from uavtrack.evaluate import evaluate, make_policy, parse_seeds
 
 
 def test_parse_seeds():
@@ -126,3 +126,16 @@ def test_unwritable_json_path_fails_before_running(tmp_path, capsys):
     )
     err = capsys.readouterr().err
     assert code == 2 and "--json" in err and err.count("\n") == 1
+
+
+@pytest.mark.parametrize("policy", ["passive", "strategy"])
+def test_policies_run_with_no_obstacles_and_an_evasive_target(small_mapping, policy):
+    # A scenario in the open (the obstacles key left out) used to crash both policies in the
+    # target's cover search (argmin of no obstacles).
+    m = small_mapping
+    del m["obstacles"]
+    m["targets"][0]["behaviour"] = {"kind": "evasive", "points_m": [[150, 60]]}
+    sc = scenario_from_mapping(m, "open")
+    rec = Simulator(sc).run(make_policy(policy, sc), seed=0, steps=12)
+    assert rec.target_position_m.shape[0] >= 12
+    assert np.isfinite(rec.target_position_m).all()

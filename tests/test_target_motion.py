@@ -78,3 +78,56 @@ def test_evasive_target_seeks_cover_from_a_close_uav():
     uav = np.array([[125.0, 330.0]])  # a UAV further north sees it
     mover.step(0.0, 0.1, uav, rng)
     assert mover.mode == "cover"
+
+
+def _open_evasive(mapping, drop_key: bool):
+    """The small scenario with no obstacles at all (key empty or left out) and an evasive target
+    whose one destination lies 10 m ahead, so it is used up within the first seconds."""
+    m = mapping
+    if drop_key:
+        del m["obstacles"]
+    else:
+        m["obstacles"] = []
+    m["targets"][0]["behaviour"] = {
+        "kind": "evasive",
+        "points_m": [[70, 60]],
+        "decoy_rate_hz": 0.0,
+    }
+    return scenario_from_mapping(m, "open")
+
+
+@pytest.mark.parametrize("drop_key", [False, True])
+def test_evasive_target_in_the_open_flees_the_nearest_uav(small_mapping, drop_key):
+    sc = _open_evasive(small_mapping, drop_key)
+    assert sc.obstacles == ()
+    mover = TargetMover(sc.targets[0], WorldMap.from_scenario(sc))
+    rng = np.random.default_rng(0)
+    uav = np.array([[50.0, 50.0]])  # south-west of the target, within cover range
+    for k in range(80):
+        mover.step(k * 0.1, 0.1, uav, rng)
+    # Destination reached, no cover anywhere: it runs straight away from the UAV (north-east).
+    assert mover.point_index == 1
+    assert mover.mode == "flee"
+    away = mover.state.position_m - uav[0]
+    expected = math.atan2(away[1], away[0])
+    assert abs(math.remainder(mover.state.heading_rad - expected, 2 * math.pi)) < math.radians(2)
+
+
+def test_evasive_target_in_the_open_makes_decoy_turns(small_mapping):
+    m = small_mapping
+    m["obstacles"] = []
+    m["targets"][0]["behaviour"] = {
+        "kind": "evasive",
+        "points_m": [[280, 60]],
+        "decoy_rate_hz": 1.0,
+        "decoy_turn_deg": [40, 40],
+    }
+    sc = scenario_from_mapping(m, "open")
+    mover = TargetMover(sc.targets[0], WorldMap.from_scenario(sc))
+    rng = np.random.default_rng(3)
+    offsets = set()
+    for k in range(50):
+        mover.step(k * 0.1, 0.1, np.array([[20.0, 20.0]]), rng)
+        offsets.add(round(math.degrees(mover.decoy_offset_rad)))
+    # Every decoy turn is exactly ±40° (the configured [40, 40]); at 1 Hz some happen in 5 s.
+    assert offsets - {0} and offsets <= {0, 40, -40}

@@ -5,7 +5,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test install clean policies
+.PHONY: demo test test-fast mutation install clean policies
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -24,8 +24,23 @@ demo: $(STAMP)
 	$(BIN)/uavtrack demo configs/scenario1.yaml --policy strategy --seed 0 --out out/demo
 	$(BIN)/uavtrack partition configs/scenario1.yaml --time 30 --out out/demo/scenario1_partition_t30.png
 
+# Everything: the planner's tests, the doctests, and the integration tests (whole services as
+# processes, real peers, the report).
 test: $(STAMP)
 	$(BIN)/python -m pytest
+
+# The inner loop: all but the integration tests.
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -m "not integration"
+
+# Mutation testing over planner/ (mutmut): every mutant of the planner is run against the fast
+# tests; the numba kernels run as plain Python so that they are mutated too. Prints the score
+# and the surviving mutants (`.venv/bin/mutmut show NAME` shows one). MUTATE narrows it, e.g.
+# MUTATE='planner.world.sensing*'.
+MUTATE ?=
+mutation: $(STAMP)
+	NUMBA_DISABLE_JIT=1 $(BIN)/mutmut run --max-children $(shell nproc) $(MUTATE)
+	$(BIN)/python tools/mutation_score.py
 
 # The shipped policies (configs/policies/): 500 cycles of 80 steps each, the paper's σ, γ and
 # initial exploration, training seed 0. They are trained with the paper's free choice among the
@@ -49,4 +64,4 @@ configs/policies/%.json: | $(STAMP)
 		--fly-trust-deg $(FLY_TRUST_$*) --out $@
 
 clean:
-	rm -rf $(VENV) out .pytest_cache
+	rm -rf $(VENV) out .pytest_cache mutants

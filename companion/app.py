@@ -4,7 +4,7 @@ Tasks (one asyncio.TaskGroup): a 1 Hz HEARTBEAT as component 191 to the autopilo
 ground-station service; a setpoint streamer that resends the latest setpoint at 5 Hz; and the
 control loop: wait for the vehicle, arm it, switch it to offboard (PX4) or guided (ArduPilot),
 then decide at every UAVTRACK_WORLD_TICK the ground station forwards. A decision builds the same
-snapshot as the in-process simulator (planner/simulator.py ``build_snapshot``: the team from the
+snapshot as the in-process simulator (planner/sim/simulator.py ``build_snapshot``: the team from the
 telemetry fields, the fused track history) and runs the same policy code in a worker thread, so
 the event loop never blocks. Every policy computes the whole team's joint action from the shared
 snapshot; this companion flies its own part.
@@ -21,15 +21,15 @@ from typing import Any
 
 import numpy as np
 
-from planner import search
-from planner.actions import safe_action_toward
+from planner.tactics import search
+from planner.tactics.actions import safe_action_toward
 from planner.config import Scenario
-from planner.geometry import WorldMap
-from planner.kinematics import wrap_angle_rad
-from planner.policy import Policy
-from planner.safety import enforce_safety
-from planner.simulator import build_snapshot
-from planner.snapshot import TrackHistory
+from planner.world.geometry import WorldMap
+from planner.world.kinematics import wrap_angle_rad
+from planner.sim.policy import Policy
+from planner.tactics.safety import enforce_safety
+from planner.sim.simulator import build_snapshot
+from planner.sim.snapshot import TrackHistory
 from planner.wire import decode_pose, encode_heading_command, heading_to_yaw_rad
 from uavtrack.link import ids
 from uavtrack.link.signing import Signing

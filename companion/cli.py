@@ -47,7 +47,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     async def go() -> int:
         from companion.app import CompanionApp
-        from uavtrack.evaluate import PolicyOptions, make_policy
+        from planner.sim.factory import PolicyOptions
+        from uavtrack.policy_io import open_policy
         from uavtrack.link.udp import LinkUrl
 
         scenario = service.load(args.config, args.port_offset)
@@ -64,7 +65,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         gs = LinkUrl.parse(
             args.groundstation or f"udpout://{link.host}:{link.groundstation_companion_port}"
         )
-        policy = make_policy(args.policy, scenario, PolicyOptions(policy_file=args.policy_file))
+        policy = open_policy(args.policy, scenario, PolicyOptions(policy_file=args.policy_file))
         key = service.signing_key(scenario, args.config, args.signing_key)
         await CompanionApp(scenario, args.sysid, policy, vehicle, gs, key).run()
         return 0

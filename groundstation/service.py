@@ -21,8 +21,8 @@ from typing import Any
 import numpy as np
 
 from planner.config import Scenario
-from planner.fusion import FusionCenter, fuse
-from planner.snapshot import TrackHistory
+from planner.world.fusion import FusionCenter, fuse
+from planner.sim.snapshot import TrackHistory
 from uavtrack.link import ids
 from uavtrack.link.signing import Signing
 from uavtrack.link.udp import Address, Endpoint, LinkUrl

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 import shapely
 
-from planner.geometry import WorldMap
+from planner.world.geometry import WorldMap
 
 
 class ConfigError(ValueError):

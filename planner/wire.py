@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from planner.kinematics import wrap_angle_rad
+from planner.world.kinematics import wrap_angle_rad
 
 
 def f32(value: float) -> float:

@@ -1,4 +1,4 @@
-"""The mock's event loop: the world (planner/world.py), one MAVLink vehicle per UAV, the clock.
+"""The mock's event loop: the world (planner/world/world.py), one MAVLink vehicle per UAV, the clock.
 
 Links (all UDP, MAVLink 2, the generated uavtrack dialect; see planner.config.LinkSpec):
 vehicle s binds ``vehicle_port_base + s`` and streams to its companion at
@@ -27,10 +27,10 @@ from typing import Any
 import numpy as np
 
 from planner.config import Scenario
-from planner.geometry import WorldMap
-from planner.metrics import tracking_loss
-from planner.separation import min_pairwise_separation_m, obstacle_clearance_m
-from planner.world import World
+from planner.world.geometry import WorldMap
+from planner.sim.metrics import tracking_loss
+from planner.world.separation import min_pairwise_separation_m, obstacle_clearance_m
+from planner.world.world import World
 from sitl_mock.vehicle import LOITER_RATE_RAD_S, MockVehicle
 from uavtrack.link import ids
 from uavtrack.link.signing import Signing

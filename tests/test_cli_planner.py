@@ -2,9 +2,13 @@
 
 import csv
 import json
+from pathlib import Path
 
-from tests.conftest import ROOT
+import pytest
+
 from uavtrack.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_partition_picture(tmp_path, capsys):
@@ -29,6 +33,7 @@ def test_partition_bad_time_and_suffix(tmp_path, capsys):
     assert "must be a .png file" in capsys.readouterr().err
 
 
+@pytest.mark.integration  # the bench starts the whole stack
 def test_bench_json_records(capsys):
     assert main(["bench", "--json", "--quick", "--repeats", "3"]) == 0
     records = json.loads(capsys.readouterr().out)

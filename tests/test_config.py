@@ -2,14 +2,16 @@
 
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 import yaml
 
 from planner.config import ConfigError, scenario_from_mapping
-from tests.conftest import ROOT
 from uavtrack.cli import main
 from uavtrack.config_io import load_scenario
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_scenario1_table1_values():

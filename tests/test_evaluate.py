@@ -2,16 +2,19 @@
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from planner.baselines import PassivePolicy, heading_change_toward
+from planner.sim.baselines import PassivePolicy, heading_change_toward
 from planner.config import scenario_from_mapping
-from planner.simulator import Simulator
-from tests.conftest import ROOT
+from planner.sim.simulator import Simulator
 from uavtrack.cli import main
-from uavtrack.evaluate import evaluate, make_policy, parse_seeds
+from planner.sim.factory import make_policy
+from uavtrack.evaluate import evaluate, parse_seeds
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_parse_seeds():

@@ -17,6 +17,10 @@ import yaml
 from uavtrack.demo import Component, run_stack, stop_all
 from uavtrack.link.signing import write_key
 
+#: Whole services as processes, real peers or the report: `make test` runs these,
+#: `make test-fast` leaves them out.
+pytestmark = pytest.mark.integration
+
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "configs" / "scenario1.yaml"
 PY = sys.executable

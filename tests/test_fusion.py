@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from planner.config import GroundStationSpec
-from planner.fusion import FusionCenter, fuse, observe
-from planner.target_motion import transition_matrix
+from planner.world.fusion import FusionCenter, fuse, observe
+from planner.world.target_motion import transition_matrix
 
 STATIONS = [GroundStationSpec(f"GS{j}", (0.0, 0.0), 3.0, 0.5) for j in range(4)]
 

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from planner.geometry import WorldMap
-from planner.intent import (
+from planner.world.geometry import WorldMap
+from planner.predict.intent import (
     MAINTAIN,
     REVERSE,
     TREND,
@@ -17,7 +17,7 @@ from planner.intent import (
     sample_count,
     sigmoid,
 )
-from planner.trunk import BranchMemory, lce_line, predict_paths, resample_window
+from planner.predict.trunk import BranchMemory, lce_line, predict_paths, resample_window
 
 WALL = [[(100, 0), (110, 0), (110, 200), (100, 200)]]  # a wall along x = 100..110
 PARAMS = dict(alpha=1.0, beta=3.0, delta_m=20.0, dt_o_s=2.5, h_bar=12, dt_p_bar_s=1.5)

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from planner.config import scenario_from_mapping
-from planner.kinematics import advance_uavs, clamp_heading_change, uav_step, wrap_angle_rad
-from planner.policy import Policy
-from planner.simulator import Simulator
+from planner.world.kinematics import advance_uavs, clamp_heading_change, uav_step, wrap_angle_rad
+from planner.sim.policy import Policy
+from planner.sim.simulator import Simulator
 
 
 def test_eq1_one_step_hand_values():

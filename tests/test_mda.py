@@ -1,6 +1,7 @@
 """MDA distance and MDA-Voronoi partition, eq. (15)-(16)."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -8,8 +9,8 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 from scipy.spatial import cKDTree
 
-from planner.geometry import WorldMap
-from planner.mda import (
+from planner.world.geometry import WorldMap
+from planner.partition.mda import (
     mda_each_to_point,
     mda_partition,
     mda_to_grid,
@@ -17,9 +18,10 @@ from planner.mda import (
     nearest_uav_by_mda,
     route_polyline,
 )
-from planner.planning_map import PlanningMap
-from tests.conftest import ROOT
+from planner.partition.planning_map import PlanningMap
 from uavtrack.config_io import load_scenario
+
+ROOT = Path(__file__).resolve().parents[1]
 
 SQUARE = [[(80, 80), (120, 80), (120, 120), (80, 120)]]
 

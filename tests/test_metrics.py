@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from planner.geometry import WorldMap
-from planner.metrics import escape_probability, flight_distance_m, track_rmse_m, tracking_loss
-from planner.separation import min_pairwise_separation_m, obstacle_clearance_m
+from planner.world.geometry import WorldMap
+from planner.sim.metrics import escape_probability, flight_distance_m, track_rmse_m, tracking_loss
+from planner.world.separation import min_pairwise_separation_m, obstacle_clearance_m
 
 
 def test_tracking_loss_counts_steps_no_uav_senses():

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.optimize import linprog
 
-from planner.nash import (
+from planner.learn.nash import (
     equilibrium_values,
     is_bimatrix_equilibrium,
     is_pure_equilibrium,

@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 from planner.config import scenario_from_mapping
-from planner.metrics import run_metrics
-from planner.nashq import PolicyFileError, QPolicy, StateSpace, scenario_hash
-from planner.simulator import Simulator
-from planner.training import TRAINING_SEED_BASE, train, training_seeds
+from planner.sim.metrics import run_metrics
+from planner.learn.nashq import PolicyFileError, QPolicy, StateSpace, scenario_hash
+from planner.sim.simulator import Simulator
+from planner.learn.training import TRAINING_SEED_BASE, train, training_seeds
 from uavtrack.cli import main
 
 
@@ -66,7 +66,7 @@ def test_policy_file_round_trip_and_refusals(small_mapping):
 def test_untrained_policy_flies_like_the_strategy_and_stays_safe(small_mapping):
     small_mapping["time"]["steps"] = 30
     sc = scenario_from_mapping(small_mapping, "small")
-    from planner.strategy_policy import StrategyPolicy
+    from planner.tactics.strategy_policy import StrategyPolicy
 
     q = QPolicy(kind="nashq")
     rec_q = Simulator(sc).run(q, 5)
@@ -152,8 +152,8 @@ def test_trust_region_keeps_the_learned_choice_near_the_strategy(small_mapping, 
     it; 180°: the table wins). Unsafe actions stay excluded either way (the safety test above)."""
     small_mapping["time"]["steps"] = 6
     sc = scenario_from_mapping(small_mapping, "small")
-    from planner.actions import ACTIONS_RAD
-    from planner.strategy_policy import StrategyPolicy
+    from planner.tactics.actions import ACTIONS_RAD
+    from planner.tactics.strategy_policy import StrategyPolicy
 
     q = QPolicy(kind="iql", trust_deg=trust_deg)
     q.ensure_tables(sc)

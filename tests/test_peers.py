@@ -19,6 +19,10 @@ import pytest
 from sitl_mock.vehicle import arena_to_geodetic
 from uavtrack.config_io import load_scenario
 
+#: Whole services as processes, real peers or the report: `make test` runs these,
+#: `make test-fast` leaves them out.
+pytestmark = pytest.mark.integration
+
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "configs" / "scenario1.yaml"
 

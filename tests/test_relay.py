@@ -1,4 +1,4 @@
-"""Relay planning (planner/relay.py): plans by hand, Theorem 1 / Fig. 1b, the greedy union."""
+"""Relay planning (planner/tactics/relay.py): plans by hand, Theorem 1 / Fig. 1b, the greedy union."""
 
 import math
 
@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from planner.config import scenario_from_mapping
-from planner.geometry import WorldMap
-from planner.relay import plan_aim_m, plan_positions, plan_relay, predicted_positions
-from planner.snapshot import Snapshot, TrackView, UavPose, frozen_array
-from planner.strategy_policy import GREEN, RED, RELAY, YELLOW, StrategyPolicy
+from planner.world.geometry import WorldMap
+from planner.tactics.relay import plan_aim_m, plan_positions, plan_relay, predicted_positions
+from planner.sim.snapshot import Snapshot, TrackView, UavPose, frozen_array
+from planner.tactics.strategy_policy import GREEN, RED, RELAY, YELLOW, StrategyPolicy
 
 EAST = np.array([1.0, 0.0])
 
@@ -200,7 +200,7 @@ def test_a_second_uav_on_the_same_stretch_adds_the_doubtful_part():
 
 
 def test_remaining_route_starts_at_the_nearest_point():
-    from planner.route_oracle import remaining_route_m
+    from planner.sim.route_oracle import remaining_route_m
 
     route = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 10.0]])
     rest = remaining_route_m(route, np.array([4.0, 1.0]))

@@ -1,6 +1,12 @@
 """`uavtrack report` end to end on one seed (the shipped policies must load)."""
 
+import pytest
+
 from uavtrack.cli import main
+
+#: Whole services as processes, real peers or the report: `make test` runs these,
+#: `make test-fast` leaves them out.
+pytestmark = pytest.mark.integration
 
 
 def test_report_on_one_seed(tmp_path, capsys):

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from planner.reward import (
+from planner.learn.reward import (
     cycle_rewards,
     distance_section,
     mu,

@@ -1,4 +1,4 @@
-"""The safety layer (planner/safety.py): unsafe actions are replaced, safe ones kept, and no run
+"""The safety layer (planner/tactics/safety.py): unsafe actions are replaced, safe ones kept, and no run
 of any policy comes closer than d_min to an obstacle or another UAV."""
 
 from __future__ import annotations
@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from planner.config import scenario_from_mapping
-from planner.geometry import WorldMap
-from planner.kinematics import advance_uavs
-from planner.safety import SAFETY_FILTER_MARGIN_M, enforce_safety, flown_path_m
-from planner.simulator import build_snapshot
+from planner.world.geometry import WorldMap
+from planner.world.kinematics import advance_uavs
+from planner.tactics.safety import SAFETY_FILTER_MARGIN_M, enforce_safety, flown_path_m
+from planner.sim.simulator import build_snapshot
 from uavtrack.config_io import load_scenario
 from uavtrack.evaluate import evaluate
 

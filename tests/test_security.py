@@ -26,6 +26,10 @@ from uavtrack.link import ids
 from uavtrack.link.dialect import load
 from uavtrack.link.signing import Signing, read_key, write_key
 
+#: Whole services as processes, real peers or the report: `make test` runs these,
+#: `make test-fast` leaves them out.
+pytestmark = pytest.mark.integration
+
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "configs" / "scenario1.yaml"
 MAV = load()

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from planner.config import scenario_from_mapping
-from planner.geometry import WorldMap
-from planner.metrics import run_metrics
-from planner.policy import Policy
-from planner.sensing import sensed, sensing_performance
-from planner.simulator import Simulator
+from planner.world.geometry import WorldMap
+from planner.sim.metrics import run_metrics
+from planner.sim.policy import Policy
+from planner.world.sensing import sensed, sensing_performance
+from planner.sim.simulator import Simulator
 
 
 def test_eq2_values():

@@ -23,6 +23,10 @@ from uavtrack.config_io import load_scenario
 from uavtrack.demo import run_stack
 from uavtrack.evaluate import evaluate
 
+#: Whole services as processes, real peers or the report: `make test` runs these,
+#: `make test-fast` leaves them out.
+pytestmark = pytest.mark.integration
+
 ROOT = Path(__file__).resolve().parents[1]
 
 PY = sys.executable
@@ -225,10 +229,10 @@ def test_ardupilot_vehicles_fly_the_stack_by_guided_change_heading(tmp_path, por
     result = run_stack(config, "strategy", 2, tmp_path / "stack", steps=40,
                        port_offset=port_offset, progress=None)  # fmt: skip
     scenario = load_scenario(config)
-    from planner.simulator import Simulator
-    from uavtrack.evaluate import make_policy
+    from planner.sim.simulator import Simulator
+    from uavtrack.policy_io import open_policy
 
-    record = Simulator(scenario).run(make_policy("strategy", scenario), 2, 40)
+    record = Simulator(scenario).run(open_policy("strategy", scenario), 2, 40)
     positions = record.uav_position_m[:: scenario.time.substeps]
     assert np.abs(np.array(result["decision_positions_m"]) - positions).max() <= 1.0
     assert all(v["mode"] == "guided" and v["armed"] for v in result["vehicles"].values())

@@ -5,19 +5,19 @@ import math
 import numpy as np
 import pytest
 
-from planner.actions import ACTIONS_RAD, safe_action_toward
+from planner.tactics.actions import ACTIONS_RAD, safe_action_toward
 from planner.config import scenario_from_mapping
-from planner.geometry import WorldMap
-from planner.metrics import run_metrics
-from planner.regions import (
+from planner.world.geometry import WorldMap
+from planner.sim.metrics import run_metrics
+from planner.partition.regions import (
     coverage_holes,
     coverage_probability_bound,
     disc_hits,
     reachable_radius_m,
 )
-from planner.simulator import Simulator
-from planner.snapshot import Snapshot, TrackView, UavPose, frozen_array
-from planner.strategy import (
+from planner.sim.simulator import Simulator
+from planner.sim.snapshot import Snapshot, TrackView, UavPose, frozen_array
+from planner.tactics.strategy import (
     FAR_APART,
     LONGEST,
     MIDDLE,
@@ -28,7 +28,7 @@ from planner.strategy import (
     curves_in_reach,
     tsip_index,
 )
-from planner.strategy_policy import GREEN, YELLOW, StrategyPolicy
+from planner.tactics.strategy_policy import GREEN, YELLOW, StrategyPolicy
 
 R = 50.0
 

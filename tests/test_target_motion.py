@@ -1,15 +1,17 @@
 """Eq. (3)-(5): target speed model, transition matrix, and behaviours."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from planner.config import SpeedModel, scenario_from_mapping
-from planner.geometry import WorldMap
-from planner.target_motion import TargetMover, target_speed_mps, transition_matrix
-from tests.conftest import ROOT
+from planner.world.geometry import WorldMap
+from planner.world.target_motion import TargetMover, target_speed_mps, transition_matrix
 from uavtrack.config_io import load_scenario
+
+ROOT = Path(__file__).resolve().parents[1]
 
 MODEL = SpeedModel(
     base_mps=1.5, boost_min_mps=1.0, boost_max_mps=2.0, uav_scale_m=65, cover_scale_m=20

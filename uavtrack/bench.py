@@ -21,11 +21,11 @@ from pathlib import Path
 import numpy as np
 
 from planner.config import ConfigError
-from planner.geometry import WorldMap
-from planner.mda import mda_partition
-from planner.regions import coverage_holes, reachable_radius_m
-from planner.snapshot import Snapshot, TrackView, UavPose, frozen_array
-from planner.strategy_policy import StrategyPolicy
+from planner.world.geometry import WorldMap
+from planner.partition.mda import mda_partition
+from planner.partition.regions import coverage_holes, reachable_radius_m
+from planner.sim.snapshot import Snapshot, TrackView, UavPose, frozen_array
+from planner.tactics.strategy_policy import StrategyPolicy
 
 CASES = [(5, 2), (20, 2), (50, 2), (5, 10), (20, 10), (50, 10)]
 SCENARIO = Path(__file__).resolve().parents[1] / "configs" / "scenario2.yaml"
@@ -73,8 +73,8 @@ def _snapshot(scenario, world: WorldMap, n: int, m: int, rng: np.random.Generato
 
 
 def run_bench(repeats: int = 30, quick: bool = False) -> list[dict[str, object]]:
-    from planner.baselines import PassivePolicy
-    from planner.simulator import Simulator
+    from planner.sim.baselines import PassivePolicy
+    from planner.sim.simulator import Simulator
     from uavtrack.config_io import load_scenario
 
     if not SCENARIO.exists():
@@ -112,7 +112,7 @@ def run_bench(repeats: int = 30, quick: bool = False) -> list[dict[str, object]]
     # Nash-Q: the stage games of one decision step at N = 5 (one 13 x 13 game per UAV), on
     # random payoffs: half general-sum, half zero-sum (which rarely have pure equilibria and so
     # take the Lemke-Howson path).
-    from planner.nash import solve_bimatrix
+    from planner.learn.nash import solve_bimatrix
 
     times = []
     for k in range(max(repeats, 10) * 3):
@@ -123,7 +123,7 @@ def run_bench(repeats: int = 30, quick: bool = False) -> list[dict[str, object]]
         times.append(time.perf_counter() - t0)
     records.append(_stats("stage_game_solve", {"N": 5, "actions": 13}, times))
 
-    from planner.training import train
+    from planner.learn.training import train
 
     cycles, steps_per = (1, 10) if quick else (3, scenario.algorithm.learning_steps)
     t0 = time.perf_counter()

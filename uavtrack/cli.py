@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from planner.config import ConfigError
@@ -25,7 +25,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _build_parser() -> argparse.ArgumentParser:
-    from uavtrack.evaluate import POLICIES
+    from planner.sim.factory import POLICIES
 
     parser = _Parser(
         prog="uavtrack",
@@ -77,7 +77,7 @@ def _build_parser() -> argparse.ArgumentParser:
     ev.add_argument(
         "--no-relay",
         action="store_true",
-        help="ablation: no relay planning (planner/relay.py): every UAV follows Def. 6 alone, "
+        help="ablation: no relay planning (planner/tactics/relay.py): every UAV follows Def. 6 alone, "
         "as in the paper",
     )
     ev.add_argument(
@@ -286,7 +286,8 @@ def _check_trust(flag: str, value: float) -> None:
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
     from uavtrack.config_io import load_scenario
-    from uavtrack.evaluate import PolicyOptions, evaluate, format_table, parse_seeds
+    from planner.sim.factory import PolicyOptions
+    from uavtrack.evaluate import evaluate, format_table, parse_seeds
 
     seeds = parse_seeds(args.seeds)
     scenario = load_scenario(args.config)
@@ -348,7 +349,7 @@ def _cmd_partition(args: argparse.Namespace) -> int:
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
-    from planner.training import train
+    from planner.learn.training import train
     from uavtrack.config_io import load_scenario
     from uavtrack.plots import plot_q_curve
     from uavtrack.policy_io import save_policy
@@ -458,12 +459,13 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 def _cmd_demo(args: argparse.Namespace) -> int:
     from uavtrack.config_io import load_scenario
     from uavtrack.demo import StackFailure, compare, format_comparison, run_stack
-    from uavtrack.evaluate import PolicyOptions, make_policy
+    from planner.sim.factory import PolicyOptions
+    from uavtrack.policy_io import open_policy
     from uavtrack.plots import write_run_plots
 
     config = Path(args.config)
     scenario = load_scenario(config)
-    make_policy(args.policy, scenario, PolicyOptions(policy_file=args.policy_file))  # refuse early
+    open_policy(args.policy, scenario, PolicyOptions(policy_file=args.policy_file))  # refuse early
     if args.steps is not None and args.steps < 1:
         raise ConfigError("--steps: must be >= 1")
     if args.seed < 0:
@@ -515,34 +517,40 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0 if agree else 1
 
 
+def _cmd_keygen(args: argparse.Namespace) -> int:
+    from uavtrack.link.signing import write_key
+
+    write_key(args.file)
+    print(f"signing key: {args.file} (mode 0600)")
+    return 0
+
+
+#: Each subcommand and the function that runs it; ``_build_parser`` defines their flags.
+COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
+    "evaluate": _cmd_evaluate,
+    "partition": _cmd_partition,
+    "bench": _cmd_bench,
+    "train": _cmd_train,
+    "report": _cmd_report,
+    "demo": _cmd_demo,
+    "keygen": _cmd_keygen,
+}
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    from planner.nashq import PolicyFileError
+    from planner.learn.nashq import PolicyFileError
+    from planner.sim.factory import UnknownPolicyError
     from uavtrack.evaluate import UsageError
     from uavtrack.link.udp import LinkError
 
     parser = _build_parser()
     args = parser.parse_args(argv)
-    try:
-        if args.command == "evaluate":
-            return _cmd_evaluate(args)
-        if args.command == "partition":
-            return _cmd_partition(args)
-        if args.command == "bench":
-            return _cmd_bench(args)
-        if args.command == "train":
-            return _cmd_train(args)
-        if args.command == "report":
-            return _cmd_report(args)
-        if args.command == "demo":
-            return _cmd_demo(args)
-        if args.command == "keygen":
-            from uavtrack.link.signing import write_key
-
-            write_key(args.file)
-            print(f"signing key: {args.file} (mode 0600)")
-            return 0
+    command = COMMANDS.get(args.command)
+    if command is None:
         parser.error(f"unknown command {args.command!r}")
-    except (ConfigError, UsageError, PolicyFileError, LinkError) as exc:
+    try:
+        return command(args)
+    except (ConfigError, UsageError, UnknownPolicyError, PolicyFileError, LinkError) as exc:
         print(f"uavtrack: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:

@@ -180,15 +180,16 @@ def run_stack(
 def compare(config: Path, policy: str, seed: int, result: dict[str, Any],
             policy_file: Path | None = None) -> dict[str, Any]:
     """The in-process run of the same config, seed, policy and length, beside the stack's."""
-    from planner.metrics import tracking_loss
-    from planner.simulator import Simulator
+    from planner.sim.metrics import tracking_loss
+    from planner.sim.simulator import Simulator
     from uavtrack.config_io import load_scenario
-    from uavtrack.evaluate import PolicyOptions, make_policy
+    from planner.sim.factory import PolicyOptions
+    from uavtrack.policy_io import open_policy
 
     scenario = load_scenario(config)
     t0 = time.perf_counter()
     record = Simulator(scenario).run(
-        make_policy(policy, scenario, PolicyOptions(policy_file=policy_file)),
+        open_policy(policy, scenario, PolicyOptions(policy_file=policy_file)),
         seed,
         result["steps"],
     )

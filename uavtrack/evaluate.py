@@ -7,60 +7,21 @@ import re
 import sys
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import TextIO
 
 import numpy as np
 from scipy import stats
 
-from planner.baselines import PassivePolicy
 from planner.config import Scenario
-from planner.metrics import RunMetrics, run_metrics
-from planner.policy import Policy
-from planner.simulator import RunRecord, Simulator
-from planner.strategy_policy import StrategyPolicy
+from planner.sim.metrics import RunMetrics, run_metrics
+from planner.sim.factory import PolicyOptions
+from uavtrack.policy_io import open_policy
+from planner.sim.policy import Policy
+from planner.sim.simulator import RunRecord, Simulator
 
 
 class UsageError(ValueError):
     """A bad command-line value; the message is one line."""
-
-
-POLICIES = ("passive", "strategy", "nashq", "iql", "route-oracle")
-
-
-@dataclass(frozen=True)
-class PolicyOptions:
-    """Ablation switches and the policy file for the learned policies."""
-
-    use_mda: bool = True
-    use_intent: bool = True
-    use_relay: bool = True
-    policy_file: Path | None = None
-    #: Fly a learned policy with this trust region instead of the one its file names.
-    trust_deg: float | None = None
-
-
-def make_policy(name: str, scenario: Scenario, options: PolicyOptions | None = None) -> Policy:
-    """A fresh policy. nashq / iql load ``options.policy_file`` or the scenario's shipped file."""
-    from uavtrack.policy_io import load_policy, shipped_policy_path
-
-    opt = options or PolicyOptions()
-    if name == "passive":
-        return PassivePolicy()
-    if name in ("strategy", "route-oracle"):
-        from planner.route_oracle import RouteOraclePolicy
-
-        cls = StrategyPolicy if name == "strategy" else RouteOraclePolicy
-        return cls(use_mda=opt.use_mda, use_intent=opt.use_intent, use_relay=opt.use_relay)
-    if name in ("nashq", "iql"):
-        path = opt.policy_file or shipped_policy_path(scenario, name)
-        policy = load_policy(path, scenario, name)
-        policy.use_mda, policy.use_intent = opt.use_mda, opt.use_intent
-        policy.use_relay = opt.use_relay
-        if opt.trust_deg is not None:
-            policy.trust_deg = opt.trust_deg
-        return policy
-    raise UsageError(f"unknown policy {name!r}; available: {', '.join(POLICIES)}")
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -179,7 +140,7 @@ def evaluate(
     intent_rows: list[dict[str, object]] = []
     extras: list[dict[str, object]] = []
     for i, seed in enumerate(seed_list):
-        policy = make_policy(policy_name, scenario, options)
+        policy = open_policy(policy_name, scenario, options)
         record = sim.run(policy, seed)
         if first is None:
             first = record

@@ -9,11 +9,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.config import Scenario
-from planner.mda import mda_partition
-from planner.regions import coverage_holes, reachable_radius_m
-from planner.simulator import Simulator
-from planner.snapshot import Snapshot
-from planner.strategy_policy import StrategyInfo, StrategyPolicy
+from planner.partition.mda import mda_partition
+from planner.partition.regions import coverage_holes, reachable_radius_m
+from planner.sim.simulator import Simulator
+from planner.sim.snapshot import Snapshot
+from planner.tactics.strategy_policy import StrategyInfo, StrategyPolicy
 
 
 @dataclass

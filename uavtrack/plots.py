@@ -18,8 +18,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Circle, Polygon  # noqa: E402
 
-from planner.metrics import lost_steps  # noqa: E402
-from planner.simulator import RunRecord  # noqa: E402
+from planner.sim.metrics import lost_steps  # noqa: E402
+from planner.sim.simulator import RunRecord  # noqa: E402
 
 _UAV_COLOURS = [
     "tab:blue",

@@ -6,7 +6,9 @@ import json
 from pathlib import Path
 
 from planner.config import Scenario
-from planner.nashq import PolicyFileError, QPolicy
+from planner.learn.nashq import PolicyFileError, QPolicy
+from planner.sim.factory import LEARNED, PolicyOptions, make_policy
+from planner.sim.policy import Policy
 
 POLICY_DIR = Path(__file__).resolve().parents[1] / "configs" / "policies"
 
@@ -26,6 +28,16 @@ def load_policy(path: Path, scenario: Scenario, kind: str) -> QPolicy:
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise PolicyFileError(f"{path}: not a policy file ({exc})") from None
     return QPolicy.from_json(data, scenario, str(path), kind)
+
+
+def open_policy(name: str, scenario: Scenario, options: PolicyOptions | None = None) -> Policy:
+    """:func:`planner.sim.factory.make_policy`, with a learned policy's file read first:
+    ``options.policy_file``, or the scenario's shipped file."""
+    opt = options or PolicyOptions()
+    learned = None
+    if name in LEARNED:
+        learned = load_policy(opt.policy_file or shipped_policy_path(scenario, name), scenario, name)
+    return make_policy(name, scenario, opt, learned=learned)
 
 
 def save_policy(path: Path, data: dict[str, object]) -> None:

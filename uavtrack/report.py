@@ -16,10 +16,11 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import TextIO
 
-from planner.metrics import RunMetrics, run_metrics
-from planner.simulator import Simulator
+from planner.sim.metrics import RunMetrics, run_metrics
+from planner.sim.simulator import Simulator
 from uavtrack.config_io import load_scenario
-from uavtrack.evaluate import make_policy, summarise
+from uavtrack.evaluate import summarise
+from uavtrack.policy_io import open_policy
 from uavtrack.policy_io import POLICY_DIR
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -36,7 +37,7 @@ PAPER = {
 def _run_one(job: tuple[str, str, int, str | None]) -> tuple[str, str, int, RunMetrics]:
     scenario_name, policy_name, seed, plot_dir = job
     scenario = load_scenario(ROOT / "configs" / f"{scenario_name}.yaml")
-    record = Simulator(scenario).run(make_policy(policy_name, scenario), seed)
+    record = Simulator(scenario).run(open_policy(policy_name, scenario), seed)
     if plot_dir is not None:
         from uavtrack.plots import write_run_plots
 
@@ -107,10 +108,10 @@ def build_report(
         " no UAV senses the target; mean ± half-width of the 95 % confidence interval (Student t).",
         "The paper's figures are single runs of its own (unpublished) target paths; ours are"
         " means over seeds on the target paths of `configs/`.",
-        "Every policy's actions pass the safety layer (`planner/safety.py`) before they are"
+        "Every policy's actions pass the safety layer (`planner/tactics/safety.py`) before they are"
         ' flown, as in the companion; passive is therefore "fly at the target, kept safe".',
         "route-oracle is a reference, not a controller: the strategy policy told the targets'"
-        " scripted routes (`planner/route_oracle.py`), what perfect long-range prediction could"
+        " scripted routes (`planner/sim/route_oracle.py`), what perfect long-range prediction could"
         " give.",
         *_learned_lines(),
         "",

@@ -16,7 +16,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from planner.config import ConfigError, Scenario
-from planner.nashq import PolicyFileError
+from planner.learn.nashq import PolicyFileError
 from uavtrack.evaluate import UsageError
 from uavtrack.link.udp import Endpoint, LinkError
 

@@ -10,13 +10,13 @@ Factoring (eq. 23-24): a joint table over 13^N actions cannot be learned at N = 
 plays a two-player stage game with its *partner*, the nearest other UAV. The game's payoffs are a
 Q table shared by all UAVs (roles are symmetric): Q[s_i, p_ij, a_i, a_j], where p_ij is the
 partner's place relative to the UAV (distance band x bearing quadrant). The row player's matrix
-is A = Q[s_i, p_ij], the column player's B = Q[s_j, p_ji]^T; :func:`planner.nash.solve_bimatrix`
+is A = Q[s_i, p_ij], the column player's B = Q[s_j, p_ji]^T; :func:`planner.learn.nash.solve_bimatrix`
 gives the equilibrium (x, y), NashQ^i(s') = x^T A y (eq. 24) enters the update of eq. (23), and the
 UAV plays its best response to y among the safe actions (the most probable action of x when it
 is safe). Independent Q-learning (``iql``) uses Q[s_i, a_i] and eq. (22).
 
 Both take P̃ from the strategy policy (Sect. 3) and keep the safety filter of
-:mod:`planner.actions`: an unsafe action is never flown, learned or not. Where the learned values
+:mod:`planner.tactics.actions`: an unsafe action is never flown, learned or not. Where the learned values
 tie (as in every state never visited, all zero) the strategy policy's own action wins, so
 ``overrides / decisions`` measures how often learning changed what the UAVs do.
 """
@@ -30,13 +30,13 @@ from dataclasses import dataclass, field, fields, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.actions import ACTIONS_RAD, SAFETY_MARGIN_M, action_margins_m
+from planner.tactics.actions import ACTIONS_RAD, SAFETY_MARGIN_M, action_margins_m
 from planner.config import Scenario
-from planner.nash import solve_bimatrix
-from planner.reward import cycle_rewards, distance_section, step_reward, tracking_contribution
-from planner.sensing import sensing_performance
-from planner.snapshot import Snapshot
-from planner.strategy_policy import StrategyPolicy
+from planner.learn.nash import solve_bimatrix
+from planner.learn.reward import cycle_rewards, distance_section, step_reward, tracking_contribution
+from planner.world.sensing import sensing_performance
+from planner.sim.snapshot import Snapshot
+from planner.tactics.strategy_policy import StrategyPolicy
 
 FloatArray = NDArray[np.float64]
 

@@ -4,7 +4,7 @@ Obstacles are shapely 2 polygons; queries take arrays of points of shape (K, 2) 
 of shape (K,). Line of sight (Sect. 2.2: "behind the obstacle, there is no sensing") is blocked
 when the segment between two points meets an obstacle's interior or boundary.
 
->>> from planner.geometry import WorldMap
+>>> from planner.world.geometry import WorldMap
 >>> import numpy as np
 >>> w = WorldMap(250.0, 400.0, [[(100, 100), (150, 100), (150, 150), (100, 150)]])
 >>> float(w.obstacle_distance_m(np.array([[90.0, 125.0]]))[0])

@@ -28,7 +28,7 @@ import shapely
 from numpy.typing import NDArray
 from scipy.sparse.csgraph import shortest_path
 
-from planner.geometry import WorldMap
+from planner.world.geometry import WorldMap
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]

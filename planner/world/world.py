@@ -1,6 +1,6 @@
 """The physical world of one run: UAVs (eq. 1), targets (eq. 3-5), the stations' sensors (eq. 3).
 
-Both harnesses step the same object: the in-process simulator (planner/simulator.py) and the mock
+Both harnesses step the same object: the in-process simulator (planner/sim/simulator.py) and the mock
 autopilot (sitl_mock), which adds MAVLink around it. One physics sub-step moves every target,
 then turns every UAV toward its commanded heading under its rate limit and flies it at fixed
 speed. ``observe`` draws every station's noisy observation of every target, in target order.
@@ -16,11 +16,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.config import Scenario
-from planner.fusion import observe
-from planner.geometry import WorldMap
-from planner.kinematics import advance_uavs, wrap_angle_rad
-from planner.sensing import sensing_performance
-from planner.target_motion import TargetMover
+from planner.world.fusion import observe
+from planner.world.geometry import WorldMap
+from planner.world.kinematics import advance_uavs, wrap_angle_rad
+from planner.world.sensing import sensing_performance
+from planner.world.target_motion import TargetMover
 
 FloatArray = NDArray[np.float64]
 

@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.config import Scenario
-from planner.snapshot import Snapshot
+from planner.sim.snapshot import Snapshot
 
 
 class Policy(Protocol):

@@ -6,9 +6,9 @@ the LCE line (eq. 7) -> predicted paths over the planning horizon, branching rou
 then collects the curves it owns inside its maximum reachable region (eq. 18), picks what to
 track by Def. 6 / Fig. 6, moves its virtual tracking point P̃ at its speed V along that curve,
 and takes the action of eq. (26) that closes best on the first hop of its MDA route to P̃ while
-keeping d_min from obstacles and other UAVs (:mod:`planner.actions`).
+keeping d_min from obstacles and other UAVs (:mod:`planner.tactics.actions`).
 
-Relay planning (:mod:`planner.relay`, Fig. 1b and Theorem 1; on by default): over a longer
+Relay planning (:mod:`planner.tactics.relay`, Fig. 1b and Theorem 1; on by default): over a longer
 horizon, the team picks which UAV meets which target where on its extended trunk line and then
 flies along it. A UAV whose relay plan adds coverage follows that plan (case ``relay``: aim at
 the meeting point, then ahead along the target's direction); the others keep Def. 6.
@@ -27,23 +27,23 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.actions import safe_action_toward
+from planner.tactics.actions import safe_action_toward
 from planner.config import Scenario
-from planner.geometry import WorldMap
-from planner.intent import IntentEstimate, estimate_intent
-from planner.mda import mda_each_to_point, nearest_uav_by_mda
-from planner.planning_map import PlanningMap
-from planner.regions import reachable_radius_m
-from planner.relay import (
+from planner.world.geometry import WorldMap
+from planner.predict.intent import IntentEstimate, estimate_intent
+from planner.partition.mda import mda_each_to_point, nearest_uav_by_mda
+from planner.partition.planning_map import PlanningMap
+from planner.partition.regions import reachable_radius_m
+from planner.tactics.relay import (
     DEFAULT_DISCOUNT_S,
     RelayPlan,
     plan_aim_m,
     plan_relay,
     predicted_positions,
 )
-from planner.sensing import sensed
-from planner.snapshot import TREND_WINDOW_S, Snapshot, TrackView, UavPose
-from planner.strategy import (
+from planner.world.sensing import sensed
+from planner.sim.snapshot import TREND_WINDOW_S, Snapshot, TrackView, UavPose
+from planner.tactics.strategy import (
     NOT_INVOLVED,
     Choice,
     Curve,
@@ -51,12 +51,12 @@ from planner.strategy import (
     choose_curve,
     curves_in_reach,
 )
-from planner.trunk import BranchMemory, PredictedPath, lce_line, predict_paths, resample_window
+from planner.predict.trunk import BranchMemory, PredictedPath, lce_line, predict_paths, resample_window
 
 FloatArray = NDArray[np.float64]
 
 GREEN, RED, YELLOW = "green", "red", "yellow"
-#: The case of a UAV that follows its relay plan (planner/relay.py) rather than Def. 6.
+#: The case of a UAV that follows its relay plan (planner/tactics/relay.py) rather than Def. 6.
 RELAY = "relay"
 #: How far ahead along the target's direction a UAV on the target's line steers (m).
 RELAY_LEAD_M = 10.0
@@ -425,7 +425,7 @@ class StrategyPolicy:
         pos: FloatArray,
         speeds: FloatArray,
     ) -> list[RelayPlan] | None:
-        """The team's relay plans (planner/relay.py) over the intercept horizon, in UAV order;
+        """The team's relay plans (planner/tactics/relay.py) over the intercept horizon, in UAV order;
         None when relay planning is off or there is no track."""
         if not self.use_relay or not snapshot.tracks:
             return None

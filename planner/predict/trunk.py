@@ -27,7 +27,7 @@ import numpy as np
 import shapely
 from numpy.typing import NDArray
 
-from planner.geometry import WorldMap
+from planner.world.geometry import WorldMap
 
 FloatArray = NDArray[np.float64]
 

@@ -1,7 +1,7 @@
 """The in-process simulator: world physics and filtering at the physics rate, decisions every Δt.
 
 One decision step k (Δt = ``time.dt_s``) is ``time.substeps`` physics sub-steps. At the start of
-the step the policy gets a :class:`~planner.snapshot.Snapshot` and returns a heading change per
+the step the policy gets a :class:`~planner.sim.snapshot.Snapshot` and returns a heading change per
 UAV; the harness bounds it (eq. 1) and each UAV turns toward the new heading at its turn-rate limit
 while flying at fixed speed. In each sub-step the targets move (eq. 3-5), every ground station
 observes every target (eq. 3) and its Kalman filters update, the fusion centre fuses, and the
@@ -21,15 +21,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.config import Scenario
-from planner.fusion import FusionCenter, fuse
-from planner.geometry import WorldMap
-from planner.kinematics import wrap_angle_rad
-from planner.policy import Policy
-from planner.safety import enforce_safety
-from planner.separation import min_pairwise_separation_m, obstacle_clearance_m
-from planner.snapshot import Snapshot, TrackHistory, TrackView, UavPose, frozen_array
+from planner.world.fusion import FusionCenter, fuse
+from planner.world.geometry import WorldMap
+from planner.world.kinematics import wrap_angle_rad
+from planner.sim.policy import Policy
+from planner.tactics.safety import enforce_safety
+from planner.world.separation import min_pairwise_separation_m, obstacle_clearance_m
+from planner.sim.snapshot import Snapshot, TrackHistory, TrackView, UavPose, frozen_array
 from planner.wire import commanded_heading_rad, telemetry_pose
-from planner.world import World
+from planner.world.world import World
 
 FloatArray = NDArray[np.float64]
 
@@ -151,7 +151,7 @@ class Simulator:
                 raise ValueError(
                     f"policy {policy.name!r} returned {dpsi!r}; expected {n} finite heading changes"
                 )
-            # The turn limit and the safety layer (planner/safety.py), as in the companion.
+            # The turn limit and the safety layer (planner/tactics/safety.py), as in the companion.
             safe = enforce_safety(snap, dpsi, substeps)
             dpsi = safe.heading_change_rad
             replaced[k] = safe.replaced

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.simulator import RunRecord
+from planner.sim.simulator import RunRecord
 
 FloatArray = NDArray[np.float64]
 

@@ -15,8 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from planner.config import Scenario
-from planner.nashq import QPolicy
-from planner.simulator import Simulator
+from planner.learn.nashq import QPolicy
+from planner.sim.simulator import Simulator
 
 #: Training seeds are TRAINING_SEED_BASE + seed * 100_000 + cycle: never 0-99_999, where the
 #: evaluation seeds (0-19, 100-119, 1000-1049) live.

@@ -12,8 +12,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.config import Scenario
-from planner.kinematics import clamp_heading_change, wrap_angle_rad
-from planner.snapshot import Snapshot
+from planner.world.kinematics import clamp_heading_change, wrap_angle_rad
+from planner.sim.snapshot import Snapshot
 
 
 def heading_change_toward(

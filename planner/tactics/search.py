@@ -14,8 +14,8 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.geometry import WorldMap
-from planner.snapshot import TrackView
+from planner.world.geometry import WorldMap
+from planner.sim.snapshot import TrackView
 
 FloatArray = NDArray[np.float64]
 

@@ -13,7 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.config import AlgorithmParams
-from planner.geometry import WorldMap
+from planner.world.geometry import WorldMap
 
 FloatArray = NDArray[np.float64]
 

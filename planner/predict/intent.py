@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.geometry import WorldMap
+from planner.world.geometry import WorldMap
 
 FloatArray = NDArray[np.float64]
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.geometry import WorldMap
+from planner.world.geometry import WorldMap
 
 FloatArray = NDArray[np.float64]
 

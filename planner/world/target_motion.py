@@ -25,8 +25,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.config import SpeedModel, TargetSpec
-from planner.geometry import WorldMap
-from planner.kinematics import wrap_angle_rad
+from planner.world.geometry import WorldMap
+from planner.world.kinematics import wrap_angle_rad
 
 FloatArray = NDArray[np.float64]
 

@@ -16,9 +16,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.relay import predicted_positions
-from planner.snapshot import TrackView
-from planner.strategy_policy import StrategyPolicy, TargetPrediction
+from planner.tactics.relay import predicted_positions
+from planner.sim.snapshot import TrackView
+from planner.tactics.strategy_policy import StrategyPolicy, TargetPrediction
 
 FloatArray = NDArray[np.float64]
 

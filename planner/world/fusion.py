@@ -26,7 +26,7 @@ from filterpy.kalman import KalmanFilter
 from numpy.typing import NDArray
 
 from planner.config import GroundStationSpec
-from planner.target_motion import transition_matrix
+from planner.world.target_motion import transition_matrix
 
 FloatArray = NDArray[np.float64]
 

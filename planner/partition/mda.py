@@ -4,14 +4,14 @@ Eq. (15): d(U_i, q) = α̃ d_min(U_i, q) + β̃ θ_min(U_i, q), where d_min is t
 shortest obstacle-avoiding route from the UAV to q and θ_min the sum of the turns along that route,
 including the first turn from the UAV's heading (Fig. 4a: θ = ∠EAB + ∠FBQ for the route A→B→Q).
 The route is exact: a taut polyline through the vertices of the obstacles inflated by d_min
-(:mod:`planner.planning_map`), never a grid path. Angles enter eq. (15) in degrees
+(:mod:`planner.partition.planning_map`), never a grid path. Angles enter eq. (15) in degrees
 (docs/paper-notes.md, eq. 15), so with α̃ = 2/3, β̃ = 1/3 a 180° turn weighs as 90 m of path.
 
 Eq. (16): Π_i = {q : d(U_i, q) <= d(U_j, q) for all j}; ties go to the lower index.
 
 >>> import numpy as np
->>> from planner.geometry import WorldMap
->>> from planner.planning_map import PlanningMap
+>>> from planner.world.geometry import WorldMap
+>>> from planner.partition.planning_map import PlanningMap
 >>> pm = PlanningMap(WorldMap(100.0, 100.0, []), d_min_m=5.0, resolution_m=10.0)
 >>> f = mda_to_points(pm, np.array([0.0, 0.0]), 0.0, np.array([[30.0, 40.0]]))
 >>> round(float(f.length_m[0]), 6), round(float(np.degrees(f.turn_rad[0])), 4)
@@ -28,7 +28,7 @@ import numpy as np
 import shapely
 from numpy.typing import NDArray
 
-from planner.planning_map import PlanningMap, turn_between_rad
+from planner.partition.planning_map import PlanningMap, turn_between_rad
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -135,8 +135,7 @@ def _source(pm: PlanningMap, position_m: FloatArray, heading_rad: float) -> _Sou
     )
 
 
-@numba.njit(cache=True)
-def _route_kernel(
+def _route_points(
     xs, ys, seen, visible, sx, sy, hx, hy, verts, cost, vturn, in_dir, length, turn, last
 ):  # type: ignore[no-untyped-def]  # noqa: E501
     """Per point: the direct route if the start sees it, else the best last vertex v (visible
@@ -167,6 +166,11 @@ def _route_kernel(
         else:
             length[c] = np.inf
             turn[c] = np.inf
+
+
+#: The compiled kernel. The plain function above stays undecorated so that it can be read, tested
+#: and mutated as Python (``NUMBA_DISABLE_JIT=1`` makes this the plain function itself).
+_route_kernel = numba.njit(cache=True)(_route_points)
 
 
 def _route(

@@ -27,10 +27,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.actions import ACTIONS_RAD
-from planner.geometry import WorldMap
-from planner.kinematics import clamp_heading_change, wrap_angle_rad
-from planner.snapshot import Snapshot
+from planner.tactics.actions import ACTIONS_RAD
+from planner.world.geometry import WorldMap
+from planner.world.kinematics import clamp_heading_change, wrap_angle_rad
+from planner.sim.snapshot import Snapshot
 
 FloatArray = NDArray[np.float64]
 
@@ -60,7 +60,7 @@ def flown_path_m(
     steps: int = LOOKAHEAD_STEPS,
 ) -> FloatArray:
     """(A, steps * substeps, 2): positions after each physics sub-step for each heading change
-    in ``dpsi_rad`` (A,), flown as planner.kinematics.advance_uavs flies them."""
+    in ``dpsi_rad`` (A,), flown as planner.world.kinematics.advance_uavs flies them."""
     dpsi = np.atleast_1d(np.asarray(dpsi_rad, dtype=float))
     commanded = wrap_angle_rad(heading_rad + dpsi)
     h = np.full(dpsi.shape, float(heading_rad))

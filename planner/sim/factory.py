@@ -1,0 +1,71 @@
+"""The catalogue of policies: one name -> one fresh :class:`~planner.sim.policy.Policy`.
+
+``passive`` (the baseline of Sect. 5), ``strategy`` (Sect. 3.1-3.4 without learning),
+``route-oracle`` (the strategy told the targets' routes: a reference, not a controller), and the
+learned ``nashq`` / ``iql`` (Sect. 4), whose Q table the caller reads from a policy file (the
+file I/O lives at the edge, in ``uavtrack.policy_io``) and passes in as ``learned``.
+
+>>> from planner.sim.factory import POLICIES
+>>> POLICIES
+('passive', 'strategy', 'nashq', 'iql', 'route-oracle')
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from planner.config import Scenario
+from planner.learn.nashq import PolicyFileError, QPolicy
+from planner.sim.baselines import PassivePolicy
+from planner.sim.policy import Policy
+from planner.sim.route_oracle import RouteOraclePolicy
+from planner.tactics.strategy_policy import StrategyPolicy
+
+POLICIES = ("passive", "strategy", "nashq", "iql", "route-oracle")
+#: The policies that fly a learned Q table.
+LEARNED = ("nashq", "iql")
+
+
+class UnknownPolicyError(ValueError):
+    """A policy name not in :data:`POLICIES`; the message is one line."""
+
+
+@dataclass(frozen=True)
+class PolicyOptions:
+    """Ablation switches and the policy file for the learned policies."""
+
+    use_mda: bool = True
+    use_intent: bool = True
+    use_relay: bool = True
+    policy_file: Path | None = None
+    #: Fly a learned policy with this trust region instead of the one its file names.
+    trust_deg: float | None = None
+
+
+def make_policy(
+    name: str,
+    scenario: Scenario,
+    options: PolicyOptions | None = None,
+    *,
+    learned: QPolicy | None = None,
+) -> Policy:
+    """A fresh policy named ``name``, with the ablation switches of ``options``.
+
+    ``learned`` is the Q policy read from its file; it is required for ``nashq`` and ``iql``.
+    """
+    opt = options or PolicyOptions()
+    if name == "passive":
+        return PassivePolicy()
+    if name in ("strategy", "route-oracle"):
+        cls = StrategyPolicy if name == "strategy" else RouteOraclePolicy
+        return cls(use_mda=opt.use_mda, use_intent=opt.use_intent, use_relay=opt.use_relay)
+    if name in LEARNED:
+        if learned is None:
+            raise PolicyFileError(f"policy {name!r} needs its Q table (a policy file)")
+        learned.use_mda, learned.use_intent = opt.use_mda, opt.use_intent
+        learned.use_relay = opt.use_relay
+        if opt.trust_deg is not None:
+            learned.trust_deg = opt.trust_deg
+        return learned
+    raise UnknownPolicyError(f"unknown policy {name!r}; available: {', '.join(POLICIES)}")

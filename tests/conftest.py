@@ -1,15 +1,24 @@
-"""Shared helpers: a small valid scenario mapping that each test can alter."""
+"""Shared fixtures: a small valid scenario that each test can alter, loopback port blocks, log
+polling, a sitl-mock process, the one-line refusal check, and a stub policy."""
 
 from __future__ import annotations
 
 import copy
+import fcntl
+import socket
+import subprocess
+import sys
+import tempfile
+import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
+SCENARIO1 = ROOT / "configs" / "scenario1.yaml"
 
 _SMALL: dict[str, Any] = {
     "name": "small",
@@ -95,11 +104,152 @@ def write_config(tmp_path: Path):
     return write
 
 
-# Port offsets for tests that open a whole stack on loopback: each call gets a fresh block of
-# 100 ports, away from the default layout and from other test runs (by process id).
-_PORT_BLOCKS = iter(range(2000 + (__import__("os").getpid() % 200) * 200, 60000, 100))
+# Port offsets for tests that open a whole stack on loopback: each test gets a block of 100 ports
+# that no other test, in this run or in another run on the machine, holds. A block is taken by an
+# exclusive lock on a file named after it (released when the process ends, even if it is killed),
+# and only if none of its ports is bound by anyone else at the moment.
+_PORT_LOCK_DIR = Path(tempfile.gettempdir()) / "uavtrack-test-ports"
+_BLOCK_SIZE = 100
+_held_blocks: list[Any] = []
+
+
+def _ports_free(offset: int) -> bool:
+    """The block's ports of the default layout (14539-14639 moved by ``offset``) are all free."""
+    for port in range(14539 + offset, 14539 + offset + _BLOCK_SIZE):
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+            try:
+                sock.bind(("127.0.0.1", port))
+            except OSError:
+                return False
+    return True
 
 
 @pytest.fixture
 def port_offset() -> int:
-    return next(_PORT_BLOCKS)
+    """A --port-offset whose 100 ports are this test's alone."""
+    _PORT_LOCK_DIR.mkdir(exist_ok=True)
+    for offset in range(2000, 50000, _BLOCK_SIZE):
+        handle = (_PORT_LOCK_DIR / f"{offset}.lock").open("w")
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            handle.close()
+            continue
+        if _ports_free(offset):
+            _held_blocks.append(handle)  # held until this test process ends
+            return offset
+        handle.close()
+    raise RuntimeError("no free block of 100 loopback ports between 16539 and 64539")
+
+
+@pytest.fixture
+def wait_for_text():
+    """``wait(path, text, timeout_s, alive=None)``: poll a log file until ``text`` is in it.
+
+    Fails when the deadline passes, or as soon as ``alive()`` (if given) returns False.
+    """
+
+    def wait(path: Path, text: str, timeout_s: float = 60.0, alive=None) -> str:
+        deadline = time.monotonic() + timeout_s
+        while True:
+            content = path.read_text(errors="replace") if path.exists() else ""
+            if text in content:
+                return content
+            assert alive is None or alive(), f"gave up waiting for {text!r} in {path.name}"
+            assert time.monotonic() < deadline, f"{text!r} never appeared in {path.name}"
+            time.sleep(0.05)
+
+    return wait
+
+
+@pytest.fixture
+def scenario_with_link(tmp_path: Path):
+    """``write(mavlink, base=scenario 1, name=...)``: a copy of a scenario file whose
+    ``mavlink`` section is ``mavlink``; returns its path."""
+
+    def write(mavlink: dict[str, Any], base: Path = SCENARIO1, name: str = "linked.yaml") -> Path:
+        data = yaml.safe_load(base.read_text(encoding="utf-8"))
+        data["mavlink"] = mavlink
+        path = tmp_path / name
+        path.write_text(yaml.safe_dump(data), encoding="utf-8")
+        return path
+
+    return write
+
+
+@pytest.fixture
+def start_mock(tmp_path: Path, wait_for_text):
+    """``start(config, port_offset, steps, *extra)``: sitl-mock on a real clock as its own
+    process, once it serves its GCS link; its log is ``tmp_path/mock.log`` and its result goes to
+    ``tmp_path/out``. Every mock started is stopped when the test ends."""
+    started: list[subprocess.Popen[bytes]] = []
+
+    def start(config: Path, port_offset: int, steps: int, *extra: str) -> subprocess.Popen[bytes]:
+        log_path = tmp_path / "mock.log"
+        log = log_path.open("wb")
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "sitl_mock.cli", "--config", str(config), "--clock",
+             "realtime", "--steps", str(steps), "--port-offset", str(port_offset), "--out",
+             str(tmp_path / "out"), *extra],
+            stdout=log, stderr=subprocess.STDOUT, cwd=ROOT,
+        )  # fmt: skip
+        started.append(proc)
+        wait_for_text(log_path, "GCS link", 30.0, alive=lambda: proc.poll() is None)
+        return proc
+
+    yield start
+    for proc in started:
+        stop_process(proc)
+
+
+def stop_process(proc: subprocess.Popen[Any]) -> None:
+    """SIGTERM, then SIGKILL after 10 s."""
+    if proc.poll() is None:
+        proc.terminate()
+    try:
+        proc.wait(10)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait(10)
+
+
+@pytest.fixture
+def stop():
+    """:func:`stop_process` for tests that start processes of their own."""
+    return stop_process
+
+
+@pytest.fixture
+def refused_in_one_line():
+    """``check(stderr, message, code)``: a refusal is exit status 2, one line holding
+    ``message``, and no traceback."""
+
+    def check(stderr: str, message: str, code: int) -> None:
+        assert code == 2, (code, stderr)
+        assert message in stderr, stderr
+        assert "Traceback" not in stderr, stderr
+        assert len(stderr.strip().splitlines()) == 1, stderr
+
+    return check
+
+
+class _ConstantPolicy:
+    """Asks every UAV for the same heading change each step (``dpsi_rad``: scalar or (N,))."""
+
+    name = "constant"
+
+    def __init__(self, dpsi_rad: Any) -> None:
+        self.dpsi_rad = np.asarray(dpsi_rad, dtype=float)
+
+    def reset(self, scenario: Any, rng: np.random.Generator) -> None:
+        pass
+
+    def decide(self, snapshot: Any) -> np.ndarray:
+        return np.broadcast_to(self.dpsi_rad, (len(snapshot.uavs),)).astype(float)
+
+
+@pytest.fixture
+def constant_policy():
+    """``make(dpsi_rad)``: a stub policy that asks for the same heading change every step
+    (0: every UAV flies straight on)."""
+    return _ConstantPolicy

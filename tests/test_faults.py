@@ -12,7 +12,6 @@ import time
 from pathlib import Path
 
 import pytest
-import yaml
 
 from uavtrack.demo import Component, run_stack, stop_all
 from uavtrack.link.signing import write_key
@@ -26,26 +25,25 @@ CONFIG = ROOT / "configs" / "scenario1.yaml"
 PY = sys.executable
 
 
-def _config(tmp_path: Path, faults: list[dict]) -> Path:
-    data = yaml.safe_load(CONFIG.read_text())
-    data["mavlink"] = {"faults": faults}
-    path = tmp_path / "faulty.yaml"
-    path.write_text(yaml.safe_dump(data))
-    return path
+@pytest.fixture
+def run_with(tmp_path: Path, port_offset: int, scenario_with_link):
+    """``run(faults, steps)``: the whole stack on scenario 1 (strategy, seed 0) with ``faults``
+    on the mock's links."""
 
+    def run(faults: list[dict], steps: int) -> dict:
+        config = scenario_with_link({"faults": faults}, name="faulty.yaml")
+        return run_stack(config, "strategy", 0, tmp_path / "stack", steps=steps,
+                         port_offset=port_offset, progress=None)  # fmt: skip
 
-def _run_with(tmp_path: Path, port_offset: int, faults: list[dict], steps: int) -> dict:
-    """The whole stack on scenario 1 (strategy, seed 0) with ``faults`` on the mock's links."""
-    return run_stack(_config(tmp_path, faults), "strategy", 0, tmp_path / "stack", steps=steps,
-                     port_offset=port_offset, progress=None)  # fmt: skip
+    return run
 
 
 def _lines(path: Path) -> str:
     return path.read_text(errors="replace") if path.exists() else ""
 
 
-def test_run_completes_under_loss_and_latency(tmp_path, port_offset):
-    result = _run_with(tmp_path, port_offset, [{"link": "all", "loss": 0.3, "latency_ms": 300}], 15)
+def test_run_completes_under_loss_and_latency(run_with):
+    result = run_with([{"link": "all", "loss": 0.3, "latency_ms": 300}], 15)
     assert result["complete"] and result["steps_done"] == 15
     assert sum(v["fault_dropped"] for v in result["links"].values()) > 100
     # A lost setpoint does not let a UAV fly a step on a stale heading: the step waits for it.
@@ -54,9 +52,9 @@ def test_run_completes_under_loss_and_latency(tmp_path, port_offset):
     assert result["min_obstacle_clearance_m"] >= 5.0
 
 
-def test_groundstation_link_lost_companions_search_then_resume(tmp_path, port_offset):
+def test_groundstation_link_lost_companions_search_then_resume(tmp_path, run_with):
     cut = {"link": "groundstation", "cut_at_s": 6, "cut_for_s": 8}
-    result = _run_with(tmp_path, port_offset, [cut], 22)
+    result = run_with([cut], 22)
     assert result["complete"]
     log = _lines(tmp_path / "stack" / "companion1.log")
     assert "tracks stale" in log and "searching around the predicted position" in log
@@ -67,9 +65,9 @@ def test_groundstation_link_lost_companions_search_then_resume(tmp_path, port_of
     assert stale_steps and min(stale_steps) >= 9 and max(stale_steps) <= 15
 
 
-def test_autopilot_link_lost_failsafe_then_companion_reengages(tmp_path, port_offset):
+def test_autopilot_link_lost_failsafe_then_companion_reengages(tmp_path, run_with):
     cut = {"link": "vehicle2", "cut_at_s": 5, "cut_for_s": 6}
-    result = _run_with(tmp_path, port_offset, [cut], 30)
+    result = run_with([cut], 30)
     assert result["complete"]
     mock_log = _lines(tmp_path / "stack" / "sitl-mock.log")
     assert "vehicle 2: Failsafe:" in mock_log
@@ -82,17 +80,7 @@ def test_autopilot_link_lost_failsafe_then_companion_reengages(tmp_path, port_of
     assert result["vehicles"]["2"]["failsafe"] is None
 
 
-def _wait_for(path: Path, text: str, timeout_s: float, procs: list[Component]) -> None:
-    deadline = time.monotonic() + timeout_s
-    while text not in _lines(path):
-        for c in procs:
-            code = c.returncode()
-            assert code is None or code == 0 or c.name == "companion 2", (c.name, code)
-        assert time.monotonic() < deadline, f"{text!r} never appeared in {path.name}"
-        time.sleep(0.1)
-
-
-def test_killed_companion_loiters_others_replan_and_it_rejoins(tmp_path, port_offset):
+def test_killed_companion_loiters_others_replan_and_it_rejoins(tmp_path, port_offset, wait_for_text):
     key = tmp_path / "k"
     write_key(key)
     common = ["--config", str(CONFIG), "--port-offset", str(port_offset), "--signing-key",
@@ -109,22 +97,26 @@ def test_killed_companion_loiters_others_replan_and_it_rejoins(tmp_path, port_of
     mock = Component("sitl-mock", [PY, "-m", "sitl_mock.cli", *common, "--out", str(out)],
                      out / "mock.log")  # fmt: skip
     procs = [gs, *comps.values(), mock]
+
+    def alive() -> bool:  # everything but the companion this test kills runs on
+        return all(c.returncode() in (None, 0) or c.name == "companion 2" for c in procs)
+
     try:
         gs.start(env)
-        _wait_for(gs.log_path, "listening", 60, procs)
+        wait_for_text(gs.log_path, "listening", 60, alive)
         for c in [*comps.values(), mock]:
             c.start(env)
-        _wait_for(comps[2].log_path, " step 5:", 120, procs)
+        wait_for_text(comps[2].log_path, " step 5:", 120, alive)
         assert comps[2].process is not None
         os.kill(comps[2].process.pid, signal.SIGKILL)
         t_kill = time.monotonic()
-        _wait_for(comps[1].log_path, "teammate 2 left the plan", 30, procs)
+        wait_for_text(comps[1].log_path, "teammate 2 left the plan", 30, alive)
         assert time.monotonic() - t_kill < 10.0
-        _wait_for(mock.log_path, "vehicle 2: Failsafe:", 30, procs)
+        wait_for_text(mock.log_path, "vehicle 2: Failsafe:", 30, alive)
         restarted = Component("companion 2", comps[2].argv, out / "c2_restarted.log")
         procs.append(restarted)
         restarted.start(env)
-        _wait_for(comps[1].log_path, "teammate 2 is back in the plan", 60, procs)
+        wait_for_text(comps[1].log_path, "teammate 2 is back in the plan", 60, alive)
         assert mock.process is not None
         mock.process.wait(300)
     finally:

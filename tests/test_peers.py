@@ -27,28 +27,6 @@ ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "configs" / "scenario1.yaml"
 
 
-def _start_mock(tmp_path: Path, port_offset: int, steps: int) -> subprocess.Popen[bytes]:
-    log = (tmp_path / "mock.log").open("wb")
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "sitl_mock.cli", "--config", str(CONFIG), "--clock", "realtime",
-         "--steps", str(steps), "--port-offset", str(port_offset), "--out", str(tmp_path / "out")],
-        stdout=log, stderr=subprocess.STDOUT, cwd=ROOT,
-    )  # fmt: skip
-    deadline = time.monotonic() + 30
-    while "GCS link" not in (tmp_path / "mock.log").read_text():
-        assert proc.poll() is None and time.monotonic() < deadline, "mock did not start"
-        time.sleep(0.05)
-    return proc
-
-
-def _stop(proc: subprocess.Popen[bytes]) -> None:
-    proc.terminate()
-    try:
-        proc.wait(10)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-
-
 def _metres_between(lat1, lon1, lat2, lon2) -> tuple[float, float]:
     """(east, north) metres from point 1 to point 2, flat earth."""
     north = math.radians(lat2 - lat1) * 6_378_137.0
@@ -56,7 +34,7 @@ def _metres_between(lat1, lon1, lat2, lon2) -> tuple[float, float]:
     return east, north
 
 
-def test_mavsdk_connects_arms_and_flies_offboard(tmp_path, port_offset):
+def test_mavsdk_connects_arms_and_flies_offboard(tmp_path, port_offset, start_mock, stop):
     from mavsdk.asyncio import Configuration, Mavsdk
     from mavsdk.asyncio.plugins.action import ActionAsync
     from mavsdk.asyncio.plugins.offboard import OffboardAsync, VelocityNedYaw
@@ -65,7 +43,7 @@ def test_mavsdk_connects_arms_and_flies_offboard(tmp_path, port_offset):
     scenario = load_scenario(CONFIG)
     uav = scenario.uavs[0]
     port = scenario.link.companion_port_base + uav.uav_id + port_offset
-    mock = _start_mock(tmp_path, port_offset, steps=40)
+    mock = start_mock(CONFIG, port_offset, 40)
 
     async def fly() -> dict[str, object]:
         seen: dict[str, object] = {}
@@ -91,19 +69,22 @@ def test_mavsdk_connects_arms_and_flies_offboard(tmp_path, port_offset):
                 if armed:
                     seen["armed"] = True
                     break
+            # Fly until it is 4 m east of where it started (or 30 s have passed).
             t0 = time.monotonic()
-            await asyncio.sleep(4.0)
+            start_lat, start_lon, _ = seen["start"]  # type: ignore[misc]
             async for p in telemetry.subscribe_position():
                 seen["end"] = (p.latitude_deg, p.longitude_deg)
                 seen["elapsed"] = time.monotonic() - t0
-                break
+                east, _ = _metres_between(start_lat, start_lon, *seen["end"])
+                if east > 4.0 or seen["elapsed"] > 30.0:
+                    break
             await offboard.stop()
         return seen
 
     try:
         seen = asyncio.run(asyncio.wait_for(fly(), 60))
     finally:
-        _stop(mock)
+        stop(mock)
     lat0, lon0 = arena_to_geodetic(scenario.link, *uav.position_m)
     start_lat, start_lon, rel_alt = seen["start"]  # type: ignore[misc]
     # The position MAVSDK reads is the mock's state: the UAV's start, 1e-7 degrees (~1 cm) steps.
@@ -116,34 +97,34 @@ def test_mavsdk_connects_arms_and_flies_offboard(tmp_path, port_offset):
     assert east <= uav.speed_mps * (float(seen["elapsed"]) + 3.0)
 
 
-def test_mavproxy_lists_the_vehicles_mode_and_arming(tmp_path, port_offset):
+def test_mavproxy_lists_the_vehicles_mode_and_arming(
+    tmp_path, port_offset, start_mock, stop, wait_for_text
+):
     scenario = load_scenario(CONFIG)
     gcs_port = scenario.link.gcs_port + port_offset
-    mock = _start_mock(tmp_path, port_offset, steps=40)
+    mock = start_mock(CONFIG, port_offset, 40)
     mavproxy = Path(sys.executable).with_name("mavproxy.py")
+    console = tmp_path / "mavproxy.out"
     proc = subprocess.Popen(
         [sys.executable, str(mavproxy), f"--master=udpin:127.0.0.1:{gcs_port}", "--nowait",
          "--target-system=1", f"--state-basedir={tmp_path}"],
-        stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, cwd=tmp_path,
+        stdin=subprocess.PIPE, stdout=console.open("wb"), stderr=subprocess.STDOUT, cwd=tmp_path,
     )  # fmt: skip
     assert proc.stdin is not None
+    running = lambda: proc.poll() is None  # noqa: E731
     try:
-        time.sleep(4.0)
+        for sysid in (1, 2, 3, 4):
+            wait_for_text(console, f"Detected vehicle {sysid}:1", 30.0, running)
         proc.stdin.write(b"arm throttle\n")
         proc.stdin.flush()
-        time.sleep(3.0)
+        wait_for_text(console, "COMPONENT_ARM_DISARM: ACCEPTED", 30.0, running)
+        wait_for_text(console, "ARMED", 30.0, running)
         proc.stdin.write(b"exit\n")
         proc.stdin.flush()
-        try:
-            out, _ = proc.communicate(timeout=15)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            out, _ = proc.communicate()
     finally:
-        if proc.poll() is None:
-            proc.kill()
-        _stop(mock)
-    text = out.decode(errors="replace")
+        stop(proc)
+        stop(mock)
+    text = console.read_text(errors="replace")
     for sysid in (1, 2, 3, 4):
         assert f"Detected vehicle {sysid}:1" in text, text[-2000:]
     assert "Mode LOITER" in text  # PX4 AUTO.LOITER (hold), as MAVProxy names it
@@ -155,10 +136,11 @@ def test_mavproxy_lists_the_vehicles_mode_and_arming(tmp_path, port_offset):
 
 
 @pytest.mark.parametrize("opened", [True, False])
-def test_mavsdk_on_a_signed_mock_only_where_the_config_opens_a_link(tmp_path, port_offset, opened):
+def test_mavsdk_on_a_signed_mock_only_where_the_config_opens_a_link(
+    tmp_path, port_offset, opened, scenario_with_link, start_mock, stop
+):
     # MAVSDK cannot sign. With a key, the mock drops its frames unless the config names the link
     # in mavlink.unsigned_links.
-    import yaml
     from mavsdk.asyncio import Configuration, Mavsdk
     from mavsdk.asyncio.plugins.action import ActionAsync
 
@@ -166,18 +148,12 @@ def test_mavsdk_on_a_signed_mock_only_where_the_config_opens_a_link(tmp_path, po
 
     key = tmp_path / "fleet.key"
     write_key(key)
-    data = yaml.safe_load(CONFIG.read_text())
-    data["mavlink"] = {"signing_key": str(key), "unsigned_links": ["vehicle1"] if opened else []}
-    config = tmp_path / "signed.yaml"
-    config.write_text(yaml.safe_dump(data))
+    config = scenario_with_link(
+        {"signing_key": str(key), "unsigned_links": ["vehicle1"] if opened else []}
+    )
     scenario = load_scenario(config)
     port = scenario.link.companion_port_base + 1 + port_offset
-    log = (tmp_path / "mock.log").open("wb")
-    mock = subprocess.Popen(
-        [sys.executable, "-m", "sitl_mock.cli", "--config", str(config), "--clock", "realtime",
-         "--steps", "30", "--port-offset", str(port_offset), "--out", str(tmp_path / "out")],
-        stdout=log, stderr=subprocess.STDOUT, cwd=ROOT,
-    )  # fmt: skip
+    mock = start_mock(config, port_offset, 30)
 
     async def arm() -> bool:
         async with Mavsdk(Configuration.create_manual(1, 191, True)) as mavsdk:
@@ -193,7 +169,7 @@ def test_mavsdk_on_a_signed_mock_only_where_the_config_opens_a_link(tmp_path, po
     try:
         armed = asyncio.run(asyncio.wait_for(arm(), 60))
     finally:
-        _stop(mock)
+        stop(mock)
     result = json.loads((tmp_path / "out" / "result.json").read_text())
     link = result["links"]["vehicle 1"]
     assert armed is opened

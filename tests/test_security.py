@@ -83,15 +83,6 @@ def _ports(offset: int) -> dict[str, list[int]]:
     }
 
 
-def _await_first_decisions(run_dir: Path, demo: subprocess.Popen[str]) -> None:
-    """Until companion 1 has decided step 1 (the stack is up and flying)."""
-    log = run_dir / "stack" / "companion1.log"
-    deadline = time.monotonic() + 120
-    while not (log.exists() and " step 1:" in log.read_text(errors="replace")):
-        assert time.monotonic() < deadline and demo.poll() is None
-        time.sleep(0.05)
-
-
 def test_keygen_writes_a_private_32_byte_key(tmp_path):
     path = tmp_path / "k"
     out = subprocess.run([PY, "-m", "uavtrack.cli", "keygen", str(path)], capture_output=True,
@@ -107,7 +98,7 @@ def test_keygen_writes_a_private_32_byte_key(tmp_path):
 @pytest.mark.parametrize(
     ("content", "message"), [(b"abc", "wrong length"), (b"z" * 64, "not hex digits")]
 )
-def test_bad_key_files_are_refused_in_one_line(tmp_path, content, message):
+def test_bad_key_files_are_refused_in_one_line(tmp_path, content, message, refused_in_one_line):
     bad = tmp_path / "bad.key"
     bad.write_bytes(content)
     for argv in (["sitl_mock.cli", "--config", str(CONFIG)],
@@ -115,15 +106,14 @@ def test_bad_key_files_are_refused_in_one_line(tmp_path, content, message):
                  ["groundstation.cli", "--config", str(CONFIG)]):  # fmt: skip
         out = subprocess.run([PY, "-m", *argv, "--signing-key", str(bad)], capture_output=True,
                              text=True, timeout=60, cwd=ROOT)  # fmt: skip
-        assert out.returncode == 2 and message in out.stderr, out.stderr
-        assert len(out.stderr.strip().splitlines()) == 1, out.stderr
+        refused_in_one_line(out.stderr, message, out.returncode)
     missing = subprocess.run([PY, "-m", "groundstation.cli", "--config", str(CONFIG),
                               "--signing-key", str(tmp_path / "nope")], capture_output=True,
                              text=True, timeout=60, cwd=ROOT)  # fmt: skip
     assert missing.returncode == 2 and "no such file" in missing.stderr
 
 
-def test_attacker_changes_nothing_in_a_signed_run(tmp_path, port_offset):
+def test_attacker_changes_nothing_in_a_signed_run(tmp_path, port_offset, wait_for_text):
     key_file = tmp_path / "fleet.key"
     write_key(key_file)
     wrong = os.urandom(32)
@@ -137,7 +127,9 @@ def test_attacker_changes_nothing_in_a_signed_run(tmp_path, port_offset):
     frames = _attack_frames(wrong)
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     try:
-        _await_first_decisions(tmp_path / "run", demo)
+        # Until companion 1 has decided step 1 (the stack is up and flying).
+        wait_for_text(tmp_path / "run" / "stack" / "companion1.log", " step 1:", 120.0,
+                      lambda: demo.poll() is None)  # fmt: skip
         for _ in range(20):  # bounded: 20 rounds of every frame to every port of its kind
             for kind, frame in frames:
                 for port in ports[kind]:
@@ -277,7 +269,7 @@ def _frame_strategy():
     return st.binary(max_size=300) | valid_crc() | broken() | out_of_range()
 
 
-def test_hostile_frames_on_every_port_crash_nothing(tmp_path, port_offset):
+def test_hostile_frames_on_every_port_crash_nothing(tmp_path, port_offset, wait_for_text):
     demo = subprocess.Popen(
         [PY, "-m", "uavtrack.cli", "demo", str(CONFIG), "--seed", "5", "--steps", "40",
          "--unsigned", "--port-offset", str(port_offset), "--out", str(tmp_path / "run")],
@@ -286,7 +278,9 @@ def test_hostile_frames_on_every_port_crash_nothing(tmp_path, port_offset):
     ports = [p for group in _ports(port_offset).values() for p in group]
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     try:
-        _await_first_decisions(tmp_path / "run", demo)
+        # Until companion 1 has decided step 1 (the stack is up and flying).
+        wait_for_text(tmp_path / "run" / "stack" / "companion1.log", " step 1:", 120.0,
+                      lambda: demo.poll() is None)  # fmt: skip
 
         @settings(max_examples=400, deadline=None, derandomize=True, database=None,
                   suppress_health_check=list(HealthCheck))  # fmt: skip

@@ -132,20 +132,10 @@ def _start_demo(tmp_path: Path, port_offset: int) -> subprocess.Popen[str]:
     )  # fmt: skip
 
 
-def _wait_for_decisions(tmp_path: Path, timeout_s: float = 120.0) -> None:
-    log = tmp_path / "stack" / "companion2.log"
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if log.exists() and " step 3:" in log.read_text(errors="replace"):
-            return
-        time.sleep(0.1)
-    raise AssertionError("the stack never reached step 3")
-
-
-def test_demo_reports_a_dead_companion_and_stops_the_rest(tmp_path, port_offset):
+def test_demo_reports_a_dead_companion_and_stops_the_rest(tmp_path, port_offset, wait_for_text):
     demo = _start_demo(tmp_path, port_offset)
     try:
-        _wait_for_decisions(tmp_path)
+        wait_for_text(tmp_path / "stack" / "companion2.log", " step 3:", 120.0)
         victim = next(
             pid for pid in _children_of_offset(port_offset)
             if "--sysid\x002\x00" in Path(f"/proc/{pid}/cmdline").read_text()
@@ -159,10 +149,10 @@ def test_demo_reports_a_dead_companion_and_stops_the_rest(tmp_path, port_offset)
     assert _children_of_offset(port_offset) == []
 
 
-def test_demo_ctrl_c_stops_every_process(tmp_path, port_offset):
+def test_demo_ctrl_c_stops_every_process(tmp_path, port_offset, wait_for_text):
     demo = _start_demo(tmp_path, port_offset)
     try:
-        _wait_for_decisions(tmp_path)
+        wait_for_text(tmp_path / "stack" / "companion2.log", " step 3:", 120.0)
         assert len(_children_of_offset(port_offset)) == 6  # mock, ground station, 4 companions
         demo.send_signal(signal.SIGINT)
         demo.communicate(timeout=60)
@@ -190,16 +180,13 @@ def test_demo_ctrl_c_stops_every_process(tmp_path, port_offset):
          "outside 1..65535"),
     ],
 )
-def test_services_refuse_bad_input_in_one_line(argv, message):
+def test_services_refuse_bad_input_in_one_line(argv, message, refused_in_one_line):
     module = {"companion": "companion.cli", "sitl-mock": "sitl_mock.cli",
               "groundstation": "groundstation.cli"}[argv[0]]  # fmt: skip
     out = subprocess.run(
         [PY, "-m", module, *argv[1:]], capture_output=True, text=True, timeout=60, cwd=ROOT
     )
-    assert out.returncode == 2
-    assert message in out.stderr
-    assert "Traceback" not in out.stderr
-    assert len(out.stderr.strip().splitlines()) == 1
+    refused_in_one_line(out.stderr, message, out.returncode)
 
 
 def test_port_in_use_is_reported(port_offset):
@@ -219,13 +206,10 @@ def test_port_in_use_is_reported(port_offset):
     assert "cannot open udpin://127.0.0.1:" in out.stderr and "in use" in out.stderr
 
 
-def test_ardupilot_vehicles_fly_the_stack_by_guided_change_heading(tmp_path, port_offset):
-    import yaml
-
-    data = yaml.safe_load((ROOT / "configs" / "scenario1.yaml").read_text())
-    data["mavlink"] = {"autopilot": "ardupilot"}
-    config = tmp_path / "ardu.yaml"
-    config.write_text(yaml.safe_dump(data))
+def test_ardupilot_vehicles_fly_the_stack_by_guided_change_heading(
+    tmp_path, port_offset, scenario_with_link
+):
+    config = scenario_with_link({"autopilot": "ardupilot"}, name="ardu.yaml")
     result = run_stack(config, "strategy", 2, tmp_path / "stack", steps=40,
                        port_offset=port_offset, progress=None)  # fmt: skip
     scenario = load_scenario(config)
@@ -238,3 +222,24 @@ def test_ardupilot_vehicles_fly_the_stack_by_guided_change_heading(tmp_path, por
     assert all(v["mode"] == "guided" and v["armed"] for v in result["vehicles"].values())
     log = (tmp_path / "stack" / "companion1.log").read_text()
     assert "vehicle 1 heard (ardupilot)" in log and "armed, in guided" in log
+
+
+def test_demo_names_a_taken_port_and_how_to_move(tmp_path, port_offset, refused_in_one_line):
+    import socket
+
+    link = load_scenario(ROOT / "configs" / "scenario1.yaml").link
+    port = link.vehicle_port_base + 3 + port_offset
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.bind(("127.0.0.1", port))  # another program holds vehicle 3's port
+    try:
+        out = subprocess.run(
+            [PY, "-m", "uavtrack.cli", "demo", "configs/scenario1.yaml", "--port-offset",
+             str(port_offset), "--out", str(tmp_path)],
+            capture_output=True, text=True, timeout=60, cwd=ROOT,
+        )  # fmt: skip
+    finally:
+        sock.close()
+    message = f"UDP port {port} (vehicle 3) is in use by another program; move the whole stack"
+    refused_in_one_line(out.stderr, message, out.returncode)
+    assert f"--port-offset K (now {port_offset})" in out.stderr
+    assert not (tmp_path / "stack" / "result.json").exists()  # nothing was started

@@ -458,7 +458,14 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 def _cmd_demo(args: argparse.Namespace) -> int:
     from uavtrack.config_io import load_scenario
-    from uavtrack.demo import StackFailure, compare, format_comparison, run_stack
+    from uavtrack.demo import (
+        StackFailure,
+        compare,
+        format_comparison,
+        refuse_taken_ports,
+        run_stack,
+    )
+    from uavtrack.service import load
     from planner.sim.factory import PolicyOptions
     from uavtrack.policy_io import open_policy
     from uavtrack.plots import write_run_plots
@@ -471,6 +478,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     if args.seed < 0:
         raise ConfigError("--seed: must be >= 0")
     _writable_dir(args.out, "--out")
+    refuse_taken_ports(load(str(config), args.port_offset), args.port_offset)
     stack_dir = args.out / "stack"
     if args.unsigned and args.signing_key:
         raise ConfigError("--unsigned and --signing-key: choose one")

@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -19,6 +20,8 @@ from pathlib import Path
 from typing import IO, Any
 
 import numpy as np
+
+from uavtrack.evaluate import UsageError
 
 STOP_GRACE_S = 5.0
 
@@ -88,6 +91,39 @@ def _wait_for_line(component: Component, needle: str, timeout_s: float) -> None:
     raise StackFailure(f"{component.name} did not start within {timeout_s:.0f} s")
 
 
+def ports_in_use(scenario: Any) -> list[tuple[int, str]]:
+    """The UDP ports the stack's own processes must bind that another program already holds,
+    each with what the stack needs it for. (The GCS port is not among them: the mock only sends
+    there, and a ground-control station listening on it is welcome.)"""
+    link = scenario.link
+    wanted = [(link.groundstation_port, "the ground station's feed"),
+              (link.groundstation_companion_port, "the ground station's companion link")]
+    for u in scenario.uavs:
+        wanted.append((link.vehicle_port_base + u.uav_id, f"vehicle {u.uav_id}"))
+        wanted.append((link.companion_port_base + u.uav_id, f"companion {u.uav_id}"))
+    taken = []
+    for port, what in wanted:
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+            try:
+                sock.bind((link.host, port))
+            except OSError:
+                taken.append((port, what))
+    return taken
+
+
+def refuse_taken_ports(scenario: Any, port_offset: int) -> None:
+    """Raise :class:`UsageError` naming the first port of the stack that another program holds,
+    and how to move the stack away from it."""
+    taken = ports_in_use(scenario)
+    if taken:
+        port, what = taken[0]
+        more = f" (and {len(taken) - 1} more of the stack's ports)" if len(taken) > 1 else ""
+        raise UsageError(
+            f"UDP port {port} ({what}) is in use by another program{more}; move the whole"
+            f" stack with --port-offset K (now {port_offset})"
+        )
+
+
 def run_stack(
     config: Path,
     policy: str,
@@ -107,6 +143,7 @@ def run_stack(
     from uavtrack.service import load
 
     scenario = load(str(config), port_offset)
+    refuse_taken_ports(scenario, port_offset)
     out_dir.mkdir(parents=True, exist_ok=True)
     py = sys.executable
     common = ["--config", str(config), "--port-offset", str(port_offset)]

@@ -11,6 +11,7 @@ from uavtrack.cli import main
 ROOT = Path(__file__).resolve().parents[1]
 
 
+@pytest.mark.slow
 def test_partition_picture(tmp_path, capsys):
     out = tmp_path / "fig4b.png"
     assert (

@@ -64,6 +64,7 @@ def test_same_seed_same_json_other_seed_differs(small_mapping):
     assert np.array_equal(ra.fused_state, rb.fused_state)
 
 
+@pytest.mark.slow
 def test_evaluate_cli_writes_json_and_plots(tmp_path, capsys):
     out_json = tmp_path / "res" / "s1.json"
     plots = tmp_path / "plots"

@@ -109,6 +109,7 @@ def test_train_cli_writes_policy_curve_and_refuses_bad_flags(
     assert "missing.json: no such policy file" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_train_free_fly_in_a_region_and_evaluate_overrides_it(
     tmp_path, small_mapping, write_config, capsys
 ):

@@ -84,10 +84,19 @@ class IntentEstimate:
     prediction_window_s: float  # Δt_p of eq. (13)
 
 
+#: Two sample times closer than this are the same instant (the filter rate's float steps).
+_SAME_TIME_S = 1e-9
+
+
 def window(times_s: FloatArray, end_s: float, length_s: float) -> NDArray[np.bool_]:
-    """Mask of the samples in (end - length, end]."""
+    """Mask of the samples in the half-open window (end - length, end]: consecutive windows of
+    the same length share no sample (docs/paper-notes.md, eq. 8-13).
+
+    >>> window(np.array([0.0, 0.1, 0.2, 0.3]), 0.3, 0.2).tolist()
+    [False, False, True, True]
+    """
     t = np.asarray(times_s)
-    return (t > end_s - length_s - 1e-9) & (t <= end_s + 1e-9)
+    return (t > end_s - length_s + _SAME_TIME_S) & (t <= end_s + _SAME_TIME_S)
 
 
 def estimate_intent(

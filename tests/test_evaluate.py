@@ -37,10 +37,20 @@ def test_passive_turns_toward_nearest_target(small_mapping):
     m["targets"].append(dict(m["targets"][0], id="T2", start_m=[20, 112]))
     sc = scenario_from_mapping(m, "two")
     rec = Simulator(sc).run(PassivePolicy(), seed=0, steps=1)
-    # U1 at [20, 20] heading east: T1 at [60, 60] is nearer -> +45 deg (within fusion noise).
+    # At step 0 the policy sees the fused estimate of the first physics sample (index 0).
+    # U1 at [20, 20] heading east: T1 near [60, 60] is nearer, so the change is the bearing of
+    # T1's estimate minus the heading the telemetry reports, about +45 deg. The telemetry carries
+    # yaw = pi/2 - heading as a float32 (planner/wire.py), so heading 0 comes back as
+    # pi/2 - f32(pi/2) = -4.4e-8 rad; the position [20, 20] is exact in float32.
+    est = rec.fused_state[0, 0, :2]
+    assert not np.array_equal(est, rec.target_position_m[0, 0])  # an estimate, not the truth
+    heading = math.pi / 2 - float(np.float32(math.pi / 2))
+    expected = math.atan2(est[1] - 20.0, est[0] - 20.0) - heading
+    assert rec.heading_change_rad[0, 0] == pytest.approx(expected, abs=1e-12)
+    assert abs(math.degrees(expected) - 45.0) < 8.0
     # U2 at [20, 100] heading east: T2 at [20, 112] is nearer -> +90 deg (the limit).
-    assert math.degrees(rec.heading_change_rad[0, 0]) == pytest.approx(45.0, abs=8.0)
-    assert math.degrees(rec.heading_change_rad[0, 1]) == pytest.approx(90.0)
+    assert math.degrees(rec.heading_change_rad[0, 1]) == pytest.approx(90.0, abs=1e-12)
+    assert not rec.safety_replaced.any()
 
 
 def _json(scenario, seeds):

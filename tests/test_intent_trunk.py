@@ -113,3 +113,305 @@ def test_straight_prediction_without_obstacles_runs_at_the_target_speed():
     assert path.probability == 1.0
     assert path.points_m[-1] == pytest.approx([30.0, 5.0], abs=0.2)
     assert path.times_s[-1] == pytest.approx(10.0)
+
+
+# ----------------------------------------------------------------------------- intent, by hand
+
+from planner.predict.intent import IntentEstimate, window  # noqa: E402
+from planner.predict.trunk import PredictedPath, _polyline  # noqa: E402
+
+
+def test_window_is_half_open_and_consecutive_windows_share_no_sample():
+    """(end - length, end]: the sample at end - length belongs to the previous window only."""
+    t = np.array([0.0, 1.0, 2.0, 3.0, 4.0])
+    assert window(t, 4.0, 2.0).tolist() == [False, False, False, True, True]
+    assert window(t, 2.0, 2.0).tolist() == [False, True, True, False, False]
+    # 10 Hz over 2.5 s: 25 samples in each window, none in both, the float steps of t aside.
+    t = np.arange(51) * 0.1
+    cur, prev = window(t, t[-1], 2.5), window(t, t[-1] - 2.5, 2.5)
+    assert cur.sum() == 25 and prev.sum() == 25 and not (cur & prev).any()
+    assert np.nonzero(cur)[0].tolist() == list(range(26, 51))
+    assert np.nonzero(prev)[0].tolist() == list(range(1, 26))
+
+
+def test_window_boundaries_allow_a_float_step_of_one_nanosecond():
+    """Times within 1e-9 s of a boundary count as on it: end itself is in, end - length out."""
+    t = np.array([1.0 + 0.5e-9, 1.0 + 2e-9, 3.0 - 1e-6, 3.0 + 0.5e-9, 3.0 + 2e-9])
+    assert window(t, 3.0, 2.0).tolist() == [False, True, True, True, False]
+    assert window(np.array([]), 1.0, 1.0).tolist() == []
+
+
+def test_obstacle_density_eq10_boundaries_and_clamp():
+    """Eq. (10): 1/d for d <= delta (d = delta counts), 0 beyond; 1/max(d, 0.5 m) near contact."""
+    world = WorldMap(200, 200, WALL)
+    # d = 20 (= delta): 1/20; d = 20.5: 0; d = 0.2: 1/0.5; d = 0 (on the wall): 1/0.5; d = 0.5: 2.
+    pts = np.array([[80.0, 50], [79.5, 50], [99.8, 50], [100.0, 50], [99.5, 50]])
+    assert obstacle_density(pts, world, 20.0) == pytest.approx((0.05 + 0 + 2 + 2 + 2) / 5)
+    # d = 1: 1/1 (the clamp acts below 0.5 m only).
+    assert obstacle_density(np.array([[99.0, 50]]), world, 20.0) == pytest.approx(1.0)
+    assert obstacle_density(np.array([[79.5, 50]]), world, 20.5) == pytest.approx(1 / 20.5)
+    # No samples, or no obstacles: exactly 0 (not nan).
+    assert obstacle_density(np.zeros((0, 2)), world, 20.0) == 0.0
+    assert obstacle_density(np.array([[99.0, 50]]), WorldMap(200, 200, []), 20.0) == 0.0
+
+
+def test_eta_sample_count_and_window_by_hand():
+    """Eq. (11)-(13)."""
+    assert eta(0.3) == pytest.approx(2.5 - 0.3 - 0.2)  # reverse motion: 2
+    assert eta(0.7) == pytest.approx(2.5 - 0.7 - 0.2)  # 1.6
+    assert sigmoid(-2.0) == pytest.approx(1 / (1 + math.exp(2.0)))
+    assert sample_count(12, 1.6) == 8  # 7.5 -> 8
+    assert sample_count(13, 2.0) == 6  # 6.5 -> 6 (round half to even)
+    assert sample_count(2, 2.0) == 2 and sample_count(1, 1.0) == 2  # at least 2
+    assert prediction_window_s(2.0, 1.6) == pytest.approx(3.2)
+
+
+def _hand_track():
+    """51 samples at 10 Hz (t = 0 .. 5 s) by a wall at x = 100..110 (delta = 20 m).
+
+    Sample 0 (t = 0) is in neither window: speed 10, at x = 99.9 (density 2).
+    Previous window, samples 1..25 (t = 0.1 .. 2.5): speed 2 except sample 25 (t = 2.5, on the
+    boundary) at 5; x = 90 (d = 10: 0.1) for samples 1..20 and 25, x = 70 (d = 30 > delta: 0)
+    for 21..24.  Current window, samples 26..50: speed 3 except sample 50 at 4; x = 95 (d = 5:
+    0.2) except sample 26 at x = 99.8 (d = 0.2, clamped to 0.5: 2).
+    """
+    t = np.arange(51) * 0.1
+    speed = np.array([10.0] + [2.0] * 24 + [5.0] + [3.0] * 24 + [4.0])
+    x = np.array([99.9] + [90.0] * 20 + [70.0] * 4 + [90.0] + [99.8] + [95.0] * 24)
+    pos = np.stack([x, np.full(51, 50.0)], axis=1)
+    vel = np.stack([np.zeros(51), speed], axis=1)  # moving along +y: |v| = speed
+    return t, pos, vel
+
+
+def test_estimate_intent_eq8_to_eq13_by_hand_on_a_synthetic_track():
+    world = WorldMap(200, 200, WALL)
+    t, pos, vel = _hand_track()
+    est = estimate_intent(
+        "T9", t, pos, vel, world, alpha=0.5, beta=2.0, delta_m=20.0, dt_o_s=2.5, h_bar=12,
+        dt_p_bar_s=1.5,
+    )  # fmt: skip
+    v_cur = (24 * 3.0 + 4.0) / 25  # 3.04
+    v_prev = (24 * 2.0 + 5.0) / 25  # 2.12
+    f_cur = (2.0 + 24 * 0.2) / 25  # 0.272
+    f_prev = (21 * 0.1 + 4 * 0.0) / 25  # 0.084
+    x = 0.5 * (v_cur - v_prev) + 2.0 * (f_cur - f_prev)  # 0.46 + 0.376 = 0.836
+    f = 1 / (1 + math.exp(-x))  # 0.6976
+    e = 2.5 - f - abs(f - 0.5)  # 1.6048
+    assert isinstance(est, IntentEstimate) and est.target_id == "T9"
+    assert est.time_s == pytest.approx(5.0)
+    assert est.v_current_mps == pytest.approx(v_cur, abs=1e-12)
+    assert est.v_previous_mps == pytest.approx(v_prev, abs=1e-12)
+    assert est.f_current == pytest.approx(f_cur, abs=1e-12)
+    assert est.f_previous == pytest.approx(f_prev, abs=1e-12)
+    assert est.x == pytest.approx(0.836, abs=1e-12)
+    assert est.probability == pytest.approx(f, abs=1e-12) and est.motion == TREND
+    assert est.eta == pytest.approx(e, abs=1e-12)
+    assert est.samples == round(12 / e) == 7
+    assert est.prediction_window_s == pytest.approx(1.5 * e, abs=1e-12)
+
+
+def test_estimate_intent_reverse_and_the_maintain_band_edges():
+    world = WorldMap(200, 200, WALL)
+    t, pos, vel = _hand_track()
+    kw = dict(delta_m=20.0, dt_o_s=2.5, h_bar=12, dt_p_bar_s=1.5)
+    # alpha = -1: x = -(3.04 - 2.12) = -0.92 -> f = 0.285, reverse, eta = 2 (eq. 11).
+    est = estimate_intent("T", t, pos, vel, world, alpha=-1.0, beta=0.0, **kw)
+    assert est.x == pytest.approx(-0.92) and est.motion == REVERSE
+    assert est.eta == pytest.approx(2.0) and est.samples == 6
+    # Only the density term: x = 3 (0.272 - 0.084) = 0.564.
+    est = estimate_intent("T", t, pos, vel, world, alpha=0.0, beta=3.0, **kw)
+    assert est.x == pytest.approx(0.564)
+    assert est.probability == pytest.approx(1 / (1 + math.exp(-0.564)))
+    band = abs(est.probability - 0.5)  # 0.1374: the band's edge itself
+    at = estimate_intent("T", t, pos, vel, world, alpha=0.0, beta=3.0, maintain_band=band, **kw)
+    assert at.motion == MAINTAIN  # |f - 0.5| <= band
+    below = estimate_intent(
+        "T", t, pos, vel, world, alpha=0.0, beta=3.0, maintain_band=band - 1e-9, **kw
+    )
+    assert below.motion == TREND
+    # The default band is 0.025: f = sigmoid(0.12) = 0.530 is already trend, 0.51 maintaining.
+    small = estimate_intent("T", t, pos, vel, world, alpha=0.12 / 0.92, beta=0.0, **kw)
+    assert small.probability == pytest.approx(1 / (1 + math.exp(-0.12))) and small.motion == TREND
+    tiny = estimate_intent("T", t, pos, vel, world, alpha=0.04 / 0.92, beta=0.0, **kw)
+    assert tiny.motion == MAINTAIN
+
+
+def test_estimate_intent_without_a_previous_window_is_maintaining():
+    """A track younger than one window: the previous window falls back to the current one."""
+    world = WorldMap(200, 200, WALL)
+    t, pos, vel = _hand_track()
+    t, pos, vel = t[26:] - t[26], pos[26:], vel[26:]  # 25 samples, t = 0 .. 2.4 s
+    est = estimate_intent("T", t, pos, vel, world, **PARAMS)
+    assert est.v_current_mps == pytest.approx(76 / 25) == est.v_previous_mps
+    assert est.f_current == pytest.approx(6.8 / 25) == est.f_previous
+    assert est.x == 0.0 and est.motion == MAINTAIN and est.time_s == pytest.approx(2.4)
+    # An empty track: time 0, speed 0, density 0.
+    empty = estimate_intent("T", np.zeros(0), np.zeros((0, 2)), np.zeros((0, 2)), world, **PARAMS)
+    assert (empty.time_s, empty.v_current_mps, empty.f_current, empty.x) == (0.0, 0.0, 0.0, 0.0)
+    assert empty.motion == MAINTAIN and empty.samples == 6
+
+
+# ----------------------------------------------------------------------------- trunk, by hand
+
+
+def test_resample_window_starts_at_the_first_sample_of_a_young_track():
+    """A track younger than the window is not extrapolated backwards (max(t_0, end - length))."""
+    t = np.array([1.0, 2.0, 3.0])
+    pos = np.stack([10.0 * t, -t], axis=1)
+    s = resample_window(t, pos, 3.0, 5.0, 5)  # linspace(1, 3, 5)
+    assert s == pytest.approx(np.array([[10, -1], [15, -1.5], [20, -2], [25, -2.5], [30, -3]]))
+    assert resample_window(t, pos, 3.0, 1.0, 3) == pytest.approx(
+        np.array([[20, -2], [25, -2.5], [30, -3]])
+    )
+
+
+def test_lce_line_points_along_the_motion_even_when_it_runs_backwards():
+    """The principal axis has no sign: L_o is turned to the direction of motion (first -> last)."""
+    pts = np.stack([np.linspace(100.0, 80.0, 11), np.full(11, 7.0)], axis=1)  # moving -x
+    line = lce_line(pts, 5.0)
+    assert line.direction.tolist() == pytest.approx([-1.0, 0.0], abs=1e-12)
+    assert line.start_m.tolist() == pytest.approx([100.0, 7.0])
+    assert line.end_m.tolist() == pytest.approx([80.0, 7.0])
+    assert line.centre_m.tolist() == pytest.approx([90.0, 7.0])
+    assert line.variance_m2 == pytest.approx(np.var(np.linspace(0.0, 20.0, 11)))  # 40
+    assert line.covered == 11 and line.score == pytest.approx(1.0)
+    up = lce_line(pts[:, ::-1], 5.0)  # moving -y
+    assert up.direction.tolist() == pytest.approx([0.0, -1.0], abs=1e-12)
+
+
+def test_lce_coverage_term_chooses_among_the_candidate_lines():
+    """Eq. (7) with r = 0.5: the principal axis (-20.94 deg) has only 2 samples within r, the
+    axis turned by -5 deg has 5, and wins: 13.226/13.325 * 5/6 * exp(-0.417/0.5) = 0.2576 against
+    1 * 2/6 * exp(-0.504/0.5) = 0.1217 (without ℧/h the principal axis would win)."""
+    s = np.array([[0.0, 2.0], [2.0, 1.0], [4.0, 1.0], [6.0, -1.0], [8.0, -2.0], [10.0, -1.0]])
+    line = lce_line(s, 0.5)
+    centre = s.mean(axis=0)
+    _, vecs = np.linalg.eigh(np.cov((s - centre).T))
+    axis = vecs[:, 1] * np.sign(vecs[0, 1])  # principal axis, pointing +x like the motion
+    a = math.atan2(axis[1], axis[0]) - math.radians(5.0)
+    u = np.array([math.cos(a), math.sin(a)])
+    assert line.direction.tolist() == pytest.approx(u.tolist(), abs=1e-9)
+    d = s - centre
+    perp = np.abs(d[:, 0] * u[1] - d[:, 1] * u[0])
+    assert line.covered == int((perp <= 0.5).sum()) == 5
+    assert line.variance_m2 == pytest.approx(float(np.var(d @ u)))
+    score = np.var(d @ u) / np.var(d @ axis) * 5 / 6 * math.exp(-perp.mean() / 0.5)
+    assert line.score == pytest.approx(score)
+    assert line.start_m.tolist() == pytest.approx((centre + u * (d[0] @ u)).tolist())
+    assert line.end_m.tolist() == pytest.approx((centre + u * (d[-1] @ u)).tolist())
+
+
+def test_lce_line_of_a_standing_target():
+    """All samples at one point: no axis, no motion; the line defaults to +x with score 0."""
+    line = lce_line(np.full((5, 2), 3.0), 10.0)
+    assert line.direction.tolist() == [1.0, 0.0]
+    assert line.start_m.tolist() == [3.0, 3.0] == line.end_m.tolist()
+    assert line.covered == 5 and line.score == 0.0 and line.variance_m2 == 0.0
+
+
+def test_polyline_sampling_at_the_target_speed():
+    pts, times = _polyline([np.array([0.0, 0.0]), np.array([3.0, 0.0]), np.array([3.0, 4.0])],
+                           2.0, 1.2)  # fmt: skip
+    assert times.tolist() == pytest.approx([0.0, 0.5, 1.0, 1.2])
+    assert pts == pytest.approx(np.array([[0, 0], [1, 0], [2, 0], [2.4, 0]]))
+    pts, times = _polyline([np.array([0.0, 0.0]), np.array([3.0, 0.0]), np.array([3.0, 4.0])],
+                           4.0, 2.0)  # fmt: skip
+    assert times.tolist() == pytest.approx([0.0, 0.5, 1.0, 1.5, 2.0])  # horizon on the grid
+    assert pts == pytest.approx(np.array([[0, 0], [2, 0], [3, 1], [3, 3], [3, 4]]))  # stops at end
+    path = PredictedPath(pts, times, 1.0)
+    assert path.length_m == pytest.approx(7.0) and path.branch == ""
+
+
+def test_branch_memory_eq6_counts_with_the_prior_as_one_observation():
+    mem = BranchMemory()
+    prior = np.array([0.25, 0.75])
+    assert mem.probabilities(("T", 2), prior).tolist() == pytest.approx([0.25, 0.75])
+    mem.record(("T", 2), 0)
+    mem.record(("T", 2), 0)
+    mem.record(("T", 2), 1)
+    mem.record(("U", 2), 1)
+    assert mem.counts == {("T", 2): [2, 1], ("U", 2): [0, 1]}
+    assert mem.probabilities(("T", 2), prior).tolist() == pytest.approx([2.25 / 4, 1.75 / 4])
+
+
+def _east_line(end_x=100.0, y=100.0):
+    pts = np.stack([np.linspace(end_x - 20.0, end_x, 12), np.full(12, y)], axis=1)
+    return lce_line(pts, 50.0)
+
+
+def _grown_box_vertices(x0, y0, x1, y1, r=2.0):
+    """The vertices of a box grown by r with 4 segments per quarter circle (by hand)."""
+    out = []
+    for (cx, cy), a0 in (((x1, y0), -90), ((x1, y1), 0), ((x0, y1), 90), ((x0, y0), 180)):
+        for k in range(5):
+            a = math.radians(a0 + 22.5 * k)
+            out.append((cx + r * math.cos(a), cy + r * math.sin(a)))
+    return np.array(out)
+
+
+def test_branches_go_to_the_tangent_vertices_with_probabilities_by_inverse_angle():
+    """Sect. 3.1 / eq. (6): the two branches aim at the grown box's tangent vertices as seen from
+    the end of L_o, and p_i is proportional to 1/θ_i."""
+    world = WorldMap(300, 300, [[(140, 90), (160, 90), (160, 130), (140, 130)]])
+    left, right = predict_paths("T", _east_line(), 2.5, 40.0, world)
+    assert (left.branch, right.branch) == ("0:left", "0:right")
+    v = _grown_box_vertices(140, 90, 160, 130) - [100.0, 100.0]
+    ang = np.arctan2(v[:, 1], v[:, 0])
+    # Left tangent: (140 + 2 cos 135°, 130 + 2 sin 135°), 39.14°; right: at 247.5°, -16.83°.
+    assert v[np.argmax(ang)].tolist() == pytest.approx([40 - math.sqrt(2), 30 + math.sqrt(2)])
+    for path, theta in ((left, ang.max()), (right, ang.min())):
+        first = path.points_m[1] - path.points_m[0]
+        assert math.atan2(first[1], first[0]) == pytest.approx(theta, abs=1e-9)
+        assert path.points_m[0].tolist() == pytest.approx([100.0, 100.0])
+        assert path.length_m == pytest.approx(100.0)  # 2.5 m/s for 40 s
+        assert path.times_s.tolist() == pytest.approx(np.arange(0, 40.01, 0.5).tolist())
+    inv = 1 / np.array([ang.max(), -ang.min()])
+    assert [left.probability, right.probability] == pytest.approx((inv / inv.sum()).tolist())
+
+
+def test_branch_probability_clamps_the_angle_at_one_degree():
+    """A box whose grown lower edge lies on the line: θ_right = 0 counts as 1°, and that branch
+    goes on along the original direction (eastwards along the edge)."""
+    world = WorldMap(300, 300, [[(140, 102), (160, 102), (160, 130), (140, 130)]])
+    left, right = predict_paths("T", _east_line(), 2.0, 50.0, world)
+    v = _grown_box_vertices(140, 102, 160, 130) - [100.0, 100.0]
+    theta_left = float(np.arctan2(v[:, 1], v[:, 0]).max())
+    inv = np.array([1 / theta_left, 1 / math.radians(1.0)])
+    assert [left.probability, right.probability] == pytest.approx((inv / inv.sum()).tolist())
+    assert right.points_m[:, 1] == pytest.approx(np.full(len(right.points_m), 100.0), abs=1e-6)
+    assert right.points_m[-1].tolist() == pytest.approx([200.0, 100.0], abs=1e-6)
+
+
+def test_branches_round_the_first_obstacle_met_not_the_farthest():
+    world = WorldMap(
+        400,
+        300,
+        [
+            [(200, 60), (210, 60), (210, 140), (200, 140)],  # 0: farther, larger
+            [(140, 95), (150, 95), (150, 115), (140, 115)],  # 1: met first
+        ],
+    )
+    paths = predict_paths("T", _east_line(), 3.0, 50.0, world)
+    assert [p.branch for p in paths] == ["1:left", "1:right"]
+    # Obstacle 1 alone gives the same branches (the far one does not matter for the choice).
+    alone = predict_paths("T", _east_line(), 3.0, 50.0, WorldMap(400, 300, [world.polygons[1]
+                                                                         .exterior.coords[:-1]]))
+    assert paths[0].points_m[1].tolist() == pytest.approx(alone[0].points_m[1].tolist())
+
+
+def test_an_obstacle_the_target_already_hugs_does_not_branch_the_prediction():
+    """The end of L_o lies within the 2 m clearance of a wall alongside: straight on."""
+    world = WorldMap(300, 300, [[(50, 101), (250, 101), (250, 120), (50, 120)]])
+    (path,) = predict_paths("T", _east_line(), 2.0, 10.0, world)
+    assert path.probability == 1.0 and path.branch == ""
+    assert path.points_m[-1].tolist() == pytest.approx([120.0, 100.0])
+    # An obstacle beside the way but beyond the clearance does not branch it either.
+    world = WorldMap(300, 300, [[(50, 103), (250, 103), (250, 120), (50, 120)]])
+    (path,) = predict_paths("T", _east_line(), 2.0, 10.0, world)
+    assert path.points_m[-1].tolist() == pytest.approx([120.0, 100.0])
+
+
+def test_a_standing_target_predicts_a_point():
+    (path,) = predict_paths("T", _east_line(), 0.0, 2.0, WorldMap(300, 300, []))
+    assert path.length_m == pytest.approx(0.0, abs=1e-5)
+    assert path.times_s.tolist() == pytest.approx([0.0, 0.5, 1.0, 1.5, 2.0])

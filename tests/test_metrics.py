@@ -1,10 +1,20 @@
 """Metrics against hand-computed values, and the collision measurements of Sect. 2.4."""
 
+import dataclasses
+import math
+
 import numpy as np
 import pytest
 
 from planner.world.geometry import WorldMap
-from planner.sim.metrics import escape_probability, flight_distance_m, track_rmse_m, tracking_loss
+from planner.sim.metrics import (
+    escape_probability,
+    flight_distance_m,
+    run_metrics,
+    track_rmse_m,
+    tracking_loss,
+)
+from planner.sim.simulator import RunRecord
 from planner.world.separation import min_pairwise_separation_m, obstacle_clearance_m
 
 
@@ -37,3 +47,152 @@ def test_separation_and_clearance():
     pts = np.array([[30.0, 50.0], [50.0, 50.0], [63.0, 64.0]])
     assert obstacle_clearance_m(pts, world).tolist() == pytest.approx([10.0, 0.0, 5.0])
     assert min_pairwise_separation_m(pts) == pytest.approx(np.hypot(13, 14))
+
+
+def test_escape_probability_of_a_target_that_never_moves():
+    # Def. 5 has no length to divide: a still target escapes (1) if unsensed at the end, else 0.
+    pos = np.zeros((3, 2, 2))
+    pos[:, 1] = [5.0, 5.0]
+    seen = np.zeros((3, 1, 2), dtype=bool)
+    seen[-1, 0, 0] = True  # target 0 sensed at the last sample; target 1 never
+    assert escape_probability(pos, seen).tolist() == [0.0, 1.0]
+    # Sensed earlier but not at the end: escaped.
+    seen = np.zeros((3, 1, 2), dtype=bool)
+    seen[0, 0, :] = True
+    assert escape_probability(pos, seen).tolist() == [1.0, 1.0]
+
+
+def test_escape_probability_with_several_uavs_and_targets():
+    # T = 4 samples, N = 3 UAVs, M = 2 targets: a target is seen when ANY UAV senses it.
+    # T0 moves 3, 4, 5 m (total 12) along x; T1 moves 0.5 m once (a short but real path).
+    pos = np.zeros((4, 2, 2))
+    pos[:, 0, 0] = [0.0, 3.0, 7.0, 12.0]
+    pos[:, 1] = [[0.0, 0.0], [0.0, 0.5], [0.0, 0.5], [0.0, 0.5]]
+    seen = np.zeros((4, 3, 2), dtype=bool)
+    seen[1, 2, 0] = True  # T0 seen at the end of its 3 m segment by U2 only
+    seen[3, 1, 0] = True  # ... and of its 5 m segment by U1 only: the 4 m one escaped
+    seen[2, 0, 1] = True  # T1 unseen at the end of its one moving segment (sample 1)
+    # T0: 4 / 12; T1: 0.5 / 0.5 (the later zero-length segments add nothing).
+    assert escape_probability(pos, seen) == pytest.approx([4 / 12, 1.0], abs=1e-12)
+    seen[1, 0, 1] = True  # now T1 is seen at the end of its moving segment
+    assert escape_probability(pos, seen) == pytest.approx([4 / 12, 0.0], abs=1e-12)
+
+
+def test_escape_probability_ignores_the_first_sample():
+    # A segment counts by the sensing at its END: seen only at sample 0 -> everything escaped.
+    pos = np.array([[[0.0, 0]], [[0.0, 2]], [[0.0, 3]]])
+    seen = np.array([True, False, False]).reshape(3, 1, 1)
+    assert escape_probability(pos, seen)[0] == pytest.approx(1.0)
+    seen = np.array([False, True, True]).reshape(3, 1, 1)
+    assert escape_probability(pos, seen)[0] == 0.0
+
+
+def test_tracking_loss_with_more_uavs_than_targets():
+    # (S, N, M) = (3, 3, 1): loss counts steps at which no UAV of three senses the target.
+    s = np.zeros((3, 3, 1))
+    s[0, 2, 0] = 0.5
+    s[2, 1, 0] = 0.4
+    assert tracking_loss(s).tolist() == [1]
+    assert tracking_loss(s).dtype == np.int64
+    assert tracking_loss(np.zeros((5, 2, 3))).tolist() == [5, 5, 5]
+
+
+def test_flight_distance_per_uav():
+    # Two UAVs: U0 goes 3-4-5 then 5 m up (10 m); U1 stands still (0 m).
+    p = np.array([[[0.0, 0], [7, 7]], [[3.0, 4], [7, 7]], [[3.0, 9], [7, 7]]])
+    assert flight_distance_m(p).tolist() == pytest.approx([10.0, 0.0])
+
+
+def test_track_rmse_over_samples_and_targets():
+    # Errors (3, 4) -> 25, (0, 0) -> 0, (1, 0) -> 1, (0, 2) -> 4: sqrt(30 / 4).
+    fused = np.array([[[3.0, 4, 9, 9], [0.0, 0, 9, 9]], [[1.0, 0, 9, 9], [0.0, 2, 9, 9]]])
+    truth = np.zeros((2, 2, 2))
+    assert track_rmse_m(fused, truth) == pytest.approx(math.sqrt(30 / 4), abs=1e-12)
+
+
+def _hand_record():
+    """A RunRecord with hand-made arrays: S = 2 steps, N = 2 UAVs, M = 2 targets, T = 3."""
+    sensing = np.array(
+        [
+            [[0.5, 0.0], [0.0, 0.0]],  # step 0: U0 senses A (0.5); B lost
+            [[0.9, 0.4], [0.0, 0.6]],  # step 1: U0 senses both; U1 senses B
+        ]
+    )
+    physics_sensed = np.zeros((3, 2, 2), dtype=bool)
+    physics_sensed[1, 0, 0] = True  # A seen at the end of its first segment only
+    physics_sensed[1, 1, 1] = True  # B seen at the end of its first segment only (by U1)
+    target_position_m = np.array(
+        [[[0.0, 0], [10, 10]], [[1.0, 0], [10, 13]], [[4.0, 0], [10, 14]]]
+    )  # A: 1 + 3 m; B: 3 + 1 m
+    uav_position_m = np.array(
+        [[[0.0, 0], [0, 0]], [[3.0, 4], [0, 1]], [[3.0, 4], [0, 3]]]
+    )  # U0: 5 m; U1: 3 m
+    fused_state = np.zeros((3, 2, 4))
+    fused_state[..., :2] = target_position_m
+    fused_state[0, 0, :2] += [3.0, 4.0]  # one error of 5 m among 6 samples: sqrt(25 / 6)
+    return RunRecord(
+        scenario=None,
+        seed=7,
+        policy="hand",
+        uav_ids=(3, 9),
+        target_ids=("A", "B"),
+        physics_time_s=np.array([0.0, 0.5, 1.0]),
+        uav_position_m=uav_position_m,
+        uav_heading_rad=np.zeros((3, 2)),
+        target_position_m=target_position_m,
+        fused_state=fused_state,
+        station_position_m=np.zeros((3, 1, 2, 2)),
+        physics_sensed=physics_sensed,
+        decision_time_s=np.array([0.5, 1.0]),
+        sensing=sensing,
+        heading_change_rad=np.zeros((2, 2)),
+        min_uav_separation_m=2.5,
+        min_obstacle_clearance_m=np.inf,
+    )
+
+
+def test_run_metrics_by_hand():
+    m = run_metrics(_hand_record())
+    assert m.seed == 7
+    assert m.steps == 2
+    assert m.tracking_loss == {"A": 0, "B": 1}
+    # A: its 3 m segment ends unseen -> 3 / 4; B: its 1 m segment ends unseen -> 1 / 4.
+    assert m.escape_probability == pytest.approx({"A": 0.75, "B": 0.25})
+    assert m.min_uav_separation_m == 2.5
+    assert m.min_obstacle_clearance_m == np.inf
+    assert m.track_rmse_m == pytest.approx(math.sqrt(25 / 6), abs=1e-12)
+    assert m.flight_distance_m == pytest.approx({"3": 5.0, "9": 3.0})
+    # Mean over steps of the sum over targets: U0 (0.5 + 1.3) / 2 = 0.9, U1 (0 + 0.6) / 2 = 0.3.
+    assert m.mean_sensing == pytest.approx({"3": 0.9, "9": 0.3})
+    assert m.safety_replacements == 0
+
+
+def test_run_metrics_counts_safety_replacements_and_target_order():
+    rec = _hand_record()
+    sensed = rec.physics_sensed.copy()
+    sensed[2, 0, 1] = True  # B now also seen after its 1 m segment (by U0): escape 0
+    replaced = np.array([[True, False], [True, True]])
+    rec = dataclasses.replace(rec, physics_sensed=sensed, safety_replaced=replaced)
+    m = run_metrics(rec)
+    assert m.escape_probability == pytest.approx({"A": 0.75, "B": 0.0})
+    assert list(m.escape_probability) == ["A", "B"]
+    assert m.safety_replacements == 3
+
+
+def test_run_metrics_json_rounds_and_writes_null_for_infinite():
+    rec = dataclasses.replace(_hand_record(), min_uav_separation_m=1.23456789)
+    js = run_metrics(rec).to_json()
+    assert js == {
+        "seed": 7,
+        "steps": 2,
+        "tracking_loss": {"A": 0, "B": 1},
+        "escape_probability": {"A": 0.75, "B": 0.25},
+        "min_uav_separation_m": 1.234568,
+        "min_obstacle_clearance_m": None,
+        "track_rmse_m": round(math.sqrt(25 / 6), 6),
+        "flight_distance_m": {"3": 5.0, "9": 3.0},
+        "mean_sensing": {"3": 0.9, "9": 0.3},
+        "safety_replacements": 0,
+    }
+    nan = dataclasses.replace(rec, min_uav_separation_m=float("nan"), safety_replaced=None)
+    assert run_metrics(nan).to_json()["min_uav_separation_m"] is None

@@ -1,21 +1,43 @@
 """`uavtrack report` end to end on one seed (the shipped policies must load)."""
 
+from pathlib import Path
+
 import pytest
 
+from planner.sim.metrics import run_metrics
+from planner.sim.simulator import Simulator
 from uavtrack.cli import main
+from uavtrack.config_io import load_scenario
+from uavtrack.policy_io import open_policy
 
 #: Whole services as processes, real peers or the report: `make test` runs these,
 #: `make test-fast` leaves them out.
 pytestmark = pytest.mark.integration
 
+ROOT = Path(__file__).resolve().parents[1]
+
 
 def test_report_on_one_seed(tmp_path, capsys):
     out = tmp_path / "results.md"
-    assert main(["report", "--out", str(out), "--seeds", "7", "--jobs", "2"]) == 0
+    assert main(["report", "--out", str(out), "--seeds", "7", "--steps", "25", "--jobs", "2"]) == 0
     assert f"report: {out}" in capsys.readouterr().out
     text = out.read_text()
     rows = [line for line in text.splitlines() if line.startswith(("| scenario1", "| scenario2"))]
     assert len(rows) == 15  # (scenario 1: T1; scenario 2: T1, T2) x 5 policies
+    assert "decision steps (of 25)" in text
+    # Each row's numbers are the run's own: the same seed and steps in-process give them.
+    for name, policy in (("scenario1", "passive"), ("scenario2", "strategy")):
+        scenario = load_scenario(ROOT / "configs" / f"{name}.yaml")
+        metrics = run_metrics(Simulator(scenario).run(open_policy(policy, scenario), 7, 25))
+        for t, loss in metrics.tracking_loss.items():
+            escape = metrics.escape_probability[t]
+            sep = metrics.min_uav_separation_m
+            # One seed: the mean is the run's loss and the 95 % interval has no width (n/a -> 0).
+            row = next(r for r in rows if r.startswith(f"| {name} | {t} | {policy} |"))
+            cells = [c.strip() for c in row.strip("|").split("|")]
+            assert cells[3].startswith(f"{float(loss):.1f} ± "), row
+            assert cells[4] == f"{escape:.3f}", row
+            assert cells[5] == f"{sep:.2f}", row
     assert "| scenario2 | T2 | passive |" in text and text.count("| nashq |") == 3
     assert "## Against the goal" in text and text.count("| route-oracle |") == 3
     figures = tmp_path / "results_figures"

@@ -72,3 +72,53 @@ def test_eq25_sections():
         4,
         4,
     ]
+
+
+@pytest.mark.parametrize(
+    ("d1", "d2", "d3", "d4", "value"),
+    [
+        # Eq. (29) with a zero difference: it counts with the "> 0" case (module docstring).
+        (0.0, -1, 0.5, -1, 125),  # Δ1 = 0: not approaching the obstacle (else 25)
+        (-1, 0.0, 0.5, -1, -200),  # Δ2 = 0: not closing on the tracking point (else 25)
+        (-1, -1, 0.5, 0.0, 50),  # Δ4 = 0: counts as dispersing (else 25)
+        (-1, -1, 1.0, -1, 75),  # Δ3 = μ = 1: counts with "> 1" (else 25)
+        (0.0, 0.0, 1.0, 0.0, -25),  # all at the boundary: the (> 0, > 0, > 1, > 0) case
+        (-1e-12, -1e-12, 1.0 - 1e-12, -1e-12, 25),  # just below every boundary: all "< 0"
+    ],
+)
+def test_eq29_zero_differences_count_with_the_positive_cases(d1, d2, d3, d4, value):
+    assert sign_case_reward(d1, d2, d3, d4) == value
+
+
+def test_step_reward_with_zero_differences_and_the_5_m_edges():
+    # Nothing moves: Δ1 = Δ2 = Δ4 = 0 and μ = inf (Δ2 = 0): the -25 case; 5 m exactly is not
+    # "< 5" for either the collision (-500) or the reach (+500) term.
+    assert step_reward(5.0, 5.0, 5.0, 5.0, 50.0, 50.0) == -25
+    # Both 5 -> 4.999: Δ1 = Δ2 = -0.001, μ = 1 ("> 1"), Δ4 = 0: 100, then -500 + 500.
+    assert step_reward(5.0, 4.999, 5.0, 4.999, 50.0, 50.0) == 100 - 500 + 500
+    # Obstacle 5 -> 4.999, tracking point still: Δ1 < 0, Δ2 = 0 (μ = inf), Δ4 = 0: -125 - 500.
+    assert step_reward(5.0, 4.999, 9.0, 9.0, 50.0, 50.0) == -125 - 500
+    # Tracking point 5 -> 4.999, obstacle still: Δ1 = 0, Δ2 < 0, μ = 0, Δ4 = 0: 150 + 500.
+    assert step_reward(9.0, 9.0, 5.0, 4.999, 50.0, 50.0) == 150 + 500
+    # Spread shrinking by a little: Δ4 < 0 turns the first case's -25 into -50.
+    assert step_reward(5.0, 5.0, 5.0, 5.0, 50.0, 49.999) == -50
+
+
+@pytest.mark.parametrize(
+    ("phi", "inside"),
+    [(190.0, True), (210.0, True), (200.0, True), (189.999, False), (210.001, False)],
+)
+def test_phi_band_includes_both_edges(phi, inside):
+    """Eq. (29): +100 if Φ ∈ [D̄ - ξ, D̄ + ξ] (closed), else -100; two equal shares here."""
+    shares = cycle_rewards(phi, d_bar=200.0, xi=10.0, contribution=np.array([1.0, 1.0]))
+    assert shares.tolist() == ([50.0, 50.0] if inside else [-50.0, -50.0])
+
+
+def test_eq30_a_uav_that_never_flew_contributes_zero():
+    # UAV 0 sensed 0.9 over 3 m of flight (ς = 0.3); UAV 1 flew 0 m (ς = 0 by definition, not
+    # 0.4 / 1e-12); UAV 2 flew but sensed nothing (ς = 0).
+    sensing = np.array([[0.4, 0.4, 0.0], [0.5, 0.0, 0.0]])
+    flight = np.array([[1.0, 0.0, 2.0], [2.0, 0.0, 2.0]])
+    assert tracking_contribution(sensing, flight).tolist() == pytest.approx([0.3, 0.0, 0.0])
+    # Shares of the cycle term: all to UAV 0.
+    assert cycle_rewards(200.0, 200.0, 10.0, np.array([0.3, 0.0, 0.0])).tolist() == [100, 0, 0]

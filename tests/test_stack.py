@@ -21,7 +21,9 @@ import pytest
 
 from uavtrack.config_io import load_scenario
 from uavtrack.demo import run_stack
-from uavtrack.evaluate import evaluate
+from planner.sim.metrics import run_metrics
+from planner.sim.simulator import Simulator
+from uavtrack.policy_io import open_policy
 
 #: Whole services as processes, real peers or the report: `make test` runs these,
 #: `make test-fast` leaves them out.
@@ -32,12 +34,16 @@ ROOT = Path(__file__).resolve().parents[1]
 PY = sys.executable
 
 
-def _in_process(config: Path, policy: str, seed: int):
+#: Agreement runs: long enough for the UAVs to turn, hand over and meet the obstacles' hulls.
+AGREEMENT_STEPS = 40
+
+
+def _in_process(config: Path, policy: str, seed: int, steps: int = AGREEMENT_STEPS):
     scenario = load_scenario(config)
-    ev = evaluate(scenario, policy, [seed], progress=None)
-    record = ev.first_record
+    record = Simulator(scenario).run(open_policy(policy, scenario), seed, steps)
+    metrics = run_metrics(record)
     return (
-        [int(ev.metrics[0].tracking_loss[t]) for t in record.target_ids],
+        [int(metrics.tracking_loss[t]) for t in record.target_ids],
         record.uav_position_m[:: scenario.time.substeps],
     )
 
@@ -66,7 +72,8 @@ def test_demo_scenario1_agrees_with_evaluate(tmp_path, port_offset):
     config = ROOT / "configs" / "scenario1.yaml"
     out = subprocess.run(
         [PY, "-m", "uavtrack.cli", "demo", str(config), "--policy", "strategy", "--seed", "3",
-         "--port-offset", str(port_offset), "--out", str(tmp_path)],
+         "--steps", str(AGREEMENT_STEPS), "--port-offset", str(port_offset), "--out",
+         str(tmp_path)],
         capture_output=True, text=True, timeout=600, cwd=ROOT,
     )  # fmt: skip
     assert out.returncode == 0, out.stderr[-3000:]
@@ -77,10 +84,10 @@ def test_demo_scenario1_agrees_with_evaluate(tmp_path, port_offset):
     stack_positions = np.array(result["decision_positions_m"])
     assert stack_positions.shape == positions.shape
     assert np.abs(stack_positions - positions).max() <= 1.0
-    # The UAVs flew (not a run of parked vehicles that trivially agree): 160 steps at 1.5 m/s
-    # are 240 m each; turning shortens a step's chord a little.
+    # The UAVs flew (not a run of parked vehicles that trivially agree): 40 steps at 1.5 m/s
+    # are 60 m each; turning shortens a step's chord a little.
     flown = np.linalg.norm(np.diff(stack_positions, axis=0), axis=2).sum(axis=0)
-    assert flown.min() > 200.0
+    assert flown.min() > 50.0
     assert result["dropped_participants"] == []
     tlog = tmp_path / "stack" / "sitl-mock.tlog"
     assert tlog.stat().st_size > 10_000
@@ -90,14 +97,15 @@ def test_demo_scenario1_agrees_with_evaluate(tmp_path, port_offset):
 
 def test_stack_scenario2_learned_policy_agrees(tmp_path, port_offset):
     config = ROOT / "configs" / "scenario2.yaml"
-    result = run_stack(config, "nashq", 1, tmp_path, port_offset=port_offset, progress=None)
+    result = run_stack(config, "nashq", 1, tmp_path, steps=AGREEMENT_STEPS,
+                       port_offset=port_offset, progress=None)  # fmt: skip
     loss, positions = _in_process(config, "nashq", 1)
     assert result["tracking_loss"] == loss
     assert np.abs(np.array(result["decision_positions_m"]) - positions).max() <= 1.0
-    assert result["steps"] == 200 and len(loss) == 2
+    assert result["steps"] == AGREEMENT_STEPS and len(loss) == 2
     # Each companion logged one line per decision.
     lines = (tmp_path / "companion3.log").read_text().splitlines()
-    assert sum(" step " in line and "action" in line for line in lines) == 200
+    assert sum(" step " in line and "action" in line for line in lines) == AGREEMENT_STEPS
 
 
 def test_tlog_reads_back_with_pymavlink(tmp_path, port_offset):
@@ -213,9 +221,6 @@ def test_ardupilot_vehicles_fly_the_stack_by_guided_change_heading(
     result = run_stack(config, "strategy", 2, tmp_path / "stack", steps=40,
                        port_offset=port_offset, progress=None)  # fmt: skip
     scenario = load_scenario(config)
-    from planner.sim.simulator import Simulator
-    from uavtrack.policy_io import open_policy
-
     record = Simulator(scenario).run(open_policy("strategy", scenario), 2, 40)
     positions = record.uav_position_m[:: scenario.time.substeps]
     assert np.abs(np.array(result["decision_positions_m"]) - positions).max() <= 1.0

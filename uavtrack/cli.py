@@ -185,6 +185,13 @@ def _build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--out", type=Path, required=True, metavar="FILE.md")
     rp.add_argument("--seeds", default="1000-1049", help="evaluation seeds (default 1000-1049)")
     rp.add_argument("--jobs", type=int, default=2, help="parallel processes (default 2)")
+    rp.add_argument(
+        "--steps",
+        type=int,
+        metavar="N",
+        help="run every scenario for N decision steps instead of its own (160 / 200): a quick"
+        " look, not the paper's comparison",
+    )
 
     be = sub.add_parser(
         "bench",
@@ -434,6 +441,8 @@ def _cmd_report(args: argparse.Namespace) -> int:
     seeds = parse_seeds(args.seeds)
     if args.jobs < 1:
         raise ConfigError("--jobs: must be >= 1")
+    if args.steps is not None and args.steps < 1:
+        raise ConfigError("--steps: must be >= 1")
     if args.out.suffix.lower() != ".md":
         raise ConfigError(f"--out {args.out}: the report is Markdown (.md)")
     _writable_file(args.out, "--out")
@@ -441,7 +450,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
         scenario = load_scenario(ROOT / "configs" / f"{name}.yaml")
         for kind in ("nashq", "iql"):
             load_policy(shipped_policy_path(scenario, kind), scenario, kind)
-    build_report(args.out, seeds, args.jobs)
+    build_report(args.out, seeds, args.jobs, steps=args.steps)
     print(f"report: {args.out}")
     return 0
 

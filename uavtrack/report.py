@@ -34,10 +34,12 @@ PAPER = {
 }
 
 
-def _run_one(job: tuple[str, str, int, str | None]) -> tuple[str, str, int, RunMetrics]:
-    scenario_name, policy_name, seed, plot_dir = job
+def _run_one(
+    job: tuple[str, str, int, str | None, int | None],
+) -> tuple[str, str, int, RunMetrics]:
+    scenario_name, policy_name, seed, plot_dir, steps = job
     scenario = load_scenario(ROOT / "configs" / f"{scenario_name}.yaml")
-    record = Simulator(scenario).run(open_policy(policy_name, scenario), seed)
+    record = Simulator(scenario).run(open_policy(policy_name, scenario), seed, steps)
     if plot_dir is not None:
         from uavtrack.plots import write_run_plots
 
@@ -77,12 +79,18 @@ def _learned_lines() -> list[str]:
 
 
 def build_report(
-    out: Path, seeds: list[int], jobs: int, progress: TextIO | None = sys.stderr
+    out: Path,
+    seeds: list[int],
+    jobs: int,
+    progress: TextIO | None = sys.stderr,
+    steps: int | None = None,
 ) -> str:
+    """Run every (scenario, policy, seed), write the Markdown report to ``out`` and its figures
+    beside it; return the text. ``steps`` shortens every run (None: each scenario's own)."""
     figures = out.parent / (out.stem + "_figures")
     figures.mkdir(parents=True, exist_ok=True)
     work = [
-        (s, p, seed, str(figures) if seed == seeds[0] else None)
+        (s, p, seed, str(figures) if seed == seeds[0] else None, steps)
         for s in SCENARIOS
         for p in REPORT_POLICIES
         for seed in seeds
@@ -104,7 +112,9 @@ def build_report(
         "",
         f"Seeds {seeds[0]}-{seeds[-1]} ({len(seeds)} runs per cell; training used seeds"
         " >= 1,000,000). Regenerate with `uavtrack report --out docs/results.md`.",
-        "Tracking loss: decision steps (of 160 in scenario 1, 200 in scenario 2) at whose end"
+        "Tracking loss: decision steps"
+        f" ({'of 160 in scenario 1, 200 in scenario 2' if steps is None else f'of {steps}'})"
+        " at whose end"
         " no UAV senses the target; mean ± half-width of the 95 % confidence interval (Student t).",
         "The paper's figures are single runs of its own (unpublished) target paths; ours are"
         " means over seeds on the target paths of `configs/`.",

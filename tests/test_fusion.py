@@ -54,3 +54,188 @@ def test_fused_rmse_below_raw_observation_noise(method):
     fused_rmse = float(np.sqrt(np.mean(fused_err)))
     assert raw_rmse == pytest.approx(3.0 * np.sqrt(2), rel=0.05)  # sigma_p per axis = 3 m
     assert fused_rmse < 0.5 * raw_rmse
+
+
+def _textbook_q(dt, q):
+    """White-noise-acceleration process noise for [x, y, vx, vy], written out by hand:
+    per axis q^2 [[dt^4/4, dt^3/2], [dt^3/2, dt^2]], the axes independent."""
+    a, b, c = dt**4 / 4, dt**3 / 2, dt**2
+    return q**2 * np.array(
+        [[a, 0, b, 0], [0, a, 0, b], [b, 0, c, 0], [0, b, 0, c]], dtype=float
+    )
+
+
+def _textbook_kalman(zs, dt, q, sp, sv):
+    """An independent Kalman filter (plain numpy, textbook equations) started on zs[0] with
+    P0 = R, then predict + update on each later observation. Returns the final x and P."""
+    F = np.array([[1, 0, dt, 0], [0, 1, 0, dt], [0, 0, 1, 0], [0, 0, 0, 1]], dtype=float)
+    R = np.diag([sp**2, sp**2, sv**2, sv**2])
+    Q = _textbook_q(dt, q)
+    x = np.array(zs[0], dtype=float)
+    P = R.copy()
+    for z in zs[1:]:
+        x = F @ x  # predict
+        P = F @ P @ F.T + Q
+        S = P + R  # H = I
+        K = np.linalg.solve(S.T, P.T).T  # P S^-1
+        x = x + K @ (np.asarray(z, dtype=float) - x)  # update
+        P = (np.eye(4) - K) @ P
+    return x, P
+
+
+def test_filter_matrices_by_hand():
+    # dt = 0.5 s, q = 0.7 m/s^2, sigma_p = 2.5 m, sigma_v = 0.4 m/s.
+    st = GroundStationSpec("GS", (0.0, 0.0), 2.5, 0.4)
+    fc = FusionCenter([st], ["T"], 0.5, 0.7)
+    z0 = np.array([10.0, -4.0, 1.5, 0.25])
+    fc.update("T", z0[None])
+    kf = fc.filters[(0, "T")]
+    # Q = 0.49 * [[1/64, 1/16], [1/16, 1/4]] per axis.
+    assert kf.Q == pytest.approx(_textbook_q(0.5, 0.7), abs=1e-15)
+    assert kf.Q[0, 0] == pytest.approx(0.49 / 64)
+    assert kf.Q[0, 2] == pytest.approx(0.49 / 16)
+    assert kf.Q[2, 2] == pytest.approx(0.49 / 4)
+    assert kf.Q[0, 1] == 0.0 and kf.Q[0, 3] == 0.0
+    # R = diag(6.25, 6.25, 0.16, 0.16); the filter starts on the first observation, P = R.
+    assert kf.R == pytest.approx(np.diag([6.25, 6.25, 0.16, 0.16]), abs=1e-15)
+    assert kf.P == pytest.approx(np.diag([6.25, 6.25, 0.16, 0.16]), abs=1e-15)
+    assert kf.x.reshape(4).tolist() == z0.tolist()
+    assert kf.F == pytest.approx(np.array(transition_matrix(0.5)), abs=0)
+
+
+def test_one_predict_update_step_matches_the_textbook_filter():
+    st = GroundStationSpec("GS", (0.0, 0.0), 2.5, 0.4)
+    fc = FusionCenter([st], ["T"], 0.5, 0.7)
+    zs = np.array([[10.0, -4.0, 1.5, 0.25], [11.5, -3.0, 1.0, 0.75]])
+    for z in zs:
+        fc.update("T", z[None])
+    x_ref, p_ref = _textbook_kalman(zs, 0.5, 0.7, 2.5, 0.4)
+    xs, ps = fc.station_estimates("T")
+    assert xs[0] == pytest.approx(x_ref, abs=1e-10)
+    assert ps[0] == pytest.approx(p_ref, abs=1e-10)
+    # Hand check of one component: predicted x = 10 + 0.5 * 1.5 = 10.75; the x-vx block of
+    # P- = F R F' + Q is [[6.25 + 0.04 + 0.49/64, 0.08 + 0.49/16], [., 0.16 + 0.49/4]]; the x gain
+    # row of K = P- (P- + R)^-1 applied to the innovations (0.75, -0.5) gives the estimate.
+    pxx = 6.25 + 0.25 * 0.16 + 0.49 / 64
+    pxv = 0.5 * 0.16 + 0.49 / 16
+    pvv = 0.16 + 0.49 / 4
+    block = np.array([[pxx, pxv], [pxv, pvv]])
+    gain = block @ np.linalg.inv(block + np.diag([6.25, 0.16]))
+    x_hand = np.array([10.75, 1.5]) + gain @ np.array([11.5 - 10.75, 1.0 - 1.5])
+    assert xs[0][[0, 2]] == pytest.approx(x_hand, abs=1e-10)
+
+
+def test_many_steps_and_two_stations_match_the_textbook_filter():
+    # Two stations with different noises, 30 observations each; both fusions from the
+    # independent filters' results.
+    stations = [GroundStationSpec("A", (0.0, 0.0), 3.0, 0.5), GroundStationSpec("B", (0, 0), 1.0, 2.0)]
+    rng = np.random.default_rng(1)
+    zs = {0: [], 1: []}
+    fcs = {m: FusionCenter(stations, ["T"], 0.1, 0.5, m) for m in ("average", "inverse_covariance")}
+    for k in range(30):
+        truth = np.array([1.0 + 0.2 * k, 2.0 - 0.1 * k, 2.0, -1.0])
+        z = observe(truth, stations, rng)
+        for fc in fcs.values():
+            fc.update("T", z)
+        zs[0].append(z[0])
+        zs[1].append(z[1])
+    refs = [_textbook_kalman(zs[j], 0.1, 0.5, *sig) for j, sig in enumerate([(3.0, 0.5), (1.0, 2.0)])]
+    x_ref = np.stack([r[0] for r in refs])
+    p_ref = np.stack([r[1] for r in refs])
+    xs, ps = fcs["average"].station_estimates("T")
+    assert xs == pytest.approx(x_ref, abs=1e-9)
+    assert ps == pytest.approx(p_ref, abs=1e-9)
+    avg = fcs["average"].fused("T", 2.9)
+    assert avg.target_id == "T" and avg.time_s == 2.9
+    assert avg.state == pytest.approx(x_ref.mean(axis=0), abs=1e-9)
+    assert avg.covariance == pytest.approx((p_ref[0] + p_ref[1]) / 4, abs=1e-9)
+    assert avg.position_m == pytest.approx(x_ref.mean(axis=0)[:2], abs=1e-9)
+    assert avg.velocity_mps == pytest.approx(x_ref.mean(axis=0)[2:], abs=1e-9)
+    info = fcs["inverse_covariance"].fused("T", 2.9)
+    i0, i1 = np.linalg.inv(p_ref[0]), np.linalg.inv(p_ref[1])
+    cov = np.linalg.inv(i0 + i1)
+    assert info.covariance == pytest.approx(cov, abs=1e-9)
+    assert info.state == pytest.approx(cov @ (i0 @ x_ref[0] + i1 @ x_ref[1]), abs=1e-9)
+
+
+def test_fused_velocity_estimate_converges():
+    # A straight target at (2.5, -1.0) m/s; after 30 s of 10 Hz observations by four stations
+    # (sigma_v = 0.5 m/s each) the fused velocity is within 0.15 m/s per axis, well below the
+    # raw noise, and the velocity variance has shrunk far below sigma_v^2 = 0.25.
+    rng = np.random.default_rng(8)
+    fc = FusionCenter(STATIONS, ["T"], 0.1, 0.5)
+    v = np.array([2.5, -1.0])
+    errs = []
+    for k in range(300):
+        truth = np.concatenate([np.array([5.0, 50.0]) + v * 0.1 * k, v])
+        fc.update("T", observe(truth, STATIONS, rng))
+        if k >= 100:
+            errs.append(fc.fused("T", 0.1 * k).velocity_mps - v)
+    err = np.sqrt(np.mean(np.square(errs), axis=0))
+    assert np.all(err < 0.15)
+    assert np.all(fc.fused("T", 30.0).covariance.diagonal()[2:] < 0.25 / 4 / 4)
+
+
+def test_observe_draws_position_and_velocity_noise_with_their_own_sigmas():
+    # Eq. (3), second line: Z = H X + w_z, w_z ~ N(0, diag(sp^2, sp^2, sv^2, sv^2)), H = I.
+    stations = [GroundStationSpec("A", (0.0, 0.0), 3.0, 0.5), GroundStationSpec("B", (0, 0), 1.0, 2.0)]
+    truth = np.array([100.0, 200.0, 2.0, -1.0])
+    z = observe(truth, stations, np.random.default_rng(4))
+    assert z.shape == (2, 4)
+    # The same standard-normal draws, station by station, scaled by hand.
+    n = np.random.default_rng(4).normal(0.0, 1.0, size=(2, 4))
+    assert z[0] == pytest.approx(truth + n[0] * [3.0, 3.0, 0.5, 0.5], abs=1e-12)
+    assert z[1] == pytest.approx(truth + n[1] * [1.0, 1.0, 2.0, 2.0], abs=1e-12)
+    # And statistically: 4000 draws, sample standard deviations within 5 %.
+    rng = np.random.default_rng(9)
+    draws = np.stack([observe(truth, stations, rng) for _ in range(4000)]) - truth
+    sd = draws.std(axis=0)
+    assert sd[0] == pytest.approx([3.0, 3.0, 0.5, 0.5], rel=0.05)
+    assert sd[1] == pytest.approx([1.0, 1.0, 2.0, 2.0], rel=0.05)
+    assert np.abs(draws.mean(axis=0)).max() < 0.1
+
+
+def test_average_fusion_full_covariance_and_default_method():
+    # (1/Z) sum of states and (1/Z^2) sum of covariances, Z = 2; "average" is the default.
+    xs = np.array([[1.0, 2, 3, 4], [3.0, 6, 5, 0]])
+    p0 = np.array([[4.0, 1, 0, 0], [1, 3, 0, 0], [0, 0, 2, 0.5], [0, 0, 0.5, 1]])
+    p1 = np.diag([2.0, 5, 2, 3])
+    state, cov = fuse(xs, np.stack([p0, p1]))
+    assert state.tolist() == pytest.approx([2.0, 4.0, 4.0, 2.0])
+    assert cov == pytest.approx((p0 + p1) / 4, abs=1e-15)
+    assert fuse(xs[:1], p0[None])[1] == pytest.approx(p0, abs=1e-15)  # one station: itself
+
+
+def test_inverse_covariance_fusion_with_correlated_covariances():
+    # Information fusion against the formula solved differently: P = (A + B)^-1 with A, B the
+    # information matrices; x = P (A x0 + B x1). Built from Cholesky factors, not inverses.
+    rng = np.random.default_rng(2)
+    l0, l1 = np.tril(rng.normal(size=(4, 4))) + 3 * np.eye(4), np.tril(rng.normal(size=(4, 4))) + 2 * np.eye(4)
+    p0, p1 = l0 @ l0.T, l1 @ l1.T
+    xs = rng.normal(size=(2, 4))
+    state, cov = fuse(xs, np.stack([p0, p1]), "inverse_covariance")
+    a = np.linalg.solve(p0, np.eye(4))
+    b = np.linalg.solve(p1, np.eye(4))
+    expected_cov = np.linalg.solve(a + b, np.eye(4))
+    assert cov == pytest.approx(expected_cov, abs=1e-10)
+    assert state == pytest.approx(np.linalg.solve(a + b, a @ xs[0] + b @ xs[1]), abs=1e-10)
+
+
+def test_unknown_fusion_method_is_refused():
+    with pytest.raises(ValueError, match="unknown fusion method 'median'"):
+        fuse(np.zeros((1, 4)), np.eye(4)[None], "median")
+
+
+def test_station_estimates_only_from_stations_that_observed():
+    fc = FusionCenter(STATIONS[:3], ["T", "U"], 0.1, 0.5)
+    with pytest.raises(KeyError):
+        fc.station_estimates("T")
+    fc.update_station(2, "T", np.array([1.0, 2.0, 3.0, 4.0]))
+    fc.update_station(0, "T", np.array([5.0, 6.0, 7.0, 8.0]))
+    xs, ps = fc.station_estimates("T")
+    # Station order, not arrival order; each filter starts on its own first observation.
+    assert xs.tolist() == [[5.0, 6.0, 7.0, 8.0], [1.0, 2.0, 3.0, 4.0]]
+    assert ps.shape == (2, 4, 4)
+    assert sorted(fc.filters) == [(0, "T"), (2, "T")]
+    with pytest.raises(KeyError):
+        fc.fused("U", 0.0)

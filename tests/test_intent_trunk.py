@@ -319,7 +319,7 @@ def test_polyline_sampling_at_the_target_speed():
     assert times.tolist() == pytest.approx([0.0, 0.5, 1.0, 1.5, 2.0])  # horizon on the grid
     assert pts == pytest.approx(np.array([[0, 0], [2, 0], [3, 1], [3, 3], [3, 4]]))  # stops at end
     path = PredictedPath(pts, times, 1.0)
-    assert path.length_m == pytest.approx(7.0) and path.branch == ""
+    assert path.length_m == pytest.approx(2 + math.sqrt(2) + 2 + 1) and path.branch == ""  # chords
 
 
 def test_branch_memory_eq6_counts_with_the_prior_as_one_observation():

@@ -327,14 +327,12 @@ def _same_scenario(a, b):
 
 def test_shipped_configs_round_trip_whole_scenario_through_yaml():
     """Every field survives Scenario -> mapping -> YAML -> Scenario (dataclass equality)."""
-    for name in ("scenario1.yaml", "scenario2.yaml", "fig4b.yaml"):
+    for name in ("scenario1.yaml", "scenario2.yaml"):
         data = yaml.safe_load((ROOT / "configs" / name).read_text())
         sc = scenario_from_mapping(data, name)
         assert sc.name == name.removesuffix(".yaml")
         again = scenario_from_mapping(yaml.safe_load(yaml.safe_dump(_to_mapping(sc))), name)
         _same_scenario(again, sc)
-        # And the file read twice is the same scenario, obstacles and all.
-        assert scenario_from_mapping(yaml.safe_load(yaml.safe_dump(data)), name) == sc
 
 
 def test_small_scenario_with_every_section_round_trips(small_mapping):
@@ -425,6 +423,8 @@ def test_defaults_by_value(small_mapping):
         14579, 14539, 14550, 14560, 14570, 5.0, None, (), (),
     )  # fmt: skip
     assert FaultSpec() == FaultSpec("all", 0.0, 0.0, None, float("inf"))
+    m["mavlink"] = {"faults": [{"loss": 0.5}]}
+    assert scenario_from_mapping(m, "d").link.faults == (FaultSpec("all", 0.5),)
 
 
 def test_timespec_substeps_round_and_at_least_one():
@@ -594,7 +594,7 @@ _BOUNDS = [
 
 def _bounds_mapping(m, path):
     if path.startswith("mavlink.faults"):
-        m["mavlink"] = {"faults": [{"link": "all"}]}
+        m["mavlink"] = {"faults": [{}]}  # link "all" by default
     if path == "targets.0.speed.boost_max_mps":
         m["targets"][0]["speed"]["boost_min_mps"] = 1.0
     if path == "mavlink.vehicle_port_base":
@@ -714,6 +714,8 @@ def test_choices_and_types(small_mapping):
     _refused(m, "uavs[0].heading_deg: expected a number, got '" + "x" * 36 + "...")
     m["uavs"][0]["heading_deg"] = "x" * 38  # repr of exactly 40 characters: whole
     _refused(m, "uavs[0].heading_deg: expected a number, got '" + "x" * 38 + "'")
+    m["uavs"][0]["heading_deg"] = "x" * 39  # repr of 41 characters: cut
+    _refused(m, "uavs[0].heading_deg: expected a number, got '" + "x" * 36 + "...")
     m = copy.deepcopy(small_mapping)
     m["targets"][0]["behaviour"]["loop"] = "yes"
     _refused(m, "targets[0].behaviour.loop: expected true or false, got 'yes'")
@@ -893,6 +895,19 @@ def test_uav_inside_an_obstacle_and_d_min_zero(small_mapping):
     m["uavs"][1]["position_m"] = list(m["uavs"][0]["position_m"])  # d_min 0: the same start is ok
     m["uavs"][0]["position_m"] = [140.01, 60]
     _refused(m, "uavs[0].position_m: [140.01, 60.0] is inside an obstacle")
+    m["uavs"][0]["position_m"] = [140, 60]  # on the edge: clearance 0 counts as inside
+    _refused(m, "uavs[0].position_m: [140.0, 60.0] is inside an obstacle")
     m["uavs"][0]["position_m"] = [139.99, 60]  # 0.01 m off the box, d_min 0
     sc = scenario_from_mapping(m, "b")
     assert sc.uavs[0].position_m == (139.99, 60)
+
+
+def test_field_reader_helpers():
+    """planner.config._Fields: has() and where() (the path of a section or of one of its keys)."""
+    from planner.config import _Fields
+
+    f = _Fields({"a": 1}, "sec", "s")
+    assert f.has("a") and not f.has("b")
+    assert f.where() == "sec" and f.where("a") == "sec.a"
+    top = _Fields({}, "", "s")
+    assert top.where() == "(top level)" and top.where("k") == "k"

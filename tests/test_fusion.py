@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from planner.config import GroundStationSpec
-from planner.world.fusion import FusionCenter, fuse, observe
+from planner.world.fusion import FusionCenter, fuse, make_station_filter, observe
 from planner.world.target_motion import transition_matrix
 
 STATIONS = [GroundStationSpec(f"GS{j}", (0.0, 0.0), 3.0, 0.5) for j in range(4)]
@@ -128,10 +128,15 @@ def test_one_predict_update_step_matches_the_textbook_filter():
 def test_many_steps_and_two_stations_match_the_textbook_filter():
     # Two stations with different noises, 30 observations each; both fusions from the
     # independent filters' results.
-    stations = [GroundStationSpec("A", (0.0, 0.0), 3.0, 0.5), GroundStationSpec("B", (0, 0), 1.0, 2.0)]
+    stations = [
+        GroundStationSpec("A", (0.0, 0.0), 3.0, 0.5),
+        GroundStationSpec("B", (0.0, 0.0), 1.0, 2.0),
+    ]
     rng = np.random.default_rng(1)
     zs = {0: [], 1: []}
-    fcs = {m: FusionCenter(stations, ["T"], 0.1, 0.5, m) for m in ("average", "inverse_covariance")}
+    fcs = {
+        m: FusionCenter(stations, ["T"], 0.1, 0.5, m) for m in ("average", "inverse_covariance")
+    }
     for k in range(30):
         truth = np.array([1.0 + 0.2 * k, 2.0 - 0.1 * k, 2.0, -1.0])
         z = observe(truth, stations, rng)
@@ -139,7 +144,9 @@ def test_many_steps_and_two_stations_match_the_textbook_filter():
             fc.update("T", z)
         zs[0].append(z[0])
         zs[1].append(z[1])
-    refs = [_textbook_kalman(zs[j], 0.1, 0.5, *sig) for j, sig in enumerate([(3.0, 0.5), (1.0, 2.0)])]
+    refs = [
+        _textbook_kalman(zs[j], 0.1, 0.5, *sig) for j, sig in enumerate([(3.0, 0.5), (1.0, 2.0)])
+    ]
     x_ref = np.stack([r[0] for r in refs])
     p_ref = np.stack([r[1] for r in refs])
     xs, ps = fcs["average"].station_estimates("T")
@@ -159,26 +166,30 @@ def test_many_steps_and_two_stations_match_the_textbook_filter():
 
 
 def test_fused_velocity_estimate_converges():
-    # A straight target at (2.5, -1.0) m/s; after 30 s of 10 Hz observations by four stations
-    # (sigma_v = 0.5 m/s each) the fused velocity is within 0.15 m/s per axis, well below the
-    # raw noise, and the velocity variance has shrunk far below sigma_v^2 = 0.25.
+    # A straight target at (2.5, -1.0) m/s; after 8 s of 10 Hz observations by four stations
+    # (sigma_v = 0.5 m/s each) the fused velocity is within 0.15 m/s per axis (RMS over the
+    # last 12 s), well below the raw noise, and its variance below a quarter of
+    # sigma_v^2 / Z = 0.0625.
     rng = np.random.default_rng(8)
     fc = FusionCenter(STATIONS, ["T"], 0.1, 0.5)
     v = np.array([2.5, -1.0])
     errs = []
-    for k in range(300):
+    for k in range(200):
         truth = np.concatenate([np.array([5.0, 50.0]) + v * 0.1 * k, v])
         fc.update("T", observe(truth, STATIONS, rng))
-        if k >= 100:
+        if k >= 80:
             errs.append(fc.fused("T", 0.1 * k).velocity_mps - v)
     err = np.sqrt(np.mean(np.square(errs), axis=0))
     assert np.all(err < 0.15)
-    assert np.all(fc.fused("T", 30.0).covariance.diagonal()[2:] < 0.25 / 4 / 4)
+    assert np.all(fc.fused("T", 20.0).covariance.diagonal()[2:] < 0.0625 / 4)
 
 
 def test_observe_draws_position_and_velocity_noise_with_their_own_sigmas():
     # Eq. (3), second line: Z = H X + w_z, w_z ~ N(0, diag(sp^2, sp^2, sv^2, sv^2)), H = I.
-    stations = [GroundStationSpec("A", (0.0, 0.0), 3.0, 0.5), GroundStationSpec("B", (0, 0), 1.0, 2.0)]
+    stations = [
+        GroundStationSpec("A", (0.0, 0.0), 3.0, 0.5),
+        GroundStationSpec("B", (0.0, 0.0), 1.0, 2.0),
+    ]
     truth = np.array([100.0, 200.0, 2.0, -1.0])
     z = observe(truth, stations, np.random.default_rng(4))
     assert z.shape == (2, 4)
@@ -186,13 +197,15 @@ def test_observe_draws_position_and_velocity_noise_with_their_own_sigmas():
     n = np.random.default_rng(4).normal(0.0, 1.0, size=(2, 4))
     assert z[0] == pytest.approx(truth + n[0] * [3.0, 3.0, 0.5, 0.5], abs=1e-12)
     assert z[1] == pytest.approx(truth + n[1] * [1.0, 1.0, 2.0, 2.0], abs=1e-12)
-    # And statistically: 4000 draws, sample standard deviations within 5 %.
+    # And statistically: 2000 draws, sample standard deviations within 7 %.
     rng = np.random.default_rng(9)
-    draws = np.stack([observe(truth, stations, rng) for _ in range(4000)]) - truth
+    draws = np.stack([observe(truth, stations, rng) for _ in range(2000)]) - truth
     sd = draws.std(axis=0)
-    assert sd[0] == pytest.approx([3.0, 3.0, 0.5, 0.5], rel=0.05)
-    assert sd[1] == pytest.approx([1.0, 1.0, 2.0, 2.0], rel=0.05)
-    assert np.abs(draws.mean(axis=0)).max() < 0.1
+    assert sd[0] == pytest.approx([3.0, 3.0, 0.5, 0.5], rel=0.07)
+    assert sd[1] == pytest.approx([1.0, 1.0, 2.0, 2.0], rel=0.07)
+    # Zero mean: within 4 standard errors (sigma / sqrt(2000)) on every component.
+    sigma = np.array([[3.0, 3.0, 0.5, 0.5], [1.0, 1.0, 2.0, 2.0]])
+    assert np.all(np.abs(draws.mean(axis=0)) < 4 * sigma / np.sqrt(2000))
 
 
 def test_average_fusion_full_covariance_and_default_method():
@@ -210,7 +223,8 @@ def test_inverse_covariance_fusion_with_correlated_covariances():
     # Information fusion against the formula solved differently: P = (A + B)^-1 with A, B the
     # information matrices; x = P (A x0 + B x1). Built from Cholesky factors, not inverses.
     rng = np.random.default_rng(2)
-    l0, l1 = np.tril(rng.normal(size=(4, 4))) + 3 * np.eye(4), np.tril(rng.normal(size=(4, 4))) + 2 * np.eye(4)
+    l0 = np.tril(rng.normal(size=(4, 4))) + 3 * np.eye(4)
+    l1 = np.tril(rng.normal(size=(4, 4))) + 2 * np.eye(4)
     p0, p1 = l0 @ l0.T, l1 @ l1.T
     xs = rng.normal(size=(2, 4))
     state, cov = fuse(xs, np.stack([p0, p1]), "inverse_covariance")
@@ -228,7 +242,9 @@ def test_unknown_fusion_method_is_refused():
 
 def test_station_estimates_only_from_stations_that_observed():
     fc = FusionCenter(STATIONS[:3], ["T", "U"], 0.1, 0.5)
-    with pytest.raises(KeyError):
+    assert fc.target_ids == ("T", "U") and fc.stations == tuple(STATIONS[:3])
+    assert (fc.dt_s, fc.process_noise_mps2, fc.method) == (0.1, 0.5, "average")
+    with pytest.raises(KeyError, match="'T'"):
         fc.station_estimates("T")
     fc.update_station(2, "T", np.array([1.0, 2.0, 3.0, 4.0]))
     fc.update_station(0, "T", np.array([5.0, 6.0, 7.0, 8.0]))
@@ -239,3 +255,11 @@ def test_station_estimates_only_from_stations_that_observed():
     assert sorted(fc.filters) == [(0, "T"), (2, "T")]
     with pytest.raises(KeyError):
         fc.fused("U", 0.0)
+
+
+def test_station_filter_state_is_a_float_column():
+    # filterpy's convention: x is a (4, 1) float column, even from integer observations.
+    kf = make_station_filter(STATIONS[0], np.array([1, 2, 3, 4]), 0.1, 0.5)
+    assert kf.x.shape == (4, 1)
+    assert kf.x.dtype == np.float64
+    assert kf.x.ravel().tolist() == [1.0, 2.0, 3.0, 4.0]

@@ -118,7 +118,7 @@ def test_straight_prediction_without_obstacles_runs_at_the_target_speed():
 # ----------------------------------------------------------------------------- intent, by hand
 
 from planner.predict.intent import IntentEstimate, window  # noqa: E402
-from planner.predict.trunk import PredictedPath, _polyline  # noqa: E402
+from planner.predict.trunk import LceLine, PredictedPath, _polyline  # noqa: E402
 
 
 def test_window_is_half_open_and_consecutive_windows_share_no_sample():
@@ -139,6 +139,9 @@ def test_window_boundaries_allow_a_float_step_of_one_nanosecond():
     t = np.array([1.0 + 0.5e-9, 1.0 + 2e-9, 3.0 - 1e-6, 3.0 + 0.5e-9, 3.0 + 2e-9])
     assert window(t, 3.0, 2.0).tolist() == [False, True, True, True, False]
     assert window(np.array([]), 1.0, 1.0).tolist() == []
+    # Exactly at the tolerance: end - length + 1e-9 is out (open), end + 1e-9 still in (closed).
+    t = np.array([3.0 - 2.0 + 1e-9, 3.0 + 1e-9])
+    assert window(t, 3.0, 2.0).tolist() == [False, True]
 
 
 def test_obstacle_density_eq10_boundaries_and_clamp():
@@ -415,3 +418,153 @@ def test_a_standing_target_predicts_a_point():
     (path,) = predict_paths("T", _east_line(), 0.0, 2.0, WorldMap(300, 300, []))
     assert path.length_m == pytest.approx(0.0, abs=1e-5)
     assert path.times_s.tolist() == pytest.approx([0.0, 0.5, 1.0, 1.5, 2.0])
+
+
+# Sample sets on which each candidate line of eq. (7) wins (found by a seeded search; each wins by
+# a margin of 0.07-0.21 in score): turn of the principal axis in degrees, or "chord".
+_LCE_CASES = [
+    (0.0, 0.5, [[0, 2], [2, 1], [4, 1], [6, 1], [8, 0.5], [10, -0.5], [12, -1.5]]),
+    (5.0, 1.0, [[0, -2], [2, -1.5], [4, -1.5], [6, 2], [8, 1.5]]),
+    (-5.0, 1.0, [[0, -1.5], [2, -2], [4, 0.5], [6, -1], [8, 0.5], [10, 2]]),
+    (10.0, 1.0, [[0, -1], [2, -1.5], [4, -1.5], [6, 0.5], [8, 1], [10, -2]]),
+    (-10.0, 1.0, [[0, 2], [2, 1], [4, -1], [6, -2], [8, 0.5]]),
+    (20.0, 1.0, [[0, -2], [2, -1], [4, 0.5], [6, 1.5], [8, -2]]),
+    (-20.0, 1.5, [[0, -2], [2, 2], [4, 1.5], [6, -1], [8, -1]]),
+    ("chord", 1.0, [[0, -0.5], [2, -2], [4, -0.5], [6, -1], [8, 1.5]]),
+]
+
+
+@pytest.mark.parametrize("backwards", [False, True])
+@pytest.mark.parametrize(("turn", "radius", "samples"), _LCE_CASES)
+def test_lce_line_picks_the_best_scoring_candidate(turn, radius, samples, backwards):
+    """Eq. (7): the candidates are the principal axis turned by 0, ±5, ±10, ±20° and the chord;
+    the score Var/Var_max · ℧/h · exp(-mean d / r) is recomputed here (numpy's eigh). Run
+    backwards, the same line must point the other way (the axis follows the motion)."""
+    s = np.array(samples, dtype=float)[:: -1 if backwards else 1]
+    centre = s.mean(axis=0)
+    d = s - centre
+    _, vecs = np.linalg.eigh(np.cov(d.T))
+    axis = vecs[:, 1] * np.sign(vecs[:, 1] @ (s[-1] - s[0]))
+    if turn == "chord":
+        u = (s[-1] - s[0]) / np.linalg.norm(s[-1] - s[0])
+    else:
+        a = math.atan2(axis[1], axis[0]) + math.radians(turn)
+        u = np.array([math.cos(a), math.sin(a)])
+    line = lce_line(s, radius)
+    assert line.direction == pytest.approx(u, abs=1e-9)
+    perp = np.abs(d[:, 0] * u[1] - d[:, 1] * u[0])
+    covered = int((perp <= radius).sum())
+    assert line.covered == covered
+    score = np.var(d @ u) / np.var(d @ axis) * covered / len(s) * math.exp(-perp.mean() / radius)
+    assert line.score == pytest.approx(score, rel=1e-9)
+
+
+def _line_at(origin, direction):
+    """An L_o ending at ``origin`` with the given direction (only the end and the direction
+    enter L_p)."""
+    o = np.asarray(origin, dtype=float)
+    u = np.asarray(direction, dtype=float) / np.linalg.norm(direction)
+    return LceLine(o - 20 * u, u, o - 20 * u, o, 1.0, 12, 1.0)
+
+
+BOX = [(140, 90), (160, 90), (160, 130), (140, 130)]
+
+
+@pytest.mark.parametrize("turn_deg", [90, 180, 270])
+def test_branches_turn_with_the_scene(turn_deg):
+    """The block scene turned about the end of L_o by 90°, 180°, 270° (moving north, west,
+    south): the same two branches, turned, with the same probabilities."""
+    c, s = round(math.cos(math.radians(turn_deg))), round(math.sin(math.radians(turn_deg)))
+
+    def rot(p):
+        x, y = p[0] - 100.0, p[1] - 100.0
+        return (100.0 + c * x - s * y, 100.0 + s * x + c * y)
+
+    base = predict_paths("T", _line_at((100, 100), (1, 0)), 2.5, 40.0, WorldMap(300, 300, [BOX]))
+    world = WorldMap(300, 300, [[rot(p) for p in BOX]])
+    turned = predict_paths("T", _line_at((100, 100), (c, s)), 2.5, 40.0, world)
+    assert [p.branch for p in turned] == ["0:left", "0:right"]
+    for b, t in zip(base, turned, strict=True):
+        assert t.probability == pytest.approx(b.probability, abs=1e-9)
+        assert t.points_m == pytest.approx(np.array([rot(p) for p in b.points_m]), abs=1e-6)
+
+
+def test_a_short_branch_ending_inside_the_clearance_goes_on_toward_its_tangent():
+    """Reach 55 m, the tangents ~50 m away: going on eastwards from either tangent vertex would
+    end inside the grown block, so each branch is the straight line through its tangent."""
+    world = WorldMap(300, 300, [BOX])
+    v = _grown_box_vertices(140, 90, 160, 130) - [100.0, 100.0]
+    ang = np.arctan2(v[:, 1], v[:, 0])
+    paths = predict_paths("T", _line_at((100, 100), (1, 0)), 2.5, 22.0, world)
+    for path, a in zip(paths, (ang.max(), ang.min()), strict=True):
+        end = np.array([100.0, 100.0]) + 55.0 * np.array([math.cos(a), math.sin(a)])
+        assert path.points_m[-1] == pytest.approx(end, abs=1e-6)
+
+
+def test_a_branch_along_an_edge_goes_on_in_the_original_direction():
+    """From (0, 110) the top tangent is the corner point (140, 132) (the top edge is in line of
+    sight's shadow boundary): from there the branch goes on east along the edge y = 132."""
+    world = WorldMap(300, 300, [BOX])
+    left, _ = predict_paths("T", _line_at((0, 110), (1, 0)), 4.0, 50.0, world)
+    reach, out = 200.0, math.hypot(140, 22)
+    assert left.points_m[-1] == pytest.approx([140.0 + reach - out, 132.0], abs=1e-6)
+    assert left.points_m[:, 1].max() == pytest.approx(132.0)
+
+
+def test_the_last_hull_vertex_can_be_a_tangent():
+    """From (100, 86) aiming at the block's centre, the right tangent is the grown corner point
+    (160, 88) (angle atan2(2, 60) = 1.91°, the smallest of all the grown vertices)."""
+    world = WorldMap(300, 300, [BOX])
+    v = _grown_box_vertices(140, 90, 160, 130) - [100.0, 86.0]
+    assert v[np.argmin(np.arctan2(v[:, 1], v[:, 0]))] == pytest.approx([60.0, 2.0])
+    _, right = predict_paths("T", _line_at((100, 86), (50, 24)), 2.0, 40.0, world)
+    first = right.points_m[1] - right.points_m[0]
+    assert math.atan2(first[1], first[0]) == pytest.approx(math.atan2(2, 60), abs=1e-9)
+
+
+def test_an_obstacle_alongside_does_not_hide_the_one_ahead():
+    """The wall the target hugs (obstacle 0) is skipped, and obstacle 1 ahead still branches."""
+    world = WorldMap(300, 300, [[(50, 101), (250, 101), (250, 120), (50, 120)],
+                                [(140, 60), (160, 60), (160, 99), (140, 99)]])  # fmt: skip
+    paths = predict_paths("T", _line_at((100, 100), (1, 0)), 2.0, 40.0, world)
+    assert [p.branch for p in paths] == ["1:left", "1:right"]
+
+
+def test_a_standing_target_near_a_wall_is_not_branched():
+    """Speed 0, 2.5 m before a wall (0.5 m before its clearance): nothing is met."""
+    world = WorldMap(300, 300, [[(102.5, 50), (110, 50), (110, 150), (102.5, 150)]])
+    (path,) = predict_paths("T", _line_at((100, 100), (1, 0)), 0.0, 2.0, world)
+    assert path.probability == 1.0 and path.times_s.tolist() == [0.0, 0.5, 1.0, 1.5, 2.0]
+    assert path.points_m == pytest.approx(np.full((5, 2), 100.0))
+
+
+def test_polyline_horizon_within_a_nanosecond_of_a_step_is_that_step():
+    seg = [np.zeros(2), np.array([10.0, 0.0])]
+    assert _polyline(seg, 1.0, 2.0 + 5e-10)[1].tolist() == [0.0, 0.5, 1.0, 1.5, 2.0]
+    assert _polyline(seg, 1.0, 2.0 + 1e-9)[1].tolist() == [0.0, 0.5, 1.0, 1.5, 2.0]
+    assert _polyline(seg, 1.0, 2.0 + 3e-9)[1].tolist() == [0.0, 0.5, 1.0, 1.5, 2.0, 2.0 + 3e-9]
+
+
+def test_lce_chord_of_a_sub_metre_window():
+    """The chord case scaled by 0.1 (samples within 1 m, r = 0.1): still the chord wins."""
+    s = np.array(_LCE_CASES[-1][2], dtype=float) * 0.1
+    line = lce_line(s, 0.1)
+    chord = (s[-1] - s[0]) / np.linalg.norm(s[-1] - s[0])
+    assert line.direction == pytest.approx(chord, abs=1e-9)
+
+
+def test_lce_line_of_two_samples_is_their_axis_with_score_one():
+    """Two samples: the principal axis is the chord itself (score 1 = Var/Var_max · 2/2 · e^0)."""
+    line = lce_line(np.array([[0.0, 0.0], [10.0, 10.0]]), 5.0)
+    assert line.direction == pytest.approx(np.array([1.0, 1.0]) / math.sqrt(2))
+    assert line.score == pytest.approx(1.0) and line.variance_m2 == pytest.approx(50.0)
+    small = lce_line(np.array([[0.0, 0.0], [0.3, 0.3], [0.6, 0.6]]), 5.0)
+    assert small.score == pytest.approx(1.0) and small.variance_m2 == pytest.approx(0.12)  # 2 · 0.18 / 3
+
+
+def test_lce_coverage_counts_samples_exactly_at_the_radius():
+    """℧(L) counts d_i <= r: four samples 0.5 m either side of the axis, r = 0.5: all covered."""
+    s = np.array([[0.0, 0.5], [0.0, -0.5], [10.0, 0.5], [10.0, -0.5]])
+    line = lce_line(s, 0.5)
+    assert line.covered == 4
+    assert line.score == pytest.approx(math.exp(-1.0))

@@ -154,3 +154,220 @@ def test_cells_inside_obstacles_are_unlabelled():
     assert np.all(labels[pm.cell_in_obstacle] == -1)
     assert np.all(labels[~pm.cell_in_obstacle] >= 0)
     assert np.all(np.isfinite(dist[:, ~pm.cell_in_obstacle]))
+
+
+# ----------------------------------------------------------------------------- exact routes
+
+import shapely  # noqa: E402
+from scipy.sparse.csgraph import shortest_path  # noqa: E402
+
+from planner.partition.mda import MdaField  # noqa: E402
+
+# Two walls; with d_min = 5 and no hull tolerance the inflated hulls are the boxes grown by 5:
+# [35, 65] x [15, 105] and [95, 125] x [55, 185].
+WALLS = [
+    [(40, 20), (60, 20), (60, 100), (40, 100)],
+    [(100, 60), (120, 60), (120, 180), (100, 180)],
+]
+
+
+def _walls_map(resolution_m=5.0):
+    return PlanningMap(WorldMap(200, 200, WALLS), 5.0, resolution_m, hull_tolerance_m=0.0)
+
+
+def test_route_through_three_hull_vertices_counts_every_turn_by_hand():
+    """Fig. 4a generalised: A = (20, 60) heading east, Q = (140, 100); the shortest route is
+    A -> (35, 15) -> (65, 15) -> (125, 55) -> Q (under wall 1, then round the corner of wall 2),
+    and θ_min sums the initial turn and the turns at all three vertices (eq. 15)."""
+    pm = _walls_map()
+    a, q = np.array([20.0, 60.0]), np.array([140.0, 100.0])
+    f = mda_to_points(pm, a, 0.0, q[None])
+    legs = np.array([[15.0, -45.0], [30.0, 0.0], [60.0, 40.0], [15.0, 45.0]])
+    length = math.hypot(15, 45) + 30 + math.hypot(60, 40) + math.hypot(15, 45)  # 196.979
+    turn = 71.565051 + 71.565051 + 33.690068 + (71.565051 - 33.690068)  # 214.695 deg
+    assert f.length_m[0] == pytest.approx(length)
+    assert math.degrees(f.turn_rad[0]) == pytest.approx(turn, abs=1e-5)
+    assert f.mda(2 / 3, 1 / 3)[0] == pytest.approx(2 / 3 * length + turn / 3, abs=1e-5)
+    assert f.first_hop_m[0].tolist() == [35.0, 15.0]
+    assert pm.vertices_m[f.last_vertex[0]].tolist() == [125.0, 55.0]
+    route = route_polyline(pm, a, 0.0, q)
+    assert route.tolist() == [[20, 60], [35, 15], [65, 15], [125, 55], [140, 100]]
+    assert np.diff(route, axis=0).tolist() == legs.tolist()
+
+
+def test_uav_inside_an_inflated_hull_first_leaves_it_by_the_nearest_boundary_point():
+    """P = (37, 60) is 3 m from wall 1 (closer than d_min): the route first goes 2 m west to the
+    hull's edge x = 35 (plus a 1 mm step out), turning 90° from north, and then plans as usual."""
+    pm = _walls_map()
+    p = np.array([37.0, 60.0])
+    f = mda_to_points(pm, p, math.pi / 2, np.array([[10.0, 60.0], [140.0, 100.0]]))
+    # To (10, 60): straight on west after the way out: 2 + 24.999 m, 90° in all.
+    assert f.length_m[0] == pytest.approx(2.0 + 24.999, abs=1e-9)
+    assert math.degrees(f.turn_rad[0]) == pytest.approx(90.0)
+    assert f.last_vertex[0] == -1
+    # To Q: out (2 m), down to (35, 15) (45 m), then as in the hand route above.
+    out_leg = math.hypot(0.001, 45.0)
+    assert f.length_m[1] == pytest.approx(2.0 + out_leg + 30 + math.hypot(60, 40) + math.hypot(15, 45))
+    # 90 (north -> west) + 180 (west -> south -> east, at the edge and at (35, 15)) + 33.69 + 37.87
+    assert math.degrees(f.turn_rad[1]) == pytest.approx(90 + 180 + 71.565051, abs=1e-5)
+    assert f.first_hop_m.tolist() == [[34.999, 60.0], [34.999, 60.0]]  # the way out
+    route = route_polyline(pm, p, math.pi / 2, np.array([140.0, 100.0]))
+    assert route.tolist() == pytest.approx(
+        np.array([[37, 60], [34.999, 60], [35, 15], [65, 15], [125, 55], [140, 100]])
+    )
+    grid = mda_to_grid(pm, p, math.pi / 2)
+    assert (grid.first_hop_m == [34.999, 60.0]).all()
+    assert np.all(grid.length_m[np.isfinite(grid.length_m)] >= 2.0)
+
+
+def test_uav_on_a_hull_vertex_still_turns_from_its_heading():
+    """A UAV exactly at the corner (65, 15), heading north, to Q = (140, 100): the route is
+    (65, 15) -> (125, 55) -> Q, with the initial turn from north to the first leg."""
+    pm = _walls_map()
+    f = mda_to_points(pm, np.array([65.0, 15.0]), math.pi / 2, np.array([[140.0, 100.0]]))
+    assert f.length_m[0] == pytest.approx(math.hypot(60, 40) + math.hypot(15, 45))
+    first = 90.0 - 33.690068  # from north to (60, 40)
+    assert math.degrees(f.turn_rad[0]) == pytest.approx(first + 71.565051 - 33.690068, abs=1e-5)
+
+
+def _box_hull(poly, d):
+    xs, ys = zip(*poly, strict=True)
+    return shapely.box(min(xs) - d, min(ys) - d, max(xs) + d, max(ys) + d)
+
+
+def _independent_routes(hulls, corners, start, heading, targets):
+    """Shortest routes by a visibility graph built here: nodes start, the hull corners and the
+    targets; an edge where the open segment meets no hull's interior (DE-9IM 'T********');
+    Dijkstra by scipy's csgraph; then the length and the turns (from the heading) of each."""
+    nodes = np.vstack([start[None], corners, targets])
+    n, k = len(nodes), len(corners)
+
+    def clear(a, b):
+        seg = shapely.LineString([a, b])
+        return not any(seg.relate_pattern(h, "T********") for h in hulls)
+
+    adj = np.zeros((n, n))
+    for i in range(1 + k):  # edges leave the start and the corners only
+        for j in range(1, n):
+            if i != j and clear(nodes[i], nodes[j]):
+                adj[i, j] = np.linalg.norm(nodes[i] - nodes[j])
+    dist, pred = shortest_path(adj, directed=True, indices=0, return_predecessors=True)
+    lengths, turns = [], []
+    for t in range(1 + k, n):
+        path = [t]
+        while path[-1] != 0:
+            path.append(int(pred[path[-1]]))
+        pts = nodes[path[::-1]]
+        dirs = np.vstack([[math.cos(heading), math.sin(heading)], np.diff(pts, axis=0)])
+        ang = np.arctan2(dirs[:, 1], dirs[:, 0])
+        turn = np.abs((np.diff(ang) + np.pi) % (2 * np.pi) - np.pi).sum()
+        lengths.append(dist[t])
+        turns.append(turn)
+    return np.array(lengths), np.array(turns)
+
+
+@pytest.mark.parametrize(
+    ("start", "heading"), [((20.0, 60.0), 0.0), ((180.0, 30.0), 2.5), ((80.0, 190.0), -1.2)]
+)
+def test_routes_match_an_independent_visibility_graph(start, heading):
+    """Eq. (15) against shapely + scipy csgraph on 60 random points outside the hulls, and on
+    every 5th free cell of a 10 m grid."""
+    pm = _walls_map(resolution_m=10.0)
+    hulls = [_box_hull(w, 5.0) for w in WALLS]
+    corners = np.array([c for h in hulls for c in h.exterior.coords[:-1]])
+    rng = np.random.default_rng(7)
+    pts = rng.uniform(1, 199, (200, 2))
+    pts = pts[~np.any([shapely.intersects_xy(h, pts[:, 0], pts[:, 1]) for h in hulls], axis=0)]
+    pts = pts[:60]
+    s = np.array(start)
+    f = mda_to_points(pm, s, heading, pts)
+    lengths, turns = _independent_routes(hulls, corners, s, heading, pts)
+    assert f.length_m == pytest.approx(lengths, abs=1e-9)
+    assert f.turn_rad == pytest.approx(turns, abs=1e-9)
+    assert f.mda(0.6, 0.4) == pytest.approx(0.6 * lengths + 0.4 * np.degrees(turns), abs=1e-7)
+    assert (f.last_vertex >= 0).sum() > 10  # many points need a route round the walls
+    grid = mda_to_grid(pm, s, heading)
+    free = pm.cell_hull < 0
+    cells = np.stack([pm.cell_x, pm.cell_y], axis=1)[free][::5]
+    lg, tg = _independent_routes(hulls, corners, s, heading, cells)
+    assert grid.length_m[free][::5] == pytest.approx(lg, abs=1e-9)
+    assert grid.turn_rad[free][::5] == pytest.approx(tg, abs=1e-9)
+
+
+def test_mda_field_weighs_degrees_eq15():
+    f = MdaField(np.array([10.0, 0.0]), np.array([math.pi, math.pi / 2]), np.zeros((2, 2)),
+                 np.array([-1, -1]))  # fmt: skip
+    assert f.mda(2 / 3, 1 / 3).tolist() == pytest.approx([2 / 3 * 10 + 60.0, 30.0])
+
+
+def test_points_inside_an_obstacle_are_unreachable_and_owned_by_no_one():
+    pm = _walls_map()
+    pts = np.array([[50.0, 50.0], [37.0, 50.0], [10.0, 10.0]])  # in wall 1, in its hull, free
+    pos = np.array([[20.0, 60.0], [150.0, 30.0]])
+    owner, fields = nearest_uav_by_mda(pm, pos, np.array([0.0, math.pi]), pts, 2 / 3, 1 / 3)
+    assert owner.tolist() == [-1, 0, 0]
+    assert np.isinf(fields[0].length_m[0]) and np.isinf(fields[1].turn_rad[0])
+    # (37, 50) lies within d_min of wall 1 but is reachable: it ignores its own hull.
+    assert fields[0].length_m[1] == pytest.approx(math.hypot(17, 10))
+    assert fields[0].last_vertex[1] == -1
+
+
+def test_partition_ties_go_to_the_lower_index():
+    """Eq. (16): two UAVs at the same place with the same heading: UAV 0 owns every free cell."""
+    pm = _walls_map(resolution_m=10.0)
+    pos = np.array([[20.0, 60.0], [20.0, 60.0], [190.0, 190.0]])
+    labels, dist = mda_partition(pm, pos, np.array([0.3, 0.3, 0.0]), 2 / 3, 1 / 3)
+    assert 1 not in labels.tolist() and set(labels.tolist()) == {-1, 0, 2}
+    assert np.array_equal(dist[0], dist[1])
+    assert np.array_equal(labels == -1, pm.cell_in_obstacle)
+    free = ~pm.cell_in_obstacle
+    assert np.array_equal(labels[free], np.where(dist[2, free] < dist[0, free], 2, 0))
+
+
+def test_uav_just_inside_a_hull_still_routes_out_first():
+    """0.5 m inside hull 0's edge x = 35: the polyline starts with the 0.5 m way out."""
+    pm = _walls_map()
+    route = route_polyline(pm, np.array([35.5, 60.0]), 0.0, np.array([10.0, 60.0]))
+    assert route == pytest.approx(np.array([[35.5, 60.0], [34.999, 60.0], [10.0, 60.0]]))
+    f = mda_to_points(pm, np.array([35.5, 60.0]), 0.0, np.array([[10.0, 60.0]]))
+    assert f.length_m[0] == pytest.approx(0.5 + 24.999) and f.turn_rad[0] == pytest.approx(math.pi)
+
+
+def test_owners_are_indices_and_mismatched_inputs_are_refused():
+    pm = _walls_map(resolution_m=20.0)
+    pos, head = np.array([[20.0, 60.0], [150.0, 30.0]]), np.array([0.0, 1.0])
+    owner, _ = nearest_uav_by_mda(pm, pos, head, np.array([[10.0, 10.0]]), 2 / 3, 1 / 3)
+    assert owner.dtype == np.int64 and owner.tolist() == [0]
+    labels, _ = mda_partition(pm, pos, head, 2 / 3, 1 / 3)
+    assert labels.dtype == np.int64
+    pts = np.array([[10.0, 10.0], [190.0, 10.0]])
+    with pytest.raises(ValueError):
+        nearest_uav_by_mda(pm, pos, head[:1], pts, 2 / 3, 1 / 3)
+    with pytest.raises(ValueError):
+        mda_each_to_point(pm, pos, head[:1], pts)
+    with pytest.raises(ValueError):
+        mda_partition(pm, pos, head[:1], 2 / 3, 1 / 3)
+
+
+def test_a_point_within_d_min_of_an_obstacle_is_reached_round_another_hull():
+    """(62, 50) lies in wall 1's hull (2 m from the wall): from (150, 100) it is hidden by wall 2's
+    hull, and the vertex (125, 55) sees it past wall 1's hull (the point ignores its own hull):
+    (150, 100) -> (125, 55) -> (62, 50), on the exact routes and on a 4 m grid alike."""
+    expected = math.hypot(25, 45) + math.hypot(63, 5)  # 51.478 + 63.198
+    pm = _walls_map()
+    f = mda_to_points(pm, np.array([150.0, 100.0]), 0.0, np.array([[62.0, 50.0]]))
+    assert f.length_m[0] == pytest.approx(expected)
+    assert pm.vertices_m[f.last_vertex[0]].tolist() == [125.0, 55.0]
+    pm4 = _walls_map(resolution_m=4.0)
+    cell = int(np.argmin(np.hypot(pm4.cell_x - 62.0, pm4.cell_y - 50.0)))
+    assert (pm4.cell_x[cell], pm4.cell_y[cell], pm4.cell_hull[cell]) == (62.0, 50.0, 0)
+    grid = mda_to_grid(pm4, np.array([150.0, 100.0]), 0.0)
+    assert grid.length_m[cell] == pytest.approx(expected)
+
+
+def test_route_polyline_through_the_first_vertex_of_the_graph():
+    """Round the corner (35, 15), vertex 0 of the graph: A -> (35, 15) -> (80, 10)."""
+    pm = _walls_map()
+    assert pm.vertices_m[0].tolist() == [35.0, 15.0]
+    route = route_polyline(pm, np.array([20.0, 60.0]), 0.0, np.array([80.0, 10.0]))
+    assert route.tolist() == [[20.0, 60.0], [35.0, 15.0], [80.0, 10.0]]

@@ -2,6 +2,7 @@
 
 import dataclasses
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -111,11 +112,12 @@ def test_track_rmse_over_samples_and_targets():
 
 
 def _hand_record():
-    """A RunRecord with hand-made arrays: S = 2 steps, N = 2 UAVs, M = 2 targets, T = 3."""
+    """A RunRecord with hand-made arrays: S = 3 steps, N = 2 UAVs, M = 2 targets, T = 3."""
     sensing = np.array(
         [
             [[0.5, 0.0], [0.0, 0.0]],  # step 0: U0 senses A (0.5); B lost
             [[0.9, 0.4], [0.0, 0.6]],  # step 1: U0 senses both; U1 senses B
+            [[0.0, 0.0], [0.3, 0.0]],  # step 2: U1 senses A; B lost
         ]
     )
     physics_sensed = np.zeros((3, 2, 2), dtype=bool)
@@ -143,9 +145,9 @@ def _hand_record():
         fused_state=fused_state,
         station_position_m=np.zeros((3, 1, 2, 2)),
         physics_sensed=physics_sensed,
-        decision_time_s=np.array([0.5, 1.0]),
+        decision_time_s=np.array([0.5, 1.0, 1.5]),
         sensing=sensing,
-        heading_change_rad=np.zeros((2, 2)),
+        heading_change_rad=np.zeros((3, 2)),
         min_uav_separation_m=2.5,
         min_obstacle_clearance_m=np.inf,
     )
@@ -154,16 +156,17 @@ def _hand_record():
 def test_run_metrics_by_hand():
     m = run_metrics(_hand_record())
     assert m.seed == 7
-    assert m.steps == 2
-    assert m.tracking_loss == {"A": 0, "B": 1}
+    assert m.steps == 3
+    assert m.tracking_loss == {"A": 0, "B": 2}
     # A: its 3 m segment ends unseen -> 3 / 4; B: its 1 m segment ends unseen -> 1 / 4.
     assert m.escape_probability == pytest.approx({"A": 0.75, "B": 0.25})
     assert m.min_uav_separation_m == 2.5
     assert m.min_obstacle_clearance_m == np.inf
     assert m.track_rmse_m == pytest.approx(math.sqrt(25 / 6), abs=1e-12)
     assert m.flight_distance_m == pytest.approx({"3": 5.0, "9": 3.0})
-    # Mean over steps of the sum over targets: U0 (0.5 + 1.3) / 2 = 0.9, U1 (0 + 0.6) / 2 = 0.3.
-    assert m.mean_sensing == pytest.approx({"3": 0.9, "9": 0.3})
+    # Mean over steps of the sum over targets (not a max): U0 (0.5 + 1.3 + 0) / 3 = 0.6,
+    # U1 (0 + 0.6 + 0.3) / 3 = 0.3.
+    assert m.mean_sensing == pytest.approx({"3": 0.6, "9": 0.3})
     assert m.safety_replacements == 0
 
 
@@ -184,15 +187,65 @@ def test_run_metrics_json_rounds_and_writes_null_for_infinite():
     js = run_metrics(rec).to_json()
     assert js == {
         "seed": 7,
-        "steps": 2,
-        "tracking_loss": {"A": 0, "B": 1},
+        "steps": 3,
+        "tracking_loss": {"A": 0, "B": 2},
         "escape_probability": {"A": 0.75, "B": 0.25},
         "min_uav_separation_m": 1.234568,
         "min_obstacle_clearance_m": None,
         "track_rmse_m": round(math.sqrt(25 / 6), 6),
         "flight_distance_m": {"3": 5.0, "9": 3.0},
-        "mean_sensing": {"3": 0.9, "9": 0.3},
+        "mean_sensing": {"3": 0.6, "9": 0.3},
         "safety_replacements": 0,
     }
     nan = dataclasses.replace(rec, min_uav_separation_m=float("nan"), safety_replaced=None)
     assert run_metrics(nan).to_json()["min_uav_separation_m"] is None
+
+
+@pytest.mark.parametrize(
+    "change",
+    [
+        {"target_ids": ("A", "B", "C")},  # more ids than the arrays' targets
+        {"uav_ids": (3,)},  # fewer ids than the arrays' UAVs
+    ],
+)
+def test_run_metrics_refuses_ids_that_do_not_match_the_arrays(change):
+    with pytest.raises(ValueError):
+        run_metrics(dataclasses.replace(_hand_record(), **change))
+
+
+def test_run_metrics_refuses_arrays_that_disagree_with_each_other():
+    # Each per-target / per-UAV table is zipped strictly with its ids: a record whose sensing
+    # has a third target (and third id) but whose trajectories have two is refused, not cut.
+    rec = _hand_record()
+    three = np.concatenate([rec.sensing, np.zeros((3, 2, 1))], axis=2)
+    with pytest.raises(ValueError):
+        run_metrics(dataclasses.replace(rec, sensing=three, target_ids=("A", "B", "C")))
+    # A third UAV in the sensing table (and ids) but not in the positions: refused too.
+    three = np.concatenate([rec.sensing, np.zeros((3, 1, 2))], axis=1)
+    with pytest.raises(ValueError):
+        run_metrics(dataclasses.replace(rec, sensing=three, uav_ids=(3, 9, 11)))
+    # A third UAV in the positions (and ids) but not in the sensing table: refused.
+    pos = np.concatenate([rec.uav_position_m, np.zeros((3, 1, 2))], axis=1)
+    with pytest.raises(ValueError):
+        run_metrics(dataclasses.replace(rec, uav_position_m=pos, uav_ids=(3, 9, 11)))
+
+
+def test_escape_probability_of_a_still_target_divides_nothing():
+    # No 0 / 0 for a target that never moves (no RuntimeWarning from numpy).
+    pos = np.zeros((3, 1, 2))
+    seen = np.array([False, False, True]).reshape(3, 1, 1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert escape_probability(pos, seen).tolist() == [0.0]
+        assert escape_probability(pos, ~seen).tolist() == [1.0]
+
+
+def test_escape_probability_path_of_1e12_m_counts_as_still():
+    # A total path of at most 1e-12 m is "never moves": escape 0 when sensed at the end, even if
+    # that whole 1e-12 m segment ended unseen.
+    pos = np.array([[[0.0, 0.0]], [[1e-12, 0.0]], [[1e-12, 0.0]]])
+    seen = np.array([False, False, True]).reshape(3, 1, 1)
+    assert escape_probability(pos, seen).tolist() == [0.0]
+    # Just above it, the ratio applies: all of the path escaped.
+    pos = np.array([[[0.0, 0.0]], [[2e-12, 0.0]], [[2e-12, 0.0]]])
+    assert escape_probability(pos, seen) == pytest.approx([1.0])

@@ -173,3 +173,106 @@ def test_trust_region_keeps_the_learned_choice_near_the_strategy(small_mapping, 
     assert QPolicy.from_json(json.loads(json.dumps(data)), sc, "p.json").trust_deg == trust_deg
     with pytest.raises(PolicyFileError, match="trust_deg 200 is not in"):
         QPolicy.from_json(dict(data, trust_deg=200), sc, "p.json")
+
+
+def _one_uav(small_mapping):
+    from planner.sim.simulator import build_snapshot
+    from planner.world.geometry import WorldMap
+
+    small_mapping["uavs"] = small_mapping["uavs"][:1]
+    sc = scenario_from_mapping(small_mapping, "one")
+    world = WorldMap.from_scenario(sc)
+    return sc, lambda step, pose: build_snapshot(sc, world, step, float(step), [pose], ())
+
+
+@pytest.mark.parametrize("kind", ["iql", "nashq"])
+def test_one_q_update_by_hand(small_mapping, kind):
+    """Eq. (22) (iql) / eq. (23)-(24) (nashq) for one UAV and one transition, σ = 0.5, γ = 0.8.
+
+    Every Q entry is 0 but action 3 (+30°; for nashq the joint action (3, 3)), worth 10 in
+    every state: the greedy action is 3, and max_a Q(s') = NashQ(s') = 10 whatever s' is (the
+    stage game's pure equilibrium with the largest payoff sum is (3, 3), paying 10).
+    The UAV at (60, 30) aims at (70, 30) (10 m ahead: no tracks yet); it is then put at (62, 30):
+    d_ut 10 -> 8 (Δ2 = -2), d_uo to the box (x 140-160, y 50-70) sqrt(80² + 20²) ->
+    sqrt(78² + 20²) (Δ1 = -1.94), μ = 0.97 < 1, no other UAV (Δ4 = 0): the +50 case of eq. (29).
+    New Q = 10 + 0.5 (50 + 0.8 * 10 - 10) = 34.
+    """
+    sc, snap = _one_uav(small_mapping)
+    q = QPolicy(kind=kind, learning=True, epsilon=0.0, sigma=0.5, gamma=0.8)
+    q.reset(sc, np.random.default_rng(0))
+    if kind == "iql":
+        q.q[:, 3] = 10.0
+    else:
+        q.q[:, :, 3, 3] = 10.0
+    before = q.q.copy()
+    assert q.decide(snap(0, (60.0, 30.0, 0.0))).tolist() == pytest.approx([math.radians(30)])
+    assert np.array_equal(q.q, before)  # nothing to learn from yet
+    assert q._last[0].aim_m.tolist() == [70.0, 30.0]
+    q.decide(snap(1, (62.0, 30.0, 0.0)))
+    changed = np.argwhere(q.q != before)
+    assert len(changed) == 1
+    idx = tuple(changed[0])
+    assert idx[1:] == ((3,) if kind == "iql" else (0, 3, 3))
+    assert q.q[idx] == pytest.approx(34.0, abs=1e-12)
+    assert math.hypot(80, 20) - math.hypot(78, 20) == pytest.approx(1.94, abs=0.005)
+    # End of cycle (eq. 29-30): the last step gets the Φ-band term, +100 for Φ in [190, 210]
+    # (threshold 200, ξ 10), all of it to the one UAV, with no bootstrap: Q += 0.5 (100 - Q).
+    for phi, value in ((190.0, 100.0), (0.0, -100.0)):
+        before = q.q.copy()
+        last = q._last[0]
+        q.finish_cycle(phi)
+        changed = np.argwhere(q.q != before)
+        assert len(changed) == 1
+        idx = tuple(changed[0])
+        assert idx == ((last.state, last.action) if kind == "iql" else
+                       (last.state, last.partner_state, last.action, last.partner_action))  # fmt: skip
+        assert q.q[idx] == pytest.approx(before[idx] + 0.5 * (value - before[idx]), abs=1e-12)
+        assert q._last == []
+        after = q.q.copy()
+        q.finish_cycle(phi)  # nothing left to close
+        assert np.array_equal(q.q, after)
+        q.decide(snap(2, (64.0, 30.0, 0.0)))  # a new cycle: no update from the closed one
+        assert np.array_equal(q.q, after)
+
+
+def test_no_update_when_not_learning(small_mapping):
+    sc, snap = _one_uav(small_mapping)
+    q = QPolicy(kind="iql", learning=False, sigma=0.5, gamma=0.8)
+    q.reset(sc, np.random.default_rng(0))
+    q.q[:, 3] = 10.0
+    before = q.q.copy()
+    q.decide(snap(0, (60.0, 30.0, 0.0)))
+    q.decide(snap(1, (62.0, 30.0, 0.0)))
+    q.finish_cycle(200.0)
+    assert np.array_equal(q.q, before)
+
+
+def test_training_loop_schedule_seeds_and_curves(small_mapping, monkeypatch):
+    """train(): cycle c flies world seed 1,000,000 + 100,000 S + c with ε = ε0 (1 - c / cycles)
+    (ε0 = 0.3, 2 cycles: 0.3, 0.15), closes it with its Φ, and records the mean Q taken and Φ;
+    afterwards the policy stops learning and exploring."""
+    import planner.learn.training as training
+
+    small_mapping["uavs"] = small_mapping["uavs"][:1]
+    sc = scenario_from_mapping(small_mapping, "one")
+    seen = []
+
+    class Recording(QPolicy):
+        def finish_cycle(self, sensing_total):
+            seen.append((self.kind, self.learning, self.epsilon, self.sigma, self.gamma,
+                         self.trust_deg, list(self.taken_q), sensing_total))  # fmt: skip
+            super().finish_cycle(sensing_total)
+
+    monkeypatch.setattr(training, "QPolicy", Recording)
+    calls = []
+    result = train(sc, "iql", cycles=2, steps=2, seed=2, sigma=0.5, gamma=0.8, epsilon0=0.3,
+                   progress=lambda *a: calls.append(a), trust_deg=45.0)  # fmt: skip
+    assert result.seeds == (1_200_000, 1_200_001)
+    assert [s[2] for s in seen] == pytest.approx([0.3, 0.15], abs=1e-12)
+    assert all(s[:2] == ("iql", True) and s[3:6] == (0.5, 0.8, 45.0) for s in seen)
+    assert [len(s[6]) for s in seen] == [2, 2]  # taken_q restarts each cycle: 2 steps x 1 UAV
+    assert result.average_q == pytest.approx([float(np.mean(s[6])) for s in seen], abs=1e-12)
+    assert result.mean_reward_phi == tuple(s[7] for s in seen)
+    assert calls == [(c + 1, 2, result.average_q[c]) for c in range(2)]
+    assert result.policy.learning is False and result.policy.epsilon == 0.0
+    assert isinstance(result.policy, Recording) and np.count_nonzero(result.policy.q) > 0

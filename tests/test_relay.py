@@ -208,3 +208,120 @@ def test_remaining_route_starts_at_the_nearest_point():
     # Past the corner, nearest to the second leg.
     rest = remaining_route_m(route, np.array([11.0, 6.0]))
     np.testing.assert_allclose(rest, [[11, 6], [10, 6], [10, 10]])
+
+
+def test_predicted_positions_grid_includes_the_horizon_and_holds_a_single_point():
+    out = predicted_positions(np.array([[3.0, 4.0]]), np.array([0.0]), 3.0, 1.0)
+    assert out.tolist() == [[3.0, 4.0]] * 4  # t = 0, 1, 2, 3
+    out = predicted_positions(np.array([[0.0, 0.0], [0.0, 8.0]]), np.array([0.0, 4.0]), 2.0, 0.5)
+    assert out[:, 1].tolist() == [0.0, 1.0, 2.0, 3.0, 4.0] and np.all(out[:, 0] == 0)
+
+
+def test_plan_positions_at_the_meeting_point_flies_along_at_once():
+    pos, tau = plan_positions(
+        np.array([2.0, 3.0]), 2.0, np.array([[2.0, 3.0], [2.0, 7.0]]),
+        np.array([EAST, [0.0, 1.0]]), np.array([0.0, 1.0, 3.0]),
+    )  # fmt: skip
+    assert tau.tolist() == [0.0, 2.0]
+    np.testing.assert_allclose(pos[0], [[2, 3], [4, 3], [8, 3]])  # along east from t = 0
+    np.testing.assert_allclose(pos[1], [[2, 3], [2, 5], [2, 9]])  # north 4 m by t = 2, on north
+
+
+def test_plan_aim_at_the_lead_distance_and_without_a_direction():
+    from planner.tactics.relay import RelayPlan
+
+    north = np.array([0.0, 1.0])
+    plan = RelayPlan(0, 8.0, np.array([10.0, 0.0]), 5.0, north, 3.0)
+    # 10 m from the meeting point with lead 10: there (not beyond lead_m): steer 10 m north.
+    assert plan_aim_m(plan, np.array([0.0, 0.0]), 10.0).tolist() == [0.0, 10.0]
+    # With lead 9.99 it is still 0.01 m too far: the meeting point.
+    assert plan_aim_m(plan, np.array([0.0, 0.0]), 9.99).tolist() == [10.0, 0.0]
+    assert plan_aim_m(plan, np.array([1.0, 0.0]), 10.0).tolist() == [1.0, 10.0]
+    # Integer meeting points still give float aims.
+    ints = RelayPlan(0, 8.0, np.array([10, 0]), 5.0, north, 3.0)
+    aim = plan_aim_m(ints, np.array([50, 0]), 10.0)
+    assert aim.dtype == np.float64 and aim.tolist() == [10.0, 0.0]
+    aim = plan_aim_m(RelayPlan(0, 0.0, np.array([10, 0]), 0.0, np.zeros(2), 3.0), np.zeros(2), 50)
+    assert aim.dtype == np.float64 and aim.tolist() == [10.0, 0.0]
+    still = RelayPlan(0, 0.0, np.array([10.0, 0.0]), 0.0, np.zeros(2), 3.0)
+    assert plan_aim_m(still, np.array([5.0, 0.0]), 10.0).tolist() == [10.0, 0.0]
+
+
+def test_min_gain_threshold_and_no_uavs():
+    # One UAV beside the target's start, hard disc: its best gain G; min_gain_s just above
+    # G leaves it without a plan, exactly G keeps the plan.
+    (plan,) = plan_relay(
+        np.array([[0.0, -10.0]]), np.ones(1), np.full(1, 42.5), [_eastbound()], [EAST], **HARD
+    )
+    assert plan.target == 0 and plan.gain_s > 0.5
+    kw = dict(HARD)
+    (same,) = plan_relay(np.array([[0.0, -10.0]]), np.ones(1), np.full(1, 42.5), [_eastbound()],
+                         [EAST], min_gain_s=plan.gain_s, **kw)  # fmt: skip
+    assert same.target == 0 and same.gain_s == plan.gain_s
+    (none,) = plan_relay(np.array([[0.0, -10.0]]), np.ones(1), np.full(1, 42.5), [_eastbound()],
+                         [EAST], min_gain_s=plan.gain_s + 1e-6, **kw)  # fmt: skip
+    assert none.target == -1 and none.gain_s == 0.0 and none.arrival_s == 0.0
+    assert none.meeting_time_s == 0.0 and none.along.tolist() == [0.0, 0.0]
+    assert none.meeting_point_m.tolist() == [0.0, -10.0]
+    assert plan_relay(np.zeros((0, 2)), np.ones(0), np.ones(0), [_eastbound()], [EAST]) == []
+
+
+def test_a_uav_beside_a_target_as_fast_as_itself_covers_the_whole_horizon():
+    """Theorem 1 with v = V: a UAV 5 m beside the target keeps it in a hard 42.5 m disc over
+    the whole horizon, whether it flies along now or first meets the target's current point
+    (0, 0) (5 s away: the gap never exceeds 5 m); the tie goes to the first option, t_m = 0."""
+    fut = _eastbound(speed=1.0)
+    (plan,) = plan_relay(np.array([[0.0, 5.0]]), np.ones(1), np.full(1, 42.5), [fut], [EAST],
+                         **HARD)  # fmt: skip
+    assert plan.meeting_time_s == 0.0 and plan.arrival_s == pytest.approx(5.0)
+    assert plan.meeting_point_m.tolist() == [0.0, 0.0]
+    assert plan.along.tolist() == [1.0, 0.0]
+    # Covered the whole horizon: Σ_{t=0}^{120} exp(-t / 60) (weight x step 1 s).
+    assert plan.gain_s == pytest.approx(sum(math.exp(-t / 60.0) for t in range(121)), rel=1e-12)
+
+
+def test_step_and_meeting_grid_scale_the_gain():
+    """w(t) = exp(-t / T_w) x step: on a 2 s grid each covered sample counts 2 s."""
+    fut = predicted_positions(np.array([[0.0, 0.0], [120.0, 0.0]]), np.array([0.0, 120.0]),
+                              120.0, 2.0)  # fmt: skip
+    (plan,) = plan_relay(np.array([[0.0, 5.0]]), np.ones(1), np.full(1, 42.5), [fut], [EAST],
+                         step_s=2.0, **HARD)  # fmt: skip
+    assert plan.gain_s == pytest.approx(
+        sum(2.0 * math.exp(-t / 60.0) for t in range(0, 121, 2)), rel=1e-12
+    )
+    # Meeting times on an 8 s grid only: the ahead-of-target case of Fig. 1b meets at 40 s.
+    (plan,) = plan_relay(np.array([[100.0, 0.0]]), np.ones(1), np.full(1, 42.5), [_eastbound()],
+                         [EAST], meeting_step_s=8.0, **HARD)  # fmt: skip
+    assert plan.meeting_time_s == 40.0
+    (plan,) = plan_relay(np.array([[100.0, 0.0]]), np.ones(1), np.full(1, 42.5), [_eastbound()],
+                         [EAST], meeting_step_s=12.0, **HARD)  # fmt: skip
+    assert plan.meeting_time_s in (36.0, 48.0)
+
+
+def test_meeting_times_follow_the_plan_grid():
+    """Meeting times are grid times: t_m / step_s rounded; one past the grid's end is dropped.
+
+    Fig. 1b on a 2 s grid: the best meeting is still t_m = 40 s (grid index 20)."""
+    fut = predicted_positions(np.array([[0.0, 0.0], [240.0, 0.0]]), np.array([0.0, 120.0]),
+                              120.0, 2.0)  # fmt: skip
+    (plan,) = plan_relay(np.array([[100.0, 0.0]]), np.ones(1), np.full(1, 42.5), [fut], [EAST],
+                         step_s=2.0, **HARD)  # fmt: skip
+    assert plan.meeting_time_s == 40.0 and plan.meeting_point_m.tolist() == [80.0, 0.0]
+    # Horizon 11 s on a 4 s grid (0, 4, 8): a meeting step of 11 s asks for t = 11 s, rounded
+    # to index 3, past the grid: only t_m = 0 remains.
+    fut = predicted_positions(np.array([[0.0, 0.0], [22.0, 0.0]]), np.array([0.0, 11.0]),
+                              11.0, 4.0)  # fmt: skip
+    assert len(fut) == 3
+    (plan,) = plan_relay(np.array([[0.0, 5.0]]), np.ones(1), np.full(1, 42.5), [fut], [EAST],
+                         horizon_s=11.0, step_s=4.0, meeting_step_s=11.0, **HARD)  # fmt: skip
+    assert plan.target == 0 and plan.meeting_time_s == 0.0
+
+
+def test_integer_positions_give_float_plans():
+    (plan,) = plan_relay(np.array([[1, 2]]), np.ones(1), np.full(1, 50.0), [], [])
+    assert plan.meeting_point_m.dtype == np.float64 and plan.meeting_point_m.tolist() == [1.0, 2.0]
+
+
+def test_each_future_needs_its_direction():
+    with pytest.raises(ValueError):
+        plan_relay(np.array([[0.0, 5.0]]), np.ones(1), np.full(1, 42.5), [_eastbound()], [])

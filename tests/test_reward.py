@@ -122,3 +122,10 @@ def test_eq30_a_uav_that_never_flew_contributes_zero():
     assert tracking_contribution(sensing, flight).tolist() == pytest.approx([0.3, 0.0, 0.0])
     # Shares of the cycle term: all to UAV 0.
     assert cycle_rewards(200.0, 200.0, 10.0, np.array([0.3, 0.0, 0.0])).tolist() == [100, 0, 0]
+
+
+def test_eq30_short_flights_divide_by_the_true_distance():
+    # 0.5 m of flight in all (below 1 m), 0.2 of sensing: ς = 0.4.
+    assert tracking_contribution(np.array([[0.1], [0.1]]), np.array([[0.25], [0.25]])).tolist() == (
+        pytest.approx([0.4])
+    )

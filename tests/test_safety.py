@@ -88,3 +88,260 @@ def test_passive_runs_keep_d_min_now(name, seeds):
         assert m.min_uav_separation_m >= d_min
         assert m.min_obstacle_clearance_m >= d_min
     assert sum(m.safety_replacements for m in ev.metrics) > 0  # it had work to do
+
+
+# ------------------------------------------------------------ independent re-computation
+# The box of small_mapping spans x 140..160, y 50..70 in a 300 m x 120 m arena; d_min = 5 m.
+_ACTIONS = np.radians([0.0, 15, -15, 30, -30, 45, -45, 60, -60, 75, -75, 90, -90])
+
+
+def _sim_paths(pose, dpsis, rate_deg_s=90.0):
+    """(A, 30, 2): 30 physics sub-steps (3 decision steps of 1 s at 10 Hz) for each heading
+    change in ``dpsis``, flown by the simulator's own kinematics, the action held."""
+    dpsis = np.atleast_1d(np.asarray(dpsis, dtype=float))
+    n = len(dpsis)
+    p, h = np.tile(np.asarray(pose[:2], dtype=float), (n, 1)), np.full(n, float(pose[2]))
+    out = np.empty((n, 30, 2))
+    for k in range(30):
+        p, h = advance_uavs(p, h, pose[2] + dpsis, np.full(n, 1.5),
+                            np.full(n, math.radians(rate_deg_s)), 0.1)  # fmt: skip
+        out[:, k] = p
+    return out
+
+
+def _sim_path(pose, dpsi):
+    return _sim_paths(pose, [dpsi])[0]
+
+
+def _box_distance(pts):
+    dx = np.maximum(np.maximum(140.0 - pts[:, 0], pts[:, 0] - 160.0), 0.0)
+    dy = np.maximum(np.maximum(50.0 - pts[:, 1], pts[:, 1] - 70.0), 0.0)
+    return np.hypot(dx, dy)
+
+
+def _static(pts):
+    """Sect. 2.4 against the box (minus d_min) and the geofence (distance inside the arena)."""
+    inside = np.min([pts[:, 0], 300.0 - pts[:, 0], pts[:, 1], 120.0 - pts[:, 1]])
+    return min(float(inside), float(np.min(_box_distance(pts) - 5.0)))
+
+
+def _moving(pts, other_paths, bystanders=()):
+    m = math.inf
+    for o in other_paths:  # time-aligned
+        m = min(m, float(np.min(np.hypot(*(pts - o).T))) - 5.0)
+    for b in bystanders:
+        m = min(m, float(np.min(np.hypot(*(pts - np.asarray(b)).T))) - 5.0)
+    return m
+
+
+def _expected_action(pose, proposal, other_paths, bystanders=(), limit_deg=90.0):
+    """The documented rule, written out: keep a proposal with margin >= 0.25 m; else among the
+    actions within the turn limit, those keeping the static margin by their overall margin, or
+    (none) all by their static margin; near-ties to the action nearest the proposal; replace
+    only when that is better than the proposal."""
+    own_path = _sim_path(pose, proposal)
+    own = min(_static(own_path), _moving(own_path, other_paths, bystanders))
+    if own >= SAFETY_FILTER_MARGIN_M:
+        return proposal
+    cands = [a for a in _ACTIONS if abs(a) <= math.radians(limit_deg) + 1e-9]
+    paths = dict(zip(cands, _sim_paths(pose, cands), strict=True))
+    st = {a: _static(paths[a]) for a in cands}
+    mv = {a: _moving(paths[a], other_paths, bystanders) for a in cands}
+    ok = [a for a in cands if st[a] >= SAFETY_FILTER_MARGIN_M]
+    value = {a: min(st[a], mv[a]) for a in ok} if ok else dict(st)
+    best = max(value.values())
+    pick = min((a for a in value if value[a] >= best - 1e-9), key=lambda a: abs(a - proposal))
+    own_ok = _static(own_path) >= SAFETY_FILTER_MARGIN_M
+    if ok and not own_ok:
+        return pick
+    own_value = own if ok else _static(own_path)
+    return pick if value[pick] > own_value else proposal
+
+
+def _check_flown(snap, result, poses, proposals, bystanders=()):
+    """Each UAV's flown action is the rule's choice against the others' flown paths, and its
+    reported margin is the margin of that path."""
+    paths = [_sim_path(p, a) for p, a in zip(poses, result.heading_change_rad, strict=True)]
+    for j, pose in enumerate(poses):
+        others = [paths[k] for k in range(len(poses)) if k != j]
+        want = _expected_action(pose, proposals[j], others, bystanders)
+        assert result.heading_change_rad[j] == pytest.approx(want, abs=1e-12), j
+        assert result.replaced[j] == (want != proposals[j])
+        true_margin = min(_static(paths[j]), _moving(paths[j], others, bystanders))
+        assert result.margin_m[j] == pytest.approx(true_margin, abs=1e-9), j
+
+
+def test_margins_of_kept_actions_by_hand(small_mapping):
+    """Straight flight along each wall of the geofence: the margin is the distance inside."""
+    # West wall 10 m (flying north), east wall 12 m (flying south).
+    snap, sc = _snapshot(small_mapping, [(10.0, 60.0, math.pi / 2), (288.0, 60.0, -math.pi / 2)])
+    r = enforce_safety(snap, np.zeros(2), sc.time.substeps)
+    assert r.margin_m == pytest.approx([10.0, 12.0], abs=1e-9)
+    assert not r.replaced.any()
+    # South wall 7 m (east), north wall 9 m (west).
+    snap, sc = _snapshot(small_mapping, [(100.0, 7.0, 0.0), (200.0, 111.0, math.pi)])
+    r = enforce_safety(snap, np.zeros(2), sc.time.substeps)
+    assert r.margin_m == pytest.approx([7.0, 9.0], abs=1e-9)
+    # Toward the box's west face from x = 100: after 3 s at 1.5 m/s, x = 104.5, 35.5 m from
+    # the box, minus d_min: 30.5 (the geofence is 60 m away). The other UAV 40 m off, parallel.
+    snap, sc = _snapshot(small_mapping, [(100.0, 60.0, 0.0), (100.0, 100.0, 0.0)])
+    r = enforce_safety(snap, np.zeros(2), sc.time.substeps)
+    assert r.margin_m == pytest.approx([30.5, 20.0], abs=1e-9)  # UAV 2: 20 m to the north wall
+
+
+def test_uav_margin_is_time_aligned(small_mapping):
+    # Two UAVs in line, 6 m apart, same heading and speed: always 6 m apart (margin 1 m), though
+    # the leader's early points are only 1.65 m from the follower's late ones.
+    snap, sc = _snapshot(small_mapping, [(50.0, 30.0, 0.0), (56.0, 30.0, 0.0)])
+    r = enforce_safety(snap, np.zeros(2), sc.time.substeps)
+    assert not r.replaced.any()
+    assert r.margin_m == pytest.approx([1.0, 1.0], abs=1e-9)
+
+
+def test_bystanders_count_as_obstacles(small_mapping):
+    poses = [(50.0, 30.0, 0.0), (50.0, 90.0, 0.0)]
+    snap, sc = _snapshot(small_mapping, poses)
+    # A bystander beside the path: nearest at the path's end (54.5, 30), sqrt(5.5² + 6²) m away.
+    r = enforce_safety(snap, np.zeros(2), sc.time.substeps, np.array([[60.0, 36.0]]))
+    assert not r.replaced.any()
+    assert r.margin_m[0] == pytest.approx(math.hypot(5.5, 6.0) - 5.0, abs=1e-9)
+    # ... and given flat, as (x, y) pairs.
+    r = enforce_safety(snap, np.zeros(2), sc.time.substeps, [60.0, 36.0])
+    assert r.margin_m[0] == pytest.approx(math.hypot(5.5, 6.0) - 5.0, abs=1e-9)
+    # Without it, the margin is the south wall's 30 m; with an empty list too.
+    assert enforce_safety(snap, np.zeros(2), sc.time.substeps).margin_m[0] == pytest.approx(30.0)
+    empty = enforce_safety(snap, np.zeros(2), sc.time.substeps, np.zeros((0, 2)))
+    assert empty.margin_m[0] == pytest.approx(30.0)
+    # A bystander 3 m ahead: the straight action is replaced by a turn away from it.
+    ahead = [(53.0, 30.0)]
+    r = enforce_safety(snap, np.zeros(2), sc.time.substeps, np.array(ahead))
+    assert r.replaced.tolist() == [True, False]
+    _check_flown(snap, r, poses, [0.0, 0.0], ahead)
+    assert not enforce_safety(snap, np.zeros(2), sc.time.substeps).replaced.any()
+
+
+def test_second_pass_rechecks_a_uav_against_later_choices(small_mapping):
+    """Two UAVs converging: UAV 1's first choice was made against UAV 2's proposal, which UAV 2
+    then replaced; the second pass re-decides UAV 1 against UAV 2's actual choice, so each
+    flies the rule's choice against the other's flown path (one pass leaves UAV 1 on 90°)."""
+    poses = [(86.0, 81.4, -0.07), (90.6, 82.5, -1.86)]
+    snap, sc = _snapshot(small_mapping, poses)
+    r = enforce_safety(snap, np.zeros(2), sc.time.substeps)
+    assert r.replaced.all()
+    _check_flown(snap, r, poses, [0.0, 0.0])
+
+
+def test_obstacles_and_geofence_come_before_other_uavs(small_mapping):
+    """UAV 2, 4.4 m from the north wall and climbing toward it, with UAV 1 close by: the action
+    with the best overall margin would cut the geofence margin below 0.25 m; the rule takes the
+    best among those that keep it."""
+    poses = [(124.3, 111.6, -1.56), (122.0, 115.6, 1.29)]
+    snap, sc = _snapshot(small_mapping, poses)
+    r = enforce_safety(snap, np.zeros(2), sc.time.substeps)
+    _check_flown(snap, r, poses, [0.0, 0.0])
+    own = _sim_path(poses[1], r.heading_change_rad[1])
+    assert _static(own) >= SAFETY_FILTER_MARGIN_M
+    # The trade-off is real: an action nearer the proposal (0) is as good overall (the margin to
+    # UAV 1 binds: -0.123 m for every left turn) but breaks the geofence margin.
+    other = _sim_path(poses[0], r.heading_change_rad[0])
+    chosen = float(r.heading_change_rad[1])
+    overall = {a: min(_static(p), _moving(p, [other]))
+               for a, p in zip(_ACTIONS, _sim_paths(poses[1], _ACTIONS), strict=True)}  # fmt: skip
+    assert any(
+        overall[a] >= overall[chosen] - 1e-9
+        and abs(a) < abs(chosen)
+        and _static(_sim_path(poses[1], a)) < SAFETY_FILTER_MARGIN_M
+        for a in _ACTIONS
+    )
+
+
+@pytest.mark.parametrize("proposal_deg", [15.0, -15.0, 7.0, -7.0])
+def test_equally_safe_actions_go_to_the_one_nearest_the_proposal(small_mapping, proposal_deg):
+    """A UAV on the box's axis (y = 60, the arena's middle too) flying at its west face: turns
+    of +θ and -θ are mirror images, equally safe; the one on the proposal's side wins."""
+    poses = [(133.0, 60.0, 0.0), (20.0, 110.0, math.pi)]
+    snap, sc = _snapshot(small_mapping, poses)
+    r = enforce_safety(snap, np.radians([proposal_deg, 0.0]), sc.time.substeps)
+    assert r.replaced[0]
+    flown = float(r.heading_change_rad[0])
+    mirror_margin = min(_static(_sim_path(poses[0], -flown)), _moving(_sim_path(poses[0], -flown),
+                        [_sim_path(poses[1], 0.0)]))  # fmt: skip
+    assert r.margin_m[0] == pytest.approx(mirror_margin, abs=1e-9)  # a true tie
+    assert math.copysign(1.0, flown) == math.copysign(1.0, proposal_deg)
+    _check_flown(snap, r, poses, [math.radians(proposal_deg), 0.0])
+
+
+def test_when_no_action_keeps_the_static_margin_the_largest_static_margin_wins(small_mapping):
+    # 1 m inside d_min of the box's west face (x 136), flying at it, with UAV 2 close on its
+    # left: every action breaks the static margin; the largest static margin wins regardless
+    # of UAV 2.
+    poses = [(136.0, 60.0, 0.0), (131.0, 66.0, 0.0)]
+    snap, sc = _snapshot(small_mapping, poses)
+    r = enforce_safety(snap, np.zeros(2), sc.time.substeps)
+    assert max(_static(p) for p in _sim_paths(poses[0], _ACTIONS)) < SAFETY_FILTER_MARGIN_M
+    _check_flown(snap, r, poses, [0.0, 0.0])
+
+
+def test_an_unsafe_proposal_that_nothing_beats_is_kept(small_mapping):
+    # Flying straight away from the box's west face from 1 m inside d_min: the margin (-1 m at
+    # the start, the path's first point -0.85) is below 0.25 m, but no action does better than
+    # leaving straight on, so it is kept and not counted as replaced.
+    poses = [(136.0, 60.0, math.pi), (40.0, 110.0, 0.0)]
+    snap, sc = _snapshot(small_mapping, poses)
+    r = enforce_safety(snap, np.zeros(2), sc.time.substeps)
+    assert r.margin_m[0] == pytest.approx(-1.0 + 0.15, abs=1e-9)
+    assert r.heading_change_rad[0] == 0.0 and not r.replaced[0]
+    _check_flown(snap, r, poses, [0.0, 0.0])
+
+
+def test_replacement_stays_within_the_turn_limit(small_mapping):
+    # Turn limit 45°: the replacement for flying into the box is at most ±45°, and ±45° is
+    # allowed (the limit is inclusive).
+    for u in small_mapping["uavs"]:
+        u["turn_limit_deg"] = 45
+    poses = [(131.0, 60.0, 0.0), (20.0, 110.0, math.pi)]
+    snap, sc = _snapshot(small_mapping, poses)
+    r = enforce_safety(snap, np.zeros(2), sc.time.substeps)
+    assert r.replaced[0]
+    assert abs(r.heading_change_rad[0]) == pytest.approx(math.radians(45), abs=1e-12)
+    paths = [_sim_path(p, a) for p, a in zip(poses, r.heading_change_rad, strict=True)]
+    assert r.margin_m[0] == pytest.approx(min(_static(paths[0]), _moving(paths[0], paths[1:])))
+    # A proposal beyond the limit is bounded to it (eq. 1) before the check.
+    r = enforce_safety(snap, np.radians([0.0, 80.0]), sc.time.substeps)
+    assert r.proposed_rad[1] == pytest.approx(math.radians(45))
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_random_single_uav_situations_follow_the_rule(small_mapping, seed):
+    """UAV 1 at random near the box and the walls, with random bystanders and proposal; UAV 2
+    far away flying safely: the flown action is the documented rule's choice."""
+    rng = np.random.default_rng(seed)
+    replaced = 0
+    for _ in range(5):
+        x, y = rng.uniform([125.0, 4.0], [175.0, 116.0])
+        pose = (float(x), float(y), float(rng.uniform(-math.pi, math.pi)))
+        other = (30.0 if x > 150 else 270.0, 60.0, math.pi / 2)
+        poses = [pose, other]
+        by = [tuple(pose[:2] + rng.uniform(-8.0, 8.0, 2)) for _ in range(int(rng.integers(0, 3)))]
+        proposal = float(rng.choice(_ACTIONS))
+        snap, sc = _snapshot(small_mapping, poses)
+        r = enforce_safety(snap, np.array([proposal, 0.0]), sc.time.substeps,
+                           np.array(by) if by else None)  # fmt: skip
+        _check_flown(snap, r, poses, [proposal, 0.0], by)
+        replaced += int(r.replaced[0])
+    assert replaced >= 1  # the situations exercise the replacement
+
+
+def test_no_bystanders_means_none_at_the_origin(small_mapping):
+    # 10 m from the south and west walls, flying east: the margin is the 10 m to the south wall
+    # (a phantom bystander at (0, 0) would make it 14.2 - 5 m).
+    snap, sc = _snapshot(small_mapping, [(10.0, 10.0, 0.0), (100.0, 100.0, 0.0)])
+    r = enforce_safety(snap, np.zeros(2), sc.time.substeps)
+    assert r.margin_m[0] == pytest.approx(10.0, abs=1e-9)
+
+
+def test_result_types_and_a_column_of_proposals(small_mapping):
+    snap, sc = _snapshot(small_mapping, [(133.0, 60.0, 0.0), (20.0, 100.0, 0.0)])
+    r = enforce_safety(snap, np.zeros((2, 1)), sc.time.substeps)  # (N, 1) is read as (N,)
+    assert r.replaced.dtype == np.bool_ and r.replaced.tolist() == [True, False]
+    assert r.proposed_rad.shape == r.heading_change_rad.shape == r.margin_m.shape == (2,)

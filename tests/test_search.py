@@ -67,3 +67,10 @@ def test_search_aim_is_a_quarter_turn_ahead_counter_clockwise():
     # Just off the centre (1e-6 m west: angle 180 deg), the aim is at 270 deg: (50, 10).
     aim = search.search_aim_m(np.array([50.0 - 1e-6, 20.0]), centre, 10.0)
     assert aim.tolist() == pytest.approx([50.0, 10.0])
+
+
+def test_search_aim_is_float_for_integer_inputs():
+    far = search.search_aim_m(np.array([0, 0]), np.array([50, 20]), 10.0)
+    assert far.dtype == np.float64 and far.tolist() == [50.0, 20.0]
+    near = search.search_aim_m(np.array([55, 20]), np.array([50, 20]), 10)
+    assert near.dtype == np.float64 and near.tolist() == pytest.approx([50.0, 30.0])

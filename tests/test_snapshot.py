@@ -67,7 +67,7 @@ def test_history_length_covers_the_trend_window_and_two_observation_windows():
     assert TrackHistory(("A",), 2.5, 0.5).length == 43  # (20 + 1) / 0.5 = 42, + 1
     assert TrackHistory(("A",), 10.0, 0.5).length == 43  # 2 x 10 = 20: the same
     assert TrackHistory(("A",), 15.0, 0.5).length == 63  # (30 + 1) / 0.5 = 62, + 1
-    assert TrackHistory(("A",), 2.5, 0.3).length == 72  # ceil(21 / 0.3 = 70.000...01) = 71, + 1
+    assert TrackHistory(("A",), 2.5, 0.4).length == 54  # ceil(21 / 0.4 = 52.5) = 53, + 1
     assert TrackHistory(("A",), 2.5, 1000.0).length == 2  # ceil(0.021) + 1
 
 
@@ -107,3 +107,25 @@ def test_history_of_exactly_its_length_keeps_every_sample():
     h.append("A", 0.5 * 43, np.array([43, 0.0, 0.0, 0.0]), np.eye(4))
     (v,) = h.views()
     assert len(v.history_time_s) == 43 and v.history_position_m[0, 0] == 1.0
+
+
+def test_snapshot_arrays_are_float_whatever_the_poses_hold(small_mapping):
+    from planner.config import scenario_from_mapping
+
+    alg = scenario_from_mapping(small_mapping, "s").algorithm
+    u = UavPose(1, np.array([1, 2]), 0, 1.5, 40.0, 1.0)  # integer position and heading
+    tv = TrackView(
+        "T1", 0.0, np.array([3, 4]), np.zeros(2), np.eye(4), np.zeros(1), np.zeros((1, 2)),
+        np.zeros((1, 2)),
+    )  # fmt: skip
+    snap = Snapshot(0, 0.0, 1.0, (tv,), (u,), WorldMap(10, 10, []), alg)
+    assert snap.uav_positions_m().dtype == np.float64
+    assert snap.uav_headings_rad().dtype == np.float64
+    assert snap.track_positions_m().dtype == np.float64
+
+
+def test_a_target_without_samples_is_skipped_not_the_end():
+    h = TrackHistory(("A", "B", "C"), 2.5, 0.5)
+    h.append("B", 1.0, np.array([1.0, 2.0, 0.0, 0.0]), np.eye(4))
+    h.append("C", 1.0, np.array([3.0, 4.0, 0.0, 0.0]), np.eye(4))
+    assert [v.target_id for v in h.views()] == ["B", "C"]

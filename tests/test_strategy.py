@@ -193,3 +193,168 @@ def test_strategy_run_is_deterministic_and_safe(small_mapping):
     assert a == b
     assert a.min_uav_separation_m >= sc.algorithm.d_min_m
     assert a.min_obstacle_clearance_m >= sc.algorithm.d_min_m
+
+
+# --------------------------------------------------------------------------- Def. 6 by hand
+
+
+def test_polyline_length_and_curve_ends():
+    from planner.tactics.strategy import polyline_length_m
+
+    pts = np.array([[0.0, 0.0], [3.0, 4.0], [3.0, 10.0]])
+    assert polyline_length_m(pts) == 11.0  # 5 + 6
+    assert polyline_length_m(pts[:1]) == 0.0
+    c = Curve("T1", "b", pts, np.array([0.0, 1.0, 2.0]), 0.5)
+    assert c.entry_m.tolist() == [0.0, 0.0] and c.exit_m.tolist() == [3.0, 10.0]
+
+
+def test_curves_split_at_other_owners_and_keep_the_disc_edge():
+    """Runs of consecutive points owned by the UAV and within its reach (<= S̃ radius)."""
+    pts = _line(0, 10, 0, n=11)  # x = 0 ... 10, 1 m apart
+    times = np.arange(11) * 0.5
+    owner = np.zeros(11, dtype=np.int64)
+    owner[[3, 4]] = 1
+    curves = curves_in_reach("T7", "left", pts, times, 0.25, owner, 0, np.array([5.0, 0.0]), 5.0)
+    assert [c.points_m[:, 0].tolist() for c in curves] == [[0, 1, 2], [5, 6, 7, 8, 9, 10]]
+    assert [c.times_s.tolist() for c in curves] == [[0.0, 0.5, 1.0], [2.5, 3.0, 3.5, 4.0, 4.5, 5.0]]
+    assert all((c.target_id, c.branch, c.probability) == ("T7", "left", 0.25) for c in curves)
+    # Just inside reach 4.99 the ends at distance 5 drop out.
+    curves = curves_in_reach("T7", "", pts, times, 1.0, owner, 0, np.array([5.0, 0.0]), 4.99)
+    assert [c.points_m[:, 0].tolist() for c in curves] == [[1, 2], [5, 6, 7, 8, 9]]
+    # The other owner's run only.
+    curves = curves_in_reach("T7", "", pts, times, 1.0, owner, 1, np.array([5.0, 0.0]), 5.0)
+    assert [c.points_m[:, 0].tolist() for c in curves] == [[3, 4]]
+    # A single owned point at the very end is a curve of one point.
+    owner = np.ones(11, dtype=np.int64)
+    owner[10] = 0
+    curves = curves_in_reach("T7", "", pts, times, 1.0, owner, 0, np.array([5.0, 0.0]), 5.0)
+    assert [c.points_m.tolist() for c in curves] == [[[10.0, 0.0]]]
+
+
+def test_tsip_counts_exactly_in_time_and_falls_back_to_the_closest_miss():
+    from planner.tactics.strategy import mtsic
+
+    uav = np.array([0.0, 0.0])
+    # r = 5, V = 1. Point (10, 0) at t = 0: slack 10 - 5 - 0 = 5; (20, 0) at t = 15: 15 - 15 = 0,
+    # exactly in time: the TSIP; (30, 0) at t = 30: -5.
+    c = Curve("T1", "", np.array([[10.0, 0.0], [20.0, 0.0], [30.0, 0.0]]),
+              np.array([0.0, 15.0, 30.0]), 1.0)  # fmt: skip
+    assert tsip_index(c, uav, 5.0, 1.0) == 1
+    assert mtsic(c, uav, 5.0, 1.0).tolist() == [[20.0, 0.0], [30.0, 0.0]]
+    # At V = 0.99 the second point is missed by 0.15 m: the third (slack -4.7) is the TSIP.
+    assert tsip_index(c, uav, 5.0, 0.99) == 2
+    # No point in time: slack 25, 14, 33 -> the closest miss, index 1.
+    c = Curve("T1", "", np.array([[30.0, 0.0], [20.0, 0.0], [40.0, 0.0]]),
+              np.array([0.0, 1.0, 2.0]), 1.0)  # fmt: skip
+    assert tsip_index(c, uav, 5.0, 1.0) == 1
+    assert mtsic(c, uav, 5.0, 1.0).tolist() == [[20.0, 0.0], [40.0, 0.0]]
+
+
+def test_curve_distances_are_closest_pair_and_largest_distance_either_way():
+    from planner.tactics.strategy import curve_distances_m
+
+    a = np.array([[0.0, 0.0], [10.0, 0.0]])
+    b = np.array([[0.0, 3.0], [10.0, 3.0], [20.0, 3.0]])
+    # From b's (20, 3) to a: its nearest point of a is (10, 0), sqrt(109); from a to b: 3.
+    assert curve_distances_m(a, b) == pytest.approx((3.0, math.sqrt(109.0)))
+    assert curve_distances_m(b, a) == pytest.approx((3.0, math.sqrt(109.0)))
+
+
+def test_resample_by_length_and_middle_curve():
+    from planner.tactics.strategy import middle_curve, resample_by_length
+
+    path = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 10.0]])
+    out = resample_by_length(path, 5)  # s = 0, 5, 10, 15, 20
+    assert out.tolist() == [[0, 0], [5, 0], [10, 0], [10, 5], [10, 10]]
+    assert resample_by_length(np.array([[2.0, 3.0]]), 3).tolist() == [[2, 3]] * 3
+    # Midway between y = 0 (x 0 ... 10) and y = 10 (x 0 ... 20), matched by relative length.
+    mid = middle_curve(_line(0, 10, 0, n=3), _line(0, 20, 10, n=2))
+    assert mid.shape == (20, 2)
+    np.testing.assert_allclose(mid[:, 1], 5.0)
+    np.testing.assert_allclose(mid[:, 0], 1.5 * np.linspace(0, 10, 20))
+    np.testing.assert_allclose(
+        middle_curve(_line(0, 10, 0), _line(0, 10, 2), count=4),
+        [[0, 1], [10 / 3, 1], [20 / 3, 1], [10, 1]],
+    )
+
+
+def test_fig6_boundaries_at_exactly_2r():
+    """Maximum distance exactly 2r is (c); minimum distance exactly 2r is (b), not (d)."""
+    big = 1000.0  # r; the UAV midway between the two lines
+    uav = np.array([0.0, big])
+    a = _curve(_line(-40, 40, 0))
+    b = _curve(_line(-40, 40, 2 * big), tid="T2")
+    assert choose_curve([a, b], uav, big, 1.5).case == MIDDLE
+    b = _curve(_line(-40, 40, 2 * big + 0.01), tid="T2")
+    assert choose_curve([a, b], uav, big, 1.5).case == FAR_APART
+    b = _curve(_line(-40, 60, 2 * big), tid="T2", branch="south")  # dmin 2r, dmax above: (b)
+    ch = choose_curve([a, b], uav, big, 1.5)
+    assert ch.case == LONGEST and ch.target_id == "T2"  # 95 m of MTSIC against 75 m
+    assert ch.branch == "south"
+    assert ch.path_m.tolist() == b.points_m[1:].tolist()  # (-35, 2r) is the first in time
+
+
+def test_fig6c_middle_of_the_two_farthest_apart_and_the_longer_names_it():
+    uav = np.array([0.0, 0.0])
+    lines = [_curve(_line(-40, 40, 0), branch="l"), _curve(_line(-40, 40, 20), tid="T2"),
+             _curve(_line(-40, 40, 50), tid="T3", branch="r")]  # fmt: skip
+    ch = choose_curve(lines, uav, 1000.0, 1.5)  # pairs' dmax 20, 50, 30: the first and third
+    assert ch.case == MIDDLE and ch.path_m.shape == (20, 2) and ch.branch == "l"
+    np.testing.assert_allclose(ch.path_m[:, 1], 25.0)
+    assert ch.target_id == "T1"  # equal lengths: the first of the pair
+    lines[2] = _curve(_line(-40, 60, 50), tid="T3", branch="r")
+    ch = choose_curve(lines, uav, 1000.0, 1.5)
+    assert ch.case == MIDDLE and ch.target_id == "T3" and ch.branch == "r"  # the longer
+    lines = [_curve(_line(-40, 60, 0), tid="T1"), _curve(_line(-40, 40, 50), tid="T3")]
+    assert choose_curve(lines, uav, 1000.0, 1.5).target_id == "T1"
+    one = _curve(_line(-40, 40, 10), branch="up")
+    ch = choose_curve([one], uav, 1000.0, 1.5)
+    assert (ch.case, ch.target_id, ch.branch) == (SINGLE, "T1", "up")
+    assert ch.path_m.tolist() == one.points_m.tolist()
+
+
+def test_advance_along_from_the_projection():
+    path = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 10.0]])
+    assert advance_along(path, np.array([3.0, -2.0]), 0.0).tolist() == [3.0, 0.0]
+    assert advance_along(path, np.array([12.0, 4.0]), 1.0).tolist() == [10.0, 5.0]
+    assert advance_along(path, np.array([-5.0, 0.0]), 2.0).tolist() == [2.0, 0.0]  # clamped
+    single = np.array([[4.0, 5.0]])
+    out = advance_along(single, np.array([0.0, 0.0]), 3.0)
+    assert out.tolist() == [4.0, 5.0]
+    out[0] = 99.0
+    assert single.tolist() == [[4.0, 5.0]]  # a copy
+
+
+def test_advance_along_a_shifted_slanted_path():
+    """The projection onto each segment is of start - segment start (a path away from the
+    origin, so that a wrong reference point shows)."""
+    path = np.array([[5.0, 7.0], [11.0, 15.0], [11.0, 25.0]])  # 10 m north-east, then 10 m north
+    # (8, 11) lies on the first leg, 5 m from its start: 3 m further is 8 m along: (9.8, 13.4).
+    np.testing.assert_allclose(advance_along(path, np.array([8.0, 11.0]), 3.0), [9.8, 13.4])
+    # (13, 20) projects to (11, 20), 15 m along; 2 m on: (11, 22).
+    np.testing.assert_allclose(advance_along(path, np.array([13.0, 20.0]), 2.0), [11.0, 22.0])
+    # (13.8, 15.4) = start + 12 m along the first leg + 2 m to its right: beyond that leg's
+    # end, so its projection there is clamped to the corner (11, 15), 2.83 m away; the second
+    # leg's projection (11, 15.4) is 2.8 m away and wins: 10.4 m along.
+    np.testing.assert_allclose(advance_along(path, np.array([13.8, 15.4]), 0.0), [11.0, 15.4])
+    # Before the first leg's start: clamped to it.
+    np.testing.assert_allclose(advance_along(path, np.array([2.0, 3.0]), 1.0), [5.6, 7.8])
+
+
+def test_advance_along_short_segments():
+    """Segments shorter than 1 m project exactly too (the guard only avoids 0 / 0)."""
+    path = np.array([[0.0, 0.0], [0.5, 0.0], [0.5, 0.4]])
+    np.testing.assert_allclose(advance_along(path, np.array([0.25, -0.1]), 0.0), [0.25, 0.0])
+    np.testing.assert_allclose(advance_along(path, np.array([0.9, 0.2]), 0.1), [0.5, 0.3])
+    # A repeated point (a zero-length segment) does not break it.
+    path = np.array([[0.0, 0.0], [0.0, 0.0], [2.0, 0.0]])
+    np.testing.assert_allclose(advance_along(path, np.array([1.0, 1.0]), 0.5), [1.5, 0.0])
+
+
+def test_integer_paths_give_float_points():
+    from planner.tactics.strategy import resample_by_length
+
+    assert resample_by_length(np.array([[2, 3]]), 3).dtype == np.float64
+    assert advance_along(np.array([[4, 5]]), np.array([0, 0]), 1.0).dtype == np.float64
+    out = advance_along(np.array([[0, 0], [10, 0]]), np.array([2, 0]), 0.5)
+    assert out.tolist() == [2.5, 0.0]

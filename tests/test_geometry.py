@@ -1,0 +1,119 @@
+"""The map (planner/world/geometry.py): distances, containment and line of sight, by hand.
+
+Line of sight is Sect. 2.2's "behind the obstacle, there is no sensing"; obstacle distances feed
+eq. (5) and the collision constraint of Sect. 2.4.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from planner.config import scenario_from_mapping
+from planner.world.geometry import WorldMap
+
+BOX = [(40, 40), (60, 40), (60, 60), (40, 60)]  # 20 m x 20 m, centre (50, 50)
+TRIANGLE = [(100, 10), (130, 10), (100, 40)]  # right angle at (100, 10), centroid (110, 20)
+
+
+def _world():
+    return WorldMap(200, 80, [BOX, TRIANGLE])
+
+
+def test_sizes_and_centroids():
+    w = _world()
+    assert (w.width_m, w.height_m) == (200.0, 80.0)
+    assert isinstance(w.width_m, float) and isinstance(w.height_m, float)
+    assert len(w.polygons) == 2
+    assert w.centroids_m == pytest.approx(np.array([[50.0, 50.0], [110.0, 20.0]]), abs=1e-12)
+    assert WorldMap(10, 10, []).centroids_m.shape == (0, 2)
+
+
+def test_obstacle_distance_to_the_nearest_surface():
+    w = _world()
+    pts = np.array(
+        [
+            [30.0, 50.0],  # 10 m left of the box
+            [50.0, 50.0],  # inside the box
+            [63.0, 64.0],  # off the box corner (60, 60): 5 m
+            [90.0, 10.0],  # 10 m left of the triangle's corner (100, 10)
+            [60.0, 40.0],  # on the box corner
+        ]
+    )
+    assert w.obstacle_distance_m(pts) == pytest.approx([10.0, 0.0, 5.0, 10.0, 0.0], abs=1e-12)
+    # Distances to each, in obstacle order: (130, 30) is hypot(70, 10) from the box's corner
+    # (60, 40) and |130 + 30 - 140| / sqrt(2) from the triangle's hypotenuse x + y = 140.
+    each = w.distances_to_each_obstacle_m(np.array([[130.0, 30.0], [50.0, 65.0]]))
+    assert each.shape == (2, 2)
+    assert each[0] == pytest.approx([math.hypot(70, 10), 20 / math.sqrt(2)], abs=1e-12)
+    assert each[1] == pytest.approx([5.0, math.hypot(50, 25)], abs=1e-12)
+
+
+def test_no_obstacles():
+    w = WorldMap(100, 50, [])
+    pts = np.array([[1.0, 2.0], [3.0, 4.0], [5.0, 6.0]])
+    assert w.obstacle_distance_m(pts).tolist() == [math.inf] * 3
+    assert w.distances_to_each_obstacle_m(pts).shape == (3, 0)
+    assert w.inside_obstacle(pts).tolist() == [False] * 3
+    assert w.line_of_sight(pts, pts[::-1]).tolist() == [True] * 3
+    assert w.polygons == ()
+
+
+def test_inside_obstacle_includes_the_boundary():
+    w = _world()
+    pts = np.array(
+        [[50.0, 50.0], [40.0, 45.0], [39.99, 45.0], [110.0, 20.0], [120.0, 20.01], [120.0, 19.99]]
+    )
+    # (120, 20) is on the hypotenuse x + y = 140: just above is outside, just below inside.
+    assert w.inside_obstacle(pts).tolist() == [True, True, False, True, False, True]
+
+
+def test_inside_arena_edges_count_as_inside():
+    w = WorldMap(200, 80, [])
+    pts = np.array(
+        [
+            [0.0, 0.0],
+            [200.0, 80.0],
+            [-0.001, 40.0],
+            [200.001, 40.0],
+            [100.0, -0.001],
+            [100.0, 80.001],
+            [100.0, 40.0],
+            [-1.0, -1.0],
+            [201.0, 81.0],
+        ]
+    )
+    expected = [True, True, False, False, False, False, True, False, False]
+    assert w.inside_arena(pts).tolist() == expected
+    # Width and height are not swapped: (150, 70) is inside 200 x 80, (70, 150) is not.
+    assert w.inside_arena(np.array([[150.0, 70.0], [70.0, 150.0]])).tolist() == [True, False]
+
+
+def test_line_of_sight_blocked_by_interior_and_by_a_touch():
+    w = _world()
+    a = np.array([[30.0, 50.0], [30.0, 60.0], [30.0, 60.001], [30.0, 70.0], [0.0, 0.0]])
+    b = np.array([[70.0, 50.0], [70.0, 60.0], [70.0, 60.001], [120.0, 30.0], [10.0, 70.0]])
+    # Through the box; along its top edge y = 60 (touching the boundary blocks); a hair above
+    # it (clear); (30, 70) -> (120, 30) has y = 56.7 at x = 60, inside the box (blocked);
+    # (0, 0) -> (10, 70) is far from both obstacles (clear).
+    assert w.line_of_sight(a, b).tolist() == [False, False, True, False, True]
+
+
+def test_line_of_sight_to_a_point_behind_the_triangle():
+    w = _world()
+    # (90, 25) -> (125, 25) crosses the triangle (inside for 100 <= x <= 115 at y = 25).
+    # (90, 45) -> (125, 45) passes above it (the triangle's top is y = 40 at x = 100).
+    a = np.array([[90.0, 25.0], [90.0, 45.0]])
+    b = np.array([[125.0, 25.0], [125.0, 45.0]])
+    assert w.line_of_sight(a, b).tolist() == [False, True]
+    assert w.line_of_sight(b, a).tolist() == [False, True]  # symmetric
+
+
+def test_from_scenario_reads_arena_and_obstacles(small_mapping):
+    sc = scenario_from_mapping(small_mapping, "small")
+    w = WorldMap.from_scenario(sc)
+    assert (w.width_m, w.height_m) == (300.0, 120.0)
+    # The 20 m box centred on (150, 60).
+    assert len(w.polygons) == 1
+    assert w.polygons[0].bounds == pytest.approx((140.0, 50.0, 160.0, 70.0))
+    assert w.obstacle_distance_m(np.array([[130.0, 60.0]])) == pytest.approx([10.0])

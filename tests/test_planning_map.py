@@ -1,0 +1,207 @@
+"""The planner's static map (Sect. 2.4, eq. 15): inflated hulls, visibility, graph and grid."""
+
+import math
+
+import numpy as np
+import pytest
+import shapely
+
+from planner.partition.planning_map import PlanningMap, shadow_mask, turn_between_rad
+from planner.world.geometry import WorldMap
+
+WALL = [(40, 20), (60, 20), (60, 100), (40, 100)]
+WALLS = [WALL, [(100, 60), (120, 60), (120, 180), (100, 180)]]
+
+
+def _walls_map(resolution_m=10.0, tol=0.0):
+    return PlanningMap(WorldMap(200, 200, WALLS), 5.0, resolution_m, hull_tolerance_m=tol)
+
+
+def _clear(a, b, hulls):
+    """Independent: the open segment meets no hull's interior (DE-9IM 'T********')."""
+    seg = shapely.LineString([a, b])
+    return not any(seg.relate_pattern(h, "T********") for h in hulls)
+
+
+def test_turn_between_is_the_unsigned_angle():
+    a = np.array([[1.0, 0.0], [1.0, 0.0], [1.0, 0.0], [0.0, 2.0], [1.0, 1.0]])
+    b = np.array([[0.0, 3.0], [-1.0, 0.0], [1.0, -1.0], [1.0, 0.0], [2.0, 2.0]])
+    assert turn_between_rad(a, b).tolist() == pytest.approx(
+        [math.pi / 2, math.pi, math.pi / 4, math.pi / 2, 0.0]
+    )
+    assert float(turn_between_rad(np.array([0.0, -1.0]), np.array([-1.0, 1.0]))) == pytest.approx(
+        3 * math.pi / 4
+    )
+
+
+def test_inflated_hull_of_a_rectangle_is_the_rectangle_grown_by_d_min_plus_tolerance():
+    """Mitred offset by d_min + tol (5 + 1), simplified by tol, convex, counter-clockwise."""
+    pm = PlanningMap(WorldMap(200, 200, [WALL]), 5.0, 10.0)
+    (hull,) = pm.hulls
+    assert hull.vertices_m.tolist() == [[34, 14], [66, 14], [66, 106], [34, 106]]
+    assert hull.polygon.exterior.is_ccw and hull.polygon.area == pytest.approx(32 * 92)
+    # The interior is shrunk by a hair: the boundary itself is not inside.
+    assert not shapely.contains_xy(hull.interior, 34.0 + 5e-7, 50.0)
+    assert shapely.contains_xy(hull.interior, 34.0 + 5e-6, 50.0)
+    assert pm.d_min_m == 5.0 and pm.hull_tolerance_m == 1.0
+    exact = PlanningMap(WorldMap(200, 200, [WALL]), 5.0, 10.0, hull_tolerance_m=0.0)
+    assert exact.hulls[0].vertices_m.tolist() == [[35, 15], [65, 15], [65, 105], [35, 105]]
+
+
+def test_inflated_hull_of_a_sharp_spike_is_mitred_up_to_ten_times_d_min():
+    """The mitre limit 10: an 11° spike's mitre (5 / sin 5.5° = 52.2 m) is cut at 50 m."""
+    spike = [(0.0, 100.0), (100.0, 100.0 - 9.63), (100.0, 100.0 + 9.63)]
+    pm = PlanningMap(WorldMap(300, 300, [[(x + 100, y) for x, y in spike]]), 5.0, 10.0,
+                     hull_tolerance_m=0.0)  # fmt: skip
+    assert pm.hulls[0].vertices_m[:, 0].min() == pytest.approx(100.0 - 50.0)
+
+
+def test_hull_index_interior_only_and_overlaps_go_to_the_lower_index():
+    pm = PlanningMap(
+        WorldMap(200, 200, [WALL, [(62, 50), (80, 50), (80, 70), (62, 70)]]), 5.0, 10.0,
+        hull_tolerance_m=0.0,
+    )  # fmt: skip
+    xs = np.array([50.0, 35.0, 34.0, 63.0, 80.0, 150.0])
+    ys = np.array([60.0, 60.0, 60.0, 60.0, 60.0, 60.0])
+    # inside hull 0; on hull 0's edge; outside; in both (lower index); in hull 1 only; outside.
+    assert pm.hull_index(xs, ys).tolist() == [0, -1, -1, 0, 1, -1]
+
+
+def test_graph_drops_vertices_inside_other_hulls_and_outside_the_arena():
+    world = WorldMap(200, 200, [WALL, [(62, 50), (80, 50), (80, 70), (62, 70)], [(2, 150), (20, 150), (20, 160), (2, 160)]])
+    pm = PlanningMap(world, 5.0, 10.0, hull_tolerance_m=0.0)
+    # Hull 1 = [57, 85] x [45, 75]: its left corners lie inside hull 0 = [35, 65] x [15, 105].
+    # Hull 2 = [-3, 25] x [145, 165]: its left corners lie outside the arena.
+    assert pm.vertices_m.tolist() == [
+        [35, 15], [65, 15], [65, 105], [35, 105], [85, 45], [85, 75], [25, 145], [25, 165]
+    ]  # fmt: skip
+    assert pm.vertex_hull.tolist() == [0, 0, 0, 0, 1, 1, 2, 2]
+
+
+def test_graph_all_pairs_shortest_paths_with_inner_turns_by_hand():
+    pm = _walls_map()
+    v = {tuple(p): i for i, p in enumerate(pm.vertices_m.tolist())}
+    a, b, c = v[(35.0, 15.0)], v[(65.0, 15.0)], v[(125.0, 55.0)]
+    # (35, 15) -> (65, 15) -> (125, 55): (35, 15) does not see (125, 55) past wall 1's hull.
+    assert pm.vertex_dist[a, c] == pytest.approx(30 + math.hypot(60, 40))
+    assert pm.vertex_dist[c, a] == pytest.approx(30 + math.hypot(60, 40))
+    assert pm.vertex_pred[a, c] == b and pm.vertex_succ[a, c] == b
+    assert pm.vertex_succ[a, b] == b and pm.vertex_pred[a, b] == a
+    assert pm.vertex_inner_turn[a, c] == pytest.approx(math.atan2(40, 60))  # the turn at (65,15)
+    assert pm.vertex_inner_turn[a, b] == 0.0 and pm.vertex_inner_turn[a, a] == 0.0
+    assert pm.vertex_succ[a, a] == -1 and pm.vertex_dist[a, a] == 0.0
+    # Along an edge of a hull is clear: the two ends of wall 1's bottom edge see each other.
+    assert pm.vertex_dist[a, b] == pytest.approx(30.0)
+    # Independent: the graph's distances against shapely + csgraph on the same vertices.
+    from scipy.sparse.csgraph import shortest_path
+
+    hulls = [h.polygon for h in pm.hulls]
+    k = len(pm.vertices_m)
+    adj = np.zeros((k, k))
+    for i in range(k):
+        for j in range(k):
+            if i != j and _clear(pm.vertices_m[i], pm.vertices_m[j], hulls):
+                adj[i, j] = np.linalg.norm(pm.vertices_m[i] - pm.vertices_m[j])
+    assert pm.vertex_dist == pytest.approx(shortest_path(adj, directed=False))
+    # Every inner turn is the turning along the predecessor chain.
+    for u in range(k):
+        for w in range(k):
+            path = [w]
+            while path[-1] != u:
+                path.append(int(pm.vertex_pred[u, path[-1]]))
+            pts = pm.vertices_m[path[::-1]]
+            seg = np.diff(pts, axis=0)
+            ang = np.arctan2(seg[:, 1], seg[:, 0])
+            inner = np.abs((np.diff(ang) + np.pi) % (2 * np.pi) - np.pi).sum()
+            assert pm.vertex_inner_turn[u, w] == pytest.approx(inner, abs=1e-12)
+            if u != w:
+                assert pm.vertex_succ[u, w] == path[-2]
+
+
+def test_map_without_obstacles_has_an_empty_graph():
+    pm = PlanningMap(WorldMap(100, 50, []), 5.0, 10.0)
+    assert pm.hulls == () and pm.vertices_m.shape == (0, 2)
+    assert pm.vertex_dist.shape == (0, 0) and pm.vertex_succ.shape == (0, 0)
+    assert pm.cell_vertex_visible.shape == (50, 0)
+    assert pm.segments_clear(np.zeros((2, 2)), np.ones((2, 2))).tolist() == [True, True]
+    assert pm.hull_index(np.array([1.0]), np.array([1.0])).tolist() == [-1]
+
+
+def test_segments_clear_blocks_only_the_hull_interior():
+    pm = _walls_map()
+    a = np.array([[20.0, 60.0], [35.0, 0.0], [20.0, 30.0], [0.0, 10.0], [80, 60]])
+    b = np.array([[80.0, 60.0], [35.0, 120.0], [50.0, 0.0], [60.0, 10.0], [90, 60]])
+    # through; along the edge x = 35; touching the corner (35, 15); below; between the walls
+    assert pm.segments_clear(a, b).tolist() == [False, True, True, True, True]
+    assert pm.segments_clear(np.zeros((0, 2)), np.zeros((0, 2))).tolist() == []
+
+
+def test_shadow_of_a_hull_by_hand():
+    """From (20, 60) wall 1's hull [35, 65] x [15, 105] spans the tangents (35, 15), (35, 105)."""
+    pm = _walls_map()
+    hull = pm.hulls[0]
+    xs = np.array([80.0, 80.0, 30.0, 36.0, 40.0, 41.0, 40.0, 39.0, 50.0])
+    ys = np.array([60.0, 120.0, 60.0, 0.0, 0.0, 0.0, 120.0, 120.0, 60.0])
+    # behind; behind (top); in front; below; on the tangent ray through (35, 15) (grazing);
+    # just inside that ray; on the ray through (35, 105); just outside it; inside, behind the chord
+    hidden = shadow_mask(np.array([20.0, 60.0]), hull, xs, ys)
+    assert hidden.tolist() == [True, True, False, False, False, True, False, False, True]
+    expect = [not _clear((20.0, 60.0), p, [hull.polygon]) for p in zip(xs[:-1], ys[:-1])]
+    assert hidden[:-1].tolist() == expect
+    # From the other side (the chord is x = 65 there).
+    hidden = shadow_mask(np.array([90.0, 60.0]), hull, np.array([10.0, 70.0]), np.array([60.0, 60.0]))
+    assert hidden.tolist() == [True, False]
+
+
+def test_visible_from_ignores_the_points_own_hull_and_the_viewers_hull():
+    pm = _walls_map()
+    xs, ys = np.array([37.0, 80.0, 130.0]), np.array([60.0, 60.0, 60.0])
+    ph = pm.hull_index(xs, ys)
+    assert ph.tolist() == [0, -1, -1]
+    # (37, 60) lies in hull 0 and so ignores it; (80, 60) is behind it; (130, 60) behind both.
+    assert pm.visible_from(np.array([20.0, 60.0]), xs, ys, ph).tolist() == [True, False, False]
+    # A viewer inside hull 0 ignores it: it sees (80, 60) but not (130, 60) behind hull 1.
+    seen = pm.visible_from(np.array([50.0, 60.0]), xs, ys, ph, view_hull=0)
+    assert seen.tolist() == [True, True, False]
+
+
+def test_vertex_visibility_against_shapely_and_the_own_cone():
+    pm = _walls_map()
+    hulls = [h.polygon for h in pm.hulls]
+    rng = np.random.default_rng(5)
+    pts = rng.uniform(0, 200, (300, 2))
+    ph = pm.hull_index(pts[:, 0], pts[:, 1])
+    pts, ph = pts[ph < 0], ph[ph < 0]
+    vis = pm.vertex_visibility(pts[:, 0], pts[:, 1], ph)
+    expect = np.array([[_clear(v, p, hulls) for p in pts] for v in pm.vertices_m])
+    assert np.array_equal(vis, expect)
+    # The vertex (35, 15) of hull 0: the own interior cone (north-east) is blocked except for
+    # points in hull 0 itself; along its edges (east, north) and outside it is seen.
+    i = pm.vertices_m.tolist().index([35.0, 15.0])
+    xs = np.array([80.0, 37.0, 100.0, 35.0, 80.0, 20.0])
+    ys = np.array([60.0, 60.0, 15.0, 30.0, 10.0, 60.0])
+    seen = pm.vertex_visibility(xs, ys, pm.hull_index(xs, ys))[i]
+    assert seen.tolist() == [False, True, True, True, True, True]
+    j = pm.vertices_m.tolist().index([65.0, 105.0])  # the opposite corner: cone south-west
+    seen = pm.vertex_visibility(xs, ys, pm.hull_index(xs, ys))[j]
+    assert seen.tolist() == [True, True, True, False, True, False]
+    assert np.array_equal(
+        pm.cell_vertex_visible, pm.vertex_visibility(pm.cell_x, pm.cell_y, pm.cell_hull).T
+    )
+
+
+def test_planning_grid_cells_on_a_non_square_arena():
+    """Cell centres at (i + 1/2) W / nx, nx = round(W / resolution): 100 x 50 m at 30 m is 3 x 2."""
+    world = WorldMap(100, 50, [[(40, 0), (60, 0), (60, 20), (40, 20)]])
+    pm = PlanningMap(world, 5.0, 30.0)
+    assert (pm.nx, pm.ny) == (3, 2) and pm.resolution_m == 30.0
+    w, h = 100 / 3, 25.0
+    assert pm.cell_x.tolist() == pytest.approx([w / 2, 1.5 * w, 2.5 * w] * 2)
+    assert pm.cell_y.tolist() == pytest.approx([12.5] * 3 + [37.5] * 3)
+    assert pm.cell_area_m2 == pytest.approx(w * h)
+    assert pm.cell_in_obstacle.tolist() == [False, True, False, False, False, False]
+    assert pm.cell_hull.tolist() == [-1, 0, -1, -1, -1, -1]
+    tiny = PlanningMap(WorldMap(10, 4, []), 5.0, 30.0)
+    assert (tiny.nx, tiny.ny) == (1, 1) and tiny.cell_x.tolist() == [5.0]
+    assert tiny.cell_y.tolist() == [2.0] and tiny.cell_area_m2 == 40.0
+    assert tiny.world is not None and tiny.cell_vertex_visible.shape == (1, 0)

@@ -55,6 +55,7 @@ def test_no_obstacles():
     assert w.obstacle_distance_m(pts).tolist() == [math.inf] * 3
     assert w.distances_to_each_obstacle_m(pts).shape == (3, 0)
     assert w.inside_obstacle(pts).tolist() == [False] * 3
+    assert w.inside_obstacle(pts).dtype == np.bool_  # usable as a mask (~)
     assert w.line_of_sight(pts, pts[::-1]).tolist() == [True] * 3
     assert w.polygons == ()
 

@@ -220,6 +220,13 @@ def test_run_metrics_refuses_arrays_that_disagree_with_each_other():
     three = np.concatenate([rec.sensing, np.zeros((3, 2, 1))], axis=2)
     with pytest.raises(ValueError):
         run_metrics(dataclasses.replace(rec, sensing=three, target_ids=("A", "B", "C")))
+    # ... and the other way round: a third target's trajectory but no sensing of it.
+    pos = np.concatenate([rec.target_position_m, np.ones((3, 1, 2))], axis=1)
+    seen = np.concatenate([rec.physics_sensed, np.zeros((3, 2, 1), dtype=bool)], axis=2)
+    fused = np.concatenate([rec.fused_state, np.ones((3, 1, 4))], axis=1)
+    three = dict(target_position_m=pos, physics_sensed=seen, fused_state=fused)
+    with pytest.raises(ValueError):
+        run_metrics(dataclasses.replace(rec, target_ids=("A", "B", "C"), **three))
     # A third UAV in the sensing table (and ids) but not in the positions: refused too.
     three = np.concatenate([rec.sensing, np.zeros((3, 1, 2))], axis=1)
     with pytest.raises(ValueError):

@@ -8,7 +8,12 @@ import pytest
 
 from planner.config import Behaviour, SpeedModel, TargetSpec, scenario_from_mapping
 from planner.world.geometry import WorldMap
-from planner.world.target_motion import TargetMover, target_speed_mps, transition_matrix
+from planner.world.target_motion import (
+    TargetMover,
+    _unit,
+    target_speed_mps,
+    transition_matrix,
+)
 from uavtrack.config_io import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -574,3 +579,189 @@ def test_hiding_point_from_a_uav_close_to_the_centroid():
     mv = _mover(spec, [origin_box], width=100.0, height=100.0)
     assert mv._hiding_point(np.array([1e-9, 0.0])) is not None
     assert mv._hiding_point(np.array([5e-10, 0.0])) is None
+
+
+def _decoy_spec(**extra):
+    # 5 Hz over 0.1 s: p = 1 - exp(-0.5) = 0.393 per step; turns of 40-60 deg for 3 s.
+    return _spec(points=((100.0, 50.0),), decoy_rate_hz=5.0, decoy_turn_deg=(40.0, 60.0),
+                 max_turn_rate_deg_s=3600.0, **extra)  # fmt: skip
+
+
+def _decoy_draws(seed):
+    """The draws a step makes at a boost time: boost, decoy?, side, size (by hand)."""
+    rng = np.random.default_rng(seed)
+    rng.uniform(1.0, 2.0)
+    fire = rng.random() < 1.0 - math.exp(-0.5)
+    if not fire:
+        return False, 0.0, 0.0
+    side = 1.0 if rng.random() < 0.5 else -1.0
+    return True, side, rng.uniform(40.0, 60.0)
+
+
+def test_decoy_turn_to_the_right():
+    fire, side, size = _decoy_draws(2)
+    assert fire and side == -1.0  # seed 2: a turn, to the right
+    mv = _mover(_decoy_spec())
+    st = mv.step(0.0, 0.1, NO_UAVS, np.random.default_rng(2))
+    assert mv.decoy_offset_rad == pytest.approx(-math.radians(size), abs=1e-12)
+    assert st.heading_rad == pytest.approx(-math.radians(size), abs=1e-12)
+    assert mv.decoy_until_s == pytest.approx(3.0)
+
+
+def test_no_decoy_turn_when_the_draw_misses():
+    fire, _, _ = _decoy_draws(1)
+    assert not fire  # seed 1: u >= p, no turn this step
+    mv = _mover(_decoy_spec())
+    st = mv.step(0.0, 0.1, NO_UAVS, np.random.default_rng(1))
+    assert mv.decoy_offset_rad == 0.0
+    assert st.heading_rad == pytest.approx(0.0)
+
+
+def test_decoy_ends_exactly_at_its_end_time():
+    mv = _mover(_decoy_spec())
+    mv.step(0.0, 0.1, NO_UAVS, np.random.default_rng(2))
+    assert mv.decoy_offset_rad != 0.0 and mv.decoy_until_s == pytest.approx(3.0)
+    mv.decoy_until_s = 3.0
+    # At t = 3.0 (= the end time) it is cleared; seed 1 draws no new turn.
+    mv.step(3.0, 0.1, NO_UAVS, np.random.default_rng(1))
+    assert mv.decoy_offset_rad == 0.0
+
+
+def test_no_decoy_offset_during_a_cover_dash():
+    # In cover the target heads straight for the hiding point, decoy or not.
+    mv = _cover_mover(decoy_rate_hz=5.0, max_turn_rate_deg_s=3600.0)
+    mv.decoy_offset_rad = math.radians(50.0)
+    mv.decoy_until_s = 10.0
+    st = mv.step(0.0, 0.1, UAV_NORTH, np.random.default_rng(0))
+    assert mv.mode == "cover"
+    d = HIDE - np.array([30.0, 70.0])
+    assert st.heading_rad == pytest.approx(math.atan2(d[1], d[0]), abs=1e-12)
+
+
+def test_speed_uses_the_nearest_of_several_uavs():
+    # UAVs 30 m and 50 m away (no obstacle: cover factor 1): v = V + R exp(-30 / 65).
+    mv = _mover(_spec(start=(100.0, 50.0), points=((150.0, 50.0),)))
+    uavs = np.array([[100.0, 80.0], [60.0, 20.0]])
+    st = mv.step(0.0, 0.1, uavs, np.random.default_rng(3))
+    boost = np.random.default_rng(3).uniform(1.0, 2.0)
+    assert st.speed_mps == pytest.approx(1.5 + boost * math.exp(-30.0 / 65.0), abs=1e-12)
+
+
+@pytest.mark.parametrize(("speed", "gap", "steers"), [(3.2, 12.5, False), (5.0, 13.5, True)])
+def test_lookahead_is_three_seconds_or_ten_metres(speed, gap, steers):
+    # Look-ahead max(10, 3 v): 3.2 m/s -> 10 m, so a box 12.5 m ahead leaves the end 2.5 m
+    # clear; 5 m/s -> 15 m, so a box 13.5 m ahead is in the way.
+    model = SpeedModel(speed, 0.0, 0.0, 65.0, 20.0)
+    spec = _spec(points=((100.0, 50.0),), start=(40.0 - gap, 50.0), speed=model,
+                 max_turn_rate_deg_s=3600.0)  # fmt: skip
+    st = _mover(spec, [BOX]).step(0.0, 0.01, NO_UAVS, np.random.default_rng(0))
+    assert (abs(st.heading_rad) > 0.1) == steers
+
+
+@pytest.mark.parametrize(
+    ("start", "desired", "kept"),
+    [
+        ((12.0, 50.0), math.pi, True),  # end x = 2 = margin: allowed
+        ((188.0, 50.0), 0.0, True),  # end x = 198 = width - margin: allowed
+        ((189.0, 50.0), 0.0, False),  # end x = 199: inside the arena but within the margin
+        ((100.0, 12.0), -math.pi / 2, True),  # end y = 2
+        ((100.0, 88.0), math.pi / 2, True),  # end y = 98 = height - margin
+        ((100.0, 89.0), math.pi / 2, False),  # end y = 99
+    ],
+)
+def test_steer_margin_edges(start, desired, kept):
+    mv = _mover(_spec(start=start), width=200.0, height=100.0)
+    got = mv._steer(desired, 10.0)
+    assert (abs(math.remainder(got - desired, 2 * math.pi)) < 1e-9) == kept
+
+
+def test_steer_checks_the_segment_from_the_target_itself():
+    # A short wall (x 35..36, y 60..80) between the target at (30, 70) and the end (40, 70) of
+    # its desired heading: the end keeps 4 m of clearance, but the segment crosses the wall.
+    wall = [(35.0, 60.0), (36.0, 60.0), (36.0, 80.0), (35.0, 80.0)]
+    mv = _mover(_spec(start=(30.0, 70.0)), [wall])
+    assert abs(mv._steer(0.0, 10.0)) > math.radians(30)
+
+
+def _pocket(avoid_side, lookahead_box):
+    """A target at (5, 50) on a floor (y <= 48) with a box east of it; the arena's west edge
+    is 5 m away."""
+    floor = [(0.0, 40.0), (200.0, 40.0), (200.0, 48.0), (0.0, 48.0)]
+    mv = _mover(_spec(start=(5.0, 50.0)), [floor, lookahead_box])
+    mv.avoid_side = avoid_side
+    return mv
+
+
+def test_steer_tries_the_other_side_after_its_own():
+    # Keeping to the right (-1): desired east is blocked by the box (12.5..20, 49..60), every
+    # clockwise candidate ends in or near the floor or outside the arena, and so does 180 deg;
+    # then the left side is tried from +10: +20..+50 end in or near the box, +60 is clear.
+    box = [(12.5, 49.0), (20.0, 49.0), (20.0, 60.0), (12.5, 60.0)]
+    mv = _pocket(-1.0, box)
+    assert math.degrees(mv._steer(0.0, 10.0)) == pytest.approx(60.0)
+    assert mv.avoid_side == -1.0
+
+
+def test_steer_other_side_starts_at_ten_degrees():
+    # As above with a 30 m look-ahead and a low box (30..40, 48..50.5) across the desired path:
+    # +10 deg passes over it and is the first clear candidate once the right side has failed.
+    box = [(30.0, 48.0), (40.0, 48.0), (40.0, 50.5), (30.0, 50.5)]
+    mv = _pocket(-1.0, box)
+    assert math.degrees(mv._steer(0.0, 30.0)) == pytest.approx(10.0)
+
+
+def test_steer_own_side_in_ten_degree_steps():
+    # Keeping to the left (+1) at (29, 50), 11 m from the box: 10 and 20 deg end within 2 m of
+    # it, 30 deg (end (37.66, 55)) is the first clear one.
+    mv = _mover(_spec(start=(29.0, 50.0)), [BOX])
+    mv.avoid_side = 1.0
+    assert math.degrees(mv._steer(0.0, 10.0)) == pytest.approx(30.0)
+
+
+def test_step_boxed_in_by_obstacles_stays_put():
+    # A 0.2 m cell between four boxes: no candidate is clear (the answer is desired + pi), and a
+    # 1.5 m step either way enters a box, so the target stays where it is.
+    boxes = [
+        [(0.0, 0.0), (49.9, 0.0), (49.9, 100.0), (0.0, 100.0)],
+        [(50.1, 0.0), (100.0, 0.0), (100.0, 100.0), (50.1, 100.0)],
+        [(49.9, 0.0), (50.1, 0.0), (50.1, 49.9), (49.9, 49.9)],
+        [(49.9, 50.1), (50.1, 50.1), (50.1, 100.0), (49.9, 100.0)],
+    ]
+    spec = _spec(points=((90.0, 50.0),), start=(50.0, 50.0), max_turn_rate_deg_s=1.0)
+    mv = _mover(spec, boxes, width=100.0, height=100.0)
+    st = mv.step(0.0, 1.0, NO_UAVS, np.random.default_rng(0))
+    assert st.position_m.tolist() == [50.0, 50.0]
+    assert st.velocity_mps.tolist() == [0.0, 0.0]
+
+
+def test_unit_vector_by_hand():
+    assert _unit(np.array([3.0, 4.0])).tolist() == pytest.approx([0.6, 0.8])
+    assert _unit(np.array([0.0, 0.0])).tolist() == [0.0, 0.0]
+    # At most 1e-12 long counts as no direction; just above it is normalised.
+    assert _unit(np.array([1e-12, 0.0])).tolist() == [0.0, 0.0]
+    assert _unit(np.array([2e-12, 0.0])).tolist() == pytest.approx([1.0, 0.0])
+
+
+def test_first_clear_candidate_on_the_right_sets_the_right_side():
+    # A box (40..60, 50.5..90) above the desired path from (30, 50): 0 and +10 deg end within
+    # 2 m of it, -10 deg (end (39.85, 48.26), 2.245 m from its corner) is the first clear one.
+    box = [(40.0, 50.5), (60.0, 50.5), (60.0, 90.0), (40.0, 90.0)]
+    mv = _mover(_spec(), [box])
+    assert math.degrees(mv._steer(0.0, 10.0)) == pytest.approx(-10.0)
+    assert mv.avoid_side == -1.0
+
+
+def test_cover_taken_up_to_120_degrees_from_the_destination():
+    # Destination due east of the target: the hiding point (50, 29.9) is 63 deg to the right of
+    # that (cos 0.45 > -0.5), so the target still runs for cover.
+    spec = _spec(kind="evasive", points=((190.0, 70.0),), start=(30.0, 70.0))
+    mv = _mover(spec, [BOX], width=200.0, height=120.0)
+    mv._goal_heading(UAV_NORTH, 0.0)
+    assert mv.mode == "cover"
+
+
+def test_decoy_can_start_at_time_zero():
+    # The first decoy window is open from t = 0 (nothing pending at the start).
+    mv = _mover(_decoy_spec())
+    mv.step(0.0, 0.1, NO_UAVS, np.random.default_rng(2))
+    assert mv.decoy_offset_rad != 0.0

@@ -28,7 +28,7 @@ def test_initial_state_from_the_scenario(small_mapping):
     assert w.turn_rate_rad_s.tolist() == [math.inf, pytest.approx(math.radians(45))]
     assert w.commanded_rad.tolist() == w.heading_rad.tolist()
     assert w.commanded_rad is not w.heading_rad
-    assert w.moving.tolist() == [True, True]
+    assert w.moving.tolist() == [True, True] and w.moving.dtype == np.bool_
     assert (w.step, w.substep_index, w.time_s) == (0, 0, 0.0)
     assert (w.dt_s, w.substeps, w.physics_dt_s) == (1.0, 10, pytest.approx(0.1))
     assert len(w.movers) == 1 and w.movers[0].spec.target_id == "T1"

@@ -64,23 +64,10 @@ def test_turn_rate_limit_inside_a_step():
     assert math.degrees(head[0]) == pytest.approx(9.0)
 
 
-class _Constant:
-    name = "constant"
-
-    def __init__(self, dpsi):
-        self.dpsi = np.asarray(dpsi, dtype=float)
-
-    def reset(self, scenario, rng):
-        pass
-
-    def decide(self, snapshot):
-        return self.dpsi
-
-
-def test_simulator_step_equals_eq1_with_instant_turns(small_mapping):
+def test_simulator_step_equals_eq1_with_instant_turns(small_mapping, constant_policy):
     # turn_rate_deg_s is None (instant turn): 10 sub-steps of 0.1 s equal one step of eq. (1).
     sc = scenario_from_mapping(small_mapping, "small")
-    policy: Policy = _Constant([math.radians(45), math.radians(-150)])
+    policy: Policy = constant_policy([math.radians(45), math.radians(-150)])
     rec = Simulator(sc).run(policy, seed=0, steps=1)
     expected, _ = uav_step(
         np.array([[20.0, 20.0], [20.0, 100.0]]),

@@ -34,19 +34,7 @@ def test_obstacle_blocks_line_of_sight():
     assert sensed(uav, beside, r, world)[0, 0]
 
 
-class _Hold:
-    """Keeps every UAV flying straight."""
-
-    name = "hold"
-
-    def reset(self, scenario, rng):
-        pass
-
-    def decide(self, snapshot):
-        return np.zeros(len(snapshot.uavs))
-
-
-def test_target_behind_a_wall_is_never_sensed(small_mapping):
+def test_target_behind_a_wall_is_never_sensed(small_mapping, constant_policy):
     # A long wall between a UAV flying east along y = 20 and a target running east along y = 80,
     # 60 m apart, well inside the 80 m sensing radius: every step is lost.
     m = small_mapping
@@ -59,13 +47,13 @@ def test_target_behind_a_wall_is_never_sensed(small_mapping):
     )
     m["targets"][0]["speed"].update(base_mps=1.5, boost_min_mps=0.01, boost_max_mps=0.02)
     sc = scenario_from_mapping(m, "wall")
-    policy: Policy = _Hold()
+    policy: Policy = constant_policy(0.0)  # every UAV flies straight on
     metrics = run_metrics(Simulator(sc).run(policy, seed=3))
     assert metrics.tracking_loss == {"T1": sc.time.steps}
     assert metrics.escape_probability["T1"] == pytest.approx(1.0)
     # Without the wall the same geometry is sensed at every step.
     m["obstacles"] = []
-    metrics = run_metrics(Simulator(scenario_from_mapping(m, "open")).run(_Hold(), seed=3))
+    metrics = run_metrics(Simulator(scenario_from_mapping(m, "open")).run(constant_policy(0.0), seed=3))
     assert metrics.tracking_loss == {"T1": 0}
     assert metrics.escape_probability["T1"] == 0.0
 

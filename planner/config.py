@@ -287,9 +287,6 @@ class _Fields:
     def fail(self, message: str, where: str | None = None) -> None:
         raise ConfigError(f"{self.source}: {where if where is not None else self.path}: {message}")
 
-    def has(self, key: str) -> bool:
-        return key in self.data
-
     def raw(self, key: str, default: Any = ...) -> Any:
         self.used.add(key)
         if key not in self.data:

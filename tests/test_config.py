@@ -903,11 +903,22 @@ def test_uav_inside_an_obstacle_and_d_min_zero(small_mapping):
 
 
 def test_field_reader_helpers():
-    """planner.config._Fields: has() and where() (the path of a section or of one of its keys)."""
+    """planner.config._Fields.where(): the path of a section or of one of its keys."""
     from planner.config import _Fields
 
     f = _Fields({"a": 1}, "sec", "s")
-    assert f.has("a") and not f.has("b")
     assert f.where() == "sec" and f.where("a") == "sec.a"
     top = _Fields({}, "", "s")
     assert top.where() == "(top level)" and top.where("k") == "k"
+
+
+def test_separation_and_start_boundaries(small_mapping):
+    """Two UAVs exactly d_min apart are accepted (Sect. 2.4); a target may start 0.5 m off an
+    obstacle; a rectangle of height 0 is refused."""
+    m = copy.deepcopy(small_mapping)
+    m["uavs"][1]["position_m"] = [20, 25]  # exactly d_min = 5 from UAV 1 at [20, 20]
+    m["targets"][0]["start_m"] = [139.5, 60]  # 0.5 m west of the box (x 140-160)
+    sc = scenario_from_mapping(m, "b")
+    assert sc.uavs[1].position_m == (20, 25) and sc.targets[0].start_m == (139.5, 60)
+    m["obstacles"] = [{"shape": "rectangle", "center_m": [150, 60], "size_m": [5, 0]}]
+    _refused(m, "obstacles[0].size_m: sizes must be > 0, got [5, 0]")

@@ -325,3 +325,31 @@ def test_integer_positions_give_float_plans():
 def test_each_future_needs_its_direction():
     with pytest.raises(ValueError):
         plan_relay(np.array([[0.0, 5.0]]), np.ones(1), np.full(1, 42.5), [_eastbound()], [])
+
+
+def test_a_third_uav_adds_what_both_others_miss():
+    """miss_j(t) is the product over every plan chosen so far: the third UAV's gain is
+    Σ w p₃ (1 - p₁)(1 - p₂), checked against the scalar reference."""
+    uav = (100.0, 0.0)
+    pos = np.array([uav, uav, uav])
+    p1, p2, p3 = plan_relay(pos, np.ones(3), np.full(3, 50.0), [_eastbound()], [EAST], **T60)
+    m1, m2, m3 = (tuple(p.meeting_point_m) for p in (p1, p2, p3))
+
+    def miss(t):
+        return (1.0 - _cover_at(t, uav, m1)) * (1.0 - _cover_at(t, uav, m2))
+
+    assert p3.target == 0
+    assert p3.gain_s == pytest.approx(_expected_cover(uav, m3, miss_at=miss), rel=1e-9)
+
+
+def test_plan_positions_for_a_meeting_point_under_a_metre_away():
+    # 0.6 m north-east-ish at 0.2 m/s: (0.36, 0.48) in 3 s, then east.
+    pos, tau = plan_positions(np.zeros(2), 0.2, np.array([[0.36, 0.48]]), EAST[None],
+                              np.array([0.0, 1.5, 3.0, 4.0]))  # fmt: skip
+    assert tau.tolist() == pytest.approx([3.0])
+    np.testing.assert_allclose(pos[0], [[0, 0], [0.18, 0.24], [0.36, 0.48], [0.56, 0.48]])
+
+
+def test_a_single_integer_point_is_held_as_floats():
+    out = predicted_positions(np.array([[3, 4]]), np.array([0]), 2.0, 1.0)
+    assert out.dtype == np.float64 and out.tolist() == [[3.0, 4.0]] * 3

@@ -109,6 +109,8 @@ def test_fused_state_is_recorded_and_seen_by_the_policy(small_mapping):
     assert track.position_m.tolist() == rec.fused_state[10, 0, :2].tolist()
     assert track.velocity_mps.tolist() == rec.fused_state[10, 0, 2:].tolist()
     assert len(track.history_time_s) == 11  # samples 0 ... 10
+    assert track.covariance.shape == (4, 4) and np.all(np.diag(track.covariance) > 0)
+    assert np.allclose(track.covariance, track.covariance.T)
     # The stations' estimates average to the fused one (fusion method "average").
     assert rec.station_position_m[10, :, 0].mean(axis=0) == pytest.approx(
         rec.fused_state[10, 0, :2], abs=1e-9
@@ -252,3 +254,74 @@ def test_the_world_draws_from_the_first_child_stream(small_mapping, constant_pol
     world = World(sc, WorldMap.from_scenario(sc), np.random.default_rng(child))
     first = world.observe()[0]  # (stations, 4) for target T1
     np.testing.assert_allclose(rec.station_position_m[0, :, 0], first[:, :2], rtol=0, atol=1e-12)
+
+
+def test_the_policy_is_reset_with_the_scenario_and_the_second_child_stream(small_mapping):
+    got = {}
+
+    class Probe:
+        name = "probe"
+
+        def reset(self, scenario, rng):
+            got["scenario"], got["draw"] = scenario, rng.random()
+
+        def decide(self, snapshot):
+            return np.zeros(len(snapshot.uavs))
+
+    sc, _ = _run(small_mapping, Probe(), steps=1, seed=9)
+    assert got["scenario"] == sc
+    expected = np.random.default_rng(np.random.SeedSequence(9).spawn(2)[1]).random()
+    assert got["draw"] == expected
+
+
+def test_decision_times_are_k_dt_for_a_half_second_step(small_mapping):
+    seen = []
+
+    class Spy(PassivePolicy):
+        def decide(self, snapshot):
+            seen.append(snapshot.time_s)
+            return super().decide(snapshot)
+
+    small_mapping["time"]["dt_s"] = 0.5  # 5 physics sub-steps of 0.1 s
+    _, rec = _run(small_mapping, Spy(), steps=3)
+    assert rec.decision_time_s.tolist() == [0.0, 0.5, 1.0] and seen == [0.0, 0.5, 1.0]
+    assert rec.physics_time_s.shape == (16,)
+    assert rec.physics_sensed.dtype == bool and rec.safety_replaced.dtype == bool
+
+
+def test_inverse_covariance_fusion_weighs_the_better_station(small_mapping):
+    """fusion.method inverse_covariance reaches the fusion: with one station 10x more precise,
+    the fused estimate lies much nearer its estimate than the plain average does."""
+    small_mapping["fusion"]["method"] = "inverse_covariance"
+    small_mapping["ground_stations"][1]["position_noise_m"] = 0.3
+    small_mapping["ground_stations"][1]["velocity_noise_mps"] = 0.05
+    _, rec = _run(small_mapping, PassivePolicy(), steps=1, seed=2)
+    fused = rec.fused_state[10, 0, :2]
+    good, poor = rec.station_position_m[10, 1, 0], rec.station_position_m[10, 0, 0]
+    assert np.linalg.norm(fused - good) < 0.2 * np.linalg.norm(fused - poor)
+
+
+def test_column_answers_are_flattened_and_the_px4_command_is_flown(small_mapping):
+    from planner.wire import commanded_heading_rad, telemetry_pose
+
+    class Column:
+        name = "column"
+
+        def reset(self, scenario, rng):
+            pass
+
+        def decide(self, snapshot):
+            return np.array([[0.3], [0.0]])  # (N, 1)
+
+    _, rec = _run(small_mapping, Column(), steps=1)
+    assert rec.heading_change_rad.tolist() == [[0.3, 0.0]]
+    h0 = telemetry_pose(20.0, 20.0, 0.0)[2]
+    px4 = commanded_heading_rad(h0 + 0.3, "px4")
+    assert px4 != commanded_heading_rad(h0 + 0.3, "ardupilot")  # float32 radians vs degrees
+    assert rec.uav_heading_rad[10, 0] == px4
+
+
+def test_build_snapshot_needs_one_pose_per_uav(small_mapping):
+    sc = scenario_from_mapping(small_mapping, "s")
+    with pytest.raises(ValueError):
+        build_snapshot(sc, Simulator(sc).world, 0, 0.0, [(1.0, 2.0, 0.0)], ())

@@ -117,3 +117,14 @@ def test_safe_action_skips_unsafe_ones_and_takes_a_margin_of_exactly_1_m(world):
     a, ok = safe_action_toward(np.array([1.0, 30.0]), math.pi, 1.5, math.radians(15), 1.0,
                                np.array([-100.0, 30.0]), world, *NO_OTHERS, 5.0)  # fmt: skip
     assert not ok and abs(a) == pytest.approx(math.radians(15))
+
+
+def test_steps_of_two_seconds_and_a_northward_heading(world):
+    # Δt = 2 s: head-on, 24 m apart at 1.5 m/s each: after 2 steps (4 s) 12 m apart: margin 7.
+    others = (np.array([[124.0, 30.0]]), np.array([math.pi]), np.array([1.5]))
+    m = action_margins_m(np.array([100.0, 30.0]), 0.0, 1.5, 2.0, world, *others, 5.0)
+    assert m[0] == pytest.approx(7.0, abs=1e-9)
+    # Heading north, aim to the north-west: +45° (a left turn), not -45°.
+    a, ok = safe_action_toward(np.array([100.0, 30.0]), math.pi / 2, 1.5, math.pi / 2, 2.0,
+                               np.array([90.0, 40.0]), world, *NO_OTHERS, 5.0)  # fmt: skip
+    assert ok and a == pytest.approx(math.radians(45))

@@ -559,7 +559,8 @@ def test_lce_line_of_two_samples_is_their_axis_with_score_one():
     assert line.direction == pytest.approx(np.array([1.0, 1.0]) / math.sqrt(2))
     assert line.score == pytest.approx(1.0) and line.variance_m2 == pytest.approx(50.0)
     small = lce_line(np.array([[0.0, 0.0], [0.3, 0.3], [0.6, 0.6]]), 5.0)
-    assert small.score == pytest.approx(1.0) and small.variance_m2 == pytest.approx(0.12)  # 2 · 0.18 / 3
+    assert small.score == pytest.approx(1.0)
+    assert small.variance_m2 == pytest.approx(0.12)  # 2 · 0.18 / 3
 
 
 def test_lce_coverage_counts_samples_exactly_at_the_radius():

@@ -207,7 +207,8 @@ def test_uav_inside_an_inflated_hull_first_leaves_it_by_the_nearest_boundary_poi
     assert f.last_vertex[0] == -1
     # To Q: out (2 m), down to (35, 15) (45 m), then as in the hand route above.
     out_leg = math.hypot(0.001, 45.0)
-    assert f.length_m[1] == pytest.approx(2.0 + out_leg + 30 + math.hypot(60, 40) + math.hypot(15, 45))
+    rest = 30 + math.hypot(60, 40) + math.hypot(15, 45)
+    assert f.length_m[1] == pytest.approx(2.0 + out_leg + rest)
     # 90 (north -> west) + 180 (west -> south -> east, at the edge and at (35, 15)) + 33.69 + 37.87
     assert math.degrees(f.turn_rad[1]) == pytest.approx(90 + 180 + 71.565051, abs=1e-5)
     assert f.first_hop_m.tolist() == [[34.999, 60.0], [34.999, 60.0]]  # the way out
@@ -371,3 +372,61 @@ def test_route_polyline_through_the_first_vertex_of_the_graph():
     assert pm.vertices_m[0].tolist() == [35.0, 15.0]
     route = route_polyline(pm, np.array([20.0, 60.0]), 0.0, np.array([80.0, 10.0]))
     assert route.tolist() == [[20.0, 60.0], [35.0, 15.0], [80.0, 10.0]]
+
+
+def test_a_vertex_half_a_metre_away_is_still_on_the_route():
+    """From (35.5, 14.5), 0.71 m below-right of the corner (35, 15), to (20, 100) up the left
+    side: the route turns at that corner."""
+    pm = _walls_map()
+    f = mda_to_points(pm, np.array([35.5, 14.5]), 0.0, np.array([[20.0, 100.0]]))
+    assert f.length_m[0] == pytest.approx(math.hypot(0.5, 0.5) + math.hypot(15, 85))
+    assert pm.vertices_m[f.last_vertex[0]].tolist() == [35.0, 15.0]
+
+
+def test_a_point_walled_in_at_the_arena_corner_is_unreachable():
+    """Two walls closing off the arena's corner [0, 43]^2 (their hulls overlap; the vertices
+    outside the arena or inside the other hull are dropped): (20, 20) is seen by neither the UAV
+    nor any vertex, so its route is infinite, with no last vertex and no owner."""
+    world = WorldMap(200, 200, [[(0, 48), (50, 48), (50, 52), (0, 52)],
+                                [(48, 0), (52, 0), (52, 50), (48, 50)]])  # fmt: skip
+    pm = PlanningMap(world, 5.0, 10.0, hull_tolerance_m=0.0)
+    assert pm.vertices_m.tolist() == [[55.0, 57.0], [57.0, 55.0]]
+    pts = np.array([[20.0, 20.0], [150.0, 20.0]])
+    f = mda_to_points(pm, np.array([150.0, 150.0]), 0.0, pts)
+    assert np.isinf(f.length_m[0]) and np.isinf(f.turn_rad[0]) and f.last_vertex[0] == -1
+    assert f.first_hop_m[0].tolist() == [20.0, 20.0]
+    assert f.length_m[1] == pytest.approx(130.0)
+    uav = np.array([[150.0, 150.0]])
+    owner, _ = nearest_uav_by_mda(pm, uav, np.array([0.0]), pts, 2 / 3, 1 / 3)
+    assert owner.tolist() == [-1, 0]
+
+
+def test_first_hop_of_a_route_via_the_first_vertex():
+    pm = _walls_map()
+    f = mda_to_points(pm, np.array([20.0, 60.0]), 0.0, np.array([[80.0, 10.0]]))
+    assert f.last_vertex[0] == 0 and f.first_hop_m[0].tolist() == [35.0, 15.0]
+
+
+def _crosses_an_obstacle(pm: PlanningMap, route: np.ndarray) -> bool:
+    """Some leg of the route meets an obstacle itself (not only its d_min band)."""
+    return not bool(pm.world.line_of_sight(route[:-1], route[1:]).all())
+
+
+@pytest.mark.xfail(strict=True, reason="known bug: a point inside an inflated hull ignores the"
+                   " whole hull, obstacle included (planning_map.visible_from)")  # fmt: skip
+def test_route_to_a_point_within_d_min_of_an_obstacle_goes_round_it():
+    """Q = (63, 60) is 3 m east of wall 1 (x 40-60), within its d_min band; A = (20, 60) is west
+    of it. The shortest route must go round the wall, not straight through it (length 43)."""
+    pm = _walls_map()
+    route = route_polyline(pm, np.array([20.0, 60.0]), 0.0, np.array([63.0, 60.0]))
+    assert not _crosses_an_obstacle(pm, route)
+
+
+@pytest.mark.xfail(strict=True, reason="known bug: a UAV inside an inflated hull keeps ignoring"
+                   " that hull after stepping out of it (mda._source hull_in as view_hull)")  # fmt: skip
+def test_uav_leaving_a_hull_does_not_go_back_through_the_obstacle():
+    """P = (37, 60) is 3 m west of wall 1: it steps out to (35, 60) and must then go round the
+    wall to Q = (70, 60), not straight through it."""
+    pm = _walls_map()
+    route = route_polyline(pm, np.array([37.0, 60.0]), 0.0, np.array([70.0, 60.0]))
+    assert not _crosses_an_obstacle(pm, route)

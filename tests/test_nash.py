@@ -326,27 +326,6 @@ def test_n_player_pure_equilibria_on_uneven_action_counts():
     assert not is_pure_equilibrium(tiny, (0, 0, 0)) and (0, 0, 0) not in pure_equilibria(tiny)
 
 
-def test_basic_labels_of_a_tableau():
-    """nash._basic: each row's basic label is the first column that is non-zero (beyond 1e-9)
-    in that row only; a row without one gets -1. (Not used by lemke_howson at present.)"""
-    from planner.learn.nash import _basic, _tableau
-
-    m = np.array([[2.0, 3.0], [4.0, 5.0]])
-    assert _basic(_tableau(m, identity_first=True)) == [0, 1]
-    assert _basic(_tableau(m, identity_first=False)) == [2, 3]
-    t = np.array(
-        [
-            [0.0, 1.0, 0.0, 7.0, 1.0],  # column 1 is the first unit column of row 0
-            [2.0, 0.0, 1.0, 7.0, 1.0],  # column 0 (value 2, not 1) comes before column 2
-            [0.0, 0.0, 0.0, 7.0, 1.0],  # none: -1 (column 3 is non-zero in every row)
-        ]
-    )
-    assert _basic(t) == [1, 0, -1]
-    # Entries within 1e-9 of zero count as zero; 1e-8 does not.
-    assert _basic(np.array([[1.0, 1e-10, 1.0], [1e-10, 1.0, 1.0]])) == [0, 1]
-    assert _basic(np.array([[1.0, 1e-8, 1.0], [1e-8, 1.0, 1.0]])) == [-1, -1]
-
-
 def test_lemke_howson_starts_from_label_0_by_default():
     # Coordination game: the path from label 0 ends at (0, 0), from label 1 at (1, 1).
     a = np.array([[2.0, 0.0], [0.0, 1.0]])

@@ -194,7 +194,8 @@ def test_one_q_update_by_hand(small_mapping, kind):
     stage game's pure equilibrium with the largest payoff sum is (3, 3), paying 10).
     The UAV at (60, 30) aims at (70, 30) (10 m ahead: no tracks yet); it is then put at (62, 30):
     d_ut 10 -> 8 (Δ2 = -2), d_uo to the box (x 140-160, y 50-70) sqrt(80² + 20²) ->
-    sqrt(78² + 20²) (Δ1 = -1.94), μ = 0.97 < 1, no other UAV (Δ4 = 0): the +50 case of eq. (29).
+    sqrt(78² + 20²) (Δ1 = -1.94), μ = 0.97 < 1, no other UAV (Δ4 = 0): the +50 case of
+    eq. (29).
     New Q = 10 + 0.5 (50 + 0.8 * 10 - 10) = 34.
     """
     sc, snap = _one_uav(small_mapping)
@@ -224,8 +225,8 @@ def test_one_q_update_by_hand(small_mapping, kind):
         changed = np.argwhere(q.q != before)
         assert len(changed) == 1
         idx = tuple(changed[0])
-        assert idx == ((last.state, last.action) if kind == "iql" else
-                       (last.state, last.partner_state, last.action, last.partner_action))  # fmt: skip
+        full = (last.state, last.partner_state, last.action, last.partner_action)
+        assert idx == ((last.state, last.action) if kind == "iql" else full)
         assert q.q[idx] == pytest.approx(before[idx] + 0.5 * (value - before[idx]), abs=1e-12)
         assert q._last == []
         after = q.q.copy()
@@ -276,3 +277,37 @@ def test_training_loop_schedule_seeds_and_curves(small_mapping, monkeypatch):
     assert calls == [(c + 1, 2, result.average_q[c]) for c in range(2)]
     assert result.policy.learning is False and result.policy.epsilon == 0.0
     assert isinstance(result.policy, Recording) and np.count_nonzero(result.policy.q) > 0
+
+
+def test_policy_file_refusal_messages_without_training(small_mapping):
+    sc = scenario_from_mapping(small_mapping, "small.yaml")
+    q = QPolicy(kind="iql")
+    q.ensure_tables(sc)
+    q.q[3, 4] = 1.23456
+    data = json.loads(json.dumps(q.to_json(sc, {"cycles": 0})))
+    assert data["q_index"] == [3 * 13 + 4] and data["q_value"] == [1.2346]
+    loaded = QPolicy.from_json(data, sc, "p.json")
+    assert loaded.kind == "iql" and loaded.q[3, 4] == 1.2346 and np.count_nonzero(loaded.q) == 1
+    with pytest.raises(PolicyFileError, match=r"^p\.json: policy file version 2 is not supported$"):
+        QPolicy.from_json(dict(data, version=2), sc, "p.json")
+    with pytest.raises(PolicyFileError, match=r"^p\.json: not a uavtrack policy file$"):
+        QPolicy.from_json([], sc, "p.json")
+    with pytest.raises(PolicyFileError) as err:
+        QPolicy.from_json(dict(data, scenario_hash="abc"), sc, "p.json")
+    assert str(err.value) == (
+        f"p.json: trained for scenario 'small' (hash abc), not for small.yaml (hash"
+        f" {scenario_hash(sc)}); retrain it with `uavtrack train`"
+    )
+    with pytest.raises(PolicyFileError, match=r"^p\.json: table shape \[2, 13\] does not fit"):
+        QPolicy.from_json(dict(data, shape=[2, 13], q_index=[], q_value=[]), sc, "p.json")
+
+
+def test_training_is_repeatable_with_the_default_free_choice(small_mapping):
+    """Same arguments, same table (the world seeds are fixed); trust_deg defaults to 180°."""
+    small_mapping["uavs"] = small_mapping["uavs"][:1]
+    sc = scenario_from_mapping(small_mapping, "one")
+    runs = [train(sc, "iql", cycles=1, steps=3, seed=3, sigma=0.5, gamma=0.8, epsilon0=0.3)
+            for _ in range(2)]  # fmt: skip
+    assert np.array_equal(runs[0].policy.q, runs[1].policy.q)
+    assert np.count_nonzero(runs[0].policy.q) > 0
+    assert runs[0].policy.trust_deg == 180.0

@@ -68,7 +68,9 @@ def test_hull_index_interior_only_and_overlaps_go_to_the_lower_index():
 
 
 def test_graph_drops_vertices_inside_other_hulls_and_outside_the_arena():
-    world = WorldMap(200, 200, [WALL, [(62, 50), (80, 50), (80, 70), (62, 70)], [(2, 150), (20, 150), (20, 160), (2, 160)]])
+    near = [(62, 50), (80, 50), (80, 70), (62, 70)]
+    edge = [(2, 150), (20, 150), (20, 160), (2, 160)]
+    world = WorldMap(200, 200, [WALL, near, edge])
     pm = PlanningMap(world, 5.0, 10.0, hull_tolerance_m=0.0)
     # Hull 1 = [57, 85] x [45, 75]: its left corners lie inside hull 0 = [35, 65] x [15, 105].
     # Hull 2 = [-3, 25] x [145, 165]: its left corners lie outside the arena.
@@ -149,7 +151,8 @@ def test_shadow_of_a_hull_by_hand():
     expect = [not _clear((20.0, 60.0), p, [hull.polygon]) for p in zip(xs[:-1], ys[:-1])]
     assert hidden[:-1].tolist() == expect
     # From the other side (the chord is x = 65 there).
-    hidden = shadow_mask(np.array([90.0, 60.0]), hull, np.array([10.0, 70.0]), np.array([60.0, 60.0]))
+    xs, ys = np.array([10.0, 70.0]), np.array([60.0, 60.0])
+    hidden = shadow_mask(np.array([90.0, 60.0]), hull, xs, ys)
     assert hidden.tolist() == [True, False]
 
 
@@ -205,3 +208,50 @@ def test_planning_grid_cells_on_a_non_square_arena():
     assert (tiny.nx, tiny.ny) == (1, 1) and tiny.cell_x.tolist() == [5.0]
     assert tiny.cell_y.tolist() == [2.0] and tiny.cell_area_m2 == 40.0
     assert tiny.world is not None and tiny.cell_vertex_visible.shape == (1, 0)
+
+
+@pytest.mark.parametrize(
+    "view", [(20.0, 60.0), (90.0, 60.0), (50.0, 150.0), (50.0, 5.0), (90.0, 130.0), (10.0, 5.0),
+             (80.0, 2.0), (20.0, 130.0)]
+)  # fmt: skip
+def test_shadow_mask_against_shapely_from_all_sides(view):
+    """From each side and corner (the hull due west of the view crosses the ±180° cut): hidden
+    exactly where the segment to the point enters the hull's interior (points outside it)."""
+    pm = _walls_map()
+    hull = pm.hulls[0]
+    gx, gy = np.meshgrid(np.arange(1.0, 200.0, 6.0), np.arange(2.0, 200.0, 6.0))
+    xs, ys = gx.ravel(), gy.ravel()
+    out = ~shapely.contains_xy(hull.polygon, xs, ys) & ~shapely.touches(
+        hull.polygon, shapely.points(xs, ys)
+    )
+    xs, ys = xs[out], ys[out]
+    hidden = shadow_mask(np.array(view), hull, xs, ys)
+    expect = np.array([not _clear(view, p, [hull.polygon]) for p in zip(xs, ys, strict=True)])
+    assert np.array_equal(hidden, expect)
+    assert hidden.sum() > 20
+
+
+def test_shadow_mask_a_hair_inside_the_tangent_ray():
+    """(40.01, 0) is 0.45 m² (cross product) inside the ray (20, 60) -> (35, 15): hidden (the
+    segment passes x = 35 at y = 15.02, inside the hull)."""
+    pm = _walls_map()
+    hidden = shadow_mask(np.array([20.0, 60.0]), pm.hulls[0], np.array([40.01, 39.99]),
+                         np.array([0.0, 0.0]))  # fmt: skip
+    assert hidden.tolist() == [True, False]
+
+
+def test_inflated_hull_of_a_round_obstacle_is_simplified_within_the_tolerance():
+    """A 32-gon of radius 20 grown by 6 m (d_min 5 + tol 1): its edges bulge by only
+    26 (1 - cos(π/32)) = 0.13 m < tol, so simplification keeps far fewer than 32 vertices, and
+    the hull still contains the d_min neighbourhood; without a tolerance all 32 remain."""
+    a = np.arange(32) * 2 * math.pi / 32
+    poly = list(zip(100 + 20 * np.cos(a), 100 + 20 * np.sin(a), strict=True))
+    pm = PlanningMap(WorldMap(200, 200, [poly]), 5.0, 20.0)
+    hull = pm.hulls[0]
+    assert len(hull.vertices_m) < 20
+    assert hull.polygon.contains(shapely.Polygon(poly).buffer(5.0))
+    exact = PlanningMap(WorldMap(200, 200, [poly]), 5.0, 20.0, hull_tolerance_m=0.0)
+    assert len(exact.hulls[0].vertices_m) == 32
+    assert pm.segments_clear(np.zeros((1, 2)), np.ones((1, 2))).dtype == bool
+    free = PlanningMap(WorldMap(100, 50, []), 5.0, 10.0)
+    assert free.segments_clear(np.zeros((2, 2)), np.ones((2, 2))).dtype == bool

@@ -129,3 +129,9 @@ def test_eq30_short_flights_divide_by_the_true_distance():
     assert tracking_contribution(np.array([[0.1], [0.1]]), np.array([[0.25], [0.25]])).tolist() == (
         pytest.approx([0.4])
     )
+
+
+def test_eq25_sections_narrower_than_a_metre():
+    # d̄ = 0.5 m: 0.8 m is in (0.5, 1.0], the second section.
+    assert distance_section(0.8, 0.5, 5) == 1
+    assert distance_section(-1.0, 0.5, 5) == 0

@@ -345,3 +345,18 @@ def test_result_types_and_a_column_of_proposals(small_mapping):
     r = enforce_safety(snap, np.zeros((2, 1)), sc.time.substeps)  # (N, 1) is read as (N,)
     assert r.replaced.dtype == np.bool_ and r.replaced.tolist() == [True, False]
     assert r.proposed_rad.shape == r.heading_change_rad.shape == r.margin_m.shape == (2,)
+
+
+def test_reported_margins_are_against_the_final_plans(small_mapping):
+    """UAV 2's replacement in the last pass moves the path UAV 1 was checked against; UAV 1's
+    reported margin is still that of its flown path against UAV 2's flown path (it used to be
+    the margin against UAV 2's earlier plan, 7 mm more pessimistic here)."""
+    poses = [(101.774, 63.967, -2.3350), (98.842, 62.381, -0.0328)]
+    snap, sc = _snapshot(small_mapping, poses)
+    r = enforce_safety(snap, np.zeros(2), sc.time.substeps)
+    paths = [_sim_path(p, a) for p, a in zip(poses, r.heading_change_rad, strict=True)]
+    for j in range(2):
+        other = [paths[1 - j]]
+        true_margin = min(_static(paths[j]), _moving(paths[j], other))
+        assert r.margin_m[j] == pytest.approx(true_margin, abs=1e-9), j
+    assert r.replaced[1]  # UAV 2 did move in the last pass

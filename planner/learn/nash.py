@@ -62,17 +62,6 @@ def _tableau(m: FloatArray, identity_first: bool) -> FloatArray:
     return np.hstack([body, np.ones((rows, 1))])
 
 
-def _basic(tableau: FloatArray) -> list[int]:
-    """The basic label of each row: a column that is a unit column with its 1 in that row."""
-    labels = [-1] * tableau.shape[0]
-    cols = tableau[:, :-1]
-    for j in range(cols.shape[1]):
-        nz = np.nonzero(np.abs(cols[:, j]) > _TOL)[0]
-        if len(nz) == 1 and labels[nz[0]] == -1:
-            labels[int(nz[0])] = j
-    return labels
-
-
 def _pivot(tableau: FloatArray, basis: list[int], entering: int) -> int:
     """Pivot ``entering`` into the basis by the minimum-ratio test; returns the leaving label."""
     col = tableau[:, entering]

@@ -154,7 +154,11 @@ def enforce_safety(
                 chosen[j] = float(allowed[pick])
                 planned[j] = cand[pick]
                 replaced[j] = True
-                m = float(min(cst[pick], cmv[pick]))
-        margins[j] = m
+    # Each UAV's margin against the others' final plans: a later UAV's replacement in the last
+    # pass may have moved a path an earlier UAV was checked against.
+    for j in range(len(uavs)):
+        others = [planned[i] for i in range(len(uavs)) if i != j]
+        st, mv = _margins(planned[j][None], world, d_min, others, by)
+        margins[j] = float(min(st[0], mv[0]))
     return SafetyResult(proposed, chosen, replaced, margins)
 

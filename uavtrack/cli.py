@@ -77,7 +77,8 @@ def _build_parser() -> argparse.ArgumentParser:
     ev.add_argument(
         "--no-relay",
         action="store_true",
-        help="ablation: no relay planning (planner/tactics/relay.py): every UAV follows Def. 6 alone, "
+        help="ablation: no relay planning (planner/tactics/relay.py): every UAV follows Def. 6"
+        " alone, "
         "as in the paper",
     )
     ev.add_argument(

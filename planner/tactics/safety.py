@@ -136,7 +136,9 @@ def enforce_safety(
     replaced = np.zeros(len(uavs), dtype=bool)
     margins = np.zeros(len(uavs))
     order = [j for _ in range(PASSES) for j in range(len(uavs))]
-    for j in order:
+    checked_at = np.zeros(len(uavs), dtype=int)  # when each UAV's margin was last measured
+    last_change = -1  # when a plan last changed
+    for k, j in enumerate(order):
         u = uavs[j]
         others = [planned[i] for i in range(len(uavs)) if i != j]
         st, mv = _margins(planned[j][None], world, d_min, others, by)
@@ -154,9 +156,12 @@ def enforce_safety(
                 chosen[j] = float(allowed[pick])
                 planned[j] = cand[pick]
                 replaced[j] = True
-    # Each UAV's margin against the others' final plans: a later UAV's replacement in the last
-    # pass may have moved a path an earlier UAV was checked against.
-    for j in range(len(uavs)):
+                m = float(min(cst[pick], cmv[pick]))
+                last_change = k
+        margins[j], checked_at[j] = m, k
+    # A margin measured before a later UAV changed its plan is measured again against the final
+    # plans (in the usual step nothing changed and this costs nothing).
+    for j in np.flatnonzero(checked_at < last_change):
         others = [planned[i] for i in range(len(uavs)) if i != j]
         st, mv = _margins(planned[j][None], world, d_min, others, by)
         margins[j] = float(min(st[0], mv[0]))

@@ -236,21 +236,30 @@ def _box_hull(poly, d):
     return shapely.box(min(xs) - d, min(ys) - d, max(xs) + d, max(ys) + d)
 
 
-def _independent_routes(hulls, corners, start, heading, targets):
+def _independent_routes(hulls, corners, start, heading, targets, obstacles=None):
     """Shortest routes by a visibility graph built here: nodes start, the hull corners and the
     targets; an edge where the open segment meets no hull's interior (DE-9IM 'T********');
-    Dijkstra by scipy's csgraph; then the length and the turns (from the heading) of each."""
+    a target inside hull h (its d_min band) is reached by a last leg that may cross h's band but
+    not its obstacle ``obstacles[h]``; Dijkstra by scipy's csgraph; then the length and the turns
+    (from the heading) of each."""
     nodes = np.vstack([start[None], corners, targets])
     n, k = len(nodes), len(corners)
 
-    def clear(a, b):
+    def clear(a, b, blocking):
         seg = shapely.LineString([a, b])
-        return not any(seg.relate_pattern(h, "T********") for h in hulls)
+        return not any(seg.relate_pattern(h, "T********") for h in blocking)
+
+    def blocking_for(j):
+        if j <= k or obstacles is None:
+            return hulls
+        own = [h for h, g in enumerate(hulls) if g.contains(shapely.Point(nodes[j]))]
+        return [g for h, g in enumerate(hulls) if h not in own] + [obstacles[h] for h in own]
 
     adj = np.zeros((n, n))
-    for i in range(1 + k):  # edges leave the start and the corners only
-        for j in range(1, n):
-            if i != j and clear(nodes[i], nodes[j]):
+    for j in range(1, n):
+        blocking = blocking_for(j)
+        for i in range(1 + k):  # edges leave the start and the corners only
+            if i != j and clear(nodes[i], nodes[j], blocking):
                 adj[i, j] = np.linalg.norm(nodes[i] - nodes[j])
     dist, pred = shortest_path(adj, directed=True, indices=0, return_predecessors=True)
     lengths, turns = [], []
@@ -271,10 +280,12 @@ def _independent_routes(hulls, corners, start, heading, targets):
     ("start", "heading"), [((20.0, 60.0), 0.0), ((180.0, 30.0), 2.5), ((80.0, 190.0), -1.2)]
 )
 def test_routes_match_an_independent_visibility_graph(start, heading):
-    """Eq. (15) against shapely + scipy csgraph on 60 random points outside the hulls, and on
-    every 5th free cell of a 10 m grid."""
+    """Eq. (15) against shapely + scipy csgraph on 60 random points outside the hulls, on 40
+    points within d_min of a wall (in a hull, outside the wall), and on every 5th free cell of a
+    10 m grid."""
     pm = _walls_map(resolution_m=10.0)
     hulls = [_box_hull(w, 5.0) for w in WALLS]
+    walls = [shapely.Polygon(w) for w in WALLS]
     corners = np.array([c for h in hulls for c in h.exterior.coords[:-1]])
     rng = np.random.default_rng(7)
     pts = rng.uniform(1, 199, (200, 2))
@@ -287,6 +298,16 @@ def test_routes_match_an_independent_visibility_graph(start, heading):
     assert f.turn_rad == pytest.approx(turns, abs=1e-9)
     assert f.mda(0.6, 0.4) == pytest.approx(0.6 * lengths + 0.4 * np.degrees(turns), abs=1e-7)
     assert (f.last_vertex >= 0).sum() > 10  # many points need a route round the walls
+    band = rng.uniform(1, 199, (4000, 2))
+    in_hull = np.any([shapely.contains_xy(h, band[:, 0], band[:, 1]) for h in hulls], axis=0)
+    on_wall = np.any([shapely.intersects_xy(w, band[:, 0], band[:, 1]) for w in walls], axis=0)
+    band = band[in_hull & ~on_wall][:40]
+    assert len(band) == 40
+    f = mda_to_points(pm, s, heading, band)
+    lengths, turns = _independent_routes(hulls, corners, s, heading, band, obstacles=walls)
+    assert f.length_m == pytest.approx(lengths, abs=1e-9)
+    assert f.turn_rad == pytest.approx(turns, abs=1e-9)
+    assert 5 < (f.last_vertex >= 0).sum() < 35  # some seen directly, some round a wall
     grid = mda_to_grid(pm, s, heading)
     free = pm.cell_hull < 0
     cells = np.stack([pm.cell_x, pm.cell_y], axis=1)[free][::5]
@@ -412,21 +433,39 @@ def _crosses_an_obstacle(pm: PlanningMap, route: np.ndarray) -> bool:
     return not bool(pm.world.line_of_sight(route[:-1], route[1:]).all())
 
 
-@pytest.mark.xfail(strict=True, reason="known bug: a point inside an inflated hull ignores the"
-                   " whole hull, obstacle included (planning_map.visible_from)")  # fmt: skip
 def test_route_to_a_point_within_d_min_of_an_obstacle_goes_round_it():
-    """Q = (63, 60) is 3 m east of wall 1 (x 40-60), within its d_min band; A = (20, 60) is west
-    of it. The shortest route must go round the wall, not straight through it (length 43)."""
+    """Q = (63, 50) is 3 m east of wall 1 (x 40-60), within its d_min band; A = (20, 60) is west
+    of it. The route goes round the wall's hull, A -> (35, 15) -> (65, 15) -> Q, never through
+    the wall (it used to be the straight 43 m line through it)."""
     pm = _walls_map()
-    route = route_polyline(pm, np.array([20.0, 60.0]), 0.0, np.array([63.0, 60.0]))
+    q = np.array([63.0, 50.0])
+    f = mda_to_points(pm, np.array([20.0, 60.0]), 0.0, q[None])
+    assert f.length_m[0] == pytest.approx(math.hypot(15, 45) + 30 + math.hypot(2, 35))  # 112.49
+    # 71.57 at the start, 71.57 at (35, 15), 90 + atan(2/35) at (65, 15).
+    turn = 71.565051 * 2 + 90 + math.degrees(math.atan2(2, 35))
+    assert math.degrees(f.turn_rad[0]) == pytest.approx(turn, abs=1e-5)
+    route = route_polyline(pm, np.array([20.0, 60.0]), 0.0, q)
+    assert route.tolist() == [[20, 60], [35, 15], [65, 15], [63, 50]]
     assert not _crosses_an_obstacle(pm, route)
+    # Band points the start sees (in front of the wall, and past its corner (40, 20) below it)
+    # are still reached directly.
+    f = mda_to_points(pm, np.array([20.0, 60.0]), 0.0, np.array([[37.0, 60.0], [41.0, 16.0]]))
+    assert f.last_vertex.tolist() == [-1, -1]
+    assert f.length_m.tolist() == pytest.approx([17.0, math.hypot(21, 44)])
 
 
-@pytest.mark.xfail(strict=True, reason="known bug: a UAV inside an inflated hull keeps ignoring"
-                   " that hull after stepping out of it (mda._source hull_in as view_hull)")  # fmt: skip
 def test_uav_leaving_a_hull_does_not_go_back_through_the_obstacle():
-    """P = (37, 60) is 3 m west of wall 1: it steps out to (35, 60) and must then go round the
-    wall to Q = (70, 60), not straight through it."""
+    """P = (37, 60) is 3 m west of wall 1: it steps out to (34.999, 60) and must then go round the
+    wall to Q = (70, 50), P -> (34.999, 60) -> (35, 15) -> (65, 15) -> Q, not straight through."""
     pm = _walls_map()
-    route = route_polyline(pm, np.array([37.0, 60.0]), 0.0, np.array([70.0, 60.0]))
+    p, q = np.array([37.0, 60.0]), np.array([70.0, 50.0])
+    f = mda_to_points(pm, p, math.pi / 2, q[None])
+    expected = 2.0 + math.hypot(0.001, 45) + 30 + math.hypot(5, 35)
+    assert f.length_m[0] == pytest.approx(expected)
+    route = route_polyline(pm, p, math.pi / 2, q)
+    expect = [[37, 60], [34.999, 60], [35, 15], [65, 15], [70, 50]]
+    assert route == pytest.approx(np.array(expect, dtype=float))
     assert not _crosses_an_obstacle(pm, route)
+    grid = mda_to_grid(pm, p, math.pi / 2)
+    east = (pm.cell_x > 60) & (pm.cell_x < 100) & (pm.cell_y > 20) & (pm.cell_y < 100)
+    assert np.all(grid.last_vertex[east] >= 0)  # nothing east of the wall is seen through it

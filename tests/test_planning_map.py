@@ -156,16 +156,35 @@ def test_shadow_of_a_hull_by_hand():
     assert hidden.tolist() == [True, False]
 
 
-def test_visible_from_ignores_the_points_own_hull_and_the_viewers_hull():
+def test_visible_from_blocks_band_points_by_the_obstacle_and_leaves_the_viewers_hull():
     pm = _walls_map()
-    xs, ys = np.array([37.0, 80.0, 130.0]), np.array([60.0, 60.0, 60.0])
+    xs = np.array([37.0, 80.0, 130.0, 63.0])
+    ys = np.array([60.0, 60.0, 60.0, 60.0])
     ph = pm.hull_index(xs, ys)
-    assert ph.tolist() == [0, -1, -1]
-    # (37, 60) lies in hull 0 and so ignores it; (80, 60) is behind it; (130, 60) behind both.
-    assert pm.visible_from(np.array([20.0, 60.0]), xs, ys, ph).tolist() == [True, False, False]
-    # A viewer inside hull 0 ignores it: it sees (80, 60) but not (130, 60) behind hull 1.
-    seen = pm.visible_from(np.array([50.0, 60.0]), xs, ys, ph, view_hull=0)
-    assert seen.tolist() == [True, True, False]
+    assert ph.tolist() == [0, -1, -1, 0]
+    # (37, 60) lies in hull 0's band in front of wall 1: seen. (80, 60) is behind hull 0,
+    # (130, 60) behind both; (63, 60) is in hull 0's band but behind the wall itself.
+    seen = pm.visible_from(np.array([20.0, 60.0]), xs, ys, ph)
+    assert seen.tolist() == [True, False, False, False]
+    # A viewer on hull 0 (its vertex (35, 105)) leaves the points outside hull 0 to the caller:
+    # (80, 60) is seen, (130, 60) is still behind hull 1; of the band points, (37, 60) is seen
+    # and (63, 60) hidden by the wall (the line crosses it at x = 40, y = 97).
+    seen = pm.visible_from(np.array([35.0, 105.0]), xs, ys, ph, view_hull=0)
+    assert seen.tolist() == [True, True, False, False]
+    seen = pm.visible_from(np.array([35.0, 105.0]), xs, ys, ph)
+    assert seen.tolist() == [True, False, False, False]
+
+
+def test_a_point_in_a_notch_of_a_non_convex_obstacle_ignores_its_hull():
+    """An L-shaped obstacle: (30, 30) is in its notch (inside the obstacle's convex hull, outside
+    the obstacle): it ignores that hull and stays reachable; a band point behind the L is not."""
+    world = WorldMap(100, 100, [[(20, 20), (60, 20), (60, 25), (25, 25), (25, 60), (20, 60)]])
+    pm = PlanningMap(world, 5.0, 10.0, hull_tolerance_m=0.0)
+    xs, ys = np.array([30.0, 17.0]), np.array([30.0, 40.0])
+    ph = pm.hull_index(xs, ys)
+    assert ph.tolist() == [0, 0]
+    seen = pm.visible_from(np.array([90.0, 90.0]), xs, ys, ph)
+    assert seen.tolist() == [True, False]
 
 
 def test_vertex_visibility_against_shapely_and_the_own_cone():
@@ -187,7 +206,9 @@ def test_vertex_visibility_against_shapely_and_the_own_cone():
     assert seen.tolist() == [False, True, True, True, True, True]
     j = pm.vertices_m.tolist().index([65.0, 105.0])  # the opposite corner: cone south-west
     seen = pm.vertex_visibility(xs, ys, pm.hull_index(xs, ys))[j]
-    assert seen.tolist() == [True, True, True, False, True, False]
+    # (37, 60) is in hull 0's band, but the line to it crosses the wall itself (at x = 60,
+    # y = 97): the wall hides it.
+    assert seen.tolist() == [True, False, True, False, True, False]
     assert np.array_equal(
         pm.cell_vertex_visible, pm.vertex_visibility(pm.cell_x, pm.cell_y, pm.cell_hull).T
     )

@@ -57,7 +57,7 @@ class _Source:
     heading_vec: FloatArray
     prefix_m: float
     prefix_turn_rad: float
-    hull: int  # the hull the UAV was inside (ignored for its own view), or -1
+    hull: int  # a hull the route's start is still inside (it stepped out of another), or -1
     vertex_seen: NDArray[np.bool_]
     vertex_cost_m: FloatArray  # D[v]: route length from start to each vertex
     vertex_turn_rad: FloatArray  # turning up to arriving at v (incl. initial turn)
@@ -87,7 +87,7 @@ def _source(pm: PlanningMap, position_m: FloatArray, heading_rad: float) -> _Sou
             prefix = norm
             prefix_turn = float(turn_between_rad(heading, out))
             heading = out / norm
-        hull_in = int(inside)
+        hull_in = int(pm.hull_index(start[None, 0], start[None, 1])[0])
     k = len(pm.vertices_m)
     seen = np.zeros(k, dtype=bool)
     if k:
@@ -179,6 +179,7 @@ def _route(
     xs: FloatArray,
     ys: FloatArray,
     point_hull: IntArray,
+    in_core: NDArray[np.bool_],
     vertex_visible: NDArray[np.bool_],
     in_obstacle: NDArray[np.bool_],
 ) -> MdaField:
@@ -187,7 +188,7 @@ def _route(
     length = np.empty(q)
     turn = np.empty(q)
     last = np.empty(q, dtype=np.int64)
-    seen = pm.visible_from(src.start_m, xs, ys, point_hull, view_hull=src.hull)
+    seen = pm.visible_from(src.start_m, xs, ys, point_hull, src.hull, in_core)
     _route_kernel(
         xs,
         ys,
@@ -219,14 +220,18 @@ def _route(
 
 def _point_view(
     pm: PlanningMap, points_m: FloatArray
-) -> tuple[FloatArray, FloatArray, IntArray, NDArray[np.bool_], NDArray[np.bool_]]:
-    """What routes to points (Q, 2) need whoever flies them: x, y, the hull each lies in, which
-    vertices each sees (Q, K), and whether it is inside an obstacle."""
+) -> tuple[
+    FloatArray, FloatArray, IntArray, NDArray[np.bool_], NDArray[np.bool_], NDArray[np.bool_]
+]:
+    """What routes to points (Q, 2) need whoever flies them: x, y, the hull each lies in, whether
+    it lies inside that hull's core, which vertices each sees (Q, K), and whether it is inside an
+    obstacle."""
     pts = np.asarray(points_m, dtype=float).reshape(-1, 2)
     xs, ys = pts[:, 0], pts[:, 1]
     point_hull = pm.hull_index(xs, ys)
+    in_core = pm.in_own_core(xs, ys, point_hull)
     vis = np.ascontiguousarray(pm.vertex_visibility(xs, ys, point_hull).T)
-    return xs, ys, point_hull, vis, pm.world.inside_obstacle(pts)
+    return xs, ys, point_hull, in_core, vis, pm.world.inside_obstacle(pts)
 
 
 def mda_to_points(
@@ -280,6 +285,7 @@ def mda_to_grid(pm: PlanningMap, position_m: FloatArray, heading_rad: float) -> 
         pm.cell_x,
         pm.cell_y,
         pm.cell_hull,
+        pm.cell_in_core,
         pm.cell_vertex_visible,
         pm.cell_in_obstacle,
     )

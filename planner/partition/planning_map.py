@@ -13,9 +13,11 @@ The planning grid holds cell centres at ``resolution_m`` spacing; for each hull 
 which cells it sees (a visibility raster), since obstacles do not move.
 
 Visibility rule: a segment is blocked when it enters the interior of an inflated hull. A point that
-lies inside an inflated hull (closer than d_min to an obstacle, but outside it) ignores that one
-hull, so that it stays reachable (targets hug obstacles); points inside the obstacle itself are
-marked as such and get an infinite MDA distance.
+lies inside an inflated hull (closer than d_min to an obstacle, in its d_min band) is blocked by
+that hull's *core* only, the convex hull of the obstacle itself: it stays reachable (targets hug
+obstacles), and no route reaches it through the obstacle. A point inside the core but outside the
+obstacle (in a notch of a non-convex obstacle) ignores that hull, so that it stays reachable;
+points inside the obstacle itself are marked as such and get an infinite MDA distance.
 """
 
 from __future__ import annotations
@@ -81,6 +83,12 @@ def shadow_mask(view_m: FloatArray, hull: Hull, xs: FloatArray, ys: FloatArray) 
     return in_wedge & beyond
 
 
+def _hull_of(convex: shapely.Polygon) -> Hull:
+    hull = shapely.geometry.polygon.orient(convex, sign=1.0)
+    verts = np.asarray(hull.exterior.coords, dtype=float)[:-1]
+    return Hull(verts, hull, hull.buffer(-1e-6))
+
+
 class PlanningMap:
     """Inflated hulls, their visibility graph, and the planning grid with cached rasters."""
 
@@ -96,6 +104,7 @@ class PlanningMap:
         self.resolution_m = float(resolution_m)
         self.hull_tolerance_m = float(hull_tolerance_m)
         self.hulls = tuple(self._inflate(p) for p in world.polygons)
+        self.cores = tuple(_hull_of(shapely.convex_hull(p)) for p in world.polygons)
         # Grid of cell centres, flattened row-major (y rows, x columns).
         self.nx = max(1, int(round(world.width_m / resolution_m)))
         self.ny = max(1, int(round(world.height_m / resolution_m)))
@@ -107,6 +116,7 @@ class PlanningMap:
         self.cell_area_m2 = (world.width_m / self.nx) * (world.height_m / self.ny)
         self.cell_hull = self.hull_index(self.cell_x, self.cell_y)
         self.cell_in_obstacle = world.inside_obstacle(np.stack([self.cell_x, self.cell_y], 1))
+        self.cell_in_core = self.in_own_core(self.cell_x, self.cell_y, self.cell_hull)
         self._build_graph()
         # (C, K), row-major per cell: the routing kernel reads one cell's vertices at a time.
         self.cell_vertex_visible = np.ascontiguousarray(
@@ -119,10 +129,7 @@ class PlanningMap:
         # Mitred offsets contain the round d_min neighbourhood and keep a rectangle a rectangle.
         tol = self.hull_tolerance_m
         grown = polygon.buffer(self.d_min_m + tol, join_style="mitre", mitre_limit=10.0)
-        hull = shapely.convex_hull(grown.simplify(tol) if tol > 0 else grown)
-        hull = shapely.geometry.polygon.orient(hull, sign=1.0)
-        verts = np.asarray(hull.exterior.coords, dtype=float)[:-1]
-        return Hull(verts, hull, hull.buffer(-1e-6))
+        return _hull_of(shapely.convex_hull(grown.simplify(tol) if tol > 0 else grown))
 
     def hull_index(self, xs: FloatArray, ys: FloatArray) -> IntArray:
         """Index of the inflated hull that contains each point, or -1."""
@@ -209,25 +216,47 @@ class PlanningMap:
         ys: FloatArray,
         point_hull: IntArray,
         view_hull: int = -1,
+        point_in_core: BoolArray | None = None,
     ) -> BoolArray:
-        """Which points a view point sees; each point ignores the hull it lies in (if any), and
-        the view point ignores ``view_hull``."""
+        """Which points a view point (outside every obstacle's core) sees.
+
+        A hull hides the points outside it that lie in its shadow. A point inside a hull (its
+        d_min band) is hidden by that hull's core only, and a point inside the core ignores the
+        hull (module docstring; ``point_in_core`` from :meth:`in_own_core`, computed if None).
+        ``view_hull`` is a hull the viewer stands on (a hull vertex): it leaves the points
+        outside that hull to the caller and hides those inside by its core.
+        """
+        if point_in_core is None:
+            point_in_core = self.in_own_core(xs, ys, point_hull)
         seen = np.ones(len(xs), dtype=bool)
-        for h, hull in enumerate(self.hulls):
-            if h == view_hull:
-                continue
-            seen &= ~(shadow_mask(view_m, hull, xs, ys) & (point_hull != h))
+        for h, (hull, core) in enumerate(zip(self.hulls, self.cores, strict=True)):
+            in_band = point_hull == h
+            if h != view_hull:
+                seen &= ~(shadow_mask(view_m, hull, xs, ys) & ~in_band)
+            band = np.flatnonzero(in_band & ~point_in_core)
+            if len(band):
+                seen[band[shadow_mask(view_m, core, xs[band], ys[band])]] = False
         return seen
+
+    def in_own_core(self, xs: FloatArray, ys: FloatArray, point_hull: IntArray) -> BoolArray:
+        """True for points inside the core (the obstacle's convex outline) of the hull they lie in."""
+        out = np.zeros(len(xs), dtype=bool)
+        for h, core in enumerate(self.cores):
+            band = np.flatnonzero(point_hull == h)
+            out[band] = shapely.contains_xy(core.interior, xs[band], ys[band])
+        return out
 
     def vertex_visibility(self, xs: FloatArray, ys: FloatArray, point_hull: IntArray) -> BoolArray:
         """(K, Q): which points each hull vertex sees."""
         k = len(self.vertices_m)
         out = np.zeros((k, len(xs)), dtype=bool)
+        in_core = self.in_own_core(xs, ys, point_hull)
         for i in range(k):
             v = self.vertices_m[i]
             own = self.vertex_hull[i]
-            seen = self.visible_from(v, xs, ys, point_hull, view_hull=int(own))
-            # Own hull: blocked inside the interior cone at the vertex (ccw: from next to prev).
+            seen = self.visible_from(v, xs, ys, point_hull, int(own), in_core)
+            # Own hull, for the points outside it: blocked inside the interior cone at the
+            # vertex (ccw: from next to prev).
             a = self._vertex_prev[i] - v
             b = self._vertex_next[i] - v
             dx, dy = xs - v[0], ys - v[1]

@@ -46,9 +46,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
 
     async def go() -> int:
-        from companion.app import CompanionApp
-        from planner.sim.factory import PolicyOptions
-        from uavtrack.policy_io import open_policy
         from uavtrack.link.udp import LinkUrl
 
         scenario = service.load(args.config, args.port_offset)
@@ -65,8 +62,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         gs = LinkUrl.parse(
             args.groundstation or f"udpout://{link.host}:{link.groundstation_companion_port}"
         )
-        policy = open_policy(args.policy, scenario, PolicyOptions(policy_file=args.policy_file))
         key = service.signing_key(scenario, args.config, args.signing_key)
+        # The planner is imported only once every cheap input has been checked: a bad flag is
+        # refused at once, not after seconds of imports.
+        from companion.app import CompanionApp
+        from planner.sim.factory import PolicyOptions
+        from uavtrack.policy_io import open_policy
+
+        policy = open_policy(args.policy, scenario, PolicyOptions(policy_file=args.policy_file))
         await CompanionApp(scenario, args.sysid, policy, vehicle, gs, key).run()
         return 0
 

@@ -32,10 +32,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
 
     async def go() -> int:
-        from groundstation.service import GroundStationService
-
         scenario = service.load(args.config, args.port_offset)
         key = service.signing_key(scenario, args.config, args.signing_key)
+        # Imported once the inputs are checked: a bad flag is refused at once.
+        from groundstation.service import GroundStationService
+
         await GroundStationService(scenario, key).run(exit_at_end=not args.keep_running)
         return 0
 

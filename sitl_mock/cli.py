@@ -7,12 +7,11 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from sitl_mock import CLOCKS
 from uavtrack import service
 
 
 def build_parser() -> service.Parser:
-    from sitl_mock.server import CLOCKS
-
     p = service.Parser(
         prog="sitl-mock",
         description=(
@@ -112,8 +111,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     async def go() -> int:
         from dataclasses import replace
 
-        from sitl_mock.server import MockOptions, MockServer
-
         scenario = service.load(args.config, args.port_offset)
         if args.autopilot:
             scenario = replace(scenario, link=replace(scenario.link, autopilot=args.autopilot))
@@ -142,6 +139,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         except OSError as exc:
             raise service.UsageError(f"--out {args.out}: {exc.strerror}") from None
         key = service.signing_key(scenario, args.config, args.signing_key)
+        # The world model is imported only once every input has been checked: a bad flag is
+        # refused at once, not after seconds of imports.
+        from sitl_mock.server import MockOptions, MockServer
+
         options = MockOptions(
             signing_key=key,
             seed=args.seed,

@@ -39,7 +39,6 @@ from uavtrack.service import UNSIGNED_WARNING, log_link_stats
 
 log = logging.getLogger("sitl-mock")
 
-CLOCKS = ("realtime", "fast", "lockstep")
 #: HEARTBEAT period, in world seconds while the world runs and in wall seconds always (s).
 HEARTBEAT_PERIOD_S = 1.0
 #: Lockstep: while waiting for answers, the current tick is sent again this often (wall s).

@@ -558,7 +558,7 @@ COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
 def main(argv: Sequence[str] | None = None) -> int:
     from planner.learn.nashq import PolicyFileError
     from planner.sim.factory import UnknownPolicyError
-    from uavtrack.evaluate import UsageError
+    from uavtrack.usage import UsageError
     from uavtrack.link.udp import LinkError
 
     parser = _build_parser()

@@ -21,7 +21,7 @@ from typing import IO, Any
 
 import numpy as np
 
-from uavtrack.evaluate import UsageError
+from uavtrack.usage import UsageError
 
 STOP_GRACE_S = 5.0
 

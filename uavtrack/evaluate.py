@@ -10,7 +10,6 @@ from dataclasses import dataclass
 from typing import TextIO
 
 import numpy as np
-from scipy import stats
 
 from planner.config import Scenario
 from planner.sim.metrics import RunMetrics, run_metrics
@@ -18,10 +17,7 @@ from planner.sim.factory import PolicyOptions
 from uavtrack.policy_io import open_policy
 from planner.sim.policy import Policy
 from planner.sim.simulator import RunRecord, Simulator
-
-
-class UsageError(ValueError):
-    """A bad command-line value; the message is one line."""
+from uavtrack.usage import UsageError
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -81,6 +77,8 @@ def _ci95(values: np.ndarray) -> float:
     """Half-width of the 95 % confidence interval of the mean (Student t); 0 for one value."""
     if len(values) < 2:
         return 0.0
+    from scipy import stats  # here, not at import: the services import this module's neighbours
+
     return float(stats.t.ppf(0.975, len(values) - 1) * values.std(ddof=1) / math.sqrt(len(values)))
 
 

@@ -16,9 +16,9 @@ from dataclasses import replace
 from pathlib import Path
 
 from planner.config import ConfigError, Scenario
-from planner.learn.nashq import PolicyFileError
-from uavtrack.evaluate import UsageError
+from planner.sim.policy import PolicyFileError
 from uavtrack.link.udp import Endpoint, LinkError
+from uavtrack.usage import UsageError
 
 KNOWN_ERRORS = (ConfigError, LinkError, UsageError, PolicyFileError)
 

@@ -35,6 +35,7 @@ from planner.config import Scenario
 from planner.learn.nash import solve_bimatrix
 from planner.learn.reward import cycle_rewards, distance_section, step_reward, tracking_contribution
 from planner.world.sensing import sensing_performance
+from planner.sim.policy import PolicyFileError
 from planner.sim.snapshot import Snapshot
 from planner.tactics.strategy_policy import StrategyPolicy
 
@@ -47,10 +48,6 @@ NEAR_MARGIN_M = 10.0
 PARTNER_BANDS_M = (20.0, 60.0)  # partner distance bands: < 20, < 60, beyond
 PARTNER_QUADRANTS = 4
 N_ACTIONS = len(ACTIONS_RAD)
-
-
-class PolicyFileError(ValueError):
-    """A policy file that cannot be used; the message is one line."""
 
 
 def scenario_hash(scenario: Scenario) -> str:

@@ -17,6 +17,10 @@ from planner.config import Scenario
 from planner.sim.snapshot import Snapshot
 
 
+class PolicyFileError(ValueError):
+    """A policy file that cannot be used; the message is one line."""
+
+
 class Policy(Protocol):
     name: str
 

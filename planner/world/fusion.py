@@ -19,14 +19,16 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-from filterpy.common import Q_discrete_white_noise
-from filterpy.kalman import KalmanFilter
 from numpy.typing import NDArray
 
 from planner.config import GroundStationSpec
 from planner.world.target_motion import transition_matrix
+
+if TYPE_CHECKING:  # filterpy (and the scipy.stats it pulls in) is imported by who fuses (below)
+    from filterpy.kalman import KalmanFilter
 
 FloatArray = NDArray[np.float64]
 
@@ -61,6 +63,9 @@ def make_station_filter(
     process_noise_mps2: float,
 ) -> KalmanFilter:
     """A filterpy filter for one station and target, initialised on its first observation."""
+    from filterpy.common import Q_discrete_white_noise
+    from filterpy.kalman import KalmanFilter
+
     kf = KalmanFilter(dim_x=4, dim_z=4)
     kf.F = transition_matrix(dt_s)
     kf.H = OBSERVATION_MATRIX.copy()
@@ -136,6 +141,9 @@ class FusionCenter:
         self.process_noise_mps2 = process_noise_mps2
         self.method = method
         self.filters: dict[tuple[int, str], KalmanFilter] = {}
+        # filterpy is loaded here, with the fusion centre, and not at its first observation:
+        # a MAVLink ground station must not stall its first step on seconds of imports.
+        import filterpy.kalman  # noqa: F401
 
     def update(self, target_id: str, observations: FloatArray) -> None:
         """Feed one observation (Z, 4) of ``target_id`` from every station, in station order."""

@@ -24,14 +24,16 @@ demo: $(STAMP)
 	$(BIN)/uavtrack demo configs/scenario1.yaml --policy strategy --seed 0 --out out/demo
 	$(BIN)/uavtrack partition configs/scenario1.yaml --time 30 --out out/demo/scenario1_partition_t30.png
 
-# Everything: the planner's tests, the doctests, and the integration tests (whole services as
-# processes, real peers, the report).
+# Everything: the planner's tests and doctests, spread over the cores (pytest-xdist), then the
+# integration tests (whole services as processes, real peers, the report) one at a time: each
+# runs a whole stack of processes in lockstep and must have the cores to itself.
 test: $(STAMP)
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n auto -m "not integration"
+	$(BIN)/python -m pytest -m integration
 
 # The inner loop: all but the integration tests.
 test-fast: $(STAMP)
-	$(BIN)/python -m pytest -m "not integration"
+	$(BIN)/python -m pytest -n auto -m "not integration"
 
 # Mutation testing over planner/ (mutmut): every mutant of the planner is run against the fast
 # tests; the numba kernels run as plain Python so that they are mutated too. Prints the score

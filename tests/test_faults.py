@@ -94,8 +94,9 @@ def test_killed_companion_loiters_others_replan_and_it_rejoins(tmp_path, port_of
                      out / f"c{s}.log")
         for s in (1, 2, 3, 4)
     }  # fmt: skip
-    mock = Component("sitl-mock", [PY, "-m", "sitl_mock.cli", *common, "--out", str(out)],
-                     out / "mock.log")  # fmt: skip
+    # 80 of the scenario's 160 steps: the companion is back by step ~30 even on a loaded machine.
+    mock = Component("sitl-mock", [PY, "-m", "sitl_mock.cli", *common, "--steps", "80", "--out",
+                                   str(out)], out / "mock.log")  # fmt: skip
     procs = [gs, *comps.values(), mock]
 
     def alive() -> bool:  # everything but the companion this test kills runs on

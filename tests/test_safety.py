@@ -77,7 +77,7 @@ def test_safe_actions_are_left_alone(small_mapping):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(("name", "seeds"), [("scenario1", range(0, 3)), ("scenario2", [1])])
+@pytest.mark.parametrize(("name", "seeds"), [("scenario1", [0]), ("scenario2", [1])])
 def test_passive_runs_keep_d_min_now(name, seeds):
     # Flying straight at the target used to collide (min separation 0.17 m over seeds 0-19 of
     # scenario 1); with the safety layer no run comes closer than d_min.

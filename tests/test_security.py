@@ -21,10 +21,11 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from uavtrack.config_io import load_scenario
-from uavtrack.evaluate import evaluate
 from uavtrack.link import ids
 from uavtrack.link.dialect import load
 from uavtrack.link.signing import Signing, read_key, write_key
+from uavtrack.policy_io import open_policy
+from planner.sim.simulator import Simulator
 
 #: Whole services as processes, real peers or the report: `make test` runs these,
 #: `make test-fast` leaves them out.
@@ -143,9 +144,9 @@ def test_attacker_changes_nothing_in_a_signed_run(tmp_path, port_offset, wait_fo
     assert "agree" in out and "DISAGREE" not in out
     result = json.loads((tmp_path / "run" / "stack" / "result.json").read_text())
     scenario = load_scenario(CONFIG)
-    ev = evaluate(scenario, "strategy", [4], progress=None)
+    record = Simulator(scenario).run(open_policy("strategy", scenario), 4, 60)
     # Same as the in-process run over the 60 steps: nothing the attacker sent took effect.
-    positions = ev.first_record.uav_position_m[: 61 * scenario.time.substeps : 10]
+    positions = record.uav_position_m[:: scenario.time.substeps]
     assert np.abs(np.array(result["decision_positions_m"]) - positions).max() == 0.0
     vehicles = result["links"]
     # Each round sends 12 unsigned and 12 wrongly signed frames to each of the 4 vehicle ports.

@@ -118,3 +118,15 @@ def test_from_scenario_reads_arena_and_obstacles(small_mapping):
     assert len(w.polygons) == 1
     assert w.polygons[0].bounds == pytest.approx((140.0, 50.0, 160.0, 70.0))
     assert w.obstacle_distance_m(np.array([[130.0, 60.0]])) == pytest.approx([10.0])
+
+
+def test_obstacles_and_their_union_are_prepared_for_repeated_queries():
+    """Every query runs many points against the same polygons: each obstacle and the union are
+    shapely-prepared once, at construction (prepare(None) or a skipped union would not be)."""
+    import shapely
+
+    w = _world()
+    assert all(shapely.is_prepared(p) for p in w.polygons)
+    assert shapely.is_prepared(w._union)
+    assert w._union.equals(shapely.union_all([shapely.Polygon(BOX), shapely.Polygon(TRIANGLE)]))
+    assert WorldMap(10, 10, [])._union is None

@@ -569,3 +569,144 @@ def test_lce_coverage_counts_samples_exactly_at_the_radius():
     line = lce_line(s, 0.5)
     assert line.covered == 4
     assert line.score == pytest.approx(math.exp(-1.0))
+
+
+@pytest.mark.parametrize(
+    "heading",
+    [(0, 1), (0, -1), (1, 0), (-1, 0), (1, 1), (-1, -1), (1, -1), (-1, 1)],
+)
+def test_lce_line_follows_the_motion_in_every_heading(heading):
+    """Eq. (7): L_o runs first -> last whatever sign the SVD gives the principal axis (three
+    collinear samples 1 m apart: the axis is the heading, start and end the first and last)."""
+    u = np.array(heading, dtype=float) / math.hypot(*heading)
+    s = np.array([[5.0, 5.0]]) + np.arange(3)[:, None] * u  # 0, 1, 2 m along u
+    line = lce_line(s, 1.0)
+    assert line.direction.tolist() == pytest.approx(u.tolist(), abs=1e-12)
+    assert line.start_m.tolist() == pytest.approx(s[0].tolist(), abs=1e-12)
+    assert line.end_m.tolist() == pytest.approx(s[-1].tolist(), abs=1e-12)
+    assert line.score == pytest.approx(1.0) and line.covered == 3
+
+
+def test_estimate_intent_reads_float32_times_at_double_precision():
+    """Windows (eq. 8-13) of float32 times: the 1 ns boundary tolerance still holds. Times 0, 1,
+    2 s, Δt_o = 1 + 1.1e-8 s: the boundary now - Δt_o = 1 - 1.1e-8 lies 11 ns before the sample
+    at 1 s, so that sample is in the current window (1, 2 s; speeds 2 and 4 -> 3) and only the
+    sample at 0 in the previous one (speed 1). Compared in float32, 1 - 1e-8 rounds to 1.0 and
+    the sample at 1 s would move to the previous window."""
+    t = np.array([0.0, 1.0, 2.0], dtype=np.float32)
+    pos = np.array([[10.0, 10.0], [11.0, 10.0], [13.0, 10.0]])
+    vel = np.array([[1.0, 0.0], [2.0, 0.0], [4.0, 0.0]])
+    est = estimate_intent(
+        "T", t, pos, vel, WorldMap(200, 200, []), alpha=1.0, beta=0.0, delta_m=20.0,
+        dt_o_s=1.0 + 1.1e-8, h_bar=12, dt_p_bar_s=1.5,
+    )  # fmt: skip
+    assert est.v_current_mps == pytest.approx(3.0, abs=1e-12)
+    assert est.v_previous_mps == pytest.approx(1.0, abs=1e-12)
+    assert est.x == pytest.approx(2.0, abs=1e-12) and est.time_s == 2.0
+
+
+def test_estimate_intent_speeds_of_float32_velocities_are_double_precision_norms():
+    """ṽ is the mean |v| in float64 even when the fused velocities arrive as float32 (a float32
+    norm of (0.1, 0.2) differs from the double one by ~9e-9)."""
+    vel32 = np.array([[0.1, 0.2], [0.3, 0.7]], dtype=np.float32)
+    v64 = vel32.astype(np.float64)
+    expected = float(np.mean(np.sqrt(v64[:, 0] ** 2 + v64[:, 1] ** 2)))
+    est = estimate_intent(
+        "T", np.array([0.0, 0.1]), np.array([[10.0, 10.0], [10.0, 10.1]]), vel32,
+        WorldMap(200, 200, []), **PARAMS,
+    )  # fmt: skip
+    assert est.v_current_mps == pytest.approx(expected, rel=1e-13, abs=0)
+    assert est.v_previous_mps == est.v_current_mps  # no previous window: the current one
+
+
+def test_lce_line_of_a_window_within_a_nanometre_is_a_standing_target():
+    """Samples spread by at most 1e-9 m (exactly) have no axis: the default +x is kept (no SVD of
+    rounding noise), and no other candidate beats it by more than the 1e-12 score margin."""
+    line = lce_line(np.array([[0.0, 1e-9], [0.0, -1e-9]]), 1.0)
+    assert line.direction.tolist() == [1.0, 0.0]
+    assert line.score == 0.0 and line.covered == 2
+
+
+def test_lce_line_of_float32_samples_is_computed_in_double_precision():
+    """Eq. (7) on float32 samples: the direction is the float64 principal axis (numpy's eigh of the
+    covariance) to 1e-12, not a float32 one (off by ~1e-8)."""
+    s32 = np.array([[0.0, 0.0], [1.1, 2.3], [2.2, 4.1], [3.3, 6.7]], dtype=np.float32)
+    s = s32.astype(np.float64)
+    _, vecs = np.linalg.eigh(np.cov((s - s.mean(axis=0)).T))
+    axis = vecs[:, 1] * np.sign(vecs[:, 1] @ (s[-1] - s[0]))
+    line = lce_line(s32, 50.0)
+    assert line.direction.tolist() == pytest.approx(axis.tolist(), rel=0, abs=1e-13)
+
+
+# A U-shaped block open to the north: west arm x 140..150 (top y 130), floor y 60..70, east arm
+# x 200..210 (top y 130 + east_top).
+def _u_block(east_top):
+    return [(140, 60), (210, 60), (210, 130 + east_top), (200, 130 + east_top), (200, 70),
+            (150, 70), (150, 130), (140, 130)]  # fmt: skip
+
+
+def test_a_branch_along_an_edge_ends_before_a_later_arm_of_the_obstacle():
+    """From (0, 110) east at 4 m/s for 40 s (reach 160 m): the left tangent is the grown west arm's
+    corner point (140, 132) (out = hypot(140, 22) = 141.72 m); the branch goes on east along
+    y = 132 for the remaining 160 - 141.72 = 18.28 m, which stops short of the east arm (grown
+    from x = 198): it is not turned away by a part of the obstacle it never reaches."""
+    world = WorldMap(300, 300, [_u_block(5.0)])
+    left, _ = predict_paths("T", _line_at((0, 110), (1, 0)), 4.0, 40.0, world)
+    out = math.hypot(140, 22)
+    assert left.points_m[-1] == pytest.approx([140.0 + 160.0 - out, 132.0], abs=1e-6)
+
+
+def test_a_branch_that_would_cut_an_obstacle_by_half_a_millimetre_turns_to_its_tangent():
+    """As above but reach 240 m and the east arm's top 0.5 mm higher than the west one's: going on
+    along y = 132 would cut 0.5 mm into the grown east arm (x 200..210), so the branch goes
+    straight through its tangent vertex (140, 132) instead: end (0, 110) + 240 (140, 22)/141.72."""
+    world = WorldMap(300, 300, [_u_block(0.0005)])
+    left, _ = predict_paths("T", _line_at((0, 110), (1, 0)), 4.0, 60.0, world)
+    out = math.hypot(140, 22)
+    end = [240.0 * 140 / out, 110.0 + 240.0 * 22 / out]
+    assert left.points_m[-1] == pytest.approx(end, abs=1e-6)
+
+
+def test_a_branch_whose_tangent_is_within_a_metre_goes_on_the_full_reach():
+    """The end of L_o 2.3 m from the grown block's south-west corner (centre (140, 90)), heading
+    north-east into it: the left tangent is the grown corner vertex at 202.5° (0.885 m away),
+    going on north-east from it would enter the block, so the branch is the straight line from
+    the origin through that vertex, of full length 2 m/s · 10 s = 20 m."""
+    world = WorldMap(300, 300, [BOX])
+    o = np.array([140.0, 90.0]) - 2.3 * np.array([math.sqrt(0.5), math.sqrt(0.5)])
+    v = _grown_box_vertices(140, 90, 160, 130) - o
+    ang = (np.arctan2(v[:, 1], v[:, 0]) - math.pi / 4 + math.pi) % (2 * math.pi) - math.pi
+    tangent = v[np.argmax(ang)]
+    assert tangent.tolist() == pytest.approx(
+        [2.3 * math.sqrt(0.5) - 2 * math.cos(math.radians(22.5)),
+         2.3 * math.sqrt(0.5) - 2 * math.sin(math.radians(22.5))]  # fmt: skip
+    )
+    assert np.linalg.norm(tangent) < 1.0
+    left, _ = predict_paths("T", _line_at(o, (1, 1)), 2.0, 10.0, world)
+    end = o + 20.0 * tangent / np.linalg.norm(tangent)
+    assert left.points_m[-1] == pytest.approx(end, abs=1e-6)
+    assert left.length_m == pytest.approx(20.0)
+
+
+def test_lce_line_offers_no_chord_when_first_and_last_sample_are_a_nanometre_apart():
+    """A looping window (first and last samples exactly 1e-9 m apart) has no chord direction: the
+    candidates of eq. (7) are only the turned principal axes, although the chord (+x) would score
+    higher (recomputed here with numpy's eigh, r = 0.5)."""
+    s = np.array([[0.0, 0.0], [-4.0, 5.0], [-4.0, 2.0], [6.0, 3.0], [1e-9, 0.0]])
+    d = s - s.mean(axis=0)
+    _, vecs = np.linalg.eigh(np.cov(d.T))
+    axis = vecs[:, 1] * np.sign(vecs[:, 1] @ (s[-1] - s[0]))
+
+    def score(u):
+        perp = np.abs(d[:, 0] * u[1] - d[:, 1] * u[0])
+        covered = (perp <= 0.5).sum()
+        return np.var(d @ u) / np.var(d @ axis) * covered / 5 * math.exp(-perp.mean() / 0.5)
+
+    a0 = math.atan2(axis[1], axis[0])
+    turned = [np.array([math.cos(a0 + math.radians(t)), math.sin(a0 + math.radians(t))])
+              for t in (0, 5, -5, 10, -10, 20, -20)]  # fmt: skip
+    best = max(turned, key=score)
+    assert score(np.array([1.0, 0.0])) > score(best) + 1e-4  # the chord would win
+    line = lce_line(s, 0.5)
+    assert line.direction.tolist() == pytest.approx(best.tolist(), abs=1e-9)
+    assert line.score == pytest.approx(score(best), rel=1e-9)

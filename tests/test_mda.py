@@ -469,3 +469,42 @@ def test_uav_leaving_a_hull_does_not_go_back_through_the_obstacle():
     grid = mda_to_grid(pm, p, math.pi / 2)
     east = (pm.cell_x > 60) & (pm.cell_x < 100) & (pm.cell_y > 20) & (pm.cell_y < 100)
     assert np.all(grid.last_vertex[east] >= 0)  # nothing east of the wall is seen through it
+
+
+def test_vertices_walled_in_first_do_not_stop_the_routes_via_later_ones():
+    """A box inside a walled-off arena corner: its hull's vertices (graph vertices 0-3) are
+    unreachable from (100, 20) (infinite cost, first index -1), and the vertices after them
+    still route: (100, 20) heading east -> (55, 57) -> (20, 70), length
+    hypot(45, 37) + hypot(35, 13) = 95.594, turning 140.57° then 19.05°: 180 - atan(13/35)."""
+    from planner.partition.mda import _source
+
+    world = WorldMap(200, 200, [[(15, 15), (25, 15), (25, 25), (15, 25)],
+                                [(0, 48), (50, 48), (50, 52), (0, 52)],
+                                [(48, 0), (52, 0), (52, 50), (48, 50)]])  # fmt: skip
+    pm = PlanningMap(world, 5.0, 10.0, hull_tolerance_m=0.0)
+    assert pm.vertices_m.tolist() == [
+        [10, 10], [30, 10], [30, 30], [10, 30], [55, 57], [57, 55]
+    ]  # fmt: skip
+    src = _source(pm, np.array([100.0, 20.0]), 0.0)
+    assert np.isinf(src.vertex_cost_m[:4]).all() and np.isinf(src.vertex_turn_rad[:4]).all()
+    assert src.vertex_first_index.tolist() == [-1, -1, -1, -1, 4, 5]
+    assert src.vertex_cost_m[4:] == pytest.approx([math.hypot(45, 37), math.hypot(43, 35)])
+    f = mda_to_points(pm, np.array([100.0, 20.0]), 0.0, np.array([[20.0, 70.0], [40.0, 40.0]]))
+    assert f.length_m[0] == pytest.approx(math.hypot(45, 37) + math.hypot(35, 13))
+    assert math.degrees(f.turn_rad[0]) == pytest.approx(180 - math.degrees(math.atan2(13, 35)))
+    assert f.last_vertex.tolist() == [4, -1] and np.isinf(f.length_m[1])
+    route = route_polyline(pm, np.array([100.0, 20.0]), 0.0, np.array([20.0, 70.0]))
+    assert route.tolist() == [[100, 20], [55, 57], [20, 70]]
+
+
+def test_a_point_in_the_notch_of_an_l_shaped_obstacle_is_reached_directly():
+    """(30, 30) lies in the L's notch: inside the obstacle's convex outline, outside the
+    obstacle. It ignores its hull (planning_map docstring) and is seen straight from (90, 90):
+    length hypot(60, 60), turn 135° from east (eq. 15). (17, 40), in the band west of the L,
+    is hidden by the L and goes round a hull vertex."""
+    world = WorldMap(100, 100, [[(20, 20), (60, 20), (60, 25), (25, 25), (25, 60), (20, 60)]])
+    pm = PlanningMap(world, 5.0, 10.0, hull_tolerance_m=0.0)
+    f = mda_to_points(pm, np.array([90.0, 90.0]), 0.0, np.array([[30.0, 30.0], [17.0, 40.0]]))
+    assert f.last_vertex[0] == -1 and f.length_m[0] == pytest.approx(math.hypot(60, 60))
+    assert math.degrees(f.turn_rad[0]) == pytest.approx(135.0)
+    assert f.last_vertex[1] >= 0

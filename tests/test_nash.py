@@ -347,3 +347,66 @@ def test_pivot_without_a_positive_entry_is_unbounded():
 
     with pytest.raises(ArithmeticError, match="^unbounded pivot$"):
         _pivot(np.array([[-1.0, 1.0, 1.0], [0.0, 1.0, 2.0]]), [1, 2], 0)
+
+
+def test_lemke_howson_gives_up_after_10_m_plus_n_squared_pivots(monkeypatch):
+    """A path that never returns the dropped label stops after 10 (m + n)² pivots (2x3: 250)
+    with an ArithmeticError, which solve_bimatrix treats as "try the next label"."""
+    import planner.learn.nash as nash
+
+    calls = []
+
+    def never_back(tableau, basis, entering):
+        calls.append(entering)
+        return 4 if entering != 4 else 3  # labels 3 and 4 in turn, never the dropped 0
+
+    monkeypatch.setattr(nash, "_pivot", never_back)
+    with pytest.raises(ArithmeticError, match="^Lemke-Howson did not terminate$"):
+        lemke_howson(np.eye(2, 3), np.eye(2, 3), 0)
+    assert len(calls) == 10 * (2 + 3) ** 2
+
+
+def test_payoffs_may_be_any_float_convertible_array():
+    """The solvers convert their payoff arguments with dtype float: numeric strings (as read
+    from a CSV file) are payoffs too, and give the same answers as the numbers."""
+    pd = [["-1", "-3"], ["0", "-2"]]  # prisoner's dilemma, row player's payoffs
+    pd_t = [["-1", "0"], ["-3", "-2"]]
+    e1 = np.array([0.0, 1.0])
+    assert is_bimatrix_equilibrium(pd, pd_t, e1, e1)
+    assert not is_bimatrix_equilibrium(pd, pd_t, np.array([1.0, 0.0]), e1)
+    assert is_bimatrix_equilibrium(np.zeros((2, 2)), pd_t, e1, e1)
+    x, y = lemke_howson(pd, pd_t, 0)
+    assert x.tolist() == [0.0, 1.0] and y.tolist() == [0.0, 1.0]
+    three = np.zeros((3, 2, 2, 2)).astype(str)
+    three[:] = "0"
+    three[0][1, 0, 0] = "1"
+    assert (1, 0, 0) in pure_equilibria(three) and (0, 0, 0) not in pure_equilibria(three)
+    assert not is_pure_equilibrium(three, (0, 0, 0)) and is_pure_equilibrium(three, (1, 0, 0))
+
+
+def test_n_player_gain_of_exactly_the_tolerance_is_a_tie():
+    """A deviation gaining exactly _TOL = 1e-9 is not a gain (>= max - tol, > here + tol)."""
+    payoffs = np.zeros((2, 2, 2))
+    payoffs[0][1, 0] = 1e-9  # player 0 gains 1e-9 by switching to 1 from (0, 0)
+    assert is_pure_equilibrium(payoffs, (0, 0))
+    assert (0, 0) in pure_equilibria(payoffs) and (1, 0) in pure_equilibria(payoffs)
+    payoffs[0][1, 0] = 2e-9
+    assert not is_pure_equilibrium(payoffs, (0, 0)) and (0, 0) not in pure_equilibria(payoffs)
+
+
+def test_bimatrix_gain_of_exactly_the_tolerance_is_a_tie_and_strings_are_payoffs():
+    """Pure bimatrix equilibria: a cell exactly _TOL = 1e-9 below the best is still a best
+    response (>=), for either player; payoffs convert with dtype float (numeric strings)."""
+    zero = np.zeros((2, 2))
+    a = np.array([[0.0, 0.0], [1e-9, 0.0]])
+    assert pure_bimatrix_equilibria(a, zero) == [(0, 0), (0, 1), (1, 0), (1, 1)]
+    assert pure_bimatrix_equilibria(zero, a.T) == [(0, 0), (0, 1), (1, 0), (1, 1)]
+    pd = [["-1", "-3"], ["0", "-2"]]
+    pd_t = [["-1", "0"], ["-3", "-2"]]
+    assert pure_bimatrix_equilibria(pd, pd_t) == [(1, 1)]
+    x, y = solve_bimatrix(pd, pd_t)
+    assert x.tolist() == [0.0, 1.0] and y.tolist() == [0.0, 1.0]
+    pennies = [["1", "-1"], ["-1", "1"]]
+    anti = [["-1", "1"], ["1", "-1"]]
+    x, y = solve_bimatrix(pennies, anti)
+    assert x == pytest.approx([0.5, 0.5]) and y == pytest.approx([0.5, 0.5])

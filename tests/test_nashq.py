@@ -311,3 +311,407 @@ def test_training_is_repeatable_with_the_default_free_choice(small_mapping):
     assert np.array_equal(runs[0].policy.q, runs[1].policy.q)
     assert np.count_nonzero(runs[0].policy.q) > 0
     assert runs[0].policy.trust_deg == 180.0
+
+
+# ---------------------------------------------------------------- state space and tables
+
+
+def test_scenario_hash_is_the_repr_without_source_and_link(small_mapping):
+    """The hash is sha256 of the Scenario repr with source="" and the trailing link field cut
+    off (so files written before ``link`` existed keep their hash), first 16 hex digits."""
+    import dataclasses
+    import hashlib
+
+    sc = scenario_from_mapping(small_mapping, "small.yaml")
+    r = repr(dataclasses.replace(sc, source=""))
+    cut = r.index(", link=")  # link is the last field
+    text = r[:cut] + ")"
+    assert scenario_hash(sc) == hashlib.sha256(text.encode()).hexdigest()[:16]
+    assert len(scenario_hash(sc)) == 16
+    # Neither the file name nor the MAVLink layout matter; the name does.
+    assert scenario_hash(dataclasses.replace(sc, source="elsewhere.yaml")) == scenario_hash(sc)
+    moved = dataclasses.replace(sc.link, gcs_port=sc.link.gcs_port + 1)
+    assert scenario_hash(dataclasses.replace(sc, link=moved)) == scenario_hash(sc)
+    assert scenario_hash(dataclasses.replace(sc, name="other")) != scenario_hash(sc)
+
+
+def test_sections_span_the_arena_diagonal(small_mapping):
+    """H of eq. (25) = ceil(diagonal / d̄): 300 x 120 m, d̄ 100 -> ceil(3.231) = 4;
+    300 x 400 m (diagonal 500 exactly) -> 5; d̄ 1000 -> 1."""
+    from planner.learn.nashq import sections_for
+
+    assert sections_for(scenario_from_mapping(small_mapping, "s")) == 4
+    small_mapping["arena"]["height_m"] = 400
+    small_mapping["uavs"][1]["position_m"] = [20, 300]
+    assert sections_for(scenario_from_mapping(small_mapping, "s")) == 5
+    small_mapping["algorithm"]["d_bar_m"] = 1000
+    assert sections_for(scenario_from_mapping(small_mapping, "s")) == 1
+
+
+@pytest.mark.parametrize(
+    ("deg", "sectors", "want"),
+    [
+        (0.0, 8, 0),
+        (22.4, 8, 0),
+        (22.6, 8, 1),
+        (-22.4, 8, 0),
+        (-22.6, 8, 7),
+        (180.0, 8, 4),
+        (-180.0, 8, 4),
+        (337.6, 8, 0),
+        (400.0, 8, 1),  # 40 deg after wrapping
+        (-400.0, 8, 7),  # -40 deg
+        (44.9, 4, 0),
+        (45.1, 4, 1),
+        (-45.1, 4, 3),
+        (135.1, 4, 2),
+        (-134.9, 4, 3),
+    ],
+)
+def test_sector_centres_sector_0_on_the_heading(deg, sectors, want):
+    """Sector k covers [k w - w/2, k w + w/2) with w = 360°/sectors, counter-clockwise."""
+    from planner.learn.nashq import _sector
+
+    assert _sector(math.radians(deg), sectors) == want
+
+
+def test_own_state_near_flag_and_zero_distance():
+    space = StateSpace(sections=4, d_bar_m=50.0)
+    here = np.array([10.0, 10.0])
+    # P̃ on the UAV: section 0, bearing 0 whatever the heading -> 0 (+1 when near).
+    assert space.own(here, 2.0, here.copy(), False) == 0
+    assert space.own(here, 2.0, here.copy(), True) == 1
+    # P̃ 120 m away at bearing 90° while heading 90°: dead ahead, section 2 (100, 150].
+    assert space.own(here, math.pi / 2, np.array([10.0, 130.0]), False) == (2 * 8 + 0) * 2
+    # ... and heading 0: to the left, sector 2.
+    assert space.own(here, 0.0, np.array([10.0, 130.0]), True) == (2 * 8 + 2) * 2 + 1
+    # Beyond the last section: clamped to section 3; behind to the right (-135°): sector 5.
+    far = here + 400 * np.array([math.cos(-3 * math.pi / 4), math.sin(-3 * math.pi / 4)])
+    assert space.own(here, 0.0, far, False) == (3 * 8 + 5) * 2
+    # Heading is subtracted, not added: heading 45°, P̃ at bearing 90° -> relative 45°: sector 1.
+    assert space.own(here, math.pi / 4, np.array([10.0, 40.0]), False) == (0 * 8 + 1) * 2
+
+
+@pytest.mark.parametrize(
+    ("dist", "band"), [(0.5, 0), (19.9, 0), (20.0, 0), (20.1, 1), (60.0, 1), (60.1, 2), (500, 2)]
+)
+def test_partner_distance_bands(dist, band):
+    """Partner place = band (< 20 m incl. 20, <= 60 m, beyond) x quadrant of the bearing."""
+    space = StateSpace(sections=2, d_bar_m=100.0)
+    here = np.array([5.0, 5.0])
+    assert space.partner(here, 0.0, here + [dist, 0.0]) == band * 4 + 0
+    # To the right of a UAV heading north: relative bearing -90° -> quadrant 3.
+    assert space.partner(here, math.pi / 2, here + [dist, 0.0]) == band * 4 + 3
+    # Ahead-left of a UAV heading east at 100°: quadrant 1.
+    d = dist * np.array([math.cos(math.radians(100)), math.sin(math.radians(100))])
+    assert space.partner(here, 0.0, here + d) == band * 4 + 1
+
+
+def test_q_tables_have_the_documented_shapes_and_are_kept(small_mapping):
+    sc = scenario_from_mapping(small_mapping, "s")  # H = 4
+    q = QPolicy(kind="nashq")
+    q.ensure_tables(sc)
+    assert q.space == StateSpace(4, 100.0)
+    assert q.q.shape == (4 * 8 * 2, 12, 13, 13) and not q.q.any()
+    iql = QPolicy(kind="iql")
+    iql.ensure_tables(sc)
+    assert iql.q.shape == (64, 13)
+    # Existing tables and state space are not replaced.
+    table = np.ones((64, 13))
+    kept = QPolicy(kind="iql", q=table, space=StateSpace(9, 1.0))
+    kept.ensure_tables(sc)
+    assert kept.q is table and kept.space == StateSpace(9, 1.0)
+
+
+def test_policy_kind_and_name():
+    assert QPolicy().kind == "nashq" and QPolicy().name == "nashq"
+    assert QPolicy(kind="iql").name == "iql"
+    assert QPolicy(kind="iql", name="mine").name == "mine"
+    p = QPolicy()
+    assert (p.learning, p.epsilon, p.sigma, p.gamma, p.trust_deg) == (False, 0.0, 0.6, 0.9, 180.0)
+    assert (p.use_mda, p.use_intent, p.use_relay) == (True, True, True)
+    assert (p.decisions, p.overrides, p.taken_q, p.q, p.space) == (0, 0, [], None, None)
+    with pytest.raises(ValueError, match=r"^unknown Q policy kind 'sarsa'$"):
+        QPolicy(kind="sarsa")
+
+
+def test_stage_game_values_eq24_and_max_for_iql():
+    """NashQ^i(s') = x^T A y with A = Q[s_i, p_ij], B = Q[s_j, p_ji]^T (eq. 24); iql: max_a Q."""
+    space = StateSpace(1, 100.0)
+    q = QPolicy(kind="nashq", space=space, q=np.zeros((16, 12, 13, 13)))
+    # Matching pennies on actions {0, 1} between state (2, 5) (row) and (7, 9) (column), every
+    # other action strictly dominated (-10 against 0): x = y = (1/2, 1/2), values 1.5 and -1.5
+    # around the offsets: A = 1.5 + [[1, -1], [-1, 1]], B = -1.5 + [[-1, 1], [1, -1]].
+    a = np.zeros((13, 13))
+    a[2:] = -10.0
+    a[:2, :2] = 1.5 + np.array([[1.0, -1.0], [-1.0, 1.0]])
+    b = np.zeros((13, 13))
+    b[:, 2:] = -10.0
+    b[:2, :2] = -1.5 + np.array([[-1.0, 1.0], [1.0, -1.0]])
+    q.q[2, 5] = a
+    q.q[7, 9] = b.T
+    a, b = q._stage(2, 5, 7, 9)
+    assert np.array_equal(a, q.q[2, 5]) and np.array_equal(b, q.q[7, 9].T)
+    assert q._value(2, 5, 7, 9) == pytest.approx(1.5, abs=1e-9)
+    assert q._value(7, 9, 2, 5) == pytest.approx(-1.5, abs=1e-9)
+    iql = QPolicy(kind="iql", space=space, q=np.zeros((16, 13)))
+    iql.q[4] = np.arange(13.0) - 20.0
+    assert iql._value(4, 11, 0, 3) == -8.0
+
+
+def test_q_update_moves_by_sigma_toward_the_target():
+    """Eq. (22)/(23): Q <- Q + σ (target - Q), at (s, a) for iql, (s, p, a_i, a_j) for nashq."""
+    from planner.learn.nashq import _Step
+
+    step = _Step(3, 4, 1, 5, 6, 0.0, 0.0, 0.0, np.zeros(2))
+    iql = QPolicy(kind="iql", sigma=0.25, q=np.full((8, 13), 2.0))
+    iql._update(step, 10.0)  # 2 + 0.25 (10 - 2) = 4
+    assert iql.q[3, 5] == 4.0 and np.count_nonzero(iql.q != 2.0) == 1
+    nq = QPolicy(kind="nashq", sigma=0.25, q=np.full((8, 12, 13, 13), 2.0))
+    nq._update(step, -6.0)  # 2 + 0.25 (-6 - 2) = 0
+    assert nq.q[3, 4, 5, 6] == 0.0 and np.count_nonzero(nq.q != 2.0) == 1
+
+
+# ---------------------------------------------------------------- decisions with several UAVs
+
+
+def _three_uavs(small_mapping):
+    """Three UAVs like UAV 1 of the small scenario (1.5 m/s, turns up to 90°), and a function
+    building the snapshot of a step from their poses (no tracks)."""
+    from planner.sim.simulator import build_snapshot
+    from planner.world.geometry import WorldMap
+
+    u = small_mapping["uavs"][0]
+    small_mapping["uavs"] = [dict(u, id=k + 1, position_m=[20 + 30 * k, 20]) for k in range(3)]
+    sc = scenario_from_mapping(small_mapping, "three")
+    world = WorldMap.from_scenario(sc)
+    return sc, lambda step, poses: build_snapshot(sc, world, step, float(step), poses, ())
+
+
+def _box_distance(x, y):
+    """Distance from (x, y) to the small scenario's box, x 140-160, y 50-70."""
+    return math.hypot(max(140 - x, 0, x - 160), max(50 - y, 0, y - 70))
+
+
+# Poses at step 0: UAV 0 and UAV 2 are 55 m apart (partners), UAV 1 is 12 m from the box.
+_POSES0 = [(60.0, 30.0, 0.0), (128.0, 60.0, 0.0), (60.0, 85.0, math.pi / 2)]
+_POSES1 = [(61.0, 31.0, 0.3), (129.0, 61.0, 0.4), (59.0, 84.0, 1.4)]
+
+
+def _distances(poses):
+    """(d_uo, d_s, partner) per UAV, by hand: nearest of box surface and other UAVs; the sum
+    of distances to the other UAVs; the nearest other UAV."""
+    out = []
+    for i, (x, y, _) in enumerate(poses):
+        sep = {j: math.hypot(x - p[0], y - p[1]) for j, p in enumerate(poses) if j != i}
+        near = min(sep, key=sep.get)
+        out.append((min(_box_distance(x, y), sep[near]), sum(sep.values()), near))
+    return out
+
+
+def test_several_uavs_partner_spread_and_near_flag(small_mapping):
+    """The partner is the nearest other UAV; d_uo the nearest obstacle surface or UAV; d_s the
+    sum of distances to the others (eq. 28); near when d_uo - d_min < 10 m."""
+    sc, snap = _three_uavs(small_mapping)
+    q = QPolicy(kind="nashq")
+    q.reset(sc, np.random.default_rng(0))
+    q.decide(snap(0, _POSES0))
+    want = _distances(_POSES0)
+    assert [w[2] for w in want] == [2, 2, 0]
+    aims = [p.virtual_point_m for p in q._strategy.last_info.plans]
+    for i, (last, (d_uo, d_s, partner)) in enumerate(zip(q._last, want, strict=True)):
+        assert last.partner == partner
+        assert last.d_uo == pytest.approx(d_uo, abs=1e-9)
+        assert last.d_s == pytest.approx(d_s, abs=1e-9)
+        x, y, h = _POSES0[i]
+        here = np.array([x, y])
+        assert last.d_ut == pytest.approx(float(np.hypot(*(aims[i] - here))), abs=1e-12)
+        assert np.array_equal(last.aim_m, aims[i])
+        near = d_uo - 5.0 < 10.0
+        assert last.state == q.space.own(here, h, aims[i], near)
+        px, py, _ = _POSES0[partner]
+        assert last.partner_state == q.space.partner(here, h, np.array([px, py]))
+    assert [w[0] for w in want] == pytest.approx([55.0, 12.0, 55.0])
+    assert [last.state % 2 for last in q._last] == [0, 1, 0]  # only UAV 1 is near
+    # Untrained: every UAV flies the strategy's action, and nothing is overridden.
+    assert q.decisions == 3 and q.overrides == 0
+    assert [last.action for last in q._last] == [0, 0, 0]
+
+
+def test_near_flag_edge_at_10_m_above_d_min(small_mapping):
+    """near = d_uo - d_min < 10: 14.9 m from the box is near, 15.1 m is not (d_min 5)."""
+    sc, snap = _three_uavs(small_mapping)
+    q = QPolicy(kind="iql")
+    q.reset(sc, np.random.default_rng(0))
+    for x, near in ((125.1, 1), (124.9, 0)):
+        q.decide(snap(0, [(x, 60.0, 0.0), (20.0, 20.0, 0.0), (20.0, 100.0, 0.0)]))
+        assert q._last[0].state % 2 == near
+
+
+def test_nashq_update_for_several_uavs_by_hand(small_mapping):
+    """Eq. (23)-(24) with three UAVs, σ = 0.5, γ = 0.8: Q[s, p, 3, 3] = 10 + s + p / 100 in every
+    state, all else 0, so the stage game of (s_i, p_ij) against (s_j, p_ji) has (3, 3) as its
+    max-sum pure equilibrium, NashQ^i = 10 + s_i + p_ij / 100, and every UAV plays 3 (+30°).
+    Each UAV's entry (s_i, p_ij, 3, 3) then moves halfway to r_i + 0.8 NashQ^i(s'), r_i from
+    eq. (29) with its own distances."""
+    from planner.learn.reward import step_reward
+
+    sc, snap = _three_uavs(small_mapping)
+    q = QPolicy(kind="nashq", learning=True, epsilon=0.0, sigma=0.5, gamma=0.8)
+    q.reset(sc, np.random.default_rng(0))
+    s_idx = np.arange(q.q.shape[0])[:, None]
+    p_idx = np.arange(q.q.shape[1])[None, :]
+    q.q[:, :, 3, 3] = 10.0 + s_idx + p_idx / 100.0
+    before = q.q.copy()
+    out = q.decide(snap(0, _POSES0))
+    assert out.tolist() == pytest.approx([math.radians(30)] * 3)
+    assert q.overrides == 3 and q.decisions == 3
+    first = list(q._last)
+    assert [(s.action, s.partner_action) for s in first] == [(3, 3)] * 3
+    # Q of the entries taken: (s_i, p_ij, 3, the partner's predicted action 3).
+    assert q.taken_q == pytest.approx([10.0 + s.state + s.partner_state / 100 for s in first])
+    assert len({(s.state, s.partner_state) for s in first}) == 3  # three distinct entries
+    assert np.array_equal(q.q, before)
+    q.decide(snap(1, _POSES1))
+    second = q._last
+    d0, d1 = _distances(_POSES0), _distances(_POSES1)
+    changed = {tuple(ix) for ix in np.argwhere(q.q != before)}
+    assert changed == {(s.state, s.partner_state, 3, 3) for s in first}
+    for i, s in enumerate(first):
+        x, y, _ = _POSES1[i]
+        d_ut = math.hypot(s.aim_m[0] - x, s.aim_m[1] - y)
+        r = step_reward(d0[i][0], d1[i][0], s.d_ut, d_ut, d0[i][1], d1[i][1])
+        nash = 10.0 + second[i].state + second[i].partner_state / 100
+        old = 10.0 + s.state + s.partner_state / 100
+        want = old + 0.5 * (r + 0.8 * nash - old)
+        assert q.q[s.state, s.partner_state, 3, 3] == pytest.approx(want, abs=1e-9)
+
+
+def test_training_cycle_without_decisions_records_zero_average_q(small_mapping):
+    """A cycle of 0 steps takes no (state, action) entry: its average Q is 0, not nan."""
+    small_mapping["uavs"] = small_mapping["uavs"][:1]
+    sc = scenario_from_mapping(small_mapping, "one")
+    result = train(sc, "iql", cycles=1, steps=0, seed=0, sigma=0.5, gamma=0.8, epsilon0=0.1)
+    assert result.average_q == (0.0,) and result.seeds == (TRAINING_SEED_BASE,)
+    assert not result.policy.q.any()
+
+
+def test_turn_limit_caps_the_learned_action(small_mapping):
+    """Actions beyond the UAV's turn limit are never chosen: a table that prefers +90° gets
+    +45° with a 45° limit (the limit itself is allowed) and +30° with a 40° limit."""
+    from planner.tactics.actions import ACTIONS_RAD
+
+    for limit, want in ((45, 45.0), (40, 30.0)):
+        mapping = json.loads(json.dumps(small_mapping))
+        mapping["uavs"][0]["turn_limit_deg"] = limit
+        sc, snap = _one_uav(mapping)
+        q = QPolicy(kind="iql")
+        q.reset(sc, np.random.default_rng(0))
+        q.q[:] = 100.0 * ACTIONS_RAD[None, :]
+        assert np.degrees(q.decide(snap(0, (60.0, 30.0, 0.0)))).tolist() == pytest.approx([want])
+        assert q.overrides == 1 and q.taken_q == [pytest.approx(100 * math.radians(want))]
+
+
+def test_exploration_only_while_learning(small_mapping):
+    """ε-greedy: with ε = 1 while learning the action is drawn from the safe ones (varied);
+    with learning off the greedy (here the strategy's) action every time."""
+    sc, snap = _one_uav(small_mapping)
+    seen = {}
+    for learning, eps in ((True, 1.0), (False, 1.0)):
+        q = QPolicy(kind="iql", learning=learning, epsilon=eps)
+        q.reset(sc, np.random.default_rng(4))
+        seen[(learning, eps)] = {
+            round(math.degrees(q.decide(snap(k, (60.0, 30.0, 0.0)))[0])) for k in range(6)
+        }
+    assert len(seen[(True, 1.0)]) >= 3 and seen[(True, 1.0)] <= set(range(-90, 91, 15))
+    assert seen[(False, 1.0)] == {0}
+
+
+def test_policy_json_fields_threshold_and_rounding(small_mapping):
+    sc = scenario_from_mapping(small_mapping, "small.yaml")
+    q = QPolicy(kind="nashq", trust_deg=30.0)
+    q.ensure_tables(sc)
+    flat = q.q.reshape(-1)
+    flat[7] = 1e-9  # not above 1e-9: left out
+    flat[8] = 2e-9  # kept, rounds to 0.0
+    flat[9] = -3.14159
+    data = q.to_json(sc, {"cycles": 3})
+    assert data == {
+        "format": "uavtrack-q-policy",
+        "version": 1,
+        "kind": "nashq",
+        "scenario": "small",
+        "scenario_hash": scenario_hash(sc),
+        "training": {"cycles": 3},
+        "trust_deg": 30.0,
+        "state_space": {
+            "sections": 4,
+            "d_bar_m": 100.0,
+            "bearing_sectors": 8,
+            "near_margin_m": 10.0,
+            "partner_bands_m": [20.0, 60.0],
+            "partner_quadrants": 4,
+        },
+        "shape": [64, 12, 13, 13],
+        "q_index": [8, 9],
+        "q_value": [0.0, -3.1416],
+    }
+    loaded = QPolicy.from_json(json.loads(json.dumps(data)), sc, "p.json", "nashq")
+    assert loaded.space == StateSpace(4, 100.0) and loaded.trust_deg == 30.0
+    assert loaded.kind == "nashq" and loaded.learning is False
+    assert loaded.q.reshape(-1)[9] == -3.1416 and np.count_nonzero(loaded.q) == 1
+
+
+@pytest.mark.parametrize(
+    ("trust", "ok"), [(None, True), (0.0, True), (180.0, True), (-0.5, False), (180.5, False)]
+)
+def test_policy_file_trust_region_bounds(small_mapping, trust, ok):
+    """trust_deg must lie in [0, 180] (both ends allowed); files without it get 180."""
+    sc = scenario_from_mapping(small_mapping, "small.yaml")
+    q = QPolicy(kind="iql")
+    q.ensure_tables(sc)
+    data = q.to_json(sc, {})
+    if trust is None:
+        del data["trust_deg"]
+    else:
+        data["trust_deg"] = trust
+    if ok:
+        want = 180.0 if trust is None else trust
+        assert QPolicy.from_json(data, sc, "p.json", "iql").trust_deg == want
+    else:
+        with pytest.raises(PolicyFileError, match=rf"^p\.json: trust_deg {trust:g} is not in"):
+            QPolicy.from_json(data, sc, "p.json", "iql")
+
+
+@pytest.mark.parametrize("key", ["shape", "q_index", "q_value", "state_space"])
+def test_policy_file_missing_parts_are_damaged(small_mapping, key):
+    sc = scenario_from_mapping(small_mapping, "small.yaml")
+    q = QPolicy(kind="iql")
+    q.ensure_tables(sc)
+    data = q.to_json(sc, {})
+    del data[key]
+    with pytest.raises(PolicyFileError, match=r"^p\.json: damaged policy file \("):
+        QPolicy.from_json(data, sc, "p.json")
+    # Any kind is accepted when none is asked for; a wrong one is named.
+    with pytest.raises(PolicyFileError, match=r"^p\.json: holds a iql policy, not nashq$"):
+        QPolicy.from_json(q.to_json(sc, {}), sc, "p.json", "nashq")
+
+
+def test_finish_cycle_shares_by_contribution(small_mapping):
+    """Eq. (29)-(30) at the end of a cycle, three UAVs, σ = 0.5, Φ = 200 in the band: nothing
+    sensed or flown yet -> equal shares of +100 (Q 0 -> 0.5 * 100/3); with sensing 3, 1, 0 over
+    1 m each, ς = (3, 1, 0) -> shares 75, 25, 0."""
+    sc, snap = _three_uavs(small_mapping)
+    for sensing, want in ((None, [100 / 3] * 3), ([3.0, 1.0, 0.0], [75.0, 25.0, 0.0])):
+        q = QPolicy(kind="nashq", learning=True, sigma=0.5)
+        q.reset(sc, np.random.default_rng(0))
+        q.decide(snap(0, _POSES0))
+        assert q._sensing == [] and q._flight == []
+        if sensing is not None:
+            q._sensing = [np.array(sensing)]
+            q._flight = [np.ones(3)]
+        entries = [(s.state, s.partner_state, s.action, s.partner_action) for s in q._last]
+        assert len(set(entries)) == 3
+        q.finish_cycle(200.0)
+        assert [q.q[e] for e in entries] == pytest.approx([0.5 * w for w in want], abs=1e-12)
+        assert np.count_nonzero(q.q) == sum(w != 0 for w in want)

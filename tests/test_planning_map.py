@@ -276,3 +276,48 @@ def test_inflated_hull_of_a_round_obstacle_is_simplified_within_the_tolerance():
     assert pm.segments_clear(np.zeros((1, 2)), np.ones((1, 2))).dtype == bool
     free = PlanningMap(WorldMap(100, 50, []), 5.0, 10.0)
     assert free.segments_clear(np.zeros((2, 2)), np.ones((2, 2))).dtype == bool
+
+
+NEAR = [(62, 50), (80, 50), (80, 70), (62, 70)]
+
+
+def test_in_own_core_only_the_open_core_of_the_hull_the_point_lies_in():
+    """Cores are the obstacles' convex outlines (open: the edge is not inside). Hulls (tol 0):
+    0 = [35, 65] x [15, 105], 1 = [57, 85] x [45, 75]; the overlap goes to hull 0, so (63, 60),
+    inside obstacle 1 but in hull 0, is not in *its own* core."""
+    pm = PlanningMap(WorldMap(200, 200, [WALL, NEAR]), 5.0, 10.0, hull_tolerance_m=0.0)
+    assert [c.vertices_m.tolist() for c in pm.cores] == [
+        [[40, 20], [60, 20], [60, 100], [40, 100]], [[62, 50], [80, 50], [80, 70], [62, 70]]
+    ]  # fmt: skip
+    xs = np.array([50.0, 63.0, 60.0, 40.0, 37.0, 70.0, 70.0, 150.0, 40.0 + 5e-6])
+    ys = np.array([60.0, 60.0, 60.0, 60.0, 60.0, 60.0, 47.0, 150.0, 60.0])
+    ph = pm.hull_index(xs, ys)
+    assert ph.tolist() == [0, 0, 0, 0, 0, 1, 1, -1, 0]
+    # in wall 1; in obstacle 2 (hull 0); on wall 1's east / west edge; band; in obstacle 2;
+    # band of hull 1; free; a hair inside wall 1's west edge.
+    assert pm.in_own_core(xs, ys, ph).tolist() == [
+        True, False, False, False, False, True, False, False, True
+    ]  # fmt: skip
+    assert pm.in_own_core(xs[:0], ys[:0], ph[:0]).tolist() == []
+    # Band points (outside their own core) are hidden by the core only: from (20, 60) the
+    # edge point (60, 60) lies behind wall 1, the edge point (40, 60) on its near side.
+    seen = pm.visible_from(np.array([20.0, 60.0]), xs, ys, ph)
+    assert seen.tolist() == [True, False, False, True, True, False, False, False, True]
+    assert pm.cell_in_core.tolist() == pm.in_own_core(pm.cell_x, pm.cell_y, pm.cell_hull).tolist()
+    # Cell centres in the cores: x in {45, 55}, y in {25, ..., 95} (2 x 8) in wall 1, and
+    # x in {65, 75}, y in {55, 65} in obstacle 2 (x = 65 is on hull 0's edge: hull 1's cells).
+    assert pm.cell_in_core.sum() == 16 + 4
+
+
+def test_vertex_own_cone_a_hair_inside_its_edges():
+    """From the corner (35, 15) of hull 0 = [35, 65] x [15, 105] (cone between east and north):
+    (80, 15.01) and (35.01, 120) are a hair inside the cone (cross products 30 * 0.01 = 0.3 and
+    0.01 * 90 = 0.9): the segments run just inside the hull, hidden; their mirror images just
+    outside the edges are seen (the segment runs along the edge's outside)."""
+    pm = _walls_map(tol=0.0)
+    i = pm.vertices_m.tolist().index([35.0, 15.0])
+    xs = np.array([80.0, 80.0, 35.01, 34.99])
+    ys = np.array([15.01, 14.99, 120.0, 120.0])
+    seen = pm.vertex_visibility(xs, ys, pm.hull_index(xs, ys))[i]
+    assert seen.tolist() == [False, True, False, True]
+    assert seen.tolist() == [_clear((35.0, 15.0), p, [pm.hulls[0].interior]) for p in zip(xs, ys)]

@@ -129,3 +129,13 @@ def test_theorem1_bound_of_a_short_trajectory_and_the_cap_at_one():
     pos = np.array([[0.0, 1.0], [1.9, 1.0]])
     theta = coverage_probability_bound(pts, owner, pos, np.array([2.0, 2.0]), 3.0, 3.0)
     assert theta == 1.0
+
+
+def test_theorem1_bound_of_unsigned_integer_points_going_backwards():
+    """Points given as uint8 (e.g. pixel coordinates) from x = 10 back to x = 0: the segment is
+    10 m (not a wrapped-around 246). Disc r = 2 at the origin, v_j = 3, V = 1:
+    max(t_c) v_j = 2 * 2 / (3 - 1) * 3 = 6 m of the 10 m, Θ = 0.6 (eq. 21)."""
+    pts = np.array([[10, 0], [0, 0]], dtype=np.uint8)
+    theta = coverage_probability_bound(pts, np.array([0, 0]), np.array([[0.0, 0.0]]),
+                                       np.array([2.0]), 1.0, 3.0)  # fmt: skip
+    assert theta == pytest.approx(0.6)

@@ -353,3 +353,96 @@ def test_plan_positions_for_a_meeting_point_under_a_metre_away():
 def test_a_single_integer_point_is_held_as_floats():
     out = predicted_positions(np.array([[3, 4]]), np.array([0]), 2.0, 1.0)
     assert out.dtype == np.float64 and out.tolist() == [[3.0, 4.0]] * 3
+
+
+def test_flying_along_now_wins_when_the_target_turns_across_the_uav_path():
+    """The "fly along it now" option (t_m = 0 at the UAV's own position, o = k) is not the same
+    as any meeting: the target runs east at 2 m/s to (20, 0) (t = 10 s), then turns north. A UAV
+    at (-40, 40) as fast as it, flying east now, is at (-40 + 2t, 40): the gap is 56.6 m at t = 0
+    and t = 10, 28.3 m at t = 20, and 0 at t = 30 (both at (20, 40)). Its gain is the scalar
+    Σ_t e^(-t/60) Φ((50 - gap(t)) / (5 + 0.3 t)), more than meeting the target's current point."""
+    pts = np.array([[0.0, 0.0], [20.0, 0.0], [20.0, 220.0]])
+    fut = predicted_positions(pts, np.array([0.0, 10.0, 120.0]), 120.0, 1.0)
+
+    def target(t):
+        return (2.0 * t, 0.0) if t <= 10 else (20.0, 2.0 * (t - 10))
+
+    def phi(x):
+        return 0.5 * (1.0 + math.erf(x / math.sqrt(2.0)))
+
+    def gain(path):
+        return sum(
+            math.exp(-t / 60.0)
+            * phi((50.0 - math.dist(path(t), target(t))) / (5.0 + 0.3 * t))
+            for t in range(121)
+        )
+
+    def along_now(t):
+        return (-40.0 + 2.0 * t, 40.0)
+
+    def meet_start(t):  # to (0, 0), 56.6 m away at 2 m/s, then east
+        tau = math.hypot(40.0, 40.0) / 2.0
+        if t <= tau:
+            return (-40.0 + 2.0 * t / math.sqrt(2.0), 40.0 - 2.0 * t / math.sqrt(2.0))
+        return (2.0 * (t - tau), 0.0)
+
+    (plan,) = plan_relay(np.array([[-40.0, 40.0]]), np.array([2.0]), np.array([50.0]), [fut],
+                         [EAST], **T60)  # fmt: skip
+    assert plan.target == 0
+    assert plan.meeting_time_s == 0.0
+    assert plan.meeting_point_m.tolist() == [-40.0, 40.0]
+    assert plan.arrival_s == 0.0
+    assert plan.along.tolist() == [1.0, 0.0]
+    assert plan.gain_s == pytest.approx(gain(along_now), rel=1e-9)
+    assert gain(along_now) > gain(meet_start)
+    # It steers lead_m ahead along east at once (it is already at its "meeting point").
+    assert plan_aim_m(plan, np.array([-40.0, 40.0]), 10.0).tolist() == [-30.0, 40.0]
+
+
+def test_the_horizon_itself_is_a_meeting_time():
+    """Meeting times run 0, 4, ..., 120 s including the horizon. A UAV at (240, 160), 160 m
+    north of the target's point at t = 120 (the eastbound target of 2 m/s), flying south at
+    1 m/s is 40 m from it at t = 120, inside a hard 40.3 m disc, and nowhere else in range: the
+    only plan of value meets at t_m = 120 and adds w(120) = e^(-120/60) (one 1 s sample).
+    Meeting at t_m = 116, (232, 0), it would be 40.6 m away at t = 120, out of range."""
+    (plan,) = plan_relay(np.array([[240.0, 160.0]]), np.ones(1), np.array([40.3]),
+                         [_eastbound()], [EAST], min_gain_s=0.1, **HARD)  # fmt: skip
+    assert plan.target == 0
+    assert plan.meeting_time_s == 120.0
+    assert plan.meeting_point_m.tolist() == [240.0, 0.0]
+    assert plan.arrival_s == pytest.approx(160.0)
+    assert plan.gain_s == pytest.approx(math.exp(-2.0), rel=1e-12)
+    assert math.hypot(234.0 - 240.0, 160.0 - 120.0 * 160.0 / math.hypot(8.0, 160.0)) > 40.3
+
+
+def test_predicted_positions_takes_scalar_or_column_times():
+    """A single point with a scalar time is held; times as a (K, 1) column are flattened."""
+    held = predicted_positions(np.array([5.0, 6.0]), 0.0, 2.0, 1.0)
+    assert held.tolist() == [[5.0, 6.0]] * 3
+    out = predicted_positions(np.array([[0.0, 0.0], [10.0, 0.0]]), np.array([[0.0], [5.0]]),
+                              6.0, 1.0)  # fmt: skip
+    assert out[:, 0].tolist() == [0, 2, 4, 6, 8, 10, 10]
+
+
+def test_an_integer_direction_gives_a_float_along():
+    """RelayPlan.along is a float copy of the target's direction, whatever dtype it came in."""
+    direction = np.array([1, 0])
+    (plan,) = plan_relay(np.array([[100.0, 0.0]]), np.ones(1), np.array([42.5]), [_eastbound()],
+                         [direction], **HARD)  # fmt: skip
+    assert plan.along.dtype == np.float64 and plan.along.tolist() == [1.0, 0.0]
+    assert plan.along is not direction
+    assert plan.meeting_time_s == 40.0
+
+
+def test_plan_aim_direction_threshold_and_integer_inputs():
+    """A direction of norm exactly 1e-9 still counts (only < 1e-9 is "no direction"): the aim
+    is lead_m along it from the UAV, not the meeting point. Integer position, lead and direction
+    still give a float aim."""
+    from planner.tactics.relay import RelayPlan
+
+    tiny = RelayPlan(0, 8.0, np.array([10.0, 0.0]), 5.0, np.array([1e-9, 0.0]), 3.0)
+    aim = plan_aim_m(tiny, np.array([5.0, 0.0]), 10.0)  # 5 m from the meeting point
+    assert aim.tolist() == pytest.approx([5.0 + 1e-8, 0.0], abs=1e-12)
+    ints = RelayPlan(0, 8.0, np.array([10, 0]), 5.0, np.array([0, 1]), 3.0)
+    aim = plan_aim_m(ints, np.array([8, 0]), 3)
+    assert aim.dtype == np.float64 and aim.tolist() == [8.0, 3.0]

@@ -135,3 +135,14 @@ def test_eq25_sections_narrower_than_a_metre():
     # d̄ = 0.5 m: 0.8 m is in (0.5, 1.0], the second section.
     assert distance_section(0.8, 0.5, 5) == 1
     assert distance_section(-1.0, 0.5, 5) == 0
+
+
+def test_eq30_inputs_may_be_any_float_convertible_array():
+    """ς and the cycle shares convert their inputs with dtype float: numeric strings (as read
+    from a CSV log) give the same values as the numbers."""
+    sensing = [["0.5", "0"], ["1.0", "0.2"]]
+    flight = [["1.5", "1.5"], ["1.5", "1.5"]]
+    assert tracking_contribution(sensing, flight).tolist() == pytest.approx([0.5, 0.2 / 3])
+    assert tracking_contribution([[1.0], [1.0]], [["2"], ["2"]]).tolist() == [0.5]
+    assert tracking_contribution([["1"], ["1"]], [[2.0], [2.0]]).tolist() == [0.5]
+    assert cycle_rewards(200.0, 200.0, 10.0, ["3", "1"]).tolist() == [75.0, 25.0]

@@ -74,3 +74,14 @@ def test_search_aim_is_float_for_integer_inputs():
     assert far.dtype == np.float64 and far.tolist() == [50.0, 20.0]
     near = search.search_aim_m(np.array([55, 20]), np.array([50, 20]), 10)
     assert near.dtype == np.float64 and near.tolist() == pytest.approx([50.0, 30.0])
+
+
+def test_search_aim_within_a_nanometre_of_the_centre_takes_angle_zero():
+    """An offset of at most 1e-9 m counts as "at the centre": the angle is taken as 0 and the
+    aim is a quarter turn on, due north of the centre; just beyond 1e-9 m the true angle
+    counts (west of the centre: a quarter turn counter-clockwise from west is south)."""
+    for dx in (-1e-10, -1e-9):  # dist = hypot(dx, 0) = |dx| exactly
+        aim = search.search_aim_m(np.array([dx, 0.0]), np.zeros(2), 10.0)
+        assert aim.tolist() == pytest.approx([0.0, 10.0], abs=1e-9)
+    aim = search.search_aim_m(np.array([-2e-9, 0.0]), np.zeros(2), 10.0)
+    assert aim.tolist() == pytest.approx([0.0, -10.0], abs=1e-9)

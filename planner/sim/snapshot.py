@@ -126,7 +126,7 @@ class TrackHistory:
         self.length = max(2, int(np.ceil(history_s / sample_dt_s)) + 1)
         self.target_ids = tuple(target_ids)
         self._samples: dict[str, list[tuple[float, ...]]] = {t: [] for t in self.target_ids}
-        self._covariance: dict[str, FloatArray] = {t: np.eye(4) for t in self.target_ids}
+        self._covariance: dict[str, FloatArray] = {}  # the newest sample's; set by append
 
     def append(
         self, target_id: str, time_s: float, state: FloatArray, covariance: FloatArray

@@ -508,3 +508,28 @@ def test_a_point_in_the_notch_of_an_l_shaped_obstacle_is_reached_directly():
     assert f.last_vertex[0] == -1 and f.length_m[0] == pytest.approx(math.hypot(60, 60))
     assert math.degrees(f.turn_rad[0]) == pytest.approx(135.0)
     assert f.last_vertex[1] >= 0
+
+
+def test_uav_in_two_overlapping_hulls_leaves_both_at_once():
+    """Wall 1 (hull x 35-65, y 15-105) and a block x 62-80, y 50-70 (hull x 57-85, y 45-75)
+    overlap; P = (61, 47) lies in both. The way out is the nearest point of their union's
+    outline, the inner corner (65, 45) (2·√5 m), and the map beyond stays reachable (stepping
+    out of wall 1 alone into the block's hull used to leave most of the map unreachable)."""
+    world = WorldMap(200, 200, [WALLS[0], [(62, 50), (80, 50), (80, 70), (62, 70)]])
+    pm = PlanningMap(world, 5.0, 3.0, hull_tolerance_m=0.0)
+    p = np.array([61.0, 47.0])
+    f = mda_to_points(pm, p, 0.0, np.array([[30.0, 60.0], [150.0, 60.0]]))
+    assert np.isfinite(f.length_m).all()
+    assert f.first_hop_m[0] == pytest.approx([65.0 + 4e-3 / math.sqrt(20), 45.0 - 2e-3 / math.sqrt(20)])
+    route = route_polyline(pm, p, 0.0, np.array([30.0, 60.0]))
+    assert not _crosses_an_obstacle(pm, route)
+    assert route[1] == pytest.approx([65.0, 45.0], abs=1e-2)
+    grid = mda_to_grid(pm, p, 0.0)
+    unreachable = ~np.isfinite(grid.length_m)
+    # What stays unreachable: the obstacles, and the 2 m gap between them, within d_min of both
+    # (inside both hulls), which a UAV keeping d_min cannot enter: 14 cells of the 3 m grid.
+    in_both = np.all([shapely.contains_xy(h.polygon, pm.cell_x, pm.cell_y) for h in pm.hulls], 0)
+    gap = in_both & ~pm.cell_in_obstacle
+    assert np.array_equal(unreachable & ~pm.cell_in_obstacle, unreachable & gap)
+    assert pm.cell_in_obstacle[~np.isfinite(grid.length_m)].sum() == pm.cell_in_obstacle.sum()
+    assert (unreachable & ~pm.cell_in_obstacle).sum() == 14

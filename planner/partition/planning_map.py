@@ -131,6 +131,25 @@ class PlanningMap:
         grown = polygon.buffer(self.d_min_m + tol, join_style="mitre", mitre_limit=10.0)
         return _hull_of(shapely.convex_hull(grown.simplify(tol) if tol > 0 else grown))
 
+    def hull_region(self, h: int) -> shapely.Polygon:
+        """Hull ``h`` together with every hull that overlaps it, directly or through others
+        (their union; hull ``h`` itself when it overlaps none)."""
+        if not hasattr(self, "_regions"):
+            self._regions: dict[int, shapely.Polygon] = {}
+        if h not in self._regions:
+            group, grown = {h}, True
+            while grown:
+                grown = False
+                for g, other in enumerate(self.hulls):
+                    if g not in group and any(
+                        shapely.intersects(other.interior, self.hulls[i].interior) for i in group
+                    ):
+                        group.add(g)
+                        grown = True
+            polys = [self.hulls[i].polygon for i in sorted(group)]
+            self._regions[h] = polys[0] if len(polys) == 1 else shapely.union_all(polys)
+        return self._regions[h]
+
     def hull_index(self, xs: FloatArray, ys: FloatArray) -> IntArray:
         """Index of the inflated hull that contains each point, or -1."""
         out = np.full(len(xs), -1, dtype=np.int64)

@@ -76,7 +76,7 @@ def _source(pm: PlanningMap, position_m: FloatArray, heading_rad: float) -> _Sou
         # Closer than d_min to an obstacle: the route first leaves the inflated hull by the
         # nearest boundary point (so the UAV is never trapped), then plans as usual. Where
         # hulls overlap it leaves all of them at once: the outline of their union.
-        ring = pm.hull_region(int(inside)).exterior
+        ring = pm.hull_regions[int(inside)].exterior
         near = shapely.line_interpolate_point(
             ring, shapely.line_locate_point(ring, shapely.Point(p))
         )

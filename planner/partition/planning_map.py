@@ -105,6 +105,7 @@ class PlanningMap:
         self.hull_tolerance_m = float(hull_tolerance_m)
         self.hulls = tuple(self._inflate(p) for p in world.polygons)
         self.cores = tuple(_hull_of(shapely.convex_hull(p)) for p in world.polygons)
+        self.hull_regions = tuple(self.hull_region(h) for h in range(len(self.hulls)))
         # Grid of cell centres, flattened row-major (y rows, x columns).
         self.nx = max(1, int(round(world.width_m / resolution_m)))
         self.ny = max(1, int(round(world.height_m / resolution_m)))
@@ -134,21 +135,17 @@ class PlanningMap:
     def hull_region(self, h: int) -> shapely.Polygon:
         """Hull ``h`` together with every hull that overlaps it, directly or through others
         (their union; hull ``h`` itself when it overlaps none)."""
-        if not hasattr(self, "_regions"):
-            self._regions: dict[int, shapely.Polygon] = {}
-        if h not in self._regions:
-            group, grown = {h}, True
-            while grown:
-                grown = False
-                for g, other in enumerate(self.hulls):
-                    if g not in group and any(
-                        shapely.intersects(other.interior, self.hulls[i].interior) for i in group
-                    ):
-                        group.add(g)
-                        grown = True
-            polys = [self.hulls[i].polygon for i in sorted(group)]
-            self._regions[h] = polys[0] if len(polys) == 1 else shapely.union_all(polys)
-        return self._regions[h]
+        group, grown = {h}, True
+        while grown:
+            grown = False
+            for g, other in enumerate(self.hulls):
+                if g not in group and any(
+                    shapely.intersects(other.interior, self.hulls[i].interior) for i in group
+                ):
+                    group.add(g)
+                    grown = True
+        polys = [self.hulls[i].polygon for i in sorted(group)]
+        return polys[0] if len(polys) == 1 else shapely.union_all(polys)
 
     def hull_index(self, xs: FloatArray, ys: FloatArray) -> IntArray:
         """Index of the inflated hull that contains each point, or -1."""

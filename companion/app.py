@@ -2,8 +2,17 @@
 
 Tasks (one asyncio.TaskGroup): a 1 Hz HEARTBEAT as component 191 to the autopilot and to the
 ground-station service; a setpoint streamer that resends the latest setpoint at 5 Hz; and the
-control loop: wait for the vehicle, arm it, switch it to offboard (PX4) or guided (ArduPilot),
-then decide at every UAVTRACK_WORLD_TICK the ground station forwards. A decision builds the same
+control loop: wait for the vehicle, ask for the telemetry it needs, then decide at every
+UAVTRACK_WORLD_TICK the ground station forwards.
+
+The pilot always wins (companion/engagement.py): the companion commands its vehicle only while
+it is armed, in the air and in the companion's mode (PX4 OFFBOARD, ArduPilot GUIDED), and it
+never arms, takes off or changes mode by itself, unless it was started with ``--auto-engage``
+(simulation): then it arms, takes a copter off to the flight altitude, switches the mode and
+does so again after a failsafe. Every change of engagement is logged and said to the GCS in a
+STATUSTEXT (through the autopilot, which routes it). On a stop (SIGINT / SIGTERM), at the end of
+a simulated run or on a fatal error, a vehicle the companion is flying is handed back in PX4
+AUTO.LOITER / ArduPilot LOITER, the ACK checked. A decision builds the same
 snapshot as the in-process simulator (planner/sim/simulator.py ``build_snapshot``: the team from the
 telemetry fields, the fused track history) and runs the same policy code in a worker thread, so
 the event loop never blocks. Every policy computes the whole team's joint action from the shared
@@ -31,7 +40,9 @@ from planner.tactics.safety import enforce_safety
 from planner.sim.simulator import build_snapshot
 from planner.sim.snapshot import TrackHistory
 from planner.wire import decode_pose, encode_heading_command, heading_to_yaw_rad
+from companion.engagement import Engagement, VehicleReport, engagement
 from uavtrack.link import ids
+from uavtrack.link.ids import Flavour
 from uavtrack.link.signing import Signing
 from uavtrack.link.udp import Endpoint, LinkUrl
 from uavtrack.service import UNSIGNED_WARNING, log_link_stats, repeat_until
@@ -45,6 +56,12 @@ STREAM_PERIOD_S = 0.2
 GS_WAIT_S = 2.0
 VEHICLE_SILENT_S = 3.0
 WAIT_REPORT_S = 5.0
+#: Telemetry the companion asks its vehicle for (message id: interval in microseconds).
+STREAMS_US = {33: 100_000, 32: 100_000, 30: 100_000, 245: 500_000}
+#: How often the stream requests are repeated until position and attitude arrive (wall s).
+STREAM_REQUEST_PERIOD_S = 2.0
+#: ArduPilot's REQUEST_DATA_STREAM ids and rates (Hz): POSITION, EXTRA1 (attitude), EXTENDED_STATUS.
+ARDUPILOT_DATA_STREAMS = {6: 10, 10: 10, 2: 2}
 
 
 @dataclass
@@ -58,10 +75,12 @@ class VehicleView:
     pose: tuple[float, float, float] | None = None
     acks: dict[int, int] = field(default_factory=dict)
     ack_event: asyncio.Event = field(default_factory=asyncio.Event)
+    report: VehicleReport = field(default_factory=VehicleReport)
+    attitude_heard: bool = False
 
     @property
     def armed(self) -> bool:
-        return bool(self.heartbeat and self.heartbeat.base_mode & ids.MAV_MODE_FLAG_SAFETY_ARMED)
+        return bool(self.report.armed)
 
 
 class CompanionApp:
@@ -73,6 +92,7 @@ class CompanionApp:
         vehicle_url: LinkUrl,
         groundstation_url: LinkUrl,
         signing_key: bytes | None = None,
+        auto_engage: bool = False,
     ) -> None:
         self.scenario = scenario
         self.signing_key = signing_key
@@ -82,7 +102,9 @@ class CompanionApp:
         self.policy = policy
         self.vehicle_url = vehicle_url
         self.gs_url = groundstation_url
-        self.autopilot = scenario.link.autopilot
+        self.flavour = Flavour(scenario.link.autopilot, scenario.link.airframe)
+        self.auto_engage = auto_engage
+        self.state = Engagement(False, "no HEARTBEAT from the vehicle yet")
         self.map = WorldMap.from_scenario(scenario)
         self.target_ids = tuple(t.target_id for t in scenario.targets)
         self.history = TrackHistory(
@@ -107,7 +129,6 @@ class CompanionApp:
         self.in_plan: dict[int, bool] = {}
         self.stale = False
         self.vehicle_silent = False
-        self.engaged_wall_s = -math.inf
         #: ArduPilot: the tick to answer once the vehicle acknowledges this step's heading.
         self.pending_ack: Any = None
         self.setpoint: Any = None
@@ -154,23 +175,34 @@ class CompanionApp:
         if kind == "HEARTBEAT":
             v.heartbeat = msg
             v.heartbeat_wall_s = v.heard_wall_s
+            v.report = replace(
+                v.report,
+                armed=bool(msg.base_mode & ids.MAV_MODE_FLAG_SAFETY_ARMED),
+                custom_mode=int(msg.custom_mode),
+            )
+            self._update_engagement()
+        elif kind == "EXTENDED_SYS_STATE":
+            v.report = replace(v.report, landed_state=int(msg.landed_state))
+            self._update_engagement()
+        elif kind == "GLOBAL_POSITION_INT":
+            v.report = replace(v.report, relative_alt_m=msg.relative_alt / 1000.0)
+            self._update_engagement()
         elif kind == "COMMAND_ACK" and msg.target_system in (0, self.sysid):
             v.acks[int(msg.command)] = int(msg.result)
             v.ack_event.set()
-            if (
-                int(msg.command) == ids.MAV_CMD_GUIDED_CHANGE_HEADING
-                and int(msg.result) == ids.MAV_RESULT_ACCEPTED
-                and self.pending_ack is not None
-            ):
-                # The vehicle has this step's heading: now the step may be answered.
+            if int(msg.command) == ids.MAV_CMD_GUIDED_CHANGE_HEADING and self.pending_ack:
+                # The vehicle has this step's heading (or refused it: out of GUIDED, the
+                # pilot's): now the step may be answered.
                 tick, self.pending_ack = self.pending_ack, None
                 self._send_vehicle(self._lockstep_ack(tick))
         elif kind == "LOCAL_POSITION_NED":
             yaw = v.pose[2] if v.pose else math.radians(self.spec.heading_deg)
             v.pose = (float(msg.y), float(msg.x), yaw)
             v.pose_time_s = msg.time_boot_ms / 1000.0
-        elif kind == "ATTITUDE" and v.pose is not None:
-            v.pose = (v.pose[0], v.pose[1], decode_pose(0.0, 0.0, msg.yaw)[2])
+        elif kind == "ATTITUDE":
+            v.attitude_heard = True
+            if v.pose is not None:
+                v.pose = (v.pose[0], v.pose[1], decode_pose(0.0, 0.0, msg.yaw)[2])
         elif kind == "STATUSTEXT":
             log.info("vehicle %d says: %s", self.sysid, msg.text)
         elif kind == "UAVTRACK_WORLD_TICK":
@@ -219,21 +251,62 @@ class CompanionApp:
         await repeat_until(self.done, 1.0, beat)
 
     async def streamer(self) -> None:
-        """Resend the latest setpoint at 5 Hz (PX4 drops offboard without a stream)."""
+        """Resend the latest setpoint at 5 Hz while it may go out (PX4 drops offboard without
+        a stream, and refuses the switch into it unless setpoints already arrive)."""
 
         def resend() -> None:
-            if self.setpoint is not None:
+            if self.setpoint is not None and self._may_send_setpoint():
                 self._send_vehicle(self.setpoint)
 
         await repeat_until(self.done, STREAM_PERIOD_S, resend)
+
+    def _may_send_setpoint(self) -> bool:
+        """Engaged; or, on PX4, armed and in the air but not in OFFBOARD: PX4 ignores offboard
+        setpoints outside OFFBOARD, and accepts the pilot's switch into it only while they
+        stream. ArduPilot gets nothing outside GUIDED."""
+        if self.state.engaged:
+            return True
+        report = self.vehicle.report
+        return (
+            self.flavour.autopilot == "px4"
+            and bool(report.armed)
+            and self.state.reason.startswith("in ")
+        )
+
+    # ------------------------------------------------------------------ engagement
+
+    def _update_engagement(self) -> None:
+        """Re-judge engagement from what the vehicle last said; log and say every change."""
+        new = engagement(self.vehicle.report, self.flavour, self.scenario.link.flight_alt_m)
+        old, self.state = self.state, new
+        if new.engaged and not old.engaged:
+            log.info("vehicle %d: engaged (armed, in the air, in %s): commanding", self.sysid,
+                     self.flavour.autonomous.upper())  # fmt: skip
+            self._say(ids.MAV_SEVERITY_NOTICE, f"engaged in {self.flavour.autonomous.upper()}")
+        elif old.engaged and not new.engaged:
+            log.warning("vehicle %d: not commanding any more: %s (the pilot or a failsafe has"
+                        " it); still planning", self.sysid, new.reason)  # fmt: skip
+            self._say(ids.MAV_SEVERITY_WARNING, f"paused: {new.reason}")
+        elif new.reason != old.reason and not new.engaged:
+            log.info("vehicle %d: waiting to be engaged: %s", self.sysid, new.reason)
+
+    def _say(self, severity: int, text: str) -> None:
+        """A STATUSTEXT to the GCS: through the autopilot (which routes it to its GCS link) and
+        to the ground-station service."""
+        assert self.vehicle_link is not None and self.gs_link is not None
+        body = f"uavtrack {self.sysid}: {text}".encode()[:50]
+        msg = self.vehicle_link.mav.MAVLink_statustext_message(severity, body, 0, 0)
+        self._send_vehicle(msg)
+        self.gs_link.send(msg, self.sysid, ids.COMPANION_COMPID)
 
     # ------------------------------------------------------------------ commands
 
     def _setpoint_message(self, heading_rad: float, time_s: float) -> Any:
         assert self.vehicle_link is not None
         mav = self.vehicle_link.mav
-        value = encode_heading_command(heading_rad, self.autopilot)
-        if self.autopilot == "px4":
+        if not self.flavour.heading_by_command:
+            # PX4 (any airframe) and ArduCopter: velocity at the fixed speed V + yaw, in NED,
+            # which means the same on every vehicle whatever its local origin.
             v = self.spec.speed_mps
             return mav.MAVLink_set_position_target_local_ned_message(
                 int(round(time_s * 1000)),
@@ -244,9 +317,9 @@ class CompanionApp:
                 0.0, 0.0, 0.0,
                 v * math.sin(heading_rad), v * math.cos(heading_rad), 0.0,
                 0.0, 0.0, 0.0,
-                value,
+                encode_heading_command(heading_rad, "px4"),
                 0.0,
-            )
+            )  # fmt: skip
         # param3: the lateral acceleration of the vehicle's own turn rate (never 0: ArduPlane
         # would barely turn).
         rate = self.spec.turn_rate_deg_s
@@ -257,7 +330,7 @@ class CompanionApp:
         )
         return mav.MAVLink_command_int_message(
             self.sysid, ids.AUTOPILOT_COMPID, 0, ids.MAV_CMD_GUIDED_CHANGE_HEADING, 0, 0,
-            1.0, value, accel, 0.0, 0, 0, 0.0,
+            1.0, encode_heading_command(heading_rad, "ardupilot"), accel, 0.0, 0, 0, 0.0,
         )  # fmt: skip
 
     async def command(self, command: int, *params: float) -> int | None:
@@ -285,6 +358,42 @@ class CompanionApp:
                 return self.vehicle.acks[command]
         return None
 
+    async def set_mode(self, name: str) -> int | None:
+        """MAV_CMD_DO_SET_MODE to the flavour's mode ``name``; on ACCEPTED the mode counts at
+        once (the vehicle's own ACK), before its next HEARTBEAT shows it."""
+        result = await self.command(ids.MAV_CMD_DO_SET_MODE, *self.flavour.set_mode_params(name))
+        if result == ids.MAV_RESULT_ACCEPTED:
+            self.vehicle.report = replace(self.vehicle.report, custom_mode=self.flavour.modes[name])
+            self._update_engagement()
+        return result
+
+    def request_streams(self) -> None:
+        """Ask for position, attitude and landed state: ArduPilot streams nothing until asked.
+        SET_MESSAGE_INTERVAL per message (both autopilots), and REQUEST_DATA_STREAM, which
+        ArduPilot also honours. Sent without waiting: repeated until the telemetry comes."""
+        assert self.vehicle_link is not None
+        mav = self.vehicle_link.mav
+        for message_id, interval_us in STREAMS_US.items():
+            self._send_vehicle(mav.MAVLink_command_long_message(
+                self.sysid, ids.AUTOPILOT_COMPID, ids.MAV_CMD_SET_MESSAGE_INTERVAL, 0,
+                float(message_id), float(interval_us), 0, 0, 0, 0, 0,
+            ))  # fmt: skip
+        if self.flavour.autopilot == "ardupilot":
+            for stream_id, rate_hz in ARDUPILOT_DATA_STREAMS.items():
+                self._send_vehicle(mav.MAVLink_request_data_stream_message(
+                    self.sysid, ids.AUTOPILOT_COMPID, stream_id, rate_hz, 1
+                ))  # fmt: skip
+
+    async def streams(self) -> None:
+        """Ask for the telemetry until position and attitude have both come."""
+
+        def ask() -> None:
+            v = self.vehicle
+            if v.heartbeat is not None and (v.pose is None or not v.attitude_heard):
+                self.request_streams()
+
+        await repeat_until(self.done, STREAM_REQUEST_PERIOD_S, ask)
+
     # ------------------------------------------------------------------ the control loop
 
     async def _wait_for_vehicle(self) -> None:
@@ -297,48 +406,100 @@ class CompanionApp:
                 reported = now
             await asyncio.sleep(0.05)
         hb = self.vehicle.heartbeat
-        autopilot = {12: "px4", 3: "ardupilot"}.get(int(hb.autopilot))
-        if autopilot is None:
+        flavour = Flavour.from_heartbeat(hb, self.flavour)
+        if flavour is None:
             log.warning("vehicle %d: unknown autopilot %d; assuming %s", self.sysid,
-                        hb.autopilot, self.autopilot)
-        elif autopilot != self.autopilot:
-            log.info("vehicle %d is %s (the config says %s); speaking %s", self.sysid,
-                     autopilot, self.autopilot, autopilot)
-            self.autopilot = autopilot
-        log.info("vehicle %d heard (%s)", self.sysid, self.autopilot)
+                        hb.autopilot, self.flavour)
+        elif flavour != self.flavour:
+            log.info("vehicle %d is %s (the config says %s); flying it as %s", self.sysid,
+                     flavour, self.flavour, flavour)
+            self.flavour = flavour
+        self._update_engagement()
+        log.info(
+            "vehicle %d heard (%s); it is %s, in %s; %s",
+            self.sysid, self.flavour, "armed" if self.vehicle.armed else "disarmed",
+            self.flavour.mode_name(int(hb.custom_mode)).upper(),
+            "engaging it (--auto-engage)" if self.auto_engage else
+            f"waiting for the pilot to arm, take off and switch to "
+            f"{self.flavour.autonomous.upper()}",
+        )  # fmt: skip
 
-    async def engage(self) -> None:
-        """Arm and switch to offboard / guided, retrying until the vehicle says yes."""
-        while True:
+    async def engage(self) -> str:
+        """--auto-engage: one pass of what a pilot would do. ArduCopter: GUIDED, arm, take off;
+        PX4 copter: arm, take off (PX4 then holds), OFFBOARD once in the air; plane: arm, then
+        OFFBOARD / GUIDED (PX4: with setpoints already streaming). Returns ``engaged``,
+        ``climbing`` (come back once in the air) or ``refused`` (try again)."""
+        fl, report = self.flavour, self.vehicle.report
+        copter = fl.airframe == "copter"
+        if copter and fl.autopilot == "ardupilot" and not report.armed:
+            if fl.mode_name(report.custom_mode or 0) != fl.autonomous:
+                if await self._refused(await self.set_mode(fl.autonomous), "mode change"):
+                    return "refused"
+        if not self.vehicle.report.armed:
             result = await self.command(ids.MAV_CMD_COMPONENT_ARM_DISARM, 1.0)
-            if result == ids.MAV_RESULT_ACCEPTED:
-                break
-            log.warning("vehicle %d: arm %s; retrying", self.sysid,
-                        "unanswered" if result is None else f"refused ({result})")
-            await asyncio.sleep(1.0)
+            if await self._refused(result, "arm"):
+                return "refused"
+            self.vehicle.report = replace(self.vehicle.report, armed=True)
+            self._update_engagement()
+        if copter:
+            landed = self.vehicle.report.landed_state
+            if landed in (None, ids.MAV_LANDED_STATE_ON_GROUND):
+                alt = self.scenario.link.flight_alt_m
+                result = await self.command(ids.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan,
+                                            math.nan, alt)  # fmt: skip
+                if await self._refused(result, "takeoff"):
+                    return "refused"
+                log.info("vehicle %d: taking off to %.0f m", self.sysid, alt)
+                self.vehicle.report = replace(
+                    self.vehicle.report, landed_state=ids.MAV_LANDED_STATE_TAKEOFF
+                )
+                self._update_engagement()
+                return "climbing"
+            if landed == ids.MAV_LANDED_STATE_TAKEOFF:
+                return "climbing"
+        if self.state.engaged:
+            return "engaged"
         pose = self.vehicle.pose or self.last_pose[self.sysid]
         if self.setpoint is None:
             self.setpoint = self._setpoint_message(pose[2], 0.0)
-        if self.autopilot == "px4":
+        if fl.autopilot == "px4":
             self._send_vehicle(self.setpoint)
-            params = (float(ids.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED), float(ids.PX4_MAIN_OFFBOARD))
+        if await self._refused(await self.set_mode(fl.autonomous), "mode change"):
+            return "refused"
+        return "engaged"
+
+    async def _refused(self, result: int | None, what: str) -> bool:
+        if result == ids.MAV_RESULT_ACCEPTED:
+            return False
+        log.warning("vehicle %d: %s %s; retrying", self.sysid, what,
+                    "unanswered" if result is None else f"refused ({result})")  # fmt: skip
+        await asyncio.sleep(0.5)
+        return True
+
+    async def hand_back(self, why: str) -> None:
+        """A vehicle the companion is flying goes to PX4 AUTO.LOITER / ArduPilot LOITER, the ACK
+        checked; one the pilot has is left alone."""
+        if not self.state.engaged:
+            log.info("vehicle %d: %s; not commanding it (%s), nothing to hand back", self.sysid,
+                     why, self.state.reason)  # fmt: skip
+            return
+        self.setpoint = None
+        hold = self.flavour.hold
+        result = await self.set_mode(hold)
+        if result == ids.MAV_RESULT_ACCEPTED:
+            log.info("vehicle %d: %s; handed back in %s (accepted)", self.sysid, why,
+                     hold.upper())  # fmt: skip
+            self._say(ids.MAV_SEVERITY_NOTICE, f"handed back in {hold.upper()}")
         else:
-            params = (float(ids.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED), float(ids.ARDUPLANE_GUIDED))
-        while True:
-            result = await self.command(ids.MAV_CMD_DO_SET_MODE, *params)
-            if result == ids.MAV_RESULT_ACCEPTED:
-                break
-            log.warning("vehicle %d: mode change %s; retrying", self.sysid,
-                        "unanswered" if result is None else f"refused ({result})")
-            if self.autopilot == "px4":
-                self._send_vehicle(self.setpoint)
-            await asyncio.sleep(0.5)
-        self.engaged_wall_s = time.monotonic()
-        log.info("vehicle %d armed, in %s", self.sysid, ids.AUTONOMOUS_MODE[self.autopilot])
+            log.error("vehicle %d: %s; the switch to %s was %s: the pilot must take it", self.sysid,
+                      why, hold.upper(), "unanswered" if result is None else f"refused ({result})")
+            self._say(ids.MAV_SEVERITY_WARNING, f"could not hand back in {hold.upper()}")
 
     async def control(self) -> None:
         await self._wait_for_vehicle()
-        await self.engage()
+        if self.auto_engage:
+            while await self.engage() == "refused":
+                pass
         reported = time.monotonic()
         decided = -1
         while True:
@@ -360,6 +521,7 @@ class CompanionApp:
                     "run complete after %d decisions (%d replaced by the safety layer)",
                     self.decisions, self.safety_replacements,
                 )
+                await self.hand_back("the simulated run is complete")
                 return
             if step <= decided:  # a tick said again (lossy links): answer again
                 self._answer(tick)
@@ -376,21 +538,13 @@ class CompanionApp:
                     except TimeoutError:
                         break
             self._watch_vehicle_link()
-            if not self._engaged():
-                log.warning("vehicle %d is not armed in %s (failsafe?); engaging it again",
-                            self.sysid, ids.AUTONOMOUS_MODE[self.autopilot])  # fmt: skip
+            if self.auto_engage and not self.state.engaged:
+                if self.state.reason != "taking off":
+                    log.warning("vehicle %d: %s (failsafe?); engaging it again (--auto-engage)",
+                                self.sysid, self.state.reason)  # fmt: skip
                 await self.engage()
             await self.decide(tick, fresh=self.gs_step >= step)
             decided = step
-
-    def _engaged(self) -> bool:
-        hb = self.vehicle.heartbeat
-        if hb is None:
-            return False
-        if self.vehicle.heartbeat_wall_s <= self.engaged_wall_s:
-            return True  # no heartbeat since the vehicle accepted arm and mode
-        autonomous = ids.MODES[self.autopilot][ids.AUTONOMOUS_MODE[self.autopilot]]
-        return self.vehicle.armed and int(hb.custom_mode) == autonomous
 
     def _watch_vehicle_link(self) -> None:
         silent = time.monotonic() - self.vehicle.heard_wall_s > VEHICLE_SILENT_S
@@ -408,15 +562,17 @@ class CompanionApp:
         )
 
     def _answer(self, tick: Any) -> None:
-        """This step's setpoint, then the lockstep answer (again, when a tick is repeated).
+        """This step's setpoint (only while it may go out), then the lockstep answer (again,
+        when a tick is repeated).
 
-        PX4: the mock counts the answer only once the setpoint stamped with this step's time has
-        arrived. ArduPilot: 43002 is acknowledged, so the answer waits for its COMMAND_ACK."""
-        if self.setpoint is not None:
+        PX4 and ArduCopter: the mock counts the answer only once the setpoint stamped with this
+        step's time has arrived. ArduPlane: 43002 is acknowledged, so the answer waits for its
+        COMMAND_ACK. A vehicle the companion does not fly needs no setpoint to go on."""
+        if self.setpoint is not None and self._may_send_setpoint():
             self._send_vehicle(self.setpoint)
-        if self.autopilot == "ardupilot":
-            self.pending_ack = tick
-            return
+            if self.flavour.heading_by_command and self.state.engaged:
+                self.pending_ack = tick
+                return
         self._send_vehicle(self._lockstep_ack(tick))
 
     def _team(self, usec: int, fresh: bool) -> tuple[list[int], list[tuple[float, float, float]]]:
@@ -549,6 +705,8 @@ class CompanionApp:
         return "?", None
 
     async def run(self) -> None:
+        """Until the simulated run ends or the process is stopped; the vehicle is handed back
+        (:meth:`hand_back`) on a stop, at the end and on a fatal error."""
         await self.open()
         if self.signing_key is None:
             log.warning(UNSIGNED_WARNING)
@@ -556,8 +714,25 @@ class CompanionApp:
             async with asyncio.TaskGroup() as tg:
                 tg.create_task(self.heartbeats())
                 tg.create_task(self.streamer())
+                tg.create_task(self.streams())
                 await self.control()
                 self.done.set()
+        except asyncio.CancelledError:
+            await self._hand_back_quietly("stopped")
+            raise
+        except Exception:
+            log.exception("vehicle %d: fatal error; handing the vehicle back", self.sysid)
+            await self._hand_back_quietly("a fatal error")
+            raise
         finally:
             self.close()
             log_link_stats(log, [self.vehicle_link, self.gs_link])
+
+    async def _hand_back_quietly(self, why: str) -> None:
+        """:meth:`hand_back` after the tasks stopped; never raises, so the original stop or
+        error is what ends the process."""
+        self.done.set()
+        try:
+            await self.hand_back(why)
+        except Exception:
+            log.exception("vehicle %d: handing back failed", self.sysid)

@@ -16,7 +16,10 @@ def build_parser() -> service.Parser:
             "The companion app of UAV N: receives fused tracks from the ground-station service,"
             " runs intent estimation, the MDA-Voronoi assignment and the policy every decision"
             " step, and flies its vehicle by heading setpoints (PX4 offboard velocity + yaw, or"
-            " ArduPilot guided MAV_CMD_GUIDED_CHANGE_HEADING). Logs one line per decision."
+            " ArduPlane guided MAV_CMD_GUIDED_CHANGE_HEADING, ArduCopter guided velocity + yaw)."
+            " It commands only while the vehicle is armed, in the air and in OFFBOARD / GUIDED:"
+            " the pilot arms, takes off and switches it in, and takes it back at any moment."
+            " Logs one line per decision."
         ),
     )
     p.add_argument("--sysid", type=int, required=True, help="this UAV's id (its MAVLink sysid)")
@@ -29,6 +32,13 @@ def build_parser() -> service.Parser:
         " --policy-file), or passive (fly at the target)",
     )
     p.add_argument("--policy-file", type=Path, metavar="FILE", help="a `uavtrack train` file")
+    p.add_argument(
+        "--auto-engage",
+        action="store_true",
+        help="simulation only: arm the vehicle, take a copter off to mavlink.flight_alt_m,"
+        " switch to OFFBOARD / GUIDED, and do it again after a failsafe. Without it (the"
+        " default) the companion never arms, takes off or changes mode",
+    )
     p.add_argument(
         "--connect",
         metavar="URL",
@@ -70,7 +80,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         from uavtrack.policy_io import open_policy
 
         policy = open_policy(args.policy, scenario, PolicyOptions(policy_file=args.policy_file))
-        await CompanionApp(scenario, args.sysid, policy, vehicle, gs, key).run()
+        await CompanionApp(
+            scenario, args.sysid, policy, vehicle, gs, key, auto_engage=args.auto_engage
+        ).run()
         return 0
 
     return service.run(f"companion[{args.sysid}]", args.log_level, go)

@@ -219,6 +219,11 @@ class LinkSpec:
     """
 
     autopilot: str = "px4"
+    #: ``plane`` (a fixed wing: ArduPlane GUIDED 15 with MAV_CMD_GUIDED_CHANGE_HEADING) or
+    #: ``copter`` (a multicopter flown at the fixed speed V by velocity + yaw setpoints:
+    #: ArduCopter GUIDED 4, PX4 OFFBOARD). The companion takes it from the vehicle's HEARTBEAT;
+    #: the mock flies it.
+    airframe: str = "plane"
     home_lat_deg: float = 47.397742
     home_lon_deg: float = 8.545594
     home_alt_m: float = 488.0
@@ -572,6 +577,7 @@ def _read_link(f: _Fields) -> LinkSpec:
 
     link = LinkSpec(
         autopilot=f.string("autopilot", d.autopilot, choices=("px4", "ardupilot")),
+        airframe=f.string("airframe", d.airframe, choices=("plane", "copter")),
         home_lat_deg=f.number("home_lat_deg", d.home_lat_deg, ge=-89.0, le=89.0),
         home_lon_deg=f.number("home_lon_deg", d.home_lon_deg, ge=-180.0, le=180.0),
         home_alt_m=f.number("home_alt_m", d.home_alt_m),

@@ -43,6 +43,8 @@ log = logging.getLogger("sitl-mock")
 HEARTBEAT_PERIOD_S = 1.0
 #: Lockstep: while waiting for answers, the current tick is sent again this often (wall s).
 TICK_RESEND_S = 0.25
+#: At the end of a run, how long to wait for the companions to hand their vehicles back (wall s).
+HAND_BACK_WAIT_S = 3.0
 
 
 @dataclass(frozen=True)
@@ -171,6 +173,11 @@ class MockServer:
             ep = self.vehicle_links[v.sysid]
             ep.peer = addr  # answer on the address heard from
             self._heard(msg)
+            if msg.get_type() == "STATUSTEXT" and msg.get_srcComponent() == ids.COMPANION_COMPID:
+                # An autopilot routes what its companion says to its GCS link.
+                assert self.gcs is not None
+                self.gcs.send(msg, msg.get_srcSystem(), ids.COMPANION_COMPID)
+                log.info("companion %d says: %s", msg.get_srcSystem(), msg.text)
             for reply in v.handle(msg, self.world.time_s):
                 ep.send(reply, v.sysid, ids.AUTOPILOT_COMPID, addr)
                 if reply.get_type() == "STATUSTEXT" and self.gcs is not None:
@@ -182,6 +189,11 @@ class MockServer:
         assert self.gcs is not None
         self.gcs.peer = addr
         target = getattr(msg, "target_system", None)
+        if msg.get_type() in ("COMMAND_LONG", "COMMAND_INT", "SET_MODE"):
+            what = msg.command if msg.get_type() != "SET_MODE" else f"custom mode {msg.custom_mode}"
+            params = [getattr(msg, f"param{i}", None) for i in (1, 2, 3)]
+            log.info("GCS (system %d) sends %s %s to vehicle %s, params %s", msg.get_srcSystem(),
+                     msg.get_type(), what, target, params)  # fmt: skip
         for v in self.vehicles:
             if target in (None, 0, v.sysid):
                 for reply in v.handle(msg, self.world.time_s):
@@ -202,12 +214,15 @@ class MockServer:
         if msg.get_type() == "UAVTRACK_LOCKSTEP_ACK":
             v = self.by_sysid.get(msg.get_srcSystem()) if who.startswith("companion") else None
             tick_s = int(msg.time_usec) / 1e6
-            if v is not None and (
-                (v.autopilot == "px4" and v.setpoint_time_ms != round(tick_s * 1000))
-                # ArduPilot's 43002 carries no time: it must have been accepted during this
+            # Only a vehicle that flies the companion's commands must have this step's one: a
+            # companion whose pilot has the vehicle (or that waits for takeoff) sends none.
+            if v is not None and v.flies_commands(tick_s) and (
+                (not v.flavour.heading_by_command
+                 and v.setpoint_time_ms != round(tick_s * 1000))
+                # ArduPlane's 43002 carries no time: it must have been accepted during this
                 # step (the world waits at the tick's time), not left over from the last one.
-                or (v.autopilot == "ardupilot" and v.last_setpoint_s < tick_s - 1e-3)
-            ):
+                or (v.flavour.heading_by_command and v.last_setpoint_s < tick_s - 1e-3)
+            ):  # fmt: skip
                 # The answer came but this step's setpoint did not (lost): wait for both.
                 self.unconfirmed_acks += 1
                 self.ack_event.set()
@@ -308,15 +323,15 @@ class MockServer:
                 assert self.gcs is not None
                 self.gcs.send(text, v.sysid, ids.AUTOPILOT_COMPID)
                 log.warning("vehicle %d: %s", v.sysid, text.text)
-            w.moving[j] = v.armed
-            if v.armed and v.autonomous and v.commanded_heading_rad is not None:
+            w.moving[j] = v.moving(w.time_s)
+            if v.flies_commands(w.time_s) and v.commanded_heading_rad is not None:
                 target = v.commanded_heading_rad
                 if v.turn_rate_limit_rad_s is not None:  # 43002 param3 asked for a slower turn
                     step = v.turn_rate_limit_rad_s * w.physics_dt_s
                     error = math.remainder(target - float(w.heading_rad[j]), 2 * math.pi)
                     target = float(w.heading_rad[j]) + max(-step, min(step, error))
                 w.commanded_rad[j] = target
-            elif v.armed:  # hold / loiter: circle at the vehicle's turn rate
+            elif v.armed and not v.copter:  # any other mode: a plane circles at its turn rate
                 rate = min(float(w.turn_rate_rad_s[j]), LOITER_RATE_RAD_S)
                 w.commanded_rad[j] = w.heading_rad[j] + rate * w.physics_dt_s
 
@@ -415,6 +430,11 @@ class MockServer:
             if (k + 1) % 20 == 0 or k + 1 == self.steps:
                 log.info("step %d/%d (world time %.1f s)", k + 1, self.steps, self.world.time_s)
         await asyncio.sleep(0.2)  # let the last frames go out
+        # The companions hand their vehicles back at the end (LOITER / HOLD): wait a little for
+        # it, so that the result says how the run left them.
+        deadline = time.monotonic() + HAND_BACK_WAIT_S
+        while any(v.autonomous for v in self.vehicles) and time.monotonic() < deadline:
+            await asyncio.sleep(0.05)
         self.done.set()
 
     def result(self) -> dict[str, Any]:

@@ -9,7 +9,14 @@ Behaviour follows the real autopilots where the stack depends on it (DESIGN.md s
 PX4 offboard takes SET_POSITION_TARGET_LOCAL_NED velocity + yaw and needs setpoints before the
 switch; without a setpoint for 1 s it falls back to hold. ArduPlane GUIDED takes
 MAV_CMD_GUIDED_CHANGE_HEADING (FAILED outside GUIDED, DENIED outside [0, 360)). Both loiter when
-the companion (component 191) has not been heard for 3 s.
+the companion (component 191) has not been heard for 3 s. Any other mode (the pilot's: LOITER,
+POSCTL, MANUAL, ...) circles a plane or holds a copter where it is.
+
+Airframes (LinkSpec.airframe): a plane is in the air once armed (launched), as the world model
+has it. A copter starts on the ground; MAV_CMD_NAV_TAKEOFF (armed; ArduCopter in GUIDED) climbs
+it to the asked altitude at ``CLIMB_RATE_MPS`` (EXTENDED_SYS_STATE says TAKEOFF, then IN_AIR);
+it then flies only on fresh velocity setpoints in GUIDED / OFFBOARD (ArduCopter drops one after
+``GUID_TIMEOUT_S``, as GUID_TIMEOUT does) and otherwise hovers. Disarming lands it at once.
 """
 
 from __future__ import annotations
@@ -22,10 +29,15 @@ from planner.config import LinkSpec, UavSpec
 from planner.wire import decode_heading_command, encode_pose, heading_to_yaw_rad
 from uavtrack.link import ids
 from uavtrack.link.dialect import load
+from uavtrack.link.ids import Flavour
 
 EARTH_RADIUS_M = 6_378_137.0
 SETPOINT_TIMEOUT_S = 1.0
 COMPANION_TIMEOUT_S = 3.0
+#: ArduCopter's GUID_TIMEOUT: a GUIDED velocity setpoint holds this long (s).
+GUID_TIMEOUT_S = 3.0
+#: A copter's climb rate in a takeoff (m/s).
+CLIMB_RATE_MPS = 2.5
 #: Loiter circle turn rate when the vehicle's own rate is unlimited.
 LOITER_RATE_RAD_S = math.radians(20.0)
 TIME_TOLERANCE_S = 1e-6
@@ -36,8 +48,12 @@ STREAMS = {
     "LOCAL_POSITION_NED": 0.1,
     "ATTITUDE": 0.1,
     "SYS_STATUS": 1.0,
+    "EXTENDED_SYS_STATE": 0.5,
 }
-STREAM_IDS = {33: "GLOBAL_POSITION_INT", 32: "LOCAL_POSITION_NED", 30: "ATTITUDE", 1: "SYS_STATUS"}
+STREAM_IDS = {
+    33: "GLOBAL_POSITION_INT", 32: "LOCAL_POSITION_NED", 30: "ATTITUDE", 1: "SYS_STATUS",
+    245: "EXTENDED_SYS_STATE",
+}  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -68,7 +84,9 @@ class MockVehicle:
     last_setpoint_s: float = -math.inf
     companion_seen_s: float | None = None
     failsafe: str | None = None
-    intervals_s: dict[str, float] = field(default_factory=lambda: dict(STREAMS))
+    #: Stream intervals (s; 0 = off). PX4 streams by default; ArduPilot sends nothing but
+    #: HEARTBEAT until asked (SET_MESSAGE_INTERVAL or REQUEST_DATA_STREAM).
+    intervals_s: dict[str, float] = field(default_factory=dict)
     next_due_s: dict[str, float] = field(default_factory=dict)
     #: A turn-rate limit lower than the vehicle's own, from 43002's param3 (None: its own).
     turn_rate_limit_rad_s: float | None = None
@@ -76,12 +94,18 @@ class MockVehicle:
     #: time_boot_ms (lockstep counts a companion's answer only once its setpoint is here).
     setpoint_heading_rad: float | None = None
     setpoint_time_ms: int = -1
+    #: A copter's takeoff: (world time it began, altitude asked for, m above home).
+    takeoff: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
         self.mav = load()
-        self.autopilot = self.link.autopilot
+        self.flavour = Flavour(self.link.autopilot, self.link.airframe)
+        self.autopilot = self.flavour.autopilot
+        if not self.intervals_s:
+            on = self.autopilot == "px4"
+            self.intervals_s = {name: (dt if on else 0.0) for name, dt in STREAMS.items()}
         if not self.mode:
-            self.mode = ids.HOLD_MODE[self.autopilot]
+            self.mode = self.flavour.hold
         self.params = [
             Param("SYSID_THISMAV", float(self.spec.uav_id)),
             Param("UAVT_SPEED", float(self.spec.speed_mps)),
@@ -97,7 +121,53 @@ class MockVehicle:
     @property
     def autonomous(self) -> bool:
         """In offboard (PX4) or guided (ArduPilot): follows the companion's commands."""
-        return self.mode == ids.AUTONOMOUS_MODE[self.autopilot]
+        return self.mode == self.flavour.autonomous
+
+    @property
+    def copter(self) -> bool:
+        return self.flavour.airframe == "copter"
+
+    def altitude_m(self, now_s: float) -> float:
+        """Height above home: a plane flies at flight_alt once armed; a copter climbs in its
+        takeoff and stays at the altitude it reached."""
+        if not self.armed:
+            return 0.0
+        if not self.copter:
+            return self.link.flight_alt_m
+        if self.takeoff is None:
+            return 0.0
+        start_s, alt_m = self.takeoff
+        return min(alt_m, max(0.0, now_s - start_s) * CLIMB_RATE_MPS)
+
+    def landed_state(self, now_s: float) -> int:
+        """MAV_LANDED_STATE: ON_GROUND 1, IN_AIR 2, TAKEOFF 3."""
+        if not self.armed:
+            return ids.MAV_LANDED_STATE_ON_GROUND
+        if not self.copter:
+            return ids.MAV_LANDED_STATE_IN_AIR
+        if self.takeoff is None:
+            return ids.MAV_LANDED_STATE_ON_GROUND
+        if self.altitude_m(now_s) < self.takeoff[1] - 1e-9:
+            return ids.MAV_LANDED_STATE_TAKEOFF
+        return ids.MAV_LANDED_STATE_IN_AIR
+
+    def flies_commands(self, now_s: float) -> bool:
+        """Armed, in the companion's mode and in the air: heading commands are flown."""
+        return (
+            self.armed
+            and self.autonomous
+            and self.landed_state(now_s) == ids.MAV_LANDED_STATE_IN_AIR
+        )
+
+    def moving(self, now_s: float) -> bool:
+        """Whether the world moves the vehicle at its speed: a plane always when armed; a
+        copter only on a fresh setpoint in the companion's mode (else it hovers)."""
+        if not self.copter:
+            return self.armed
+        if not self.flies_commands(now_s) or self.commanded_heading_rad is None:
+            return False
+        timeout = GUID_TIMEOUT_S if self.autopilot == "ardupilot" else SETPOINT_TIMEOUT_S
+        return now_s - self.last_setpoint_s <= timeout + TIME_TOLERANCE_S
 
     # ------------------------------------------------------------------ messages out
 
@@ -111,10 +181,10 @@ class MockVehicle:
         if self.failsafe:
             status = ids.MAV_STATE_CRITICAL
         return self.mav.MAVLink_heartbeat_message(
-            ids.MAV_TYPE_FIXED_WING,
+            self.flavour.mav_type,
             ids.MAV_AUTOPILOT[self.autopilot],
             base,
-            ids.MODES[self.autopilot][self.mode],
+            self.flavour.modes[self.mode],
             status,
             3,
         )
@@ -153,9 +223,10 @@ class MockVehicle:
         vx_e = speed_mps * math.cos(heading_rad)
         vy_n = speed_mps * math.sin(heading_rad)
         north, east, yaw = encode_pose(x, y, heading_rad)
+        alt_m = self.altitude_m(time_s)
         if name == "LOCAL_POSITION_NED":
             return self.mav.MAVLink_local_position_ned_message(
-                ms, north, east, -self.link.flight_alt_m, vy_n, vx_e, 0.0
+                ms, north, east, -alt_m, vy_n, vx_e, 0.0
             )
         if name == "ATTITUDE":
             return self.mav.MAVLink_attitude_message(ms, 0.0, 0.0, yaw, 0.0, 0.0, 0.0)
@@ -166,13 +237,16 @@ class MockVehicle:
                 ms,
                 int(round(lat * 1e7)),
                 int(round(lon * 1e7)),
-                int(round((self.link.home_alt_m + self.link.flight_alt_m) * 1000)),
-                int(round(self.link.flight_alt_m * 1000)),
+                int(round((self.link.home_alt_m + alt_m) * 1000)),
+                int(round(alt_m * 1000)),
                 int(round(vy_n * 100)),
                 int(round(vx_e * 100)),
                 0,
                 hdg,
             )
+        if name == "EXTENDED_SYS_STATE":
+            vtol = 0  # MAV_VTOL_STATE_UNDEFINED
+            return self.mav.MAVLink_extended_sys_state_message(vtol, self.landed_state(time_s))
         if name == "SYS_STATUS":
             return self.mav.MAVLink_sys_status_message(
                 0, 0, 0, 100, 16000, 500, 90, 0, 0, 0, 0, 0, 0, 0, 0, 0
@@ -221,6 +295,10 @@ class MockVehicle:
             if msg.target_system != self.sysid:
                 return []
             return self._set_custom_mode(int(msg.custom_mode), now_s, None, msg)
+        if kind == "REQUEST_DATA_STREAM" and self._for_me(msg):
+            self._data_stream(int(msg.req_stream_id), float(msg.req_message_rate),
+                              bool(msg.start_stop))  # fmt: skip
+            return []
         if kind == "PARAM_REQUEST_LIST" and self._for_me(msg):
             return [self._param_value(i) for i in range(len(self.params))]
         if kind == "PARAM_REQUEST_READ" and self._for_me(msg):
@@ -243,6 +321,20 @@ class MockVehicle:
             ]
         return []
 
+    def _data_stream(self, stream_id: int, rate_hz: float, start: bool) -> None:
+        """REQUEST_DATA_STREAM (ArduPilot's stream groups): ALL 0, EXTENDED_STATUS 2,
+        POSITION 6, EXTRA1 10; rate in Hz, start_stop 0 stops the group."""
+        groups = {
+            2: ("SYS_STATUS", "EXTENDED_SYS_STATE"),
+            6: ("GLOBAL_POSITION_INT", "LOCAL_POSITION_NED"),
+            10: ("ATTITUDE",),
+        }
+        names = [n for g in groups.values() for n in g] if stream_id == 0 else groups.get(
+            stream_id, ()
+        )
+        for name in names:
+            self.intervals_s[name] = 1.0 / rate_hz if start and rate_hz > 0 else 0.0
+
     def _param_value(self, index: int) -> Any:
         p = self.params[index]
         return self.mav.MAVLink_param_value_message(
@@ -258,10 +350,12 @@ class MockVehicle:
             heading = math.atan2(float(msg.vx), float(msg.vy))  # NED: vx north, vy east
         if heading is None or msg.coordinate_frame not in (1, 7):  # LOCAL_NED, LOCAL_OFFSET_NED
             return []
+        if self.flavour.heading_by_command:
+            return []  # ArduPlane GUIDED steers by MAV_CMD_GUIDED_CHANGE_HEADING only
         self.last_setpoint_s = now_s
         self.setpoint_heading_rad = heading
         self.setpoint_time_ms = int(msg.time_boot_ms)
-        if self.autopilot == "px4" and self.autonomous:
+        if self.autonomous:
             self.commanded_heading_rad = heading
         return []
 
@@ -277,9 +371,12 @@ class MockVehicle:
                 self.armed = arm
                 out.append(self._statustext(6, "Armed" if arm else "Disarmed"))
                 if not arm:
-                    self.mode = ids.HOLD_MODE[self.autopilot]
+                    self.mode = self.flavour.hold
                     self.commanded_heading_rad = None
+                    self.takeoff = None
             return out
+        if cmd == ids.MAV_CMD_NAV_TAKEOFF:
+            return [self._ack(cmd, self._take_off(msg, now_s), msg)]
         if cmd == ids.MAV_CMD_DO_SET_MODE:
             if not int(p1) & ids.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
                 return [self._ack(cmd, ids.MAV_RESULT_DENIED, msg)]
@@ -289,6 +386,8 @@ class MockVehicle:
                 custom = int(p2)
             return self._set_custom_mode(custom, now_s, cmd, msg)
         if cmd == ids.MAV_CMD_GUIDED_CHANGE_HEADING:
+            if self.copter and self.autopilot == "ardupilot":
+                return [self._ack(cmd, ids.MAV_RESULT_UNSUPPORTED, msg)]
             if self.autopilot != "ardupilot" or not self.autonomous:
                 return [self._ack(cmd, ids.MAV_RESULT_FAILED, msg)]
             if not (0.0 <= p2 < 360.0) or not math.isfinite(p2):
@@ -340,6 +439,24 @@ class MockVehicle:
             return [self._ack(cmd, ids.MAV_RESULT_ACCEPTED, msg)]
         return [self._ack(cmd, ids.MAV_RESULT_UNSUPPORTED, msg)]
 
+    def _take_off(self, msg: Any, now_s: float) -> int:
+        """MAV_CMD_NAV_TAKEOFF: a copter, armed and on the ground (ArduCopter: in GUIDED),
+        climbs to param7 (COMMAND_INT: z) metres above home; PX4 flies it in its TAKEOFF mode
+        and then holds."""
+        if not self.copter:
+            return ids.MAV_RESULT_UNSUPPORTED
+        alt = float(msg.param7 if msg.get_type() == "COMMAND_LONG" else msg.z)
+        if not math.isfinite(alt) or alt <= 0.0:
+            alt = self.link.flight_alt_m
+        if not self.armed or self.landed_state(now_s) != ids.MAV_LANDED_STATE_ON_GROUND:
+            return ids.MAV_RESULT_FAILED
+        if self.autopilot == "ardupilot" and not self.autonomous:
+            return ids.MAV_RESULT_FAILED
+        self.takeoff = (now_s, alt)
+        if self.autopilot == "px4":
+            self.mode = "takeoff"
+        return ids.MAV_RESULT_ACCEPTED
+
     def _requested(self, message_id: int) -> Any | None:
         if message_id == 148:
             return self.autopilot_version()
@@ -350,12 +467,12 @@ class MockVehicle:
         return None
 
     def _set_custom_mode(self, custom: int, now_s: float, cmd: int | None, msg: Any) -> list[Any]:
-        names = {v: k for k, v in ids.MODES[self.autopilot].items()}
+        names = {v: k for k, v in self.flavour.modes.items()}
         name = names.get(custom)
         out: list[Any] = []
         if name is None:
             result = ids.MAV_RESULT_DENIED
-        elif name == ids.AUTONOMOUS_MODE[self.autopilot] and self.autopilot == "px4" and (
+        elif name == self.flavour.autonomous and self.autopilot == "px4" and (
             now_s - self.last_setpoint_s > SETPOINT_TIMEOUT_S + TIME_TOLERANCE_S
         ):
             # PX4 refuses offboard unless setpoints are already streaming.
@@ -376,8 +493,11 @@ class MockVehicle:
     # ------------------------------------------------------------------ failsafes
 
     def check_failsafes(self, now_s: float) -> list[Any]:
-        """Called every physics step: offboard setpoints lost -> hold (PX4); companion silent for
-        3 s -> loiter (both). Returns STATUSTEXTs to send."""
+        """Called every physics step: a PX4 takeoff done -> hold; offboard setpoints lost -> hold
+        (PX4); companion silent for 3 s -> loiter (both). Returns STATUSTEXTs to send."""
+        if self.mode == "takeoff" and self.landed_state(now_s) == ids.MAV_LANDED_STATE_IN_AIR:
+            self.mode = self.flavour.hold
+            return [self._statustext(6, "Takeoff done, HOLD")]
         if not self.armed or not self.autonomous:
             return []
         reason = None
@@ -392,6 +512,6 @@ class MockVehicle:
         if reason is None:
             return []
         self.failsafe = reason
-        self.mode = ids.HOLD_MODE[self.autopilot]
+        self.mode = self.flavour.hold
         self.commanded_heading_rad = None
         return [self._statustext(2, f"Failsafe: {reason}, {self.mode}")]

@@ -356,6 +356,7 @@ def test_small_scenario_with_every_section_round_trips(small_mapping):
     m["algorithm"]["grid_resolution_m"] = 2.0
     m["mavlink"] = {
         "autopilot": "ardupilot",
+        "airframe": "copter",
         "home_lat_deg": 10.5,
         "home_lon_deg": -20.25,
         "home_alt_m": 12.0,
@@ -419,7 +420,7 @@ def test_defaults_by_value(small_mapping):
     assert sc.algorithm.grid_resolution_m == 1.0
     assert sc.link == LinkSpec()
     assert LinkSpec() == LinkSpec(
-        "px4", 47.397742, 8.545594, 488.0, 30.0, "127.0.0.1",
+        "px4", "plane", 47.397742, 8.545594, 488.0, 30.0, "127.0.0.1",
         14579, 14539, 14550, 14560, 14570, 5.0, None, (), (),
     )  # fmt: skip
     assert FaultSpec() == FaultSpec("all", 0.0, 0.0, None, float("inf"))
@@ -698,6 +699,8 @@ def test_choices_and_types(small_mapping):
     m = copy.deepcopy(small_mapping)
     m["mavlink"] = {"autopilot": "betaflight"}
     _refused(m, "mavlink.autopilot: must be one of px4, ardupilot, got 'betaflight'")
+    m["mavlink"] = {"airframe": "rover"}
+    _refused(m, "mavlink.airframe: must be one of plane, copter, got 'rover'")
     m = copy.deepcopy(small_mapping)
     m["time"]["steps"] = True
     _refused(m, "time.steps: expected an integer, got True")

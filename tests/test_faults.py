@@ -76,7 +76,8 @@ def test_autopilot_link_lost_failsafe_then_companion_reengages(tmp_path, run_wit
     # The vehicle's HEARTBEAT goes out every world second, so the companion sees the hold mode
     # as soon as the link is back (world time 11 s), not after many fast lockstep steps.
     assert comp.index("engaging it again") < comp.index(" step 12:")
-    assert result["vehicles"]["2"]["armed"] and result["vehicles"]["2"]["mode"] == "offboard"
+    # Back in offboard after the fault, then handed back in HOLD at the end of the run.
+    assert result["vehicles"]["2"]["armed"] and result["vehicles"]["2"]["mode"] == "hold"
     assert result["vehicles"]["2"]["failsafe"] is None
 
 
@@ -90,7 +91,8 @@ def test_killed_companion_loiters_others_replan_and_it_rejoins(tmp_path, port_of
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     gs = Component("groundstation", [PY, "-m", "groundstation.cli", *common], out / "gs.log")
     comps = {
-        s: Component(f"companion {s}", [PY, "-m", "companion.cli", "--sysid", str(s), *common],
+        s: Component(f"companion {s}", [PY, "-m", "companion.cli", "--sysid", str(s), "--auto-engage",
+                                            *common],
                      out / f"c{s}.log")
         for s in (1, 2, 3, 4)
     }  # fmt: skip
@@ -126,9 +128,10 @@ def test_killed_companion_loiters_others_replan_and_it_rejoins(tmp_path, port_of
     result = json.loads((out / "result.json").read_text())
     assert result["complete"]
     assert any(d["participant"] == "companion 2" for d in result["dropped_participants"])
-    assert result["vehicles"]["2"]["armed"] and result["vehicles"]["2"]["mode"] == "offboard"
+    # Back in offboard after the fault, then handed back in HOLD at the end of the run.
+    assert result["vehicles"]["2"]["armed"] and result["vehicles"]["2"]["mode"] == "hold"
     assert result["min_uav_separation_m"] >= 5.0
-    assert "vehicle 2 armed, in offboard" in _lines(out / "c2_restarted.log")
+    assert "engaged (armed, in the air, in OFFBOARD)" in _lines(out / "c2_restarted.log")
 
 
 def test_cut_and_loss_flags_parse_or_are_refused():

@@ -186,6 +186,7 @@ def test_lockstep_answer_counts_only_with_this_steps_heading_command(scenario, a
     sc = replace(scenario, link=replace(scenario.link, autopilot=autopilot))
     server = MockServer(sc, MockOptions(expect_groundstation=False))
     v = server.vehicles[0]
+    v.armed, v.mode = True, v.flavour.autonomous  # flying the companion's commands
     who = f"companion {v.sysid}"
 
     def answer(step, t_s):
@@ -203,3 +204,7 @@ def test_lockstep_answer_counts_only_with_this_steps_heading_command(scenario, a
     command_at(1.0)
     answer(1, 1.0)
     assert server.acked[who] == 1 and server.unconfirmed_acks == 1
+    # In the pilot's mode the vehicle flies no commands: the answer alone counts.
+    v.mode = v.flavour.hold
+    answer(2, 2.0)
+    assert server.acked[who] == 2 and server.unconfirmed_acks == 1

@@ -152,7 +152,7 @@ def test_attacker_changes_nothing_in_a_signed_run(tmp_path, port_offset, wait_fo
     # Each round sends 12 unsigned and 12 wrongly signed frames to each of the 4 vehicle ports.
     assert sum(v["unsigned"] for v in vehicles.values()) == 20 * 4 * 12
     assert sum(v["bad_signature"] for v in vehicles.values()) == 20 * 4 * 12
-    assert all(v["armed"] and v["mode"] == "offboard" for v in result["vehicles"].values())
+    assert all(v["armed"] and v["mode"] == "hold" for v in result["vehicles"].values())
     gs_log = (tmp_path / "run" / "stack" / "groundstation.log").read_text()
     assert "dropped a unsigned UAVTRACK_OBSERVATION" in gs_log
     assert "dropped a bad signature" in gs_log

@@ -224,9 +224,14 @@ def test_ardupilot_vehicles_fly_the_stack_by_guided_change_heading(
     record = Simulator(scenario).run(open_policy("strategy", scenario), 2, 40)
     positions = record.uav_position_m[:: scenario.time.substeps]
     assert np.abs(np.array(result["decision_positions_m"]) - positions).max() <= 1.0
-    assert all(v["mode"] == "guided" and v["armed"] for v in result["vehicles"].values())
+    # Flown in GUIDED to the end, then handed back in LOITER by each companion.
+    assert all(v["mode"] == "loiter" and v["armed"] for v in result["vehicles"].values())
+    for s in (1, 2, 3, 4):
+        log = (tmp_path / "stack" / f"companion{s}.log").read_text()
+        assert "engaged (armed, in the air, in GUIDED)" in log
+        assert "handed back in LOITER (accepted)" in log
     log = (tmp_path / "stack" / "companion1.log").read_text()
-    assert "vehicle 1 heard (ardupilot)" in log and "armed, in guided" in log
+    assert "vehicle 1 heard (ArduPilot plane)" in log
 
 
 def test_demo_names_a_taken_port_and_how_to_move(tmp_path, port_offset, refused_in_one_line):

@@ -154,7 +154,8 @@ def run_stack(
                   out_dir / "groundstation.log"),
     ]
     for u in scenario.uavs:
-        argv = [py, "-m", "companion.cli", "--sysid", str(u.uav_id), "--policy", policy, *common]
+        argv = [py, "-m", "companion.cli", "--sysid", str(u.uav_id), "--policy", policy,
+                "--auto-engage", *common]  # a simulation: the companions arm and engage
         if policy_file is not None:
             argv += ["--policy-file", str(policy_file)]
         components.append(Component(f"companion {u.uav_id}", argv,

@@ -1,7 +1,8 @@
 """What the three MAVLink services share at their edges: argument parsing that prints one line
 for a bad value, logging to stderr, and an asyncio run that stops cleanly on SIGINT / SIGTERM.
 
-Exit status: 0 done, 2 bad input (flag, config, address, port in use), 130 interrupted.
+Exit status: 0 done, 2 bad input (flag, config, address, port in use), 130 stopped by SIGINT,
+143 stopped by SIGTERM (128 + the signal's number, as a shell reports it).
 """
 
 from __future__ import annotations
@@ -23,7 +24,6 @@ from uavtrack.usage import UsageError
 KNOWN_ERRORS = (ConfigError, LinkError, UsageError, PolicyFileError)
 
 EXIT_USAGE = 2
-EXIT_INTERRUPTED = 130
 
 
 class Parser(argparse.ArgumentParser):
@@ -96,12 +96,19 @@ def run(prog: str, level: str, main: Callable[[], Awaitable[int | None]]) -> int
         stream=sys.stderr,
     )
 
+    stopped_by: list[int] = []
+
     async def guarded() -> int | None:
         loop = asyncio.get_running_loop()
         task = asyncio.current_task()
         assert task is not None
+
+        def stop(sig: int) -> None:
+            stopped_by.append(sig)
+            task.cancel()
+
         for sig in (signal.SIGINT, signal.SIGTERM):
-            loop.add_signal_handler(sig, task.cancel)
+            loop.add_signal_handler(sig, stop, sig)
         return await main()
 
     try:
@@ -116,8 +123,9 @@ def run(prog: str, level: str, main: Callable[[], Awaitable[int | None]]) -> int
             print(f"{prog}: error: {known[0]}", file=sys.stderr)
             return EXIT_USAGE
         if all(isinstance(e, (KeyboardInterrupt, asyncio.CancelledError)) for e in leaves):
-            print(f"{prog}: stopped", file=sys.stderr)
-            return EXIT_INTERRUPTED
+            sig = stopped_by[0] if stopped_by else signal.SIGINT
+            print(f"{prog}: stopped ({signal.Signals(sig).name})", file=sys.stderr)
+            return 128 + int(sig)
         raise
     return int(code or 0)
 

@@ -129,6 +129,7 @@ class CompanionApp:
         self.in_plan: dict[int, bool] = {}
         self.stale = False
         self.vehicle_silent = False
+        self.handing_back = False
         #: ArduPilot: the tick to answer once the vehicle acknowledges this step's heading.
         self.pending_ack: Any = None
         self.setpoint: Any = None
@@ -283,6 +284,8 @@ class CompanionApp:
             log.info("vehicle %d: engaged (armed, in the air, in %s): commanding", self.sysid,
                      self.flavour.autonomous.upper())  # fmt: skip
             self._say(ids.MAV_SEVERITY_NOTICE, f"engaged in {self.flavour.autonomous.upper()}")
+        elif old.engaged and not new.engaged and self.handing_back:
+            pass  # hand_back says it
         elif old.engaged and not new.engaged:
             log.warning("vehicle %d: not commanding any more: %s (the pilot or a failsafe has"
                         " it); still planning", self.sysid, new.reason)  # fmt: skip
@@ -484,6 +487,7 @@ class CompanionApp:
                      why, self.state.reason)  # fmt: skip
             return
         self.setpoint = None
+        self.handing_back = True
         hold = self.flavour.hold
         result = await self.set_mode(hold)
         if result == ids.MAV_RESULT_ACCEPTED:

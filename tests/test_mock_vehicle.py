@@ -208,3 +208,96 @@ def test_lockstep_answer_counts_only_with_this_steps_heading_command(scenario, a
     v.mode = v.flavour.hold
     answer(2, 2.0)
     assert server.acked[who] == 2 and server.unconfirmed_acks == 1
+
+
+@pytest.fixture
+def copter(scenario):
+    return MockVehicle(scenario.uavs[0], replace(scenario.link, autopilot="ardupilot",
+                                                 airframe="copter"))  # fmt: skip
+
+
+def takeoff(alt_m):
+    return command(ids.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan, alt_m)
+
+
+def test_arducopter_takes_off_in_guided_only_and_climbs(copter):
+    v = copter
+    hb = v.heartbeat()
+    assert (hb.type, hb.autopilot, hb.custom_mode) == (2, 3, ids.ARDUCOPTER_LOITER)
+    assert v.landed_state(0.0) == ids.MAV_LANDED_STATE_ON_GROUND and v.altitude_m(0.0) == 0.0
+    assert acks(v.handle(takeoff(10.0), 0.0)) == [(22, ids.MAV_RESULT_FAILED)]  # disarmed
+    v.handle(command(400, 1.0), 0.0)
+    assert acks(v.handle(takeoff(10.0), 0.0)) == [(22, ids.MAV_RESULT_FAILED)]  # in LOITER
+    # ArduCopter's GUIDED is 4; 15 (ArduPlane's GUIDED) is no copter mode here.
+    assert acks(v.handle(command(176, 1.0, ids.ARDUPLANE_GUIDED), 0.0)) == [
+        (176, ids.MAV_RESULT_DENIED)
+    ]
+    v.handle(command(176, 1.0, ids.ARDUCOPTER_GUIDED), 0.0)
+    assert acks(v.handle(takeoff(10.0), 1.0)) == [(22, ids.MAV_RESULT_ACCEPTED)]
+    # 2.5 m/s from t = 1 s: 5 m at 3 s, the asked 10 m from 5 s on.
+    assert v.altitude_m(3.0) == pytest.approx(5.0)
+    assert v.landed_state(3.0) == ids.MAV_LANDED_STATE_TAKEOFF and not v.flies_commands(3.0)
+    assert v.altitude_m(9.0) == pytest.approx(10.0)
+    assert v.landed_state(5.0) == ids.MAV_LANDED_STATE_IN_AIR and v.flies_commands(5.0)
+    assert acks(v.handle(takeoff(10.0), 6.0)) == [(22, ids.MAV_RESULT_FAILED)]  # flying
+    ext = v.telemetry("EXTENDED_SYS_STATE", 9.0, (0.0, 0.0), 0.0, 0.0)
+    assert ext.landed_state == ids.MAV_LANDED_STATE_IN_AIR
+    glob = v.telemetry("GLOBAL_POSITION_INT", 3.0, (0.0, 0.0), 0.0, 0.0)
+    assert glob.relative_alt == 5000
+    v.handle(command(400, 0.0), 10.0)
+    assert v.landed_state(10.0) == ids.MAV_LANDED_STATE_ON_GROUND and v.altitude_m(10.0) == 0.0
+
+
+def test_arducopter_flies_velocity_setpoints_until_guid_timeout(copter):
+    v = copter
+    v.handle(command(176, 1.0, ids.ARDUCOPTER_GUIDED), 0.0)
+    v.handle(command(400, 1.0), 0.0)
+    v.handle(takeoff(5.0), 0.0)  # in the air at 2 s
+    assert not v.moving(3.0)  # hovering: no setpoint yet
+    # Velocity north (vx = 1, vy = 0) with the yaw ignored: heading pi/2 in the arena (east x).
+    v.handle(setpoint(0.0, mask=ids.TYPE_MASK_VELOCITY_YAW | ids.TYPE_MASK_IGNORE_YAW), 3.0)
+    assert v.commanded_heading_rad == pytest.approx(math.pi / 2)
+    assert v.moving(3.0) and v.moving(6.0)  # exactly GUID_TIMEOUT (3 s) later: still
+    assert not v.moving(6.1)  # stopped, holding; still in GUIDED
+    assert v.mode == "guided"
+    # MAV_CMD_GUIDED_CHANGE_HEADING is ArduPlane's: a copter does not know it.
+    assert acks(v.handle(command(43002, 1.0, 90.0, 5.0, kind="int"), 7.0)) == [
+        (43002, ids.MAV_RESULT_UNSUPPORTED)
+    ]
+    # In the pilot's LOITER the copter holds even with fresh setpoints.
+    v.handle(command(176, 1.0, ids.ARDUCOPTER_LOITER), 7.0)
+    v.handle(setpoint(0.0), 7.0)
+    assert not v.moving(7.0) and not v.flies_commands(7.0)
+
+
+def test_px4_copter_takeoff_mode_then_hold(scenario):
+    v = MockVehicle(scenario.uavs[0], replace(scenario.link, airframe="copter"))
+    v.handle(command(400, 1.0), 0.0)
+    assert acks(v.handle(takeoff(5.0), 0.0)) == [(22, ids.MAV_RESULT_ACCEPTED)]
+    assert v.mode == "takeoff" and v.check_failsafes(1.0) == []
+    texts = v.check_failsafes(2.0)  # 5 m at 2.5 m/s: done
+    assert v.mode == "hold" and "Takeoff done" in texts[0].text
+    # A plane is launched by arming: it takes no takeoff command.
+    plane = MockVehicle(scenario.uavs[0], scenario.link)
+    plane.handle(command(400, 1.0), 0.0)
+    assert plane.landed_state(0.0) == ids.MAV_LANDED_STATE_IN_AIR
+    assert acks(plane.handle(takeoff(5.0), 0.0)) == [(22, ids.MAV_RESULT_UNSUPPORTED)]
+
+
+def test_ardupilot_streams_nothing_until_asked(ardupilot, px4):
+    assert ardupilot.due_streams(0.0) == []
+    assert sorted(px4.due_streams(0.0)) == sorted(
+        ["GLOBAL_POSITION_INT", "LOCAL_POSITION_NED", "ATTITUDE", "SYS_STATUS",
+         "EXTENDED_SYS_STATE"]
+    )  # fmt: skip
+    # REQUEST_DATA_STREAM POSITION at 5 Hz: both position messages every 0.2 s.
+    ardupilot.handle(wire(MAV.MAVLink_request_data_stream_message(1, 1, 6, 5, 1)), 0.0)
+    assert sorted(ardupilot.due_streams(0.0)) == ["GLOBAL_POSITION_INT", "LOCAL_POSITION_NED"]
+    assert ardupilot.due_streams(0.1) == []
+    assert len(ardupilot.due_streams(0.2)) == 2
+    # SET_MESSAGE_INTERVAL for ATTITUDE (30) at 0.5 s; stopping POSITION (start_stop 0).
+    ardupilot.handle(command(ids.MAV_CMD_SET_MESSAGE_INTERVAL, 30, 500_000), 0.2)
+    ardupilot.handle(wire(MAV.MAVLink_request_data_stream_message(1, 1, 6, 5, 0)), 0.2)
+    assert ardupilot.due_streams(0.4) == ["ATTITUDE"]
+    assert ardupilot.due_streams(0.8) == []
+    assert ardupilot.due_streams(0.9) == ["ATTITUDE"]

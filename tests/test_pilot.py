@@ -1,0 +1,200 @@
+"""The pilot always wins: an operator on the GCS link (pymavlink, as a GCS speaks) flies two
+copters with companions that were not told to engage by themselves.
+
+The mock runs on a real clock with only the vehicles (no ground station). The operator arms,
+takes off and switches each vehicle to the companion's mode; both companions engage and fly.
+The operator then takes vehicle 1 into the pilot's mode: companion 1 stops commanding at once and
+says so, companion 2 flies on. Back in the companion's mode, companion 1 engages again. SIGTERM
+to companion 1: it hands the vehicle back in LOITER / HOLD and exits with 143.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+os.environ.setdefault("MAVLINK20", "1")
+from pymavlink import mavutil  # noqa: E402
+
+from uavtrack.link import ids  # noqa: E402
+from uavtrack.link.ids import Flavour  # noqa: E402
+
+pytestmark = pytest.mark.integration
+
+ROOT = Path(__file__).resolve().parents[1]
+PY = sys.executable
+
+
+class Operator:
+    """A GCS on the mock's GCS port: reads every vehicle's HEARTBEAT, position and STATUSTEXT,
+    and sends commands as system 255 (as QGroundControl and MAVProxy do)."""
+
+    def __init__(self, port: int, flavour: Flavour) -> None:
+        self.link = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=255,
+                                               source_component=190)  # fmt: skip
+        self.flavour = flavour
+        self.heartbeat: dict[int, object] = {}
+        self.positions: dict[int, list[tuple[float, float, float, float]]] = {1: [], 2: []}
+        self.texts: list[tuple[float, int, str]] = []
+        self.acks: dict[tuple[int, int], int] = {}
+        self.landed: dict[int, int] = {}
+
+    def pump(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            msg = self.link.recv_match(blocking=True, timeout=0.05)
+            if msg is None:
+                continue
+            src, kind = msg.get_srcSystem(), msg.get_type()
+            if kind == "HEARTBEAT" and msg.get_srcComponent() == 1:
+                self.heartbeat[src] = msg
+            elif kind == "GLOBAL_POSITION_INT" and src in self.positions:
+                self.positions[src].append((time.monotonic(), msg.lat / 1e7, msg.lon / 1e7,
+                                            msg.relative_alt / 1000))  # fmt: skip
+            elif kind == "EXTENDED_SYS_STATE":
+                self.landed[src] = int(msg.landed_state)
+            elif kind == "STATUSTEXT":
+                self.texts.append((time.monotonic(), src, msg.text))
+            elif kind == "COMMAND_ACK":
+                self.acks[(src, int(msg.command))] = int(msg.result)
+
+    def until(self, what, seconds: float, why: str) -> None:
+        end = time.monotonic() + seconds
+        while not what():
+            assert time.monotonic() < end, f"gave up waiting: {why}"
+            self.pump(0.1)
+
+    def command(self, sysid: int, command: int, *params: float) -> None:
+        p = [*params, *([0.0] * (7 - len(params)))]
+        self.acks.pop((sysid, command), None)
+        for _ in range(3):
+            self.link.mav.command_long_send(sysid, 1, command, 0, *p)
+            try:
+                self.until(lambda: (sysid, command) in self.acks, 1.0, f"ACK of {command}")
+                break
+            except AssertionError:
+                continue
+        assert self.acks.get((sysid, command)) == ids.MAV_RESULT_ACCEPTED, (sysid, command)
+
+    def set_mode(self, sysid: int, name: str) -> None:
+        self.command(sysid, ids.MAV_CMD_DO_SET_MODE, *self.flavour.set_mode_params(name))
+        number = self.flavour.modes[name]
+        self.until(lambda: self.mode(sysid) == number, 5.0, f"vehicle {sysid} in {name}")
+
+    def mode(self, sysid: int) -> int | None:
+        hb = self.heartbeat.get(sysid)
+        return None if hb is None else int(hb.custom_mode)
+
+    def armed(self, sysid: int) -> bool:
+        hb = self.heartbeat.get(sysid)
+        return hb is not None and bool(hb.base_mode & ids.MAV_MODE_FLAG_SAFETY_ARMED)
+
+    def moved_m(self, sysid: int, since: float) -> float:
+        """Ground distance flown since wall time ``since``, by the vehicle's own telemetry."""
+        fixes = [p for p in self.positions[sysid] if p[0] >= since]
+        assert len(fixes) >= 2, f"no positions of vehicle {sysid}"
+        (_, lat0, lon0, _), (_, lat1, lon1, _) = fixes[0], fixes[-1]
+        north = math.radians(lat1 - lat0) * 6_378_137.0
+        east = math.radians(lon1 - lon0) * 6_378_137.0 * math.cos(math.radians(lat0))
+        return math.hypot(north, east)
+
+
+@pytest.mark.parametrize("autopilot", ["ardupilot", "px4"])
+def test_the_operator_engages_takes_over_and_gets_the_vehicle_back(
+    tmp_path, port_offset, small_mapping, write_config, start_mock, stop, wait_for_text,
+    autopilot,
+):  # fmt: skip
+    flavour = Flavour(autopilot, "copter")
+    small_mapping["mavlink"] = {"autopilot": autopilot, "airframe": "copter", "flight_alt_m": 5}
+    small_mapping["time"]["steps"] = 400
+    config = write_config(small_mapping)
+    gcs_port = 14550 + port_offset
+    operator = Operator(gcs_port, flavour)
+    mock = start_mock(config, port_offset, 400, "--no-groundstation")
+    logs = {s: tmp_path / f"companion{s}.log" for s in (1, 2)}
+    companions = {
+        s: subprocess.Popen(
+            [PY, "-m", "companion.cli", "--sysid", str(s), "--config", str(config),
+             "--port-offset", str(port_offset)],
+            stdout=logs[s].open("wb"), stderr=subprocess.STDOUT, cwd=ROOT,
+            env=dict(os.environ, PYTHONUNBUFFERED="1"),
+        )  # fmt: skip
+        for s in (1, 2)
+    }
+    alive = {s: (lambda p=p: p.poll() is None) for s, p in companions.items()}
+    try:
+        for s in (1, 2):
+            wait_for_text(logs[s], "waiting for the pilot", 60, alive[s])
+        # Left alone, the companions arm nothing and change no mode.
+        operator.pump(2.0)
+        assert not operator.armed(1) and not operator.armed(2)
+        assert operator.mode(1) == operator.mode(2) == flavour.modes[flavour.hold]
+        # The operator: (ArduCopter) GUIDED, arm, take off; (PX4) arm, take off, OFFBOARD.
+        for s in (1, 2):
+            operator.link.mav.request_data_stream_send(s, 1, 0, 4, 1)
+            if autopilot == "ardupilot":
+                operator.set_mode(s, "guided")
+            operator.command(s, ids.MAV_CMD_COMPONENT_ARM_DISARM, 1.0)
+            operator.command(s, ids.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan,
+                             math.nan, 5.0)  # fmt: skip
+        for s in (1, 2):
+            operator.until(lambda s=s: operator.landed.get(s) == ids.MAV_LANDED_STATE_IN_AIR,
+                           15, f"vehicle {s} in the air")  # fmt: skip
+            if autopilot == "px4":  # PX4 holds after its takeoff; the companion streams
+                operator.until(lambda s=s: operator.mode(s) == flavour.modes["hold"], 5,
+                               "takeoff done")  # fmt: skip
+                operator.set_mode(s, "offboard")
+            wait_for_text(logs[s], "engaged (armed, in the air", 30, alive[s])
+        mode = flavour.autonomous.upper()
+        operator.until(lambda: any(f"1: engaged in {mode}" in t for _, _, t in operator.texts),
+                       5, "companion 1's STATUSTEXT")  # fmt: skip
+        flying_since = time.monotonic()
+        operator.pump(3.0)
+        assert operator.moved_m(1, flying_since) > 2.0 and operator.moved_m(2, flying_since) > 2.0
+
+        # The pilot takes vehicle 1: LOITER (ArduCopter) / POSCTL (PX4).
+        pilot_mode = "loiter" if autopilot == "ardupilot" else "posctl"
+        operator.set_mode(1, pilot_mode)
+        taken = time.monotonic()
+        wait_for_text(logs[1], "not commanding any more", 3, alive[1])
+        operator.until(lambda: any("1: paused" in t for _, _, t in operator.texts), 3,
+                       "companion 1 says it paused")  # fmt: skip
+        operator.pump(3.0)
+        # Companion 1 never switched back; vehicle 1 holds where the pilot left it (the mock's
+        # pilot does not fly); vehicle 2 flies on.
+        assert operator.mode(1) == flavour.modes[pilot_mode]
+        assert operator.moved_m(1, taken + 1.0) < 0.3
+        assert operator.moved_m(2, taken + 1.0) > 2.0
+
+        # Back in the companion's mode: companion 1 engages again.
+        operator.set_mode(1, flavour.autonomous)
+        back = time.monotonic()
+        wait_for_text(logs[1], "engaged (armed, in the air", 5, alive[1])
+        assert logs[1].read_text().count("engaged (armed, in the air") == 2
+        operator.pump(3.0)
+        assert operator.moved_m(1, back + 1.0) > 1.5
+
+        # SIGTERM: handed back in LOITER / HOLD, exit 143.
+        companions[1].terminate()
+        assert companions[1].wait(15) == 143
+        operator.until(lambda: operator.mode(1) == flavour.modes[flavour.hold], 5,
+                       "vehicle 1 handed back")  # fmt: skip
+        assert operator.mode(2) == flavour.modes[flavour.autonomous]
+    finally:
+        for p in companions.values():
+            stop(p)
+        stop(mock)
+    log1 = logs[1].read_text()
+    assert f"handed back in {flavour.hold.upper()} (accepted)" in log1
+    for s in (1, 2):
+        text = logs[s].read_text()
+        assert "Traceback" not in text, text[-3000:]
+    # The companions' STATUSTEXTs reached the GCS through the autopilot.
+    said = [t for _, src, t in operator.texts if t.startswith("uavtrack")]
+    assert any(f"1: handed back in {flavour.hold.upper()}" in t for t in said), said

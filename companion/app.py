@@ -44,7 +44,7 @@ from companion.engagement import Engagement, VehicleReport, engagement
 from uavtrack.link import ids
 from uavtrack.link.ids import Flavour
 from uavtrack.link.signing import Signing
-from uavtrack.link.udp import Endpoint, LinkUrl
+from uavtrack.link.endpoint import Endpoint, LinkUrl
 from uavtrack.service import UNSIGNED_WARNING, log_link_stats, repeat_until
 
 log = logging.getLogger("companion")

@@ -56,7 +56,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
 
     async def go() -> int:
-        from uavtrack.link.udp import LinkUrl
+        from uavtrack.link.endpoint import LinkUrl
 
         scenario = service.load(args.config, args.port_offset)
         ids = [u.uav_id for u in scenario.uavs]

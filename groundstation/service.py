@@ -25,7 +25,7 @@ from planner.world.fusion import FusionCenter, fuse
 from planner.sim.snapshot import TrackHistory
 from uavtrack.link import ids
 from uavtrack.link.signing import Signing
-from uavtrack.link.udp import Address, Endpoint, LinkUrl
+from uavtrack.link.endpoint import Address, Endpoint, LinkUrl
 from uavtrack.service import UNSIGNED_WARNING, log_link_stats, repeat_until
 
 log = logging.getLogger("groundstation")

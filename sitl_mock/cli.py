@@ -72,6 +72,14 @@ def build_parser() -> service.Parser:
         " for D s (default: for good); repeatable. Faults may also be given in the config's"
         " mavlink.faults",
     )
+    p.add_argument(
+        "--vehicle-links",
+        choices=("udp", "tcp"),
+        default="udp",
+        help="udp (default): vehicle s binds UDP vehicle_port_base+s and streams to its"
+        " companion at companion_port_base+s (PX4 SITL's layout); tcp: vehicle s is a TCP server"
+        " on vehicle_port_base+s (ArduPilot SITL's serial ports), reached by tcp://HOST:PORT",
+    )
     p.add_argument("--out", type=Path, default=Path("out/stack"), help="output directory")
     return p
 
@@ -153,6 +161,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             start_timeout_s=args.start_timeout,
             expect_groundstation=not args.no_groundstation,
             expect_companions=expect,
+            vehicle_links=args.vehicle_links,
         )
         await MockServer(scenario, options).run()
         return 0

@@ -34,7 +34,7 @@ from planner.world.world import World
 from sitl_mock.vehicle import LOITER_RATE_RAD_S, MockVehicle
 from uavtrack.link import ids
 from uavtrack.link.signing import Signing
-from uavtrack.link.udp import Endpoint, FaultModel, LinkUrl, TlogWriter
+from uavtrack.link.endpoint import Endpoint, FaultModel, LinkUrl, TlogWriter
 from uavtrack.service import UNSIGNED_WARNING, log_link_stats
 
 log = logging.getLogger("sitl-mock")
@@ -61,6 +61,9 @@ class MockOptions:
     expect_companions: tuple[int, ...] | None = None
     #: MAVLink 2 signing key (None: unsigned links).
     signing_key: bytes | None = None
+    #: ``udp`` (each vehicle binds UDP vehicle_port_base + s and streams to its companion) or
+    #: ``tcp`` (each vehicle is a TCP server on that port, as ArduPilot SITL's serial ports).
+    vehicle_links: str = "udp"
 
 
 class MockServer:
@@ -112,17 +115,23 @@ class MockServer:
         out = self.options.out_dir
         self.tlog = TlogWriter(out / "sitl-mock.tlog")
         for v in self.vehicles:
-            url = LinkUrl("udpin", link.host, link.vehicle_port_base + v.sysid)
+            mode = "tcpin" if self.options.vehicle_links == "tcp" else "udpin"
+            url = LinkUrl(mode, link.host, link.vehicle_port_base + v.sysid)
             ep = await Endpoint.open(
                 f"vehicle {v.sysid}", url, self._vehicle_handler(v), self.tlog,
                 self._signing(1, f"vehicle{v.sysid}"),
             )  # fmt: skip
-            ep.peer = (link.host, link.companion_port_base + v.sysid)
+            if not url.stream:
+                ep.peer = (link.host, link.companion_port_base + v.sysid)
             self.vehicle_links[v.sysid] = ep
-            log.info(
-                "vehicle %d: MAVLink on udp %s:%d, streaming to %s:%d",
-                v.sysid, link.host, url.port, link.host, ep.peer[1],
-            )
+            if url.stream:
+                log.info("vehicle %d: MAVLink on %s (a TCP server, as ArduPilot SITL's serial"
+                         " ports are)", v.sysid, url)  # fmt: skip
+            else:
+                log.info(
+                    "vehicle %d: MAVLink on udp %s:%d, streaming to %s:%d",
+                    v.sysid, link.host, url.port, link.host, ep.peer[1],
+                )
         self.gcs = await Endpoint.open(
             "gcs", LinkUrl("udpin", link.host, 0), self._on_gcs, self.tlog, self._signing(2, "gcs")
         )
@@ -171,7 +180,8 @@ class MockServer:
     def _vehicle_handler(self, v: MockVehicle):  # noqa: ANN202
         def on_message(msg: Any, addr: Any) -> None:
             ep = self.vehicle_links[v.sysid]
-            ep.peer = addr  # answer on the address heard from
+            if ep.stream is None:
+                ep.peer = addr  # answer on the address heard from
             self._heard(msg)
             if msg.get_type() == "STATUSTEXT" and msg.get_srcComponent() == ids.COMPANION_COMPID:
                 # An autopilot routes what its companion says to its GCS link.

@@ -1,5 +1,6 @@
 """The pilot always wins: an operator on the GCS link (pymavlink, as a GCS speaks) flies two
-copters with companions that were not told to engage by themselves.
+copters with companions that were not told to engage by themselves (over UDP as PX4 SITL lays it
+out, and over TCP as ArduPilot SITL serves its serial ports).
 
 The mock runs on a real clock with only the vehicles (no ground station). The operator arms,
 takes off and switches each vehicle to the companion's mode; both companions engage and fly.
@@ -105,10 +106,14 @@ class Operator:
         return math.hypot(north, east)
 
 
-@pytest.mark.parametrize("autopilot", ["ardupilot", "px4"])
+@pytest.mark.parametrize(
+    ("autopilot", "links"),
+    # PX4 SITL's UDP layout; ArduPilot SITL's TCP serial ports (the companion on tcp://).
+    [("ardupilot", "udp"), ("px4", "udp"), ("ardupilot", "tcp")],
+)
 def test_the_operator_engages_takes_over_and_gets_the_vehicle_back(
     tmp_path, port_offset, small_mapping, write_config, start_mock, stop, wait_for_text,
-    autopilot,
+    autopilot, links,
 ):  # fmt: skip
     flavour = Flavour(autopilot, "copter")
     small_mapping["mavlink"] = {"autopilot": autopilot, "airframe": "copter", "flight_alt_m": 5}
@@ -116,12 +121,18 @@ def test_the_operator_engages_takes_over_and_gets_the_vehicle_back(
     config = write_config(small_mapping)
     gcs_port = 14550 + port_offset
     operator = Operator(gcs_port, flavour)
-    mock = start_mock(config, port_offset, 400, "--no-groundstation")
+    mock = start_mock(config, port_offset, 400, "--no-groundstation", "--vehicle-links", links)
     logs = {s: tmp_path / f"companion{s}.log" for s in (1, 2)}
+
+    def connect(s: int) -> list[str]:
+        if links == "udp":
+            return []  # the config's layout: udpin on companion_port_base + s
+        return ["--connect", f"tcp://127.0.0.1:{14579 + s + port_offset}"]
+
     companions = {
         s: subprocess.Popen(
             [PY, "-m", "companion.cli", "--sysid", str(s), "--config", str(config),
-             "--port-offset", str(port_offset)],
+             "--port-offset", str(port_offset), *connect(s)],
             stdout=logs[s].open("wb"), stderr=subprocess.STDOUT, cwd=ROOT,
             env=dict(os.environ, PYTHONUNBUFFERED="1"),
         )  # fmt: skip
@@ -192,6 +203,8 @@ def test_the_operator_engages_takes_over_and_gets_the_vehicle_back(
         stop(mock)
     log1 = logs[1].read_text()
     assert f"handed back in {flavour.hold.upper()} (accepted)" in log1
+    if links == "tcp":
+        assert f"connected to tcp://127.0.0.1:{14580 + port_offset}" in log1
     for s in (1, 2):
         text = logs[s].read_text()
         assert "Traceback" not in text, text[-3000:]

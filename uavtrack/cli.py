@@ -559,7 +559,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from planner.learn.nashq import PolicyFileError
     from planner.sim.factory import UnknownPolicyError
     from uavtrack.usage import UsageError
-    from uavtrack.link.udp import LinkError
+    from uavtrack.link.endpoint import LinkError
 
     parser = _build_parser()
     args = parser.parse_args(argv)

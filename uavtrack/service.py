@@ -18,7 +18,7 @@ from pathlib import Path
 
 from planner.config import ConfigError, Scenario
 from planner.sim.policy import PolicyFileError
-from uavtrack.link.udp import Endpoint, LinkError
+from uavtrack.link.endpoint import Endpoint, LinkError
 from uavtrack.usage import UsageError
 
 KNOWN_ERRORS = (ConfigError, LinkError, UsageError, PolicyFileError)

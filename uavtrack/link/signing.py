@@ -22,7 +22,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from uavtrack.link.udp import LinkError
+from uavtrack.link.endpoint import LinkError
 
 log = logging.getLogger(__name__)
 

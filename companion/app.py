@@ -39,9 +39,10 @@ from planner.sim.policy import Policy
 from planner.tactics.safety import enforce_safety
 from planner.sim.simulator import build_snapshot
 from planner.sim.snapshot import TrackHistory
-from planner.wire import decode_pose, encode_heading_command, heading_to_yaw_rad
+from planner.wire import decode_pose, encode_heading_command, encode_pose, heading_to_yaw_rad
 from companion.engagement import Engagement, VehicleReport, engagement
 from uavtrack.link import ids
+from uavtrack.link.datum import Datum
 from uavtrack.link.ids import Flavour
 from uavtrack.link.signing import Signing
 from uavtrack.link.endpoint import Endpoint, LinkUrl
@@ -57,7 +58,11 @@ GS_WAIT_S = 2.0
 VEHICLE_SILENT_S = 3.0
 WAIT_REPORT_S = 5.0
 #: Telemetry the companion asks its vehicle for (message id: interval in microseconds).
-STREAMS_US = {33: 100_000, 32: 100_000, 30: 100_000, 245: 500_000}
+STREAMS_US = {33: 100_000, 30: 100_000, 245: 500_000}
+#: How often the companion reports its own pose to the ground station (wall s).
+REPORT_PERIOD_S = 0.2
+#: Free-running: a teammate's pose older than this (wall s) leaves it out of the plan.
+TEAMMATE_SILENT_S = 3.0
 #: How often the stream requests are repeated until position and attitude arrive (wall s).
 STREAM_REQUEST_PERIOD_S = 2.0
 #: ArduPilot's REQUEST_DATA_STREAM ids and rates (Hz): POSITION, EXTRA1 (attitude), EXTENDED_STATUS.
@@ -106,6 +111,16 @@ class CompanionApp:
         self.auto_engage = auto_engage
         self.state = Engagement(False, "no HEARTBEAT from the vehicle yet")
         self.map = WorldMap.from_scenario(scenario)
+        self.datum = Datum.of(scenario.link)
+        #: Decisions on the world's lockstep ticks (HIL, ``uavtrack demo``) once one is heard;
+        #: until then, every dt_s on this computer's own clock.
+        self.lockstep = False
+        #: Free-running: each teammate's latest pose from the ground station's team picture,
+        #: with the wall time it came; and the track clock (newest track time, wall time).
+        self.team_latest: dict[int, tuple[Any, float]] = {}
+        self.track_clock: tuple[float, float] | None = None
+        self.reported_wall_s = -math.inf
+        self.no_track_said_wall_s = -math.inf
         self.target_ids = tuple(t.target_id for t in scenario.targets)
         self.history = TrackHistory(
             self.target_ids, scenario.algorithm.dt_o_s, scenario.time.physics_dt_s
@@ -188,6 +203,13 @@ class CompanionApp:
         elif kind == "GLOBAL_POSITION_INT":
             v.report = replace(v.report, relative_alt_m=msg.relative_alt / 1000.0)
             self._update_engagement()
+            # The team's one map: the global position through the datum (each vehicle's local
+            # frame has its own origin).
+            x, y, _ = self.datum.to_arena(msg.lat / 1e7, msg.lon / 1e7, msg.alt / 1000.0)
+            yaw = v.pose[2] if v.pose else math.radians(self.spec.heading_deg)
+            v.pose = (x, y, yaw)
+            v.pose_time_s = msg.time_boot_ms / 1000.0
+            self._report_pose()
         elif kind == "COMMAND_ACK" and msg.target_system in (0, self.sysid):
             v.acks[int(msg.command)] = int(msg.result)
             v.ack_event.set()
@@ -196,10 +218,6 @@ class CompanionApp:
                 # pilot's): now the step may be answered.
                 tick, self.pending_ack = self.pending_ack, None
                 self._send_vehicle(self._lockstep_ack(tick))
-        elif kind == "LOCAL_POSITION_NED":
-            yaw = v.pose[2] if v.pose else math.radians(self.spec.heading_deg)
-            v.pose = (float(msg.y), float(msg.x), yaw)
-            v.pose_time_s = msg.time_boot_ms / 1000.0
         elif kind == "ATTITUDE":
             v.attitude_heard = True
             if v.pose is not None:
@@ -227,10 +245,14 @@ class CompanionApp:
                 np.array([msg.x, msg.y, msg.vx, msg.vy]),
                 cov,
             )
+            newest = self.track_clock[0] if self.track_clock else -math.inf
+            if msg.time_usec / 1e6 >= newest:
+                self.track_clock = (msg.time_usec / 1e6, time.monotonic())
         elif kind == "UAVTRACK_TEAM_MEMBER":
             values = (msg.north, msg.east, msg.yaw)
             if all(math.isfinite(x) for x in values):
                 self.team.setdefault(int(msg.time_usec), {})[int(msg.member_sysid)] = msg
+                self.team_latest[int(msg.member_sysid)] = (msg, time.monotonic())
         elif kind == "UAVTRACK_WORLD_TICK":
             self.gs_step = max(self.gs_step, int(msg.step))
             self.gs_event.set()
@@ -300,6 +322,22 @@ class CompanionApp:
         body = f"uavtrack {self.sysid}: {text}".encode()[:50]
         msg = self.vehicle_link.mav.MAVLink_statustext_message(severity, body, 0, 0)
         self._send_vehicle(msg)
+        self.gs_link.send(msg, self.sysid, ids.COMPANION_COMPID)
+
+    def _report_pose(self) -> None:
+        """This UAV's pose in the team's frame, to the ground station (at most every
+        REPORT_PERIOD_S): on a real clock the team picture is made of these reports. Status bits
+        as in the picture: 1 armed, 2 commanded by its companion."""
+        now = time.monotonic()
+        v = self.vehicle
+        if v.pose is None or self.gs_link is None or now - self.reported_wall_s < REPORT_PERIOD_S:
+            return
+        self.reported_wall_s = now
+        north, east, yaw = encode_pose(*v.pose)
+        status = (1 if v.armed else 0) | (2 if self.state.engaged else 0)
+        msg = self.gs_link.mav.MAVLink_uavtrack_team_member_message(
+            int(round(v.pose_time_s * 1e6)), self.sysid, 1, north, east, yaw, status
+        )
         self.gs_link.send(msg, self.sysid, ids.COMPANION_COMPID)
 
     # ------------------------------------------------------------------ commands
@@ -387,12 +425,15 @@ class CompanionApp:
                     self.sysid, ids.AUTOPILOT_COMPID, stream_id, rate_hz, 1
                 ))  # fmt: skip
 
+    def _telemetry_complete(self) -> bool:
+        return self.vehicle.pose is not None and self.vehicle.attitude_heard
+
     async def streams(self) -> None:
-        """Ask for the telemetry until position and attitude have both come."""
+        """Ask for the telemetry again while position or attitude is missing (a vehicle that
+        rebooted has forgotten what it was asked)."""
 
         def ask() -> None:
-            v = self.vehicle
-            if v.heartbeat is not None and (v.pose is None or not v.attitude_heard):
+            if self.vehicle.heartbeat is not None and not self._telemetry_complete():
                 self.request_streams()
 
         await repeat_until(self.done, STREAM_REQUEST_PERIOD_S, ask)
@@ -417,6 +458,20 @@ class CompanionApp:
             log.info("vehicle %d is %s (the config says %s); flying it as %s", self.sysid,
                      flavour, self.flavour, flavour)
             self.flavour = flavour
+        # Nothing can be judged or planned without position, attitude and altitude: ask for
+        # them (ArduPilot sends nothing until asked) and wait.
+        asked = -math.inf
+        reported = time.monotonic()
+        while not self._telemetry_complete():
+            now = time.monotonic()
+            if now - asked >= 1.0:
+                self.request_streams()
+                asked = now
+            if now - reported >= WAIT_REPORT_S:
+                log.info("vehicle %d: waiting for its telemetry (GLOBAL_POSITION_INT, ATTITUDE);"
+                         " asked for it", self.sysid)  # fmt: skip
+                reported = now
+            await asyncio.sleep(0.02)
         self._update_engagement()
         log.info(
             "vehicle %d heard (%s); it is %s, in %s; %s",
@@ -500,20 +555,36 @@ class CompanionApp:
             self._say(ids.MAV_SEVERITY_WARNING, f"could not hand back in {hold.upper()}")
 
     async def control(self) -> None:
+        """Decide every dt_s on this computer's clock (free-running: a real vehicle); once the
+        world announces its steps with a tick (HIL, ``uavtrack demo``), decide on the ticks
+        instead, one decision per step."""
         await self._wait_for_vehicle()
         if self.auto_engage:
             while await self.engage() == "refused":
                 pass
+        dt_s = self.scenario.time.dt_s
         reported = time.monotonic()
+        next_free = time.monotonic() + dt_s
         decided = -1
         while True:
+            wait_s = WAIT_REPORT_S if self.lockstep else max(0.0, next_free - time.monotonic())
             try:
-                tick = await asyncio.wait_for(self.ticks.get(), WAIT_REPORT_S)
+                tick = await asyncio.wait_for(self.ticks.get(), wait_s)
             except TimeoutError:
-                log.info("waiting for the world's next step (no tick for %.0f s; ground station"
-                         " %s, vehicle %s)", time.monotonic() - reported, self.gs_url,
-                         self.vehicle_url)  # fmt: skip
+                if self.lockstep:
+                    log.info("waiting for the world's next step (no tick for %.0f s; ground"
+                             " station %s, vehicle %s)", time.monotonic() - reported,
+                             self.gs_url, self.vehicle_url)  # fmt: skip
+                    continue
+                next_free = max(next_free + dt_s, time.monotonic())  # behind: no catching up
+                self._watch_vehicle_link()
+                await self._re_engage()
+                await self.decide_free()
                 continue
+            if not self.lockstep:
+                self.lockstep = True
+                self.policy_seed = None  # the world's seed, from its tick
+                log.info("the world announces its steps (lockstep): deciding on its ticks")
             while not self.ticks.empty():  # behind (realtime): decide on the newest only
                 nxt = self.ticks.get_nowait()
                 if nxt.step >= tick.step:
@@ -542,13 +613,16 @@ class CompanionApp:
                     except TimeoutError:
                         break
             self._watch_vehicle_link()
-            if self.auto_engage and not self.state.engaged:
-                if self.state.reason != "taking off":
-                    log.warning("vehicle %d: %s (failsafe?); engaging it again (--auto-engage)",
-                                self.sysid, self.state.reason)  # fmt: skip
-                await self.engage()
+            await self._re_engage()
             await self.decide(tick, fresh=self.gs_step >= step)
             decided = step
+
+    async def _re_engage(self) -> None:
+        if self.auto_engage and not self.state.engaged:
+            if self.state.reason != "taking off":
+                log.warning("vehicle %d: %s (failsafe?); engaging it again (--auto-engage)",
+                            self.sysid, self.state.reason)  # fmt: skip
+            await self.engage()
 
     def _watch_vehicle_link(self) -> None:
         silent = time.monotonic() - self.vehicle.heard_wall_s > VEHICLE_SILENT_S
@@ -599,13 +673,7 @@ class CompanionApp:
         in_plan = []
         for u in sc.uavs:
             alive = u.uav_id == self.sysid or bool(self.member_status.get(u.uav_id, 4) & 4)
-            if alive != self.in_plan.get(u.uav_id, True):
-                if alive:
-                    log.info("teammate %d is back in the plan", u.uav_id)
-                else:
-                    log.warning("teammate %d left the plan (its companion is silent);"
-                                " partitioning without it", u.uav_id)  # fmt: skip
-            self.in_plan[u.uav_id] = alive
+            self._mark_in_plan(u.uav_id, alive)
             if alive:
                 in_plan.append(u.uav_id)
         return in_plan, [self._pose_now(u, time_s) for u in sc.uavs]
@@ -619,17 +687,89 @@ class CompanionApp:
         d = uav.speed_mps * min(age, 5.0)
         return x + d * math.cos(h), y + d * math.sin(h), h
 
+    def _reset_policy(self, seed: int) -> None:
+        if self.policy_seed != seed:
+            self.policy_seed = seed
+            _, policy_seq = np.random.SeedSequence(seed).spawn(2)
+            self.policy.reset(self.scenario, np.random.default_rng(policy_seq))
+
     async def decide(self, tick: Any, fresh: bool) -> None:
-        assert self.vehicle_link is not None
-        sc = self.scenario
-        if self.policy_seed is None:
-            self.policy_seed = int(tick.seed)
-            _, policy_seq = np.random.SeedSequence(self.policy_seed).spawn(2)
-            self.policy.reset(sc, np.random.default_rng(policy_seq))
+        """Lockstep: decide step ``tick.step`` and answer the tick."""
+        self._reset_policy(int(tick.seed))
         usec = int(tick.time_usec)
         step = int(tick.step)
-        time_s = step * sc.time.dt_s
+        time_s = step * self.scenario.time.dt_s
         in_plan, poses = self._team(usec, fresh)
+        await self._decide(step, time_s, in_plan, poses)
+        self._answer(tick)
+
+    async def decide_free(self) -> None:
+        """Free-running: decide now, on the ground station's track clock (the newest track's
+        time plus the wall time since it came), with the newest team picture. No track yet:
+        nothing to plan, the vehicle keeps its course."""
+        self.team.clear()  # lockstep's pictures by step; here only the newest counts
+        if self.track_clock is None:
+            now = time.monotonic()
+            if now - self.no_track_said_wall_s >= WAIT_REPORT_S:
+                log.info("no track from the ground station %s yet; nothing to plan, holding"
+                         " course", self.gs_url)  # fmt: skip
+                self.no_track_said_wall_s = now
+            pose = self.vehicle.pose
+            if pose is not None:
+                self.setpoint = self._setpoint_message(pose[2], self.vehicle.pose_time_s)
+                if self._may_send_setpoint():
+                    self._send_vehicle(self.setpoint)
+            return
+        self._reset_policy(self.policy_seed if self.policy_seed is not None else 0)
+        track_s, heard_wall = self.track_clock
+        time_s = track_s + (time.monotonic() - heard_wall)
+        step = int(time_s // self.scenario.time.dt_s)
+        in_plan, poses = self._team_free()
+        await self._decide(step, time_s, in_plan, poses)
+        if self.setpoint is not None and self._may_send_setpoint():
+            self._send_vehicle(self.setpoint)
+
+    def _team_free(self) -> tuple[list[int], list[tuple[float, float, float]]]:
+        """Free-running: this UAV from its own telemetry (now), each teammate from its newest
+        picture, flown on straight by the wall time since; a teammate silent for
+        TEAMMATE_SILENT_S, or whose companion the ground station does not hear, is out."""
+        now = time.monotonic()
+        in_plan, poses = [], []
+        for u in self.scenario.uavs:
+            if u.uav_id == self.sysid:
+                pose = self.vehicle.pose or self.last_pose[u.uav_id]
+                alive = True
+            else:
+                heard = self.team_latest.get(u.uav_id)
+                pose, alive = self.last_pose[u.uav_id], False
+                if heard is not None:
+                    msg, wall = heard
+                    x, y, h = decode_pose(msg.north, msg.east, msg.yaw)
+                    d = u.speed_mps * min(now - wall, 5.0)
+                    pose = (x + d * math.cos(h), y + d * math.sin(h), h)
+                    alive = now - wall <= TEAMMATE_SILENT_S and bool(int(msg.status) & 4)
+            self._mark_in_plan(u.uav_id, alive)
+            self.last_pose[u.uav_id] = pose
+            poses.append(pose)
+            if alive:
+                in_plan.append(u.uav_id)
+        return in_plan, poses
+
+    def _mark_in_plan(self, uav_id: int, alive: bool) -> None:
+        if alive != self.in_plan.get(uav_id, True):
+            if alive:
+                log.info("teammate %d is back in the plan", uav_id)
+            else:
+                log.warning("teammate %d left the plan (its companion is silent);"
+                            " partitioning without it", uav_id)  # fmt: skip
+        self.in_plan[uav_id] = alive
+
+    async def _decide(
+        self, step: int, time_s: float, in_plan: list[int], poses: list[tuple[float, float, float]]
+    ) -> None:
+        """The decision of one step, as the in-process simulator makes it; sets the setpoint."""
+        assert self.vehicle_link is not None
+        sc = self.scenario
         plan_idx = [j for j, u in enumerate(sc.uavs) if u.uav_id in in_plan]
         sub = replace(sc, uavs=tuple(sc.uavs[j] for j in plan_idx))
         me = [sc.uavs[j].uav_id for j in plan_idx].index(self.sysid)
@@ -667,7 +807,6 @@ class CompanionApp:
         own = poses[self.index]
         heading = float(wrap_angle_rad(own[2] + dpsi))
         self.setpoint = self._setpoint_message(heading, time_s)
-        self._answer(tick)
         self.decisions += 1
         log.info(
             "step %d: state %s, action %+.0f deg, target %s, course %.1f deg",

@@ -5,9 +5,13 @@ It listens for the world's feed (sitl-mock, or real sensors speaking the same di
 LOCAL_POSITION_NED / ATTITUDE / HEARTBEAT, and UAVTRACK_WORLD_TICK at each decision step. It
 runs the planner's FusionCenter (one Kalman filter per station and target, then fusion) and sends
 every fused sample as UAVTRACK_TRACK (>= 10 Hz with the default physics rate) to every companion
-that has sent it a HEARTBEAT on ``groundstation_companion_port``. At each tick it sends the team
-picture (UAVTRACK_TEAM_MEMBER per UAV, the telemetry fields as heard), forwards the tick, and
-answers the world with UAVTRACK_LOCKSTEP_ACK.
+that has sent it a HEARTBEAT on ``groundstation_companion_port``.
+
+The team picture (UAVTRACK_TEAM_MEMBER per UAV, in the arena frame about the team's datum):
+in lockstep, at each of the world's ticks, from the world's own record of every vehicle; it
+forwards the tick and answers the world with UAVTRACK_LOCKSTEP_ACK. On a real clock (real
+vehicles: nothing ticks) every dt_s, from the poses the companions report of themselves (each
+from its vehicle's GLOBAL_POSITION_INT through the datum).
 """
 
 from __future__ import annotations
@@ -67,6 +71,9 @@ class GroundStationService:
         )
         self.recent_tracks: deque[Any] = deque(maxlen=history.length * len(self.target_ids))
         self.last_picture: list[Any] = []
+        #: sysid -> (the companion's report of its own pose, wall time heard)
+        self.reports: dict[int, tuple[Any, float]] = {}
+        self.world_tick_wall_s = -float("inf")
         self.done = asyncio.Event()
 
     async def open(self) -> None:
@@ -95,6 +102,17 @@ class GroundStationService:
     # ------------------------------------------------------------------ companions
 
     def _on_companion(self, msg: Any, addr: Address) -> None:
+        if (
+            msg.get_type() == "UAVTRACK_TEAM_MEMBER"
+            and msg.get_srcComponent() == ids.COMPANION_COMPID
+            and msg.get_srcSystem() == int(msg.member_sysid)
+            and msg.get_srcSystem() in self.uav_ids
+        ):
+            if all(np.isfinite([msg.north, msg.east, msg.yaw])):
+                self.reports[msg.get_srcSystem()] = (msg, time.monotonic())
+            else:
+                self.counts["rejected"] += 1
+            return
         if msg.get_type() == "HEARTBEAT" and msg.get_srcComponent() == ids.COMPANION_COMPID:
             sysid = msg.get_srcSystem()
             if sysid not in self.uav_ids:
@@ -163,9 +181,41 @@ class GroundStationService:
         self.recent_tracks.append(msg)
         self.counts["tracks_sent"] += 1
 
+    def _reported_picture(self) -> list[Any]:
+        """The team picture from the companions' own reports (a real clock: no world ticks)."""
+        assert self.team is not None
+        now = time.monotonic()
+        heard = [(s, m) for s, (m, wall) in sorted(self.reports.items())
+                 if now - wall <= COMPANION_SILENT_S]  # fmt: skip
+        out = []
+        for sysid, m in heard:
+            seen = self.companions.get(sysid)
+            alive = seen is not None and now - seen[1] <= COMPANION_SILENT_S
+            status = (int(m.status) & 3) | (4 if alive else 0)
+            out.append(self.team.mav.MAVLink_uavtrack_team_member_message(
+                m.time_usec, sysid, len(heard), m.north, m.east, m.yaw, status
+            ))  # fmt: skip
+        return out
+
+    async def pictures(self) -> None:
+        """Every dt_s: the team picture from the companions' reports, while the world does not
+        tick (with ticks, :meth:`_tick` sends the world's)."""
+        period = self.scenario.time.dt_s
+
+        def send() -> None:
+            if time.monotonic() - self.world_tick_wall_s > 2 * period + 1.0:
+                picture = self._reported_picture()
+                for m in picture:
+                    self._to_companions(m)
+                if picture:
+                    self.last_picture = picture
+
+        await repeat_until(self.done, period, send)
+
     def _tick(self, msg: Any, addr: Address) -> None:
         assert self.team is not None and self.feed is not None
         self.counts["ticks"] += 1
+        self.world_tick_wall_s = time.monotonic()
         now = time.monotonic()
         members = []
         for u in self.scenario.uavs:
@@ -230,6 +280,7 @@ class GroundStationService:
         try:
             async with asyncio.TaskGroup() as tg:
                 tg.create_task(self.heartbeats())
+                tg.create_task(self.pictures())
                 if exit_at_end:
                     await self.done.wait()
                     await asyncio.sleep(0.3)  # the last frames

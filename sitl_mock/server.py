@@ -1,16 +1,21 @@
 """The mock's event loop: the world (planner/world/world.py), one MAVLink vehicle per UAV, the clock.
 
-Links (all UDP, MAVLink 2, the generated uavtrack dialect; see planner.config.LinkSpec):
-vehicle s binds ``vehicle_port_base + s`` and streams to its companion at
-``companion_port_base + s``, answering on whatever address it hears from; one GCS link streams
-every vehicle to ``gcs_port`` (QGroundControl, MAVProxy); one ground-station link feeds the
-ground-station service the stations' observations, every vehicle's LOCAL_POSITION_NED and
-ATTITUDE at every physics step, and a UAVTRACK_WORLD_TICK at every decision step.
+Links (MAVLink 2, the generated uavtrack dialect; see planner.config.LinkSpec): vehicle s binds
+UDP ``vehicle_port_base + s`` and streams to its companion at ``companion_port_base + s``,
+answering on whatever address it hears from (or, with ``vehicle_links="tcp"``, serves TCP on
+that port); one GCS link streams every vehicle to ``gcs_port`` (QGroundControl, MAVProxy); one
+ground-station link feeds the ground-station service the stations' observations.
 
 Clock: ``realtime`` and ``fast`` advance one physics step every ``physics_dt / speed`` seconds of
-wall time; ``lockstep`` advances a decision step only when every live companion and the ground
-station have sent UAVTRACK_LOCKSTEP_ACK for the current one (a participant silent for
-``lockstep_timeout_s`` is left out until it is heard again). Times in messages are world time.
+wall time, and the mock is then what real vehicles are: the companions decide on their own
+clocks and the team agrees through the global frame (each vehicle's LOCAL_POSITION_NED is
+relative to its own start). ``lockstep`` (hardware-in-the-loop runs, ``uavtrack demo``) announces
+every decision step with a UAVTRACK_WORLD_TICK and advances only when every live companion and
+the ground station have sent UAVTRACK_LOCKSTEP_ACK for it (a participant silent for
+``lockstep_timeout_s`` is left out until it is heard again); the world feed then also gives the
+ground station every vehicle's pose in the arena frame at every physics step (LOCAL_POSITION_NED
+and ATTITUDE from the vehicle's system id), so that a run is bit-identical to the in-process
+simulator's. Times in messages are world time.
 """
 
 from __future__ import annotations
@@ -30,6 +35,7 @@ from planner.config import Scenario
 from planner.world.geometry import WorldMap
 from planner.sim.metrics import tracking_loss
 from planner.world.separation import min_pairwise_separation_m, obstacle_clearance_m
+from planner.wire import encode_pose
 from planner.world.world import World
 from sitl_mock.vehicle import LOITER_RATE_RAD_S, MockVehicle
 from uavtrack.link import ids
@@ -192,6 +198,10 @@ class MockServer:
                 ep.send(reply, v.sysid, ids.AUTOPILOT_COMPID, addr)
                 if reply.get_type() == "STATUSTEXT" and self.gcs is not None:
                     self.gcs.send(reply, v.sysid, ids.AUTOPILOT_COMPID)
+            if msg.get_type() in ("REQUEST_DATA_STREAM", "COMMAND_LONG", "COMMAND_INT"):
+                self._stream_due(v)  # a stream just asked for starts at once
+            if msg.get_type() in ("COMMAND_LONG", "COMMAND_INT", "SET_MODE"):
+                self._state_now(v)
 
         return on_message
 
@@ -208,6 +218,8 @@ class MockServer:
             if target in (None, 0, v.sysid):
                 for reply in v.handle(msg, self.world.time_s):
                     self.gcs.send(reply, v.sysid, ids.AUTOPILOT_COMPID, addr)
+                if msg.get_type() in ("COMMAND_LONG", "COMMAND_INT", "SET_MODE"):
+                    self._state_now(v)
 
     def _on_gs(self, msg: Any, addr: Any) -> None:
         self._heard(msg)
@@ -264,25 +276,55 @@ class MockServer:
                     ids.WORLD_SYSID,
                     ids.WORLD_COMPID,
                 )
+        lockstep = self.options.clock == "lockstep"
         for j, v in enumerate(self.vehicles):
             pos, heading = w.position_m[j], float(w.heading_rad[j])
             speed = float(w.speed_mps[j]) if w.moving[j] else 0.0
-            for name in ("LOCAL_POSITION_NED", "ATTITUDE"):
-                self.gs.send(v.telemetry(name, t, pos, heading, speed), v.sysid, 1)
-            for name in v.due_streams(t):
-                msg = v.telemetry(name, t, pos, heading, speed)
-                self._send_vehicle(v, msg)
-                self.gcs.send(msg, v.sysid, ids.AUTOPILOT_COMPID)
+            if lockstep:  # the world's own record of the team, in the arena frame
+                north, east, yaw = encode_pose(float(pos[0]), float(pos[1]), heading)
+                ms = int(round(t * 1000))
+                self.gs.send(mav.MAVLink_local_position_ned_message(ms, north, east, 0, 0, 0, 0),
+                             v.sysid, 1)  # fmt: skip
+                self.gs.send(mav.MAVLink_attitude_message(ms, 0, 0, yaw, 0, 0, 0), v.sysid, 1)
+            self._stream_due(v)
         pos = w.position_m
         self.min_sep = min(self.min_sep, min_pairwise_separation_m(pos))
         if self.map.polygons:
             self.min_clear = min(self.min_clear, float(obstacle_clearance_m(pos, self.map).min()))
 
+    def _state_now(self, v: MockVehicle) -> None:
+        """After a command: the vehicle's HEARTBEAT and landed state at once, on its links, so
+        that arming, a mode change or a takeoff shows while a lockstep world waits (a paused
+        world publishes nothing)."""
+        assert self.gcs is not None
+        w = self.world
+        msgs = [v.heartbeat()]
+        if v.intervals_s.get("EXTENDED_SYS_STATE", 0.0) > 0:
+            j = self.vehicles.index(v)
+            msgs.append(v.telemetry("EXTENDED_SYS_STATE", w.time_s, w.position_m[j], 0.0, 0.0))
+        for msg in msgs:
+            self._send_vehicle(v, msg)
+            self.gcs.send(msg, v.sysid, ids.AUTOPILOT_COMPID)
+
+    def _stream_due(self, v: MockVehicle) -> None:
+        """The vehicle's telemetry streams due now, to its companion and to the GCS."""
+        assert self.gcs is not None
+        w = self.world
+        j = self.vehicles.index(v)
+        pos, heading = w.position_m[j], float(w.heading_rad[j])
+        speed = float(w.speed_mps[j]) if w.moving[j] else 0.0
+        for name in v.due_streams(w.time_s):
+            msg = v.telemetry(name, w.time_s, pos, heading, speed)
+            self._send_vehicle(v, msg)
+            self.gcs.send(msg, v.sysid, ids.AUTOPILOT_COMPID)
+
     def _tick(self, step: int) -> None:
         """The decision step's tick: to the ground station (which forwards it with the team
         picture) and to every companion directly, so that a companion cut off from the ground
-        station still knows the world moved on."""
+        station still knows the world moved on. Lockstep only: on a real clock nothing ticks."""
         assert self.gs is not None
+        if self.options.clock != "lockstep":
+            return
         usec = int(round(self.world.time_s * 1e6))
         msg = self.gs.mav.MAVLink_uavtrack_world_tick_message(
             usec, step, self.steps, self.options.seed

@@ -28,10 +28,10 @@ from typing import Any
 from planner.config import LinkSpec, UavSpec
 from planner.wire import decode_heading_command, encode_pose, heading_to_yaw_rad
 from uavtrack.link import ids
+from uavtrack.link.datum import Datum
 from uavtrack.link.dialect import load
 from uavtrack.link.ids import Flavour
 
-EARTH_RADIUS_M = 6_378_137.0
 SETPOINT_TIMEOUT_S = 1.0
 COMPANION_TIMEOUT_S = 3.0
 #: ArduCopter's GUID_TIMEOUT: a GUIDED velocity setpoint holds this long (s).
@@ -62,16 +62,6 @@ class Param:
     value: float
 
 
-def arena_to_geodetic(link: LinkSpec, x_m: float, y_m: float) -> tuple[float, float]:
-    """Latitude, longitude (degrees) of an arena point, flat-earth about the home point (the
-    arena's origin): fine over a few hundred metres."""
-    lat = link.home_lat_deg + math.degrees(y_m / EARTH_RADIUS_M)
-    lon = link.home_lon_deg + math.degrees(
-        x_m / (EARTH_RADIUS_M * math.cos(math.radians(link.home_lat_deg)))
-    )
-    return lat, lon
-
-
 @dataclass
 class MockVehicle:
     """State of one mock autopilot (system id = the UAV's id)."""
@@ -99,6 +89,11 @@ class MockVehicle:
 
     def __post_init__(self) -> None:
         self.mav = load()
+        self.datum = Datum.of(self.link)
+        #: The vehicle's own EKF origin, where it was switched on (its start): its
+        #: LOCAL_POSITION_NED is relative to it, as on PX4 and ArduPilot, so only the global
+        #: frame is common to the team.
+        self.origin_m = (float(self.spec.position_m[0]), float(self.spec.position_m[1]))
         self.flavour = Flavour(self.link.autopilot, self.link.airframe)
         self.autopilot = self.flavour.autopilot
         if not self.intervals_s:
@@ -199,11 +194,13 @@ class MockVehicle:
         )
 
     def home_position(self) -> Any:
-        lat, lon = arena_to_geodetic(self.link, 0.0, 0.0)
+        """HOME_POSITION: where the vehicle was switched on (its own start), which is also the
+        origin of its local frame."""
+        lat, lon, alt = self.datum.to_geodetic(*self.origin_m)
         return self.mav.MAVLink_home_position_message(
             int(round(lat * 1e7)),
             int(round(lon * 1e7)),
-            int(round(self.link.home_alt_m * 1000)),
+            int(round(alt * 1000)),
             0.0,
             0.0,
             0.0,
@@ -214,15 +211,24 @@ class MockVehicle:
             0,
         )
 
+    def gps_global_origin(self) -> Any:
+        """GPS_GLOBAL_ORIGIN: the geodetic point of the vehicle's local (0, 0, 0)."""
+        lat, lon, alt = self.datum.to_geodetic(*self.origin_m)
+        return self.mav.MAVLink_gps_global_origin_message(
+            int(round(lat * 1e7)), int(round(lon * 1e7)), int(round(alt * 1000)), 0
+        )
+
     def telemetry(
         self, name: str, time_s: float, position_m: Any, heading_rad: float, speed_mps: float
     ) -> Any:
-        """One telemetry message of the vehicle's state at world time ``time_s``."""
+        """One telemetry message of the vehicle's state at world time ``time_s``
+        (``position_m`` in the arena frame; LOCAL_POSITION_NED is sent relative to the
+        vehicle's own origin, GLOBAL_POSITION_INT through the datum)."""
         ms = int(round(time_s * 1000))
         x, y = float(position_m[0]), float(position_m[1])
         vx_e = speed_mps * math.cos(heading_rad)
         vy_n = speed_mps * math.sin(heading_rad)
-        north, east, yaw = encode_pose(x, y, heading_rad)
+        north, east, yaw = encode_pose(x - self.origin_m[0], y - self.origin_m[1], heading_rad)
         alt_m = self.altitude_m(time_s)
         if name == "LOCAL_POSITION_NED":
             return self.mav.MAVLink_local_position_ned_message(
@@ -231,13 +237,13 @@ class MockVehicle:
         if name == "ATTITUDE":
             return self.mav.MAVLink_attitude_message(ms, 0.0, 0.0, yaw, 0.0, 0.0, 0.0)
         if name == "GLOBAL_POSITION_INT":
-            lat, lon = arena_to_geodetic(self.link, x, y)
+            lat, lon, amsl = self.datum.to_geodetic(x, y, alt_m)
             hdg = int(round(math.degrees(heading_to_yaw_rad(heading_rad)) * 100)) % 36000
             return self.mav.MAVLink_global_position_int_message(
                 ms,
                 int(round(lat * 1e7)),
                 int(round(lon * 1e7)),
-                int(round((self.link.home_alt_m + alt_m) * 1000)),
+                int(round(amsl * 1000)),
                 int(round(alt_m * 1000)),
                 int(round(vy_n * 100)),
                 int(round(vx_e * 100)),
@@ -462,6 +468,8 @@ class MockVehicle:
             return self.autopilot_version()
         if message_id == 242:
             return self.home_position()
+        if message_id == 49:
+            return self.gps_global_origin()
         if message_id == 0:
             return self.heartbeat()
         return None

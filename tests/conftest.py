@@ -253,3 +253,26 @@ def constant_policy():
     """``make(dpsi_rad)``: a stub policy that asks for the same heading change every step
     (0: every UAV flies straight on)."""
     return _ConstantPolicy
+
+
+def _tangent_plane_deg(
+    lat0_deg: float, lon0_deg: float, alt0_m: float, east_m: float, north_m: float
+) -> tuple[float, float]:
+    """Latitude, longitude of a point ``east_m``, ``north_m`` from (lat0, lon0), ``alt0_m``
+    above the WGS 84 ellipsoid, by the radii of curvature there (meridian M + h, prime vertical
+    N + h): to ~1e-8 degrees over a few hundred metres (the plane's curvature is left out). An
+    independent check of the datum's pymap3d conversion."""
+    a, f = 6_378_137.0, 1 / 298.257223563
+    e2 = f * (2 - f)
+    s = np.sin(np.radians(lat0_deg))
+    m = a * (1 - e2) / (1 - e2 * s * s) ** 1.5 + alt0_m
+    n = a / np.sqrt(1 - e2 * s * s) + alt0_m
+    lat = lat0_deg + np.degrees(north_m / m)
+    lon = lon0_deg + np.degrees(east_m / (n * np.cos(np.radians(lat0_deg))))
+    return float(lat), float(lon)
+
+
+@pytest.fixture
+def tangent_plane_deg():
+    """``(lat0, lon0, alt0_m, east_m, north_m) -> (lat, lon)``, independent of pymap3d."""
+    return _tangent_plane_deg

@@ -91,8 +91,8 @@ def test_killed_companion_loiters_others_replan_and_it_rejoins(tmp_path, port_of
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     gs = Component("groundstation", [PY, "-m", "groundstation.cli", *common], out / "gs.log")
     comps = {
-        s: Component(f"companion {s}", [PY, "-m", "companion.cli", "--sysid", str(s), "--auto-engage",
-                                            *common],
+        s: Component(f"companion {s}",
+                     [PY, "-m", "companion.cli", "--sysid", str(s), "--auto-engage", *common],
                      out / f"c{s}.log")
         for s in (1, 2, 3, 4)
     }  # fmt: skip

@@ -117,14 +117,22 @@ def test_ardupilot_guided_change_heading_rules(ardupilot):
     assert v.commanded_heading_rad == pytest.approx(0.0, abs=1e-7)  # 90 deg compass = east
 
 
-def test_requests_answer_with_the_message(px4):
+def test_requests_answer_with_the_message(px4, tangent_plane_deg):
     replies = px4.handle(command(512, 148.0), 0.0)
     assert acks(replies) == [(512, ids.MAV_RESULT_ACCEPTED)]
     assert [r.get_type() for r in replies][1] == "AUTOPILOT_VERSION"
     replies = px4.handle(command(512, 242.0), 0.0)
     home = replies[1]
     assert home.get_type() == "HOME_POSITION"
-    assert home.latitude == round(px4.link.home_lat_deg * 1e7)
+    # Home is where the vehicle was switched on, its start (20, 20) from the datum; the
+    # GPS_GLOBAL_ORIGIN of its local frame is the same point.
+    link = px4.link
+    datum = (link.home_lat_deg, link.home_lon_deg, link.home_alt_m)
+    lat, lon = tangent_plane_deg(*datum, 20.0, 20.0)
+    assert abs(home.latitude - lat * 1e7) <= 1 and abs(home.longitude - lon * 1e7) <= 1
+    assert home.altitude == round(link.home_alt_m * 1000)
+    origin = px4.handle(command(512, 49.0), 0.0)[1]
+    assert (origin.latitude, origin.longitude) == (home.latitude, home.longitude)
     assert acks(px4.handle(command(512, 9999.0), 0.0)) == [(512, ids.MAV_RESULT_DENIED)]
     assert acks(px4.handle(command(511, 33.0, 500000.0), 0.0)) == [(511, ids.MAV_RESULT_ACCEPTED)]
     assert px4.intervals_s["GLOBAL_POSITION_INT"] == 0.5
@@ -301,3 +309,27 @@ def test_ardupilot_streams_nothing_until_asked(ardupilot, px4):
     assert ardupilot.due_streams(0.4) == ["ATTITUDE"]
     assert ardupilot.due_streams(0.8) == []
     assert ardupilot.due_streams(0.9) == ["ATTITUDE"]
+
+
+def test_local_frame_is_the_vehicles_own_and_the_global_frame_the_teams(
+    scenario, tangent_plane_deg
+):
+    """Two vehicles at the same arena point report different LOCAL_POSITION_NED (each from its
+    own start) and the same GLOBAL_POSITION_INT (through the datum)."""
+    one = MockVehicle(scenario.uavs[0], scenario.link)  # starts at (20, 20)
+    two = MockVehicle(scenario.uavs[1], scenario.link)  # starts at (20, 100)
+    for v in (one, two):
+        v.handle(command(400, 1.0, target=v.sysid), 0.0)
+    here = (50.0, 60.0)
+    l1 = one.telemetry("LOCAL_POSITION_NED", 1.0, here, 0.0, 1.5)
+    l2 = two.telemetry("LOCAL_POSITION_NED", 1.0, here, 0.0, 1.5)
+    assert (l1.x, l1.y, l1.z) == pytest.approx((40.0, 30.0, -30.0))  # north, east, down
+    assert (l2.x, l2.y) == pytest.approx((-40.0, 30.0))
+    g1 = one.telemetry("GLOBAL_POSITION_INT", 1.0, here, 0.0, 1.5)
+    g2 = two.telemetry("GLOBAL_POSITION_INT", 1.0, here, 0.0, 1.5)
+    assert (g1.lat, g1.lon, g1.alt, g1.relative_alt) == (g2.lat, g2.lon, g2.alt, g2.relative_alt)
+    link = scenario.link
+    lat, lon = tangent_plane_deg(*(link.home_lat_deg, link.home_lon_deg, link.home_alt_m), *here)
+    assert abs(g1.lat - lat * 1e7) <= 1 and abs(g1.lon - lon * 1e7) <= 1
+    assert g1.relative_alt == 30000 and g1.alt == round((link.home_alt_m + 30.0) * 1000)
+    assert (g1.vx, g1.vy, g1.hdg) == (0, 150, 9000)  # east at 1.5 m/s: course 90 degrees

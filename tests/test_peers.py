@@ -16,7 +16,6 @@ from pathlib import Path
 
 import pytest
 
-from sitl_mock.vehicle import arena_to_geodetic
 from uavtrack.config_io import load_scenario
 
 #: Whole services as processes, real peers or the report: `make test` runs these,
@@ -34,7 +33,8 @@ def _metres_between(lat1, lon1, lat2, lon2) -> tuple[float, float]:
     return east, north
 
 
-def test_mavsdk_connects_arms_and_flies_offboard(tmp_path, port_offset, start_mock, stop):
+def test_mavsdk_connects_arms_and_flies_offboard(tmp_path, port_offset, start_mock, stop,
+                                                tangent_plane_deg):
     from mavsdk.asyncio import Configuration, Mavsdk
     from mavsdk.asyncio.plugins.action import ActionAsync
     from mavsdk.asyncio.plugins.offboard import OffboardAsync, VelocityNedYaw
@@ -85,11 +85,13 @@ def test_mavsdk_connects_arms_and_flies_offboard(tmp_path, port_offset, start_mo
         seen = asyncio.run(asyncio.wait_for(fly(), 60))
     finally:
         stop(mock)
-    lat0, lon0 = arena_to_geodetic(scenario.link, *uav.position_m)
+    link = scenario.link
+    datum = (link.home_lat_deg, link.home_lon_deg, link.home_alt_m)
+    lat0, lon0 = tangent_plane_deg(*datum, *uav.position_m)
     start_lat, start_lon, rel_alt = seen["start"]  # type: ignore[misc]
     # The position MAVSDK reads is the mock's state: the UAV's start, 1e-7 degrees (~1 cm) steps.
     assert abs(start_lat - lat0) < 2e-7 and abs(start_lon - lon0) < 2e-7
-    assert rel_alt == pytest.approx(scenario.link.flight_alt_m, abs=0.01)
+    assert rel_alt == 0.0  # read before arming: on the ground (a plane is launched by arming)
     assert seen["mode"] == FlightMode.OFFBOARD and seen["armed"] is True
     east, north = _metres_between(start_lat, start_lon, *seen["end"])  # type: ignore[misc]
     # It turned from its start heading (-45 degrees) to east and flew ~speed x time that way.

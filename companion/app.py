@@ -145,6 +145,7 @@ class CompanionApp:
         self.stale = False
         self.vehicle_silent = False
         self.handing_back = False
+        self.foreign_systems: set[int] = set()
         #: ArduPilot: the tick to answer once the vehicle acknowledges this step's heading.
         self.pending_ack: Any = None
         self.setpoint: Any = None
@@ -180,7 +181,17 @@ class CompanionApp:
         return self.vehicle_link.send(msg, self.sysid, ids.COMPANION_COMPID)
 
     def _on_vehicle(self, msg: Any, addr: Any) -> None:
-        if msg.get_srcSystem() != self.sysid or msg.get_srcComponent() != ids.AUTOPILOT_COMPID:
+        if msg.get_srcComponent() != ids.AUTOPILOT_COMPID:
+            return
+        if msg.get_srcSystem() != self.sysid:
+            other = msg.get_srcSystem()
+            if msg.get_type() == "HEARTBEAT" and other not in self.foreign_systems:
+                self.foreign_systems.add(other)
+                log.warning(
+                    "heard system %d on this link (%s), expected %d: is this the right vehicle?"
+                    " (--sysid must be its SYSID_THISMAV / MAV_SYS_ID); ignoring system %d",
+                    other, self.vehicle_url, self.sysid, other,
+                )  # fmt: skip
             return
         assert self.vehicle_link is not None
         if self.vehicle_url.mode == "udpin":

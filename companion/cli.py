@@ -85,7 +85,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         ).run()
         return 0
 
-    return service.run(f"companion[{args.sysid}]", args.log_level, go)
+    return service.run(f"companion[{args.sysid}]", args.log_level, go, args.log_file)
 
 
 if __name__ == "__main__":

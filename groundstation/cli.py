@@ -40,7 +40,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         await GroundStationService(scenario, key).run(exit_at_end=not args.keep_running)
         return 0
 
-    return service.run("groundstation", args.log_level, go)
+    return service.run("groundstation", args.log_level, go, args.log_file)
 
 
 if __name__ == "__main__":

@@ -74,6 +74,7 @@ class GroundStationService:
         #: sysid -> (the companion's report of its own pose, wall time heard)
         self.reports: dict[int, tuple[Any, float]] = {}
         self.world_tick_wall_s = -float("inf")
+        self.gone: set[int] = set()
         self.done = asyncio.Event()
 
     async def open(self) -> None:
@@ -125,6 +126,21 @@ class GroundStationService:
                 for m in [*self.recent_tracks, *self.last_picture]:
                     self.team.send(m, ids.GROUNDSTATION_SYSID, ids.GROUNDSTATION_COMPID, addr)
             self.companions[sysid] = (addr, time.monotonic())
+
+    def live_companions(self) -> list[int]:
+        """The companions heard within COMPANION_SILENT_S: the team as it is now."""
+        now = time.monotonic()
+        return sorted(s for s, (_, t) in self.companions.items() if now - t <= COMPANION_SILENT_S)
+
+    def _watch_companions(self) -> None:
+        """Say once when a companion goes silent (counted gone) and when it is back."""
+        live = set(self.live_companions())
+        for sysid in sorted(set(self.companions) - live - self.gone):
+            log.warning("companion %d silent for %.0f s: counted gone", sysid, COMPANION_SILENT_S)
+            self.gone.add(sysid)
+        for sysid in sorted(self.gone & live):
+            log.info("companion %d is back", sysid)
+            self.gone.discard(sysid)
 
     def _to_companions(self, msg: Any) -> None:
         assert self.team is not None
@@ -254,9 +270,9 @@ class GroundStationService:
         )
         if int(msg.step) % 20 == 0 or msg.step == msg.total_steps:
             log.info(
-                "step %d/%d: %d tracks sent, %d companions, %d team members",
-                msg.step, msg.total_steps, self.counts["tracks_sent"], len(self.companions),
-                len(members),
+                "step %d/%d: %d tracks sent, %d companions heard, %d team members",
+                msg.step, msg.total_steps, self.counts["tracks_sent"],
+                len(self.live_companions()), len(members),
             )
         if msg.step >= msg.total_steps:
             self.done.set()
@@ -267,6 +283,7 @@ class GroundStationService:
         hb = self.team.mav.MAVLink_heartbeat_message(ids.MAV_TYPE_GCS, 8, 0, 0, 4, 3)
 
         def beat() -> None:
+            self._watch_companions()
             self._to_companions(hb)
             if self.world_addr is not None:
                 feed.send(hb, ids.GROUNDSTATION_SYSID, ids.GROUNDSTATION_COMPID, self.world_addr)

@@ -166,7 +166,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         await MockServer(scenario, options).run()
         return 0
 
-    return service.run("sitl-mock", args.log_level, go)
+    return service.run("sitl-mock", args.log_level, go, args.log_file)
 
 
 if __name__ == "__main__":

@@ -34,6 +34,9 @@ def _build_parser() -> argparse.ArgumentParser:
             " sensors (Cai & Zheng). Subcommands run the in-process simulator."
         ),
     )
+    from uavtrack.usage import version
+
+    parser.add_argument("--version", action="version", version=f"uavtrack {version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
 

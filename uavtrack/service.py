@@ -14,6 +14,7 @@ import signal
 import sys
 from collections.abc import Awaitable, Callable, Sequence
 from dataclasses import replace
+from datetime import datetime, timezone
 from pathlib import Path
 
 from planner.config import ConfigError, Scenario
@@ -32,6 +33,9 @@ class Parser(argparse.ArgumentParser):
 
 
 def add_common(parser: argparse.ArgumentParser, config_required: bool = True) -> None:
+    from uavtrack.usage import version
+
+    parser.add_argument("--version", action="version", version=f"%(prog)s {version()}")
     parser.add_argument(
         "--config",
         required=config_required,
@@ -61,6 +65,12 @@ def add_common(parser: argparse.ArgumentParser, config_required: bool = True) ->
         choices=("DEBUG", "INFO", "WARNING", "ERROR"),
         help="log verbosity on stderr (default INFO)",
     )
+    parser.add_argument(
+        "--log-file",
+        type=Path,
+        metavar="FILE",
+        help="also append the log to FILE (for a companion computer without a terminal)",
+    )
 
 
 PORT_FIELDS = (
@@ -87,14 +97,42 @@ def load(path: str, port_offset: int = 0) -> Scenario:
     return scenario
 
 
-def run(prog: str, level: str, main: Callable[[], Awaitable[int | None]]) -> int:
+class IsoFormatter(logging.Formatter):
+    """Log lines stamped in ISO 8601 with milliseconds and the zone, e.g.
+    ``2026-12-16T15:04:05.123+00:00``, so that logs of several computers line up."""
+
+    def formatTime(self, record: logging.LogRecord, datefmt: str | None = None) -> str:  # noqa: N802
+        stamp = datetime.fromtimestamp(record.created, tz=timezone.utc).astimezone()
+        return stamp.isoformat(timespec="milliseconds")
+
+
+def setup_logging(prog: str, level: str, log_file: Path | None = None) -> None:
+    """stderr (and ``log_file``, appended) at ``level``, one ISO-stamped line per record."""
+    formatter = IsoFormatter(f"%(asctime)s {prog} %(levelname)s %(message)s")
+    handlers: list[logging.Handler] = [logging.StreamHandler(sys.stderr)]
+    if log_file is not None:
+        try:
+            log_file.parent.mkdir(parents=True, exist_ok=True)
+            handlers.append(logging.FileHandler(log_file, encoding="utf-8"))
+        except OSError as exc:
+            raise UsageError(f"--log-file {log_file}: {exc.strerror or exc}") from None
+    for handler in handlers:
+        handler.setFormatter(formatter)
+    logging.basicConfig(level=getattr(logging, level), handlers=handlers, force=True)
+
+
+def run(
+    prog: str,
+    level: str,
+    main: Callable[[], Awaitable[int | None]],
+    log_file: Path | None = None,
+) -> int:
     """Run ``main`` on a fresh event loop; turn known failures into one line and an exit code."""
-    logging.basicConfig(
-        level=getattr(logging, level),
-        format=f"%(asctime)s {prog} %(levelname)s %(message)s",
-        datefmt="%H:%M:%S",
-        stream=sys.stderr,
-    )
+    try:
+        setup_logging(prog, level, log_file)
+    except UsageError as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
 
     stopped_by: list[int] = []
 

@@ -1,0 +1,86 @@
+"""What a field engineer sees of every entry point: --version, --log-file with ISO 8601 stamps,
+and a companion wired to the wrong vehicle saying so."""
+
+from __future__ import annotations
+
+import re
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from uavtrack.link import ids
+from uavtrack.link.dialect import load
+from uavtrack.usage import version
+
+ROOT = Path(__file__).resolve().parents[1]
+PY = sys.executable
+MAV = load()
+#: 2026-12-16T15:04:05.123+00:00 (any zone)
+ISO = r"\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d\.\d{3}[+-]\d\d:\d\d"
+
+
+@pytest.mark.parametrize(
+    ("module", "prog"),
+    [("uavtrack.cli", "uavtrack"), ("companion.cli", "companion"),
+     ("groundstation.cli", "groundstation"), ("sitl_mock.cli", "sitl-mock")],
+)  # fmt: skip
+def test_every_entry_point_tells_its_version(module, prog):
+    out = subprocess.run([PY, "-m", module, "--version"], capture_output=True, text=True,
+                         timeout=60, cwd=ROOT)  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == f"{prog} {version()}"
+    assert re.fullmatch(r"\d+\.\d+\.\d+.*", version())
+
+
+def test_wrong_vehicle_is_named_in_an_iso_stamped_log_file(tmp_path, port_offset):
+    """A companion started as UAV 2 on a link where system 1 speaks: it says so, once, in a log
+    file whose lines carry the date, milliseconds and the zone."""
+    log_file = tmp_path / "logs" / "companion2.log"
+    port = 14539 + 2 + port_offset
+    proc = subprocess.Popen(
+        [PY, "-m", "companion.cli", "--sysid", "2", "--port-offset", str(port_offset),
+         "--log-file", str(log_file)],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=ROOT,
+    )  # fmt: skip
+    vehicle = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    packer = MAV.MAVLink(None, 1, 1)  # system 1, the autopilot
+    hb = MAV.MAVLink_heartbeat_message(ids.MAV_TYPE_FIXED_WING, 12, 0, 0, 3, 3)
+    try:
+        deadline = time.monotonic() + 60
+        text = ""
+        while "expected 2" not in text:
+            assert time.monotonic() < deadline, text
+            assert proc.poll() is None, proc.stderr.read() if proc.stderr else ""
+            vehicle.sendto(hb.pack(packer), ("127.0.0.1", port))
+            time.sleep(0.2)
+            text = log_file.read_text() if log_file.exists() else ""
+        for _ in range(5):  # more heartbeats of the same system: said only once
+            vehicle.sendto(hb.pack(packer), ("127.0.0.1", port))
+        time.sleep(0.5)
+    finally:
+        vehicle.close()
+        proc.terminate()
+        proc.wait(20)
+    text = log_file.read_text()
+    assert "heard system 1 on this link (udpin://127.0.0.1:" in text
+    assert "expected 2" in text and "SYSID_THISMAV / MAV_SYS_ID" in text
+    assert text.count("heard system 1") == 1
+    assert "waiting for vehicle 2" in text  # and it goes on waiting for its own
+    for line in text.splitlines():
+        assert re.match(rf"{ISO} companion\[2\] (INFO|WARNING|ERROR) ", line), line
+    assert proc.returncode == 143  # SIGTERM
+
+
+def test_an_unwritable_log_file_is_refused_in_one_line(tmp_path, refused_in_one_line):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    out = subprocess.run(
+        [PY, "-m", "groundstation.cli", "--config", "configs/scenario1.yaml", "--log-file",
+         str(blocker / "gs.log")],
+        capture_output=True, text=True, timeout=60, cwd=ROOT,
+    )  # fmt: skip
+    refused_in_one_line(out.stderr, "--log-file", out.returncode)

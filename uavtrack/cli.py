@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -248,6 +249,24 @@ def _build_parser() -> argparse.ArgumentParser:
         " OUT/stack/signing.key)",
     )
     de.add_argument("--unsigned", action="store_true", help="run the links unsigned")
+    fd = sub.add_parser(
+        "feed",
+        help="replay recorded sensor observations into a ground station in real time",
+        description=(
+            "Replay FILE.csv (one observation per row: time_s, station, target, x_m, y_m or"
+            " lat_deg, lon_deg, vx_mps, vy_mps; docs/sensor-input.md) into the ground-station"
+            " service as UAVTRACK_OBSERVATION, at the recording's pace (or --speed times"
+            " faster), so that a field team can rehearse with recorded data."
+        ),
+    )
+    fd.add_argument("file", metavar="FILE.csv", type=Path)
+    fd.add_argument("--config", required=True, metavar="CONFIG",
+                    help="the team's scenario (stations, targets, datum, ports)")  # fmt: skip
+    fd.add_argument("--port-offset", type=int, default=0, metavar="K", help="shift all ports")
+    fd.add_argument("--speed", type=float, default=1.0, help="recording seconds per wall second")
+    fd.add_argument("--groundstation", metavar="URL", help="the ground station's feed (default"
+                    " udpout://HOST:groundstation_port from the config)")  # fmt: skip
+    fd.add_argument("--signing-key", metavar="FILE", help="sign the frames (as the service's)")
     kg = sub.add_parser(
         "keygen",
         help="write a new MAVLink 2 signing key",
@@ -546,6 +565,31 @@ def _cmd_keygen(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_feed(args: argparse.Namespace) -> int:
+    import asyncio
+
+    from uavtrack import service
+    from uavtrack.feed import read_feed, replay
+    from uavtrack.link.endpoint import LinkUrl
+    from uavtrack.link.signing import Signing
+    from uavtrack.usage import UsageError
+
+    if not (args.speed > 0 and math.isfinite(args.speed)):
+        raise UsageError(f"--speed must be > 0, got {args.speed:g}")
+    scenario = service.load(args.config, args.port_offset)
+    link = scenario.link
+    url = LinkUrl.parse(args.groundstation or f"udpout://{link.host}:{link.groundstation_port}")
+    observations = read_feed(args.file, scenario)
+    key = service.signing_key(scenario, args.config, args.signing_key)
+    span = observations[-1].time_s - observations[0].time_s
+    print(f"feed: {len(observations)} observations over {span:.1f} s of recording to {url}"
+          f" (x{args.speed:g})", flush=True)  # fmt: skip
+    sent = asyncio.run(replay(observations, url, args.speed, Signing.optional(key, 4),
+                              say=lambda text: print(f"feed: {text}", flush=True)))  # fmt: skip
+    print(f"feed: sent {sent} observations")
+    return 0
+
+
 #: Each subcommand and the function that runs it; ``_build_parser`` defines their flags.
 COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
     "evaluate": _cmd_evaluate,
@@ -555,6 +599,7 @@ COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
     "report": _cmd_report,
     "demo": _cmd_demo,
     "keygen": _cmd_keygen,
+    "feed": _cmd_feed,
 }
 
 

@@ -84,3 +84,33 @@ def test_an_unwritable_log_file_is_refused_in_one_line(tmp_path, refused_in_one_
         capture_output=True, text=True, timeout=60, cwd=ROOT,
     )  # fmt: skip
     refused_in_one_line(out.stderr, "--log-file", out.returncode)
+
+
+def test_tlog_decodes_the_uavtrack_dialect(tmp_path):
+    """A .tlog with a common and a dialect message, written as the stack writes them, read back
+    by `uavtrack tlog` (pymavlink's reader with this dialect)."""
+    from uavtrack.link.endpoint import TlogWriter
+
+    path = tmp_path / "run.tlog"
+    tlog = TlogWriter(path)
+    hb = MAV.MAVLink_heartbeat_message(ids.MAV_TYPE_FIXED_WING, 12, 129, 393216, 4, 3)
+    track = MAV.MAVLink_uavtrack_track_message(2_500_000, 0, 1, 61.5, 60.25, 2.0, -0.5,
+                                                [0.0] * 10)  # fmt: skip
+    tlog.write(hb.pack(MAV.MAVLink(None, 1, 1)), 1_800_000_000.0)
+    tlog.write(track.pack(MAV.MAVLink(None, 245, 190)), 1_800_000_000.25)
+    tlog.close()
+    out = subprocess.run([PY, "-m", "uavtrack.cli", "tlog", str(path)], capture_output=True,
+                         text=True, timeout=60, cwd=ROOT)  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    first, second = out.stdout.strip().splitlines()
+    assert first.startswith("2027-01-15T08:00:00.000+00:00 1:1 HEARTBEAT ")
+    assert "custom_mode=393216" in first and "base_mode=129" in first
+    assert second.startswith("2027-01-15T08:00:00.250+00:00 245:190 UAVTRACK_TRACK ")
+    assert "x=61.5" in second and "y=60.25" in second and "time_usec=2500000" in second
+    counted = subprocess.run([PY, "-m", "uavtrack.cli", "tlog", str(path), "--count",
+                              "--types", "uavtrack_track"], capture_output=True, text=True,
+                             timeout=60, cwd=ROOT)  # fmt: skip
+    assert counted.stdout.split() == ["UAVTRACK_TRACK", "1"]
+    missing = subprocess.run([PY, "-m", "uavtrack.cli", "tlog", str(tmp_path / "none.tlog")],
+                             capture_output=True, text=True, timeout=60, cwd=ROOT)  # fmt: skip
+    assert missing.returncode == 2 and "none.tlog: no such file" in missing.stderr

@@ -267,6 +267,19 @@ def _build_parser() -> argparse.ArgumentParser:
     fd.add_argument("--groundstation", metavar="URL", help="the ground station's feed (default"
                     " udpout://HOST:groundstation_port from the config)")  # fmt: skip
     fd.add_argument("--signing-key", metavar="FILE", help="sign the frames (as the service's)")
+    tl = sub.add_parser(
+        "tlog",
+        help="print a .tlog (sitl-mock.tlog) decoded with the uavtrack dialect",
+        description=(
+            "Print every message of FILE (a pymavlink .tlog such as out/demo/stack/sitl-mock.tlog),"
+            " one line each: time, system:component, type and fields, the uavtrack dialect's"
+            " messages (UAVTRACK_TRACK, UAVTRACK_TEAM_MEMBER, ...) included; or, with --count,"
+            " how many of each type."
+        ),
+    )
+    tl.add_argument("file", metavar="FILE", type=Path)
+    tl.add_argument("--types", metavar="A,B", help="only these message types, e.g. HEARTBEAT")
+    tl.add_argument("--count", action="store_true", help="count messages per type instead")
     kg = sub.add_parser(
         "keygen",
         help="write a new MAVLink 2 signing key",
@@ -590,6 +603,23 @@ def _cmd_feed(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_tlog(args: argparse.Namespace) -> int:
+    from collections import Counter
+
+    from uavtrack.tlog_dump import line, messages
+
+    types = {t.strip().upper() for t in args.types.split(",")} if args.types else None
+    counts: Counter[str] = Counter()
+    for msg in messages(args.file, types):
+        if args.count:
+            counts[msg.get_type()] += 1
+        else:
+            print(line(msg))
+    for kind, n in sorted(counts.items()):
+        print(f"{kind:<28} {n:>8}")
+    return 0
+
+
 #: Each subcommand and the function that runs it; ``_build_parser`` defines their flags.
 COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
     "evaluate": _cmd_evaluate,
@@ -600,6 +630,7 @@ COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
     "demo": _cmd_demo,
     "keygen": _cmd_keygen,
     "feed": _cmd_feed,
+    "tlog": _cmd_tlog,
 }
 
 

@@ -531,8 +531,10 @@ class CompanionApp:
         pose = self.vehicle.pose or self.last_pose[self.sysid]
         if self.setpoint is None:
             self.setpoint = self._setpoint_message(pose[2], 0.0)
-        if fl.autopilot == "px4":
-            self._send_vehicle(self.setpoint)
+        if fl.autopilot == "px4":  # PX4 takes OFFBOARD only once setpoints stream (> 2 Hz)
+            for _ in range(3):
+                self._send_vehicle(self.setpoint)
+                await asyncio.sleep(STREAM_PERIOD_S)
         if await self._refused(await self.set_mode(fl.autonomous), "mode change"):
             return "refused"
         return "engaged"

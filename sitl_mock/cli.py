@@ -40,6 +40,31 @@ def build_parser() -> service.Parser:
         help="override the config's mavlink.autopilot",
     )
     p.add_argument(
+        "--airframe",
+        choices=("plane", "copter"),
+        help="override the config's mavlink.airframe",
+    )
+    p.add_argument(
+        "--ready-after",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="seconds after start before the vehicles' position estimate is ready: arming and"
+        " GUIDED / OFFBOARD are refused until then, as on a real autopilot after boot (ArduCopter"
+        " SITL takes 20-40 s); default 0; real clocks only",
+    )
+    p.add_argument(
+        "--no-world",
+        action="store_true",
+        help="only the vehicles: no targets and no observations for the ground station (feed it"
+        " real sensors or `uavtrack feed`)",
+    )
+    p.add_argument(
+        "--keep-running",
+        action="store_true",
+        help="real clocks: run until stopped (SIGINT / SIGTERM), not for --steps",
+    )
+    p.add_argument(
         "--start-timeout",
         type=float,
         default=120.0,
@@ -122,6 +147,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         scenario = service.load(args.config, args.port_offset)
         if args.autopilot:
             scenario = replace(scenario, link=replace(scenario.link, autopilot=args.autopilot))
+        if args.airframe:
+            scenario = replace(scenario, link=replace(scenario.link, airframe=args.airframe))
+        if args.clock == "lockstep" and (args.keep_running or args.ready_after):
+            raise service.UsageError(
+                "--keep-running and --ready-after need a real clock (--clock realtime or fast):"
+                " a lockstep world does not run until every companion answers"
+            )
+        if not args.ready_after >= 0.0:
+            raise service.UsageError(f"--ready-after must be >= 0, got {args.ready_after:g}")
         faults = list(scenario.link.faults) + _faults_from_flags(args)
         scenario = replace(scenario, link=replace(scenario.link, faults=tuple(faults)))
         if args.steps is not None and args.steps < 1:
@@ -162,6 +196,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             expect_groundstation=not args.no_groundstation,
             expect_companions=expect,
             vehicle_links=args.vehicle_links,
+            world=not args.no_world,
+            keep_running=args.keep_running,
+            ready_after_s=args.ready_after,
         )
         await MockServer(scenario, options).run()
         return 0

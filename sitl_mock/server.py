@@ -21,6 +21,7 @@ simulator's. Times in messages are world time.
 from __future__ import annotations
 
 import asyncio
+import itertools
 import json
 import logging
 import math
@@ -70,6 +71,13 @@ class MockOptions:
     #: ``udp`` (each vehicle binds UDP vehicle_port_base + s and streams to its companion) or
     #: ``tcp`` (each vehicle is a TCP server on that port, as ArduPilot SITL's serial ports).
     vehicle_links: str = "udp"
+    #: Simulate the targets and feed the stations' observations to the ground station (False:
+    #: only the vehicles, for a ground station fed by real sensors or `uavtrack feed`).
+    world: bool = True
+    #: Run until stopped (real clock only): no fixed number of steps.
+    keep_running: bool = False
+    #: Vehicle time before the position estimate is ready (no arming, no GUIDED / OFFBOARD).
+    ready_after_s: float = 0.0
 
 
 class MockServer:
@@ -81,7 +89,9 @@ class MockServer:
         world_seq, _ = np.random.SeedSequence(options.seed).spawn(2)
         self.world = World(scenario, self.map, np.random.default_rng(world_seq))
         self.world.moving[:] = False
-        self.vehicles = [MockVehicle(u, self.link) for u in scenario.uavs]
+        self.vehicles = [
+            MockVehicle(u, self.link, ready_after_s=options.ready_after_s) for u in scenario.uavs
+        ]
         self.by_sysid = {v.sysid: v for v in self.vehicles}
         self.steps = scenario.time.steps if options.steps is None else options.steps
         self.vehicle_links: dict[int, Endpoint] = {}
@@ -93,8 +103,11 @@ class MockServer:
         self.ack_event = asyncio.Event()
         self.done = asyncio.Event()
         n, m = len(scenario.uavs), len(scenario.targets)
-        self.sensing = np.zeros((self.steps, n, m))
-        self.decision_positions = np.zeros((self.steps + 1, n, 2))
+        #: Per decision step: what each UAV sensed, and every UAV's position at its start
+        #: (one more at the end).
+        self.sensing: list[np.ndarray] = []
+        self.decision_positions: list[np.ndarray] = []
+        self.shape = (n, m)
         self.min_sep = math.inf
         self.min_clear = math.inf
         self.dropped: list[dict[str, Any]] = []
@@ -269,7 +282,7 @@ class MockServer:
         t = w.time_s
         usec = int(round(t * 1e6))
         mav = self.gs.mav
-        for i, obs in enumerate(w.observe()):
+        for i, obs in enumerate(w.observe() if self.options.world else []):
             for j, z in enumerate(obs):
                 self.gs.send(
                     mav.MAVLink_uavtrack_observation_message(usec, j, i, *map(float, z)),
@@ -394,8 +407,8 @@ class MockServer:
         self._beat_if_world_due()
 
     def _end_step(self, k: int) -> None:
-        self.sensing[k] = self.world.sensing()
-        self.decision_positions[k + 1] = self.world.position_m
+        self.sensing.append(np.array(self.world.sensing(), dtype=float))
+        self.decision_positions.append(np.array(self.world.position_m, dtype=float))
 
     async def _await_step(self, k: int) -> None:
         """Lockstep: wait until every live participant has answered step ``k``."""
@@ -463,12 +476,13 @@ class MockServer:
             await self._await_start()
         self.wall_start = time.perf_counter()
         self.cpu_start = time.process_time()
-        self.decision_positions[0] = self.world.position_m
+        self.decision_positions.append(np.array(self.world.position_m, dtype=float))
         self._publish_sample()
         self._tick(0)
         period = self.world.physics_dt_s / max(opts.speed, 1e-9)
         next_wall = time.perf_counter()
-        for k in range(self.steps):
+        steps = itertools.count() if opts.keep_running else range(self.steps)
+        for k in steps:
             if opts.clock == "lockstep":
                 await self._await_step(k)
             for _ in range(self.world.substeps):
@@ -480,7 +494,8 @@ class MockServer:
             await asyncio.sleep(0)
             self._tick(k + 1)
             if (k + 1) % 20 == 0 or k + 1 == self.steps:
-                log.info("step %d/%d (world time %.1f s)", k + 1, self.steps, self.world.time_s)
+                total = "no end" if opts.keep_running else self.steps
+                log.info("step %d/%s (world time %.1f s)", k + 1, total, self.world.time_s)
         await asyncio.sleep(0.2)  # let the last frames go out
         # The companions hand their vehicles back at the end (LOITER / HOLD): wait a little for
         # it, so that the result says how the run left them.
@@ -490,21 +505,23 @@ class MockServer:
         self.done.set()
 
     def result(self) -> dict[str, Any]:
-        loss = tracking_loss(self.sensing)
+        n, m = self.shape
+        sensing = np.array(self.sensing).reshape(-1, n, m)
+        loss = tracking_loss(sensing) if len(sensing) else np.zeros(m, dtype=int)
         wall = time.perf_counter() - self.wall_start
         return {
             "scenario": self.scenario.name,
             "seed": self.options.seed,
             "clock": self.options.clock,
-            "steps": self.steps,
+            "steps": len(self.sensing) if self.options.keep_running else self.steps,
             "uav_ids": [v.sysid for v in self.vehicles],
             "target_ids": [t.target_id for t in self.scenario.targets],
             "tracking_loss": [int(x) for x in loss],
             "min_uav_separation_m": self.min_sep,
             "min_obstacle_clearance_m": None if math.isinf(self.min_clear) else self.min_clear,
-            "decision_positions_m": self.decision_positions.tolist(),
+            "decision_positions_m": [p.tolist() for p in self.decision_positions],
             "wall_s": wall,
-            "wall_per_step_ms": 1000.0 * wall / max(1, self.steps),
+            "wall_per_step_ms": 1000.0 * wall / max(1, len(self.sensing)),
             "cpu_s": time.process_time() - self.cpu_start,
             "dropped_participants": self.dropped,
             "complete": self.done.is_set(),

@@ -49,11 +49,19 @@ STREAMS = {
     "ATTITUDE": 0.1,
     "SYS_STATUS": 1.0,
     "EXTENDED_SYS_STATE": 0.5,
+    "SYSTEM_TIME": 1.0,
 }
 STREAM_IDS = {
     33: "GLOBAL_POSITION_INT", 32: "LOCAL_POSITION_NED", 30: "ATTITUDE", 1: "SYS_STATUS",
-    245: "EXTENDED_SYS_STATE",
+    245: "EXTENDED_SYS_STATE", 2: "SYSTEM_TIME",
 }  # fmt: skip
+#: PX4 accepts OFFBOARD only while setpoints arrive faster than 2 Hz: two within this window.
+OFFBOARD_STREAM_WINDOW_S = 0.5
+#: A copter's descent rate in LAND (m/s).
+LAND_RATE_MPS = 1.0
+#: SYS_STATUS sensor bits shown present, enabled and healthy: gyro, accel, mag, baro, GPS,
+#: motor outputs, geofence (no breach), AHRS, pre-arm checks.
+SENSOR_BITS = 1 | 2 | 4 | 8 | 32 | 1 << 15 | 1 << 20 | 1 << 21 | 1 << 28
 
 
 @dataclass(frozen=True)
@@ -86,7 +94,13 @@ class MockVehicle:
     setpoint_time_ms: int = -1
     #: A copter's takeoff: (world time it began, altitude asked for, m above home).
     takeoff: tuple[float, float] | None = None
-
+    #: A copter's landing: (world time it began, altitude then).
+    landing: tuple[float, float] | None = None
+    #: Vehicle time (s since boot) before which the position estimate is not ready: no arming,
+    #: no GUIDED / OFFBOARD (ArduCopter SITL ~20-40 s; 0 here by default).
+    ready_after_s: float = 0.0
+    #: Recent setpoint arrival times (PX4's OFFBOARD needs a stream above 2 Hz).
+    setpoint_times: list[float] = field(default_factory=list)
     def __post_init__(self) -> None:
         self.mav = load()
         self.datum = Datum.of(self.link)
@@ -101,8 +115,13 @@ class MockVehicle:
             self.intervals_s = {name: (dt if on else 0.0) for name, dt in STREAMS.items()}
         if not self.mode:
             self.mode = self.flavour.hold
+        own = (
+            [Param("MAV_SYS_ID", float(self.spec.uav_id)), Param("COM_OF_LOSS_T", 1.0)]
+            if self.autopilot == "px4"
+            else [Param("SYSID_THISMAV", float(self.spec.uav_id)), Param("GUID_TIMEOUT", 3.0)]
+        )
         self.params = [
-            Param("SYSID_THISMAV", float(self.spec.uav_id)),
+            *own,
             Param("UAVT_SPEED", float(self.spec.speed_mps)),
             Param("UAVT_TURN_RATE", float(self.spec.turn_rate_deg_s or 0.0)),
             Param("UAVT_TURN_LIM", float(self.spec.turn_limit_deg)),
@@ -131,6 +150,9 @@ class MockVehicle:
             return self.link.flight_alt_m
         if self.takeoff is None:
             return 0.0
+        if self.landing is not None:
+            start_s, from_m = self.landing
+            return max(0.0, from_m - max(0.0, now_s - start_s) * LAND_RATE_MPS)
         start_s, alt_m = self.takeoff
         return min(alt_m, max(0.0, now_s - start_s) * CLIMB_RATE_MPS)
 
@@ -142,6 +164,8 @@ class MockVehicle:
             return ids.MAV_LANDED_STATE_IN_AIR
         if self.takeoff is None:
             return ids.MAV_LANDED_STATE_ON_GROUND
+        if self.landing is not None:
+            return ids.MAV_LANDED_STATE_LANDING
         if self.altitude_m(now_s) < self.takeoff[1] - 1e-9:
             return ids.MAV_LANDED_STATE_TAKEOFF
         return ids.MAV_LANDED_STATE_IN_AIR
@@ -255,8 +279,11 @@ class MockVehicle:
             return self.mav.MAVLink_extended_sys_state_message(vtol, self.landed_state(time_s))
         if name == "SYS_STATUS":
             return self.mav.MAVLink_sys_status_message(
-                0, 0, 0, 100, 16000, 500, 90, 0, 0, 0, 0, 0, 0, 0, 0, 0
-            )
+                SENSOR_BITS, SENSOR_BITS, SENSOR_BITS, 100, 16000, 500, 90, 0, 0, 0, 0, 0, 0,
+                0, 0, 0,
+            )  # fmt: skip
+        if name == "SYSTEM_TIME":
+            return self.mav.MAVLink_system_time_message(0, ms)  # no GPS time in a mock
         raise KeyError(name)
 
     def due_streams(self, time_s: float) -> list[str]:
@@ -359,6 +386,7 @@ class MockVehicle:
         if self.flavour.heading_by_command:
             return []  # ArduPlane GUIDED steers by MAV_CMD_GUIDED_CHANGE_HEADING only
         self.last_setpoint_s = now_s
+        self.setpoint_times = [*self.setpoint_times[-2:], now_s]
         self.setpoint_heading_rad = heading
         self.setpoint_time_ms = int(msg.time_boot_ms)
         if self.autonomous:
@@ -372,6 +400,9 @@ class MockVehicle:
             if p1 not in (0.0, 1.0):
                 return [self._ack(cmd, ids.MAV_RESULT_DENIED, msg)]
             arm = p1 == 1.0
+            if arm and not self.armed and now_s < self.ready_after_s:
+                return [self._ack(cmd, ids.MAV_RESULT_TEMPORARILY_REJECTED, msg),
+                        self._statustext(4, "PreArm: Need Position Estimate")]  # fmt: skip
             out = [self._ack(cmd, ids.MAV_RESULT_ACCEPTED, msg)]
             if arm != self.armed:
                 self.armed = arm
@@ -379,7 +410,7 @@ class MockVehicle:
                 if not arm:
                     self.mode = self.flavour.hold
                     self.commanded_heading_rad = None
-                    self.takeoff = None
+                    self.takeoff = self.landing = None
             return out
         if cmd == ids.MAV_CMD_NAV_TAKEOFF:
             return [self._ack(cmd, self._take_off(msg, now_s), msg)]
@@ -478,18 +509,28 @@ class MockVehicle:
         names = {v: k for k, v in self.flavour.modes.items()}
         name = names.get(custom)
         out: list[Any] = []
+        times = self.setpoint_times
+        streaming = (
+            len(times) >= 2
+            and times[-1] - times[-2] <= OFFBOARD_STREAM_WINDOW_S + TIME_TOLERANCE_S
+            and now_s - times[-1] <= OFFBOARD_STREAM_WINDOW_S + TIME_TOLERANCE_S
+        )
         if name is None:
             result = ids.MAV_RESULT_DENIED
-        elif name == self.flavour.autonomous and self.autopilot == "px4" and (
-            now_s - self.last_setpoint_s > SETPOINT_TIMEOUT_S + TIME_TOLERANCE_S
-        ):
-            # PX4 refuses offboard unless setpoints are already streaming.
+        elif name == self.flavour.autonomous and now_s < self.ready_after_s:
+            # No GUIDED / OFFBOARD before the position estimate is ready.
+            result = ids.MAV_RESULT_TEMPORARILY_REJECTED
+            out.append(self._statustext(4, "Mode change failed: need position estimate"))
+        elif name == self.flavour.autonomous and self.autopilot == "px4" and not streaming:
+            # PX4 refuses offboard unless setpoints already arrive faster than 2 Hz.
             result = ids.MAV_RESULT_TEMPORARILY_REJECTED
         else:
             result = ids.MAV_RESULT_ACCEPTED
             if name != self.mode:
                 self.mode = name
                 out.append(self._statustext(6, f"Mode {name.upper()}"))
+                if name == "land" and self.copter and self.armed and self.takeoff is not None:
+                    self.landing = (now_s, self.altitude_m(now_s))
             if self.autonomous:
                 self.failsafe = None
                 if self.autopilot == "px4" and self.setpoint_heading_rad is not None:
@@ -506,6 +547,11 @@ class MockVehicle:
         if self.mode == "takeoff" and self.landed_state(now_s) == ids.MAV_LANDED_STATE_IN_AIR:
             self.mode = self.flavour.hold
             return [self._statustext(6, "Takeoff done, HOLD")]
+        if self.landing is not None and self.altitude_m(now_s) <= 0.0:
+            self.armed, self.takeoff, self.landing = False, None, None
+            self.mode = self.flavour.hold
+            self.commanded_heading_rad = None
+            return [self._statustext(6, "Landed, disarmed")]
         if not self.armed or not self.autonomous:
             return []
         reason = None

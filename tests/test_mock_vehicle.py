@@ -74,8 +74,14 @@ def test_px4_offboard_needs_a_setpoint_stream_first(px4):
     px4.handle(command(400, 1.0), 0.0)
     offboard = command(176, 1.0, ids.PX4_MAIN_OFFBOARD)
     assert acks(px4.handle(offboard, 0.0)) == [(176, ids.MAV_RESULT_TEMPORARILY_REJECTED)]
-    px4.handle(setpoint(0.0), 0.5)  # yaw 0 = north
-    assert acks(px4.handle(offboard, 0.6)) == [(176, ids.MAV_RESULT_ACCEPTED)]
+    px4.handle(setpoint(0.0), 0.0)  # yaw 0 = north
+    # One setpoint is no stream; two 0.6 s apart are below 2 Hz; 0.5 s apart is 2 Hz.
+    assert acks(px4.handle(offboard, 0.1)) == [(176, ids.MAV_RESULT_TEMPORARILY_REJECTED)]
+    px4.handle(setpoint(0.0), 0.6)
+    assert acks(px4.handle(offboard, 0.6)) == [(176, ids.MAV_RESULT_TEMPORARILY_REJECTED)]
+    px4.handle(setpoint(0.0), 1.1)
+    assert acks(px4.handle(offboard, 1.7)) == [(176, ids.MAV_RESULT_TEMPORARILY_REJECTED)]
+    assert acks(px4.handle(offboard, 1.6)) == [(176, ids.MAV_RESULT_ACCEPTED)]
     assert px4.heartbeat().custom_mode == 393216
     assert px4.commanded_heading_rad == pytest.approx(math.pi / 2)
     # An unknown mode is denied and changes nothing.
@@ -143,7 +149,8 @@ def test_requests_answer_with_the_message(px4, tangent_plane_deg):
 def test_param_list_is_short_and_real(px4):
     replies = px4.handle(wire(MAV.MAVLink_param_request_list_message(1, 1), 255, 230), 0.0)
     names = [r.param_id for r in replies]
-    assert names[0] == "SYSID_THISMAV" and replies[0].param_value == 1.0
+    # As PX4 names them (ArduPilot: SYSID_THISMAV, GUID_TIMEOUT).
+    assert names[:2] == ["MAV_SYS_ID", "COM_OF_LOSS_T"] and replies[0].param_value == 1.0
     assert all(r.param_count == len(replies) for r in replies)
     read = px4.handle(wire(MAV.MAVLink_param_request_read_message(1, 1, b"UAVT_SPEED", -1)), 0.0)
     assert read[0].param_value == pytest.approx(1.5)
@@ -152,7 +159,9 @@ def test_param_list_is_short_and_real(px4):
 def test_offboard_setpoint_loss_falls_back_to_hold(px4):
     px4.handle(command(400, 1.0), 0.0)
     px4.handle(setpoint(0.0), 0.0)
+    px4.handle(setpoint(0.0), 0.0)
     px4.handle(command(176, 1.0, ids.PX4_MAIN_OFFBOARD), 0.0)
+    assert px4.mode == "offboard"
     assert px4.check_failsafes(1.0) == []  # exactly 1 s: not yet
     texts = px4.check_failsafes(1.1)
     assert "offboard setpoints lost" in texts[0].text
@@ -296,7 +305,7 @@ def test_ardupilot_streams_nothing_until_asked(ardupilot, px4):
     assert ardupilot.due_streams(0.0) == []
     assert sorted(px4.due_streams(0.0)) == sorted(
         ["GLOBAL_POSITION_INT", "LOCAL_POSITION_NED", "ATTITUDE", "SYS_STATUS",
-         "EXTENDED_SYS_STATE"]
+         "EXTENDED_SYS_STATE", "SYSTEM_TIME"]
     )  # fmt: skip
     # REQUEST_DATA_STREAM POSITION at 5 Hz: both position messages every 0.2 s.
     ardupilot.handle(wire(MAV.MAVLink_request_data_stream_message(1, 1, 6, 5, 1)), 0.0)
@@ -333,3 +342,43 @@ def test_local_frame_is_the_vehicles_own_and_the_global_frame_the_teams(
     assert abs(g1.lat - lat * 1e7) <= 1 and abs(g1.lon - lon * 1e7) <= 1
     assert g1.relative_alt == 30000 and g1.alt == round((link.home_alt_m + 30.0) * 1000)
     assert (g1.vx, g1.vy, g1.hdg) == (0, 150, 9000)  # east at 1.5 m/s: course 90 degrees
+
+
+def test_no_arming_and_no_guided_before_the_position_estimate(scenario):
+    v = MockVehicle(scenario.uavs[0], replace(scenario.link, autopilot="ardupilot"),
+                    ready_after_s=20.0)  # fmt: skip
+    replies = v.handle(command(400, 1.0), 19.9)
+    assert acks(replies) == [(400, ids.MAV_RESULT_TEMPORARILY_REJECTED)] and not v.armed
+    assert "Need Position Estimate" in replies[1].text
+    assert acks(v.handle(command(176, 1.0, ids.ARDUPLANE_GUIDED), 19.9)) == [
+        (176, ids.MAV_RESULT_TEMPORARILY_REJECTED)
+    ]
+    assert v.mode == "loiter"
+    assert acks(v.handle(command(400, 1.0), 20.0)) == [(400, ids.MAV_RESULT_ACCEPTED)]
+    assert acks(v.handle(command(176, 1.0, ids.ARDUPLANE_GUIDED), 20.0)) == [
+        (176, ids.MAV_RESULT_ACCEPTED)
+    ]
+
+
+def test_a_copter_lands_and_disarms_in_land(copter):
+    v = copter
+    v.handle(command(176, 1.0, ids.ARDUCOPTER_GUIDED), 0.0)
+    v.handle(command(400, 1.0), 0.0)
+    v.handle(takeoff(5.0), 0.0)  # 5 m at 2 s
+    v.handle(command(176, 1.0, 9.0), 4.0)  # LAND: 1 m/s down from 5 m
+    assert v.mode == "land" and v.landed_state(4.0) == ids.MAV_LANDED_STATE_LANDING
+    assert v.altitude_m(6.5) == pytest.approx(2.5) and not v.moving(6.5)
+    assert v.check_failsafes(8.9) == [] and v.armed
+    texts = v.check_failsafes(9.0)
+    assert "Landed, disarmed" in texts[0].text
+    assert not v.armed and v.landed_state(9.0) == ids.MAV_LANDED_STATE_ON_GROUND
+
+
+def test_health_and_time_telemetry(px4):
+    status = px4.telemetry("SYS_STATUS", 1.0, (0.0, 0.0), 0.0, 0.0)
+    geofence, gps = 1 << 20, 32
+    for bits in (status.onboard_control_sensors_present, status.onboard_control_sensors_enabled,
+                 status.onboard_control_sensors_health):  # fmt: skip
+        assert bits & geofence and bits & gps  # a fence that is there and not breached
+    clock = px4.telemetry("SYSTEM_TIME", 12.345, (0.0, 0.0), 0.0, 0.0)
+    assert (clock.time_boot_ms, clock.time_unix_usec) == (12345, 0)

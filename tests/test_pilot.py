@@ -2,7 +2,9 @@
 copters with companions that were not told to engage by themselves (over UDP as PX4 SITL lays it
 out, and over TCP as ArduPilot SITL serves its serial ports).
 
-The mock runs on a real clock with only the vehicles (no ground station). The operator arms,
+The mock runs on a real clock with only the vehicles (``--no-world``, ``--keep-running``, a
+position estimate ready 2 s after boot); the target comes from a ground station fed a recording
+by ``uavtrack feed``. The operator arms,
 takes off and switches each vehicle to the companion's mode; both companions engage and fly.
 The operator then takes vehicle 1 into the pilot's mode: companion 1 stops commanding at once and
 says so, companion 2 flies on. Back in the companion's mode, companion 1 engages again. SIGTERM
@@ -72,15 +74,20 @@ class Operator:
             self.pump(0.1)
 
     def command(self, sysid: int, command: int, *params: float) -> None:
+        """Send until ACCEPTED: unanswered or TEMPORARILY_REJECTED (the vehicle not ready yet)
+        are tried again, for up to 10 s."""
         p = [*params, *([0.0] * (7 - len(params)))]
-        self.acks.pop((sysid, command), None)
-        for _ in range(3):
+        end = time.monotonic() + 10.0
+        while time.monotonic() < end:
+            self.acks.pop((sysid, command), None)
             self.link.mav.command_long_send(sysid, 1, command, 0, *p)
             try:
                 self.until(lambda: (sysid, command) in self.acks, 1.0, f"ACK of {command}")
-                break
             except AssertionError:
                 continue
+            if self.acks[(sysid, command)] != ids.MAV_RESULT_TEMPORARILY_REJECTED:
+                break
+            self.pump(0.5)
         assert self.acks.get((sysid, command)) == ids.MAV_RESULT_ACCEPTED, (sysid, command)
 
     def set_mode(self, sysid: int, name: str) -> None:
@@ -121,8 +128,24 @@ def test_the_operator_engages_takes_over_and_gets_the_vehicle_back(
     config = write_config(small_mapping)
     gcs_port = 14550 + port_offset
     operator = Operator(gcs_port, flavour)
-    mock = start_mock(config, port_offset, 400, "--no-groundstation", "--vehicle-links", links)
+    mock = start_mock(config, port_offset, 400, "--no-groundstation", "--vehicle-links", links,
+                      "--no-world", "--keep-running", "--ready-after", "2")  # fmt: skip
     logs = {s: tmp_path / f"companion{s}.log" for s in (1, 2)}
+    # The target from recorded observations: T1 east along y = 60 from x = 60 at 2 m/s, seen by
+    # both stations at 10 Hz, into a ground station that runs until stopped.
+    rows = ["time_s,station,target,x_m,y_m,vx_mps,vy_mps"]
+    rows += [f"{k / 10},{g},T1,{60 + k / 5:.1f},60,2,0" for k in range(900) for g in ("GS1", "GS2")]
+    recording = tmp_path / "recording.csv"
+    recording.write_text("\n".join(rows) + "\n")
+    gs_log, feed_log = tmp_path / "gs.log", tmp_path / "feed.log"
+    common = ["--config", str(config), "--port-offset", str(port_offset)]
+    gs = subprocess.Popen([PY, "-m", "groundstation.cli", *common, "--keep-running"],
+                          stdout=gs_log.open("wb"), stderr=subprocess.STDOUT, cwd=ROOT)  # fmt: skip
+    wait_for_text(gs_log, "listening", 30, lambda: gs.poll() is None)
+    feed = subprocess.Popen(
+        [PY, "-m", "uavtrack.cli", "feed", str(recording), *common],
+        stdout=feed_log.open("wb"), stderr=subprocess.STDOUT, cwd=ROOT,
+    )  # fmt: skip
 
     def connect(s: int) -> list[str]:
         if links == "udp":
@@ -198,7 +221,7 @@ def test_the_operator_engages_takes_over_and_gets_the_vehicle_back(
                        "vehicle 1 handed back")  # fmt: skip
         assert operator.mode(2) == flavour.modes[flavour.autonomous]
     finally:
-        for p in companions.values():
+        for p in [*companions.values(), feed, gs]:
             stop(p)
         stop(mock)
     log1 = logs[1].read_text()
@@ -208,6 +231,8 @@ def test_the_operator_engages_takes_over_and_gets_the_vehicle_back(
     for s in (1, 2):
         text = logs[s].read_text()
         assert "Traceback" not in text, text[-3000:]
+        # They planned on the recorded target (the strategy's states), not on nothing.
+        assert any(": state " in line and "no-track" not in line for line in text.splitlines())
     # The companions' STATUSTEXTs reached the GCS through the autopilot.
     said = [t for _, src, t in operator.texts if t.startswith("uavtrack")]
     assert any(f"1: handed back in {flavour.hold.upper()}" in t for t in said), said

@@ -98,6 +98,7 @@ class CompanionApp:
         groundstation_url: LinkUrl,
         signing_key: bytes | None = None,
         auto_engage: bool = False,
+        give_up_after_s: float = 120.0,
     ) -> None:
         self.scenario = scenario
         self.signing_key = signing_key
@@ -109,6 +110,10 @@ class CompanionApp:
         self.gs_url = groundstation_url
         self.flavour = Flavour(scenario.link.autopilot, scenario.link.airframe)
         self.auto_engage = auto_engage
+        #: Free-running: engaged with no new track for this long (wall s), the companion can no
+        #: longer plan: it hands the vehicle back and exits (status 1).
+        self.give_up_after_s = give_up_after_s
+        self.exit_code = 0
         self.state = Engagement(False, "no HEARTBEAT from the vehicle yet")
         self.map = WorldMap.from_scenario(scenario)
         self.datum = Datum.of(scenario.link)
@@ -146,6 +151,7 @@ class CompanionApp:
         self.vehicle_silent = False
         self.handing_back = False
         self.foreign_systems: set[int] = set()
+        self.engaged_since_wall_s: float | None = None
         #: ArduPilot: the tick to answer once the vehicle acknowledges this step's heading.
         self.pending_ack: Any = None
         self.setpoint: Any = None
@@ -591,6 +597,10 @@ class CompanionApp:
                     continue
                 next_free = max(next_free + dt_s, time.monotonic())  # behind: no catching up
                 self._watch_vehicle_link()
+                if self._no_longer_planning():
+                    await self.hand_back(f"no new track for {self.give_up_after_s:g} s")
+                    self.exit_code = 1
+                    return
                 await self._re_engage()
                 await self.decide_free()
                 continue
@@ -629,6 +639,23 @@ class CompanionApp:
             await self._re_engage()
             await self.decide(tick, fresh=self.gs_step >= step)
             decided = step
+
+    def _no_longer_planning(self) -> bool:
+        """Free-running and engaged, with no new track for give_up_after_s (none since it was
+        engaged, or the newest one that old)."""
+        if not self.state.engaged:
+            self.engaged_since_wall_s = None
+            return False
+        now = time.monotonic()
+        if self.engaged_since_wall_s is None:
+            self.engaged_since_wall_s = now
+        newest = self.track_clock[1] if self.track_clock else self.engaged_since_wall_s
+        quiet = now - max(newest, self.engaged_since_wall_s)
+        if quiet > self.give_up_after_s:
+            log.error("vehicle %d: no new track from the ground station for %.0f s: the companion"
+                      " can no longer plan", self.sysid, quiet)  # fmt: skip
+            return True
+        return False
 
     async def _re_engage(self) -> None:
         if self.auto_engage and not self.state.engaged:

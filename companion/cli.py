@@ -40,6 +40,14 @@ def build_parser() -> service.Parser:
         " default) the companion never arms, takes off or changes mode",
     )
     p.add_argument(
+        "--give-up-after",
+        type=float,
+        default=120.0,
+        metavar="S",
+        help="on a real clock: engaged with no new track for S seconds, hand the vehicle back"
+        " (LOITER / HOLD) and exit with status 1; default 120",
+    )
+    p.add_argument(
         "--connect",
         metavar="URL",
         help="the vehicle's link (default udpin://HOST:companion_port_base+N from the config)",
@@ -58,6 +66,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     async def go() -> int:
         from uavtrack.link.endpoint import LinkUrl
 
+        if not args.give_up_after > 0:
+            raise service.UsageError(f"--give-up-after must be > 0, got {args.give_up_after:g}")
+        args.config = service.config_path(args.config)
         scenario = service.load(args.config, args.port_offset)
         ids = [u.uav_id for u in scenario.uavs]
         if args.sysid not in ids:
@@ -80,10 +91,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         from uavtrack.policy_io import open_policy
 
         policy = open_policy(args.policy, scenario, PolicyOptions(policy_file=args.policy_file))
-        await CompanionApp(
-            scenario, args.sysid, policy, vehicle, gs, key, auto_engage=args.auto_engage
-        ).run()
-        return 0
+        app = CompanionApp(
+            scenario, args.sysid, policy, vehicle, gs, key, auto_engage=args.auto_engage,
+            give_up_after_s=args.give_up_after,
+        )  # fmt: skip
+        await app.run()
+        return app.exit_code
 
     return service.run(f"companion[{args.sysid}]", args.log_level, go, args.log_file)
 

@@ -114,3 +114,19 @@ def test_tlog_decodes_the_uavtrack_dialect(tmp_path):
     missing = subprocess.run([PY, "-m", "uavtrack.cli", "tlog", str(tmp_path / "none.tlog")],
                              capture_output=True, text=True, timeout=60, cwd=ROOT)  # fmt: skip
     assert missing.returncode == 2 and "none.tlog: no such file" in missing.stderr
+
+
+def test_the_default_config_is_found_or_asked_for(tmp_path, monkeypatch):
+    from uavtrack import service
+
+    assert service.config_path("team.yaml") == "team.yaml"
+    monkeypatch.chdir(tmp_path)  # no configs/ here: the one beside the package
+    found = Path(service.config_path(None))
+    assert found == ROOT / "configs" / "scenario1.yaml" and found.is_file()
+    (tmp_path / "configs").mkdir()
+    (tmp_path / "configs" / "scenario1.yaml").write_text("name: here\n")
+    assert service.config_path(None) == "configs/scenario1.yaml"  # the current directory's
+    (tmp_path / "configs" / "scenario1.yaml").unlink()
+    monkeypatch.setattr(service, "__file__", str(tmp_path / "site" / "uavtrack" / "service.py"))
+    with pytest.raises(service.UsageError, match="no --config given"):
+        service.config_path(None)

@@ -194,3 +194,35 @@ def test_a_missing_serial_device_is_refused_in_one_line(refused_in_one_line):
         capture_output=True, text=True, timeout=60, cwd=ROOT,
     )  # fmt: skip
     refused_in_one_line(out.stderr, "cannot open serial:///dev/no-such-tty:57600", out.returncode)
+
+
+def test_signing_mismatches_are_named_on_the_side_that_can_tell(caplog):
+    """A link without a key that hears signed frames says so once; a keyed link that drops a
+    frame says why it may have been (no key at the sender, another key)."""
+    from uavtrack.link.signing import Signing
+
+    key, other = bytes(range(32)), bytes(range(1, 33))
+    signed = MAV.MAVLink(None, 1, 1)
+    signed.signing.secret_key = other
+    signed.signing.link_id = 0
+    signed.signing.timestamp = 1
+    signed.signing.sign_outgoing = True
+    frame = _heartbeat().pack(signed)
+    unsigned = _heartbeat().pack(MAV.MAVLink(None, 1, 1))
+    got: list[str] = []
+    plain = Endpoint("plain", lambda m, a: got.append(m.get_type()))
+    with caplog.at_level("WARNING"):
+        plain.deliver(frame + frame, ("127.0.0.1", 1), plain.parser)
+    assert got == ["HEARTBEAT", "HEARTBEAT"]  # taken unchecked
+    said = [r.getMessage() for r in caplog.records]
+    assert len(said) == 1 and "system 1 signs its frames but this link has no key" in said[0]
+    caplog.clear()
+    keyed = Endpoint("keyed", lambda m, a: got.append("keyed"), signing=Signing(key, 0))
+    with caplog.at_level("WARNING"):
+        keyed.deliver(frame, ("127.0.0.1", 1), keyed.parser)
+        keyed.deliver(unsigned, ("127.0.0.1", 1), keyed.parser)
+    assert "keyed" not in got
+    said = " | ".join(r.getMessage() for r in caplog.records)
+    assert "dropped a bad signature HEARTBEAT" in said and "(signed with another key?)" in said
+    assert "dropped a unsigned HEARTBEAT" in said and "(the sender has no signing key?)" in said
+    assert keyed.stats()["bad_signature"] == 1 and keyed.stats()["unsigned"] == 1

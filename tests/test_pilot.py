@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import subprocess
 import sys
 import time
@@ -236,3 +237,33 @@ def test_the_operator_engages_takes_over_and_gets_the_vehicle_back(
     # The companions' STATUSTEXTs reached the GCS through the autopilot.
     said = [t for _, src, t in operator.texts if t.startswith("uavtrack")]
     assert any(f"1: handed back in {flavour.hold.upper()}" in t for t in said), said
+
+
+def test_a_companion_that_can_no_longer_plan_hands_the_vehicle_back(
+    tmp_path, port_offset, small_mapping, write_config, start_mock, stop, wait_for_text
+):
+    """Engaged (here by --auto-engage) with no track at all: after --give-up-after it hands the
+    vehicle back in HOLD and exits with status 1."""
+    config = write_config(small_mapping)
+    operator = Operator(14550 + port_offset, Flavour("px4", "plane"))
+    mock = start_mock(config, port_offset, 400, "--no-groundstation", "--keep-running")
+    log = tmp_path / "companion1.log"
+    proc = subprocess.Popen(
+        [PY, "-m", "companion.cli", "--sysid", "1", "--config", str(config), "--port-offset",
+         str(port_offset), "--auto-engage", "--give-up-after", "3"],
+        stdout=log.open("wb"), stderr=subprocess.STDOUT, cwd=ROOT,
+    )  # fmt: skip
+    try:
+        wait_for_text(log, "engaged (armed, in the air, in OFFBOARD)", 60,
+                      lambda: proc.poll() is None)  # fmt: skip
+        engaged = time.monotonic()
+        assert proc.wait(30) == 1
+        waited = time.monotonic() - engaged
+        operator.until(lambda: operator.mode(1) == ids.PX4_HOLD, 5, "vehicle 1 in HOLD")
+    finally:
+        stop(proc)
+        stop(mock)
+    text = log.read_text()
+    assert re.search(r"no new track from the ground station for [34] s", text), text[-2000:]
+    assert "no new track for 3 s; handed back in HOLD (accepted)" in text
+    assert 2.5 < waited < 10.0

@@ -39,10 +39,11 @@ def add_common(parser: argparse.ArgumentParser, config_required: bool = True) ->
     parser.add_argument(
         "--config",
         required=config_required,
-        default=None if config_required else "configs/scenario1.yaml",
+        default=None,
         metavar="CONFIG",
         help="scenario YAML (the same file for every process of a run)"
-        + ("" if config_required else "; default configs/scenario1.yaml"),
+        + ("" if config_required else f"; default {DEFAULT_CONFIG} in the current directory, else"
+           " the one shipped beside the package (simulation only)"),
     )
     parser.add_argument(
         "--port-offset",
@@ -70,6 +71,23 @@ def add_common(parser: argparse.ArgumentParser, config_required: bool = True) ->
         type=Path,
         metavar="FILE",
         help="also append the log to FILE (for a companion computer without a terminal)",
+    )
+
+
+DEFAULT_CONFIG = "configs/scenario1.yaml"
+
+
+def config_path(flag: str | None) -> str:
+    """``--config`` as given; without one, configs/scenario1.yaml here or beside the installed
+    package; neither: a one-line refusal that asks for it."""
+    if flag:
+        return flag
+    for candidate in (Path(DEFAULT_CONFIG), Path(__file__).resolve().parents[1] / DEFAULT_CONFIG):
+        if candidate.is_file():
+            return str(candidate)
+    raise UsageError(
+        f"no --config given, and no {DEFAULT_CONFIG} here or beside the package: pass"
+        " --config TEAM.yaml (the scenario every process of the team shares)"
     )
 
 

@@ -255,12 +255,19 @@ class Endpoint(asyncio.DatagramProtocol):
                     self.counts[verdict] += 1
                     if self.counts[verdict] == 1:
                         log.warning(
-                            "%s: dropped a %s %s from %s:%d (system %d, component %d); further"
+                            "%s: dropped a %s %s from %s:%d (system %d, component %d)%s; further"
                             " ones are only counted",
                             self.name, verdict.replace("_", " "), msg.get_type(), *addr,
-                            msg.get_srcSystem(), msg.get_srcComponent(),
+                            msg.get_srcSystem(), msg.get_srcComponent(), _WHY[verdict],
                         )  # fmt: skip
                     continue
+            elif not self.counts["signed_unchecked"] and _is_signed(msg):
+                self.counts["signed_unchecked"] += 1
+                log.warning(
+                    "%s: system %d signs its frames but this link has no key: they are taken"
+                    " unchecked, and a peer that checks drops what is sent here unsigned (give"
+                    " the team's --signing-key)", self.name, msg.get_srcSystem(),
+                )  # fmt: skip
             self.counts["received"] += 1
             try:
                 self.on_message(msg, addr)
@@ -330,6 +337,18 @@ class Endpoint(asyncio.DatagramProtocol):
             self.stream.close()
         if self.transport is not None:
             self.transport.close()
+
+
+_WHY = {
+    "unsigned": " (the sender has no signing key?)",
+    "bad_signature": " (signed with another key?)",
+    "replayed": " (a replay, or the sender's clock went back)",
+}
+
+
+def _is_signed(msg: Any) -> bool:
+    frame = bytes(msg.get_msgbuf())
+    return len(frame) > 2 and frame[0] == 0xFD and bool(frame[2] & 0x01)
 
 
 class _Connection(asyncio.Protocol):

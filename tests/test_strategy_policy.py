@@ -611,7 +611,8 @@ def test_the_trend_window_sets_the_long_line(small_mapping):
     # (x = 226.57: 77.8 m - 40 <= 1.5 * 26; at t = 25: 81.3 - 40 > 37.5).
     t = np.arange(0.0, 20.01, 0.1)
     ne = np.array([1.0, 1.0]) / math.sqrt(2.0) * 5.0
-    pts = np.where((t < 16)[:, None], 20 + t[:, None] * ne, 20 + 16 * ne + (t[:, None] - 16) * [5, 0])
+    east = 20 + 16 * ne + (t[:, None] - 16) * [5.0, 0.0]
+    pts = np.where((t < 16)[:, None], 20 + t[:, None] * ne, east)
     vel = np.where((t < 16)[:, None], ne, [5.0, 0.0])
     tr = TrackView.from_history("T1", t, pts, vel)
     policy = _policy(small_mapping, use_relay=False, trend_window_s=3.0)
@@ -663,8 +664,10 @@ def _relay_by_hand(uav_positions, horizon_s, discount_s):
     t = np.arange(0.0, horizon_s + 1e-9)
     future = np.stack([np.minimum(70 + 5 * t, 300.0), np.full(len(t), 100.0)], axis=1)
     pos = np.asarray(uav_positions, dtype=float)
-    plans = plan_relay(pos, np.full(len(pos), 1.5), np.full(len(pos), 40.0), [future],
-                       [np.array([1.0, 0.0])], horizon_s=horizon_s, discount_s=discount_s)  # fmt: skip
+    plans = plan_relay(
+        pos, np.full(len(pos), 1.5), np.full(len(pos), 40.0), [future], [np.array([1.0, 0.0])],
+        horizon_s=horizon_s, discount_s=discount_s,
+    )  # fmt: skip
     return [plan_aim_m(p, q, 10.0) if p.target >= 0 else None for p, q in zip(plans, pos)]
 
 

@@ -849,10 +849,20 @@ class CompanionApp:
         self.setpoint = self._setpoint_message(heading, time_s)
         self.decisions += 1
         log.info(
-            "step %d: state %s, action %+.0f deg, target %s, course %.1f deg",
+            "step %d: state %s, action %+.0f deg, target %s, course %.1f deg, team plan %s",
             step, state, math.degrees(dpsi), target or "-",
-            math.degrees(heading_to_yaw_rad(heading)) % 360.0,
+            math.degrees(heading_to_yaw_rad(heading)) % 360.0, self._team_plan(state),
         )
+
+    def _team_plan(self, state: str) -> str:
+        """What this companion planned for every UAV, ``1:T1,2:-,...`` (``?`` where the policy
+        says nothing): comparing companions' lines shows whether the team agreed."""
+        info = getattr(self.policy, "last_info", None)
+        if info is None:
+            info = getattr(getattr(self.policy, "_strategy", None), "last_info", None)
+        if info is None or state in ("search", "no-track"):
+            return "?"
+        return ",".join(f"{p.uav_id}:{p.target_id or '-'}" for p in info.plans)
 
     def _search(self, snap: Any, me: int, time_s: float) -> np.ndarray:
         """Stale tracks: fly to the nearest target's dead-reckoned position and circle it."""

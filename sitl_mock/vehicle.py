@@ -55,7 +55,7 @@ STREAM_IDS = {
     33: "GLOBAL_POSITION_INT", 32: "LOCAL_POSITION_NED", 30: "ATTITUDE", 1: "SYS_STATUS",
     245: "EXTENDED_SYS_STATE", 2: "SYSTEM_TIME",
 }  # fmt: skip
-#: PX4 accepts OFFBOARD only while setpoints arrive faster than 2 Hz: two within this window.
+#: PX4 accepts OFFBOARD only while setpoints arrive at 2 Hz or more: the newest this fresh.
 OFFBOARD_STREAM_WINDOW_S = 0.5
 #: A copter's descent rate in LAND (m/s).
 LAND_RATE_MPS = 1.0
@@ -99,8 +99,7 @@ class MockVehicle:
     #: Vehicle time (s since boot) before which the position estimate is not ready: no arming,
     #: no GUIDED / OFFBOARD (ArduCopter SITL ~20-40 s; 0 here by default).
     ready_after_s: float = 0.0
-    #: Recent setpoint arrival times (PX4's OFFBOARD needs a stream above 2 Hz).
-    setpoint_times: list[float] = field(default_factory=list)
+
     def __post_init__(self) -> None:
         self.mav = load()
         self.datum = Datum.of(self.link)
@@ -386,7 +385,6 @@ class MockVehicle:
         if self.flavour.heading_by_command:
             return []  # ArduPlane GUIDED steers by MAV_CMD_GUIDED_CHANGE_HEADING only
         self.last_setpoint_s = now_s
-        self.setpoint_times = [*self.setpoint_times[-2:], now_s]
         self.setpoint_heading_rad = heading
         self.setpoint_time_ms = int(msg.time_boot_ms)
         if self.autonomous:
@@ -509,12 +507,8 @@ class MockVehicle:
         names = {v: k for k, v in self.flavour.modes.items()}
         name = names.get(custom)
         out: list[Any] = []
-        times = self.setpoint_times
-        streaming = (
-            len(times) >= 2
-            and times[-1] - times[-2] <= OFFBOARD_STREAM_WINDOW_S + TIME_TOLERANCE_S
-            and now_s - times[-1] <= OFFBOARD_STREAM_WINDOW_S + TIME_TOLERANCE_S
-        )
+        # A stream of at least 2 Hz: the newest setpoint at most 0.5 s old.
+        streaming = now_s - self.last_setpoint_s <= OFFBOARD_STREAM_WINDOW_S + TIME_TOLERANCE_S
         if name is None:
             result = ids.MAV_RESULT_DENIED
         elif name == self.flavour.autonomous and now_s < self.ready_after_s:

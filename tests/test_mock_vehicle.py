@@ -74,14 +74,10 @@ def test_px4_offboard_needs_a_setpoint_stream_first(px4):
     px4.handle(command(400, 1.0), 0.0)
     offboard = command(176, 1.0, ids.PX4_MAIN_OFFBOARD)
     assert acks(px4.handle(offboard, 0.0)) == [(176, ids.MAV_RESULT_TEMPORARILY_REJECTED)]
-    px4.handle(setpoint(0.0), 0.0)  # yaw 0 = north
-    # One setpoint is no stream; two 0.6 s apart are below 2 Hz; 0.5 s apart is 2 Hz.
-    assert acks(px4.handle(offboard, 0.1)) == [(176, ids.MAV_RESULT_TEMPORARILY_REJECTED)]
-    px4.handle(setpoint(0.0), 0.6)
-    assert acks(px4.handle(offboard, 0.6)) == [(176, ids.MAV_RESULT_TEMPORARILY_REJECTED)]
-    px4.handle(setpoint(0.0), 1.1)
-    assert acks(px4.handle(offboard, 1.7)) == [(176, ids.MAV_RESULT_TEMPORARILY_REJECTED)]
-    assert acks(px4.handle(offboard, 1.6)) == [(176, ids.MAV_RESULT_ACCEPTED)]
+    px4.handle(setpoint(0.0), 1.0)  # yaw 0 = north
+    # A stream of at least 2 Hz: the newest setpoint at most 0.5 s old.
+    assert acks(px4.handle(offboard, 1.6)) == [(176, ids.MAV_RESULT_TEMPORARILY_REJECTED)]
+    assert acks(px4.handle(offboard, 1.5)) == [(176, ids.MAV_RESULT_ACCEPTED)]
     assert px4.heartbeat().custom_mode == 393216
     assert px4.commanded_heading_rad == pytest.approx(math.pi / 2)
     # An unknown mode is denied and changes nothing.

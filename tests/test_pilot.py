@@ -220,6 +220,8 @@ def test_the_operator_engages_takes_over_and_gets_the_vehicle_back(
         assert companions[1].wait(15) == 143
         operator.until(lambda: operator.mode(1) == flavour.modes[flavour.hold], 5,
                        "vehicle 1 handed back")  # fmt: skip
+        operator.until(lambda: any("1: handed back" in t for _, _, t in operator.texts), 5,
+                       "companion 1 says it handed the vehicle back")  # fmt: skip
         assert operator.mode(2) == flavour.modes[flavour.autonomous]
     finally:
         for p in [*companions.values(), feed, gs]:

@@ -366,6 +366,7 @@ class MockVehicle:
         )
         for name in names:
             self.intervals_s[name] = 1.0 / rate_hz if start and rate_hz > 0 else 0.0
+            self.next_due_s[name] = 0.0  # a stream asked for starts now
 
     def _param_value(self, index: int) -> Any:
         p = self.params[index]
@@ -463,6 +464,8 @@ class MockVehicle:
             name = STREAM_IDS.get(int(p1))
             if name is None:
                 return [self._ack(cmd, ids.MAV_RESULT_DENIED, msg)]
+            self.next_due_s[name] = 0.0  # a stream asked for starts now (a lost first sample
+            # is sent again when the request is repeated)
             if p2 == -1:
                 self.intervals_s[name] = 0.0
             elif p2 == 0:

@@ -378,3 +378,18 @@ def test_health_and_time_telemetry(px4):
         assert bits & geofence and bits & gps  # a fence that is there and not breached
     clock = px4.telemetry("SYSTEM_TIME", 12.345, (0.0, 0.0), 0.0, 0.0)
     assert (clock.time_boot_ms, clock.time_unix_usec) == (12345, 0)
+
+
+def test_a_repeated_stream_request_sends_the_stream_again_at_once(ardupilot):
+    """A companion that lost the first sample asks again: the stream restarts at once, even
+    while the world stands still (lockstep before its first step)."""
+    ardupilot.handle(command(ids.MAV_CMD_SET_MESSAGE_INTERVAL, 33, 100_000), 0.0)
+    assert ardupilot.due_streams(0.0) == ["GLOBAL_POSITION_INT"]
+    assert ardupilot.due_streams(0.0) == []  # sent (and lost on the way)
+    ardupilot.handle(command(ids.MAV_CMD_SET_MESSAGE_INTERVAL, 33, 100_000), 0.0)
+    assert ardupilot.due_streams(0.0) == ["GLOBAL_POSITION_INT"]
+    ardupilot.handle(wire(MAV.MAVLink_request_data_stream_message(1, 1, 10, 10, 1)), 0.0)
+    assert ardupilot.due_streams(0.0) == ["ATTITUDE"]
+    assert ardupilot.due_streams(0.0) == []
+    ardupilot.handle(wire(MAV.MAVLink_request_data_stream_message(1, 1, 10, 10, 1)), 0.0)
+    assert ardupilot.due_streams(0.0) == ["ATTITUDE"]

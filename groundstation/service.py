@@ -35,6 +35,8 @@ from uavtrack.service import UNSIGNED_WARNING, log_link_stats, repeat_until
 log = logging.getLogger("groundstation")
 
 COMPANION_SILENT_S = 3.0
+#: On a real clock (no world ticks), a progress line this often (wall s).
+PROGRESS_PERIOD_S = 10.0
 _UPPER = np.triu_indices(4)
 
 
@@ -218,13 +220,21 @@ class GroundStationService:
         tick (with ticks, :meth:`_tick` sends the world's)."""
         period = self.scenario.time.dt_s
 
+        said = time.monotonic()
+
         def send() -> None:
+            nonlocal said
             if time.monotonic() - self.world_tick_wall_s > 2 * period + 1.0:
                 picture = self._reported_picture()
                 for m in picture:
                     self._to_companions(m)
                 if picture:
                     self.last_picture = picture
+                if time.monotonic() - said >= PROGRESS_PERIOD_S:
+                    said = time.monotonic()
+                    log.info("team picture of %d reported members; %d companions heard; %d"
+                             " tracks sent", len(picture), len(self.live_companions()),
+                             self.counts["tracks_sent"])  # fmt: skip
 
         await repeat_until(self.done, period, send)
 

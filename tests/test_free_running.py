@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import socket
 import subprocess
 import sys
@@ -87,6 +88,10 @@ def test_free_running_companions_fly_on_the_teams_global_frame(
     positions = np.array(result["decision_positions_m"])  # (steps + 1, N, 2), at whole seconds
     c1 = logs["c1"].read_text()
     assert "the world announces its steps" not in c1  # nothing ticked: free-running
+    # The ground station's progress on a real clock, every 10 s: the team as it is (UAVs 1 and
+    # 2 report poses; the test, as companion 3, only listens).
+    assert re.search(r"team picture of 2 reported members; 3 companions heard; \d+ tracks sent",
+                     logs["gs"].read_text())  # fmt: skip
     assert "engaged (armed, in the air, in OFFBOARD)" in c1
     planned = [line for line in c1.splitlines() if ": state " in line and "no-track" not in line]
     assert len(planned) >= STEPS // 2, c1[-3000:]  # it planned on the tracks, about once a second

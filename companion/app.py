@@ -40,7 +40,7 @@ from planner.tactics.safety import enforce_safety
 from planner.sim.simulator import build_snapshot
 from planner.sim.snapshot import TrackHistory
 from planner.wire import decode_pose, encode_heading_command, encode_pose, heading_to_yaw_rad
-from companion.engagement import Engagement, VehicleReport, engagement
+from companion.engagement import Engagement, VehicleReport, airborne, engagement
 from uavtrack.link import ids
 from uavtrack.link.datum import Datum
 from uavtrack.link.ids import Flavour
@@ -75,7 +75,6 @@ class VehicleView:
 
     heartbeat: Any = None
     heard_wall_s: float = -math.inf
-    heartbeat_wall_s: float = -math.inf
     pose_time_s: float = 0.0
     pose: tuple[float, float, float] | None = None
     acks: dict[int, int] = field(default_factory=dict)
@@ -207,7 +206,6 @@ class CompanionApp:
         v.heard_wall_s = time.monotonic()
         if kind == "HEARTBEAT":
             v.heartbeat = msg
-            v.heartbeat_wall_s = v.heard_wall_s
             v.report = replace(
                 v.report,
                 armed=bool(msg.base_mode & ids.MAV_MODE_FLAG_SAFETY_ARMED),
@@ -230,7 +228,10 @@ class CompanionApp:
         elif kind == "COMMAND_ACK" and msg.target_system in (0, self.sysid):
             v.acks[int(msg.command)] = int(msg.result)
             v.ack_event.set()
-            if int(msg.command) == ids.MAV_CMD_GUIDED_CHANGE_HEADING and self.pending_ack:
+            if (
+                int(msg.command) == ids.MAV_CMD_GUIDED_CHANGE_HEADING
+                and self.pending_ack is not None
+            ):
                 # The vehicle has this step's heading (or refused it: out of GUIDED, the
                 # pilot's): now the step may be answered.
                 tick, self.pending_ack = self.pending_ack, None
@@ -310,7 +311,7 @@ class CompanionApp:
         return (
             self.flavour.autopilot == "px4"
             and bool(report.armed)
-            and self.state.reason.startswith("in ")
+            and airborne(report, self.scenario.link.flight_alt_m) is True
         )
 
     # ------------------------------------------------------------------ engagement
@@ -854,12 +855,18 @@ class CompanionApp:
             math.degrees(heading_to_yaw_rad(heading)) % 360.0, self._team_plan(state),
         )
 
-    def _team_plan(self, state: str) -> str:
-        """What this companion planned for every UAV, ``1:T1,2:-,...`` (``?`` where the policy
-        says nothing): comparing companions' lines shows whether the team agreed."""
+    def _last_info(self) -> Any:
+        """The strategy planner's record of its last decision (the policy's own, or that of the
+        strategy inside a learned policy); None for a policy without one (passive)."""
         info = getattr(self.policy, "last_info", None)
         if info is None:
             info = getattr(getattr(self.policy, "_strategy", None), "last_info", None)
+        return info
+
+    def _team_plan(self, state: str) -> str:
+        """What this companion planned for every UAV, ``1:T1,2:-,...`` (``?`` where the policy
+        says nothing): comparing companions' lines shows whether the team agreed."""
+        info = self._last_info()
         if info is None or state in ("search", "no-track"):
             return "?"
         return ",".join(f"{p.uav_id}:{p.target_id or '-'}" for p in info.plans)
@@ -886,10 +893,7 @@ class CompanionApp:
         return joint
 
     def _plan(self) -> tuple[str, str | None]:
-        info = getattr(self.policy, "last_info", None)
-        if info is None:
-            inner = getattr(self.policy, "_strategy", None)
-            info = getattr(inner, "last_info", None)
+        info = self._last_info()
         if info is None:
             return "passive", None
         for plan in info.plans:

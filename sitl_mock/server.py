@@ -93,6 +93,8 @@ class MockServer:
             MockVehicle(u, self.link, ready_after_s=options.ready_after_s) for u in scenario.uavs
         ]
         self.by_sysid = {v.sysid: v for v in self.vehicles}
+        #: Each vehicle's row in the world's arrays.
+        self.slot = {v.sysid: j for j, v in enumerate(self.vehicles)}
         self.steps = scenario.time.steps if options.steps is None else options.steps
         self.vehicle_links: dict[int, Endpoint] = {}
         self.gcs: Endpoint | None = None
@@ -313,7 +315,7 @@ class MockServer:
         w = self.world
         msgs = [v.heartbeat()]
         if v.intervals_s.get("EXTENDED_SYS_STATE", 0.0) > 0:
-            j = self.vehicles.index(v)
+            j = self.slot[v.sysid]
             msgs.append(v.telemetry("EXTENDED_SYS_STATE", w.time_s, w.position_m[j], 0.0, 0.0))
         for msg in msgs:
             self._send_vehicle(v, msg)
@@ -323,7 +325,7 @@ class MockServer:
         """The vehicle's telemetry streams due now, to its companion and to the GCS."""
         assert self.gcs is not None
         w = self.world
-        j = self.vehicles.index(v)
+        j = self.slot[v.sysid]
         pos, heading = w.position_m[j], float(w.heading_rad[j])
         speed = float(w.speed_mps[j]) if w.moving[j] else 0.0
         for name in v.due_streams(w.time_s):

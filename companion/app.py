@@ -25,6 +25,7 @@ import asyncio
 import logging
 import math
 import time
+from collections import deque
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -46,6 +47,7 @@ from uavtrack.link.datum import Datum
 from uavtrack.link.ids import Flavour
 from uavtrack.link.signing import Signing
 from uavtrack.link.endpoint import Endpoint, LinkUrl
+from uavtrack.link.silence import SilentWindow, counts_since, why_silent
 from uavtrack.service import UNSIGNED_WARNING, log_link_stats, repeat_until
 
 log = logging.getLogger("companion")
@@ -65,6 +67,10 @@ REPORT_PERIOD_S = 0.2
 TEAMMATE_SILENT_S = 3.0
 #: How often the stream requests are repeated until position and attitude arrive (wall s).
 STREAM_REQUEST_PERIOD_S = 2.0
+#: A refused engagement step: how long to wait for the vehicle's STATUSTEXT saying why, and the
+#: whole pause before trying again (wall s).
+REFUSAL_TEXT_WAIT_S = 0.2
+REFUSAL_PAUSE_S = 0.5
 #: ArduPilot's REQUEST_DATA_STREAM ids and rates (Hz): POSITION, EXTRA1 (attitude), EXTENDED_STATUS.
 ARDUPILOT_DATA_STREAMS = {6: 10, 10: 10, 2: 2}
 
@@ -81,6 +87,13 @@ class VehicleView:
     ack_event: asyncio.Event = field(default_factory=asyncio.Event)
     report: VehicleReport = field(default_factory=VehicleReport)
     attitude_heard: bool = False
+    #: The vehicle's recent STATUSTEXT warnings (wall s, text), newest last: why it refused.
+    warnings: deque[tuple[float, str]] = field(default_factory=lambda: deque(maxlen=8))
+    #: Wall time the last command was sent.
+    commanded_wall_s: float = -math.inf
+    #: Senders other than the vehicle's autopilot heard on its link since :attr:`heard_wall_s`
+    #: was last checked (the silence diagnosis).
+    others: set[tuple[int, int]] = field(default_factory=set)
 
     @property
     def armed(self) -> bool:
@@ -148,6 +161,12 @@ class CompanionApp:
         self.in_plan: dict[int, bool] = {}
         self.stale = False
         self.vehicle_silent = False
+        #: The vehicle link's counters when the vehicle was last seen heard, and the reason
+        #: last given for its silence (said again only when it changes).
+        self.heard_counts: dict[str, int] = {}
+        self.silence_said: str | None = None
+        #: Why the last engagement step failed (--auto-engage), for the give-up message.
+        self.last_refusal = ""
         self.handing_back = False
         self.foreign_systems: set[int] = set()
         self.engaged_since_wall_s: float | None = None
@@ -186,6 +205,9 @@ class CompanionApp:
         return self.vehicle_link.send(msg, self.sysid, ids.COMPANION_COMPID)
 
     def _on_vehicle(self, msg: Any, addr: Any) -> None:
+        sender = (msg.get_srcSystem(), msg.get_srcComponent())
+        if sender != (self.sysid, ids.AUTOPILOT_COMPID):
+            self.vehicle.others.add(sender)
         if msg.get_srcComponent() != ids.AUTOPILOT_COMPID:
             return
         if msg.get_srcSystem() != self.sysid:
@@ -242,6 +264,8 @@ class CompanionApp:
                 v.pose = (v.pose[0], v.pose[1], decode_pose(0.0, 0.0, msg.yaw)[2])
         elif kind == "STATUSTEXT":
             log.info("vehicle %d says: %s", self.sysid, msg.text)
+            if msg.severity <= ids.MAV_SEVERITY_WARNING:
+                v.warnings.append((v.heard_wall_s, str(msg.text)))
         elif kind == "UAVTRACK_WORLD_TICK":
             self.ticks.put_nowait(msg)
 
@@ -396,6 +420,7 @@ class CompanionApp:
         """COMMAND_LONG with retries (confirmation counts up); the ACK's result, or None."""
         assert self.vehicle_link is not None
         p = [*params, *([0.0] * (7 - len(params)))]
+        self.vehicle.commanded_wall_s = time.monotonic()
         for attempt in range(ACK_RETRIES):
             self.vehicle.acks.pop(command, None)
             self.vehicle.ack_event.clear()
@@ -459,12 +484,16 @@ class CompanionApp:
     # ------------------------------------------------------------------ the control loop
 
     async def _wait_for_vehicle(self) -> None:
-        reported = 0.0
+        assert self.vehicle_link is not None
+        since = dict(self.vehicle_link.counts)
+        started = reported = time.monotonic()
+        log.info("waiting for vehicle %d on %s (no HEARTBEAT yet)", self.sysid, self.vehicle_url)
         while self.vehicle.heartbeat is None:
             now = time.monotonic()
             if now - reported >= WAIT_REPORT_S:
-                log.info("waiting for vehicle %d on %s (no HEARTBEAT yet)", self.sysid,
-                         self.vehicle_url)
+                log.warning("waiting for vehicle %d on %s: no HEARTBEAT in %.0f s; %s",
+                            self.sysid, self.vehicle_url, now - started,
+                            self._why_silent(since))  # fmt: skip
                 reported = now
             await asyncio.sleep(0.05)
         hb = self.vehicle.heartbeat
@@ -547,11 +576,20 @@ class CompanionApp:
         return "engaged"
 
     async def _refused(self, result: int | None, what: str) -> bool:
+        """Log a refused (or unanswered) engagement step with the vehicle's own reason, the
+        STATUSTEXT it sent with its refusal (e.g. ArduPilot's "PreArm: ..."), and pause."""
         if result == ids.MAV_RESULT_ACCEPTED:
             return False
-        log.warning("vehicle %d: %s %s; retrying", self.sysid, what,
-                    "unanswered" if result is None else f"refused ({result})")  # fmt: skip
-        await asyncio.sleep(0.5)
+        await asyncio.sleep(REFUSAL_TEXT_WAIT_S)  # its STATUSTEXT follows the ACK
+        said = [t for wall, t in self.vehicle.warnings if wall >= self.vehicle.commanded_wall_s]
+        refusal = f"{what} {_outcome(result)}" + (
+            f"; the vehicle says: {' / '.join(dict.fromkeys(said))}" if said else ""
+        )
+        if refusal != self.last_refusal:  # said once, not every half second
+            log.warning("vehicle %d: %s; retrying every %.1f s", self.sysid, refusal,
+                        REFUSAL_PAUSE_S)  # fmt: skip
+        self.last_refusal = refusal
+        await asyncio.sleep(REFUSAL_PAUSE_S - REFUSAL_TEXT_WAIT_S)
         return True
 
     async def hand_back(self, why: str) -> None:
@@ -571,7 +609,7 @@ class CompanionApp:
             self._say(ids.MAV_SEVERITY_NOTICE, f"handed back in {hold.upper()}")
         else:
             log.error("vehicle %d: %s; the switch to %s was %s: the pilot must take it", self.sysid,
-                      why, hold.upper(), "unanswered" if result is None else f"refused ({result})")
+                      why, hold.upper(), _outcome(result))
             self._say(ids.MAV_SEVERITY_WARNING, f"could not hand back in {hold.upper()}")
 
     async def control(self) -> None:
@@ -580,8 +618,17 @@ class CompanionApp:
         instead, one decision per step."""
         await self._wait_for_vehicle()
         if self.auto_engage:
+            started = time.monotonic()
             while await self.engage() == "refused":
-                pass
+                if time.monotonic() - started > self.give_up_after_s:
+                    log.error(
+                        "vehicle %d: not engaged after %.0f s of trying (%s); giving up: fix"
+                        " what the vehicle reports, or engage it by hand without --auto-engage",
+                        self.sysid, time.monotonic() - started, self.last_refusal,
+                    )  # fmt: skip
+                    self.exit_code = 1
+                    return
+            self.last_refusal = ""
         dt_s = self.scenario.time.dt_s
         reported = time.monotonic()
         next_free = time.monotonic() + dt_s
@@ -595,6 +642,7 @@ class CompanionApp:
                     log.info("waiting for the world's next step (no tick for %.0f s; ground"
                              " station %s, vehicle %s)", time.monotonic() - reported,
                              self.gs_url, self.vehicle_url)  # fmt: skip
+                    self._watch_vehicle_link()
                     continue
                 next_free = max(next_free + dt_s, time.monotonic())  # behind: no catching up
                 self._watch_vehicle_link()
@@ -663,16 +711,36 @@ class CompanionApp:
             if self.state.reason != "taking off":
                 log.warning("vehicle %d: %s (failsafe?); engaging it again (--auto-engage)",
                             self.sysid, self.state.reason)  # fmt: skip
-            await self.engage()
+            if await self.engage() != "refused":
+                self.last_refusal = ""
 
     def _watch_vehicle_link(self) -> None:
+        """Say when the vehicle falls silent, and why (:func:`why_silent`: what its link saw
+        meanwhile); say it again only when the reason changes, and when it is heard again."""
+        assert self.vehicle_link is not None
         silent = time.monotonic() - self.vehicle.heard_wall_s > VEHICLE_SILENT_S
-        if silent and not self.vehicle_silent:
-            log.warning("vehicle %d silent for %.0f s; still sending, waiting for it",
-                        self.sysid, VEHICLE_SILENT_S)  # fmt: skip
-        elif not silent and self.vehicle_silent:
-            log.info("vehicle %d heard again", self.sysid)
+        if not silent:
+            if self.vehicle_silent:
+                log.info("vehicle %d heard again", self.sysid)
+            self.heard_counts = dict(self.vehicle_link.counts)
+            self.vehicle.others.clear()
+            self.silence_said = None
+        else:
+            why = self._why_silent(self.heard_counts)
+            if why != self.silence_said:
+                log.warning("vehicle %d silent for %.0f s; %s; still sending, waiting for it",
+                            self.sysid, time.monotonic() - self.vehicle.heard_wall_s,
+                            why)  # fmt: skip
+                self.silence_said = why
         self.vehicle_silent = silent
+
+    def _why_silent(self, since: dict[str, int]) -> str:
+        assert self.vehicle_link is not None
+        link = self.vehicle_link
+        window = SilentWindow(
+            counts_since(link.counts, since), frozenset(self.vehicle.others), link.stream_open
+        )
+        return why_silent(self.vehicle_url, self.sysid, ids.AUTOPILOT_COMPID, window)
 
     def _lockstep_ack(self, tick: Any) -> Any:
         assert self.vehicle_link is not None
@@ -933,3 +1001,10 @@ class CompanionApp:
             await self.hand_back(why)
         except Exception:
             log.exception("vehicle %d: handing back failed", self.sysid)
+
+
+def _outcome(result: int | None) -> str:
+    """A COMMAND_ACK result as words: unanswered, or refused with MAVLink's result name."""
+    if result is None:
+        return "unanswered"
+    return f"refused ({ids.result_name(result)})"

@@ -45,7 +45,9 @@ def build_parser() -> service.Parser:
         default=120.0,
         metavar="S",
         help="on a real clock: engaged with no new track for S seconds, hand the vehicle back"
-        " (LOITER / HOLD) and exit with status 1; default 120",
+        " (LOITER / HOLD) and exit with status 1; with --auto-engage, also stop trying to"
+        " engage a vehicle that refuses for S seconds (exit 1, the vehicle's reason logged);"
+        " default 120",
     )
     p.add_argument(
         "--connect",

@@ -130,3 +130,41 @@ def test_the_default_config_is_found_or_asked_for(tmp_path, monkeypatch):
     monkeypatch.setattr(service, "__file__", str(tmp_path / "site" / "uavtrack" / "service.py"))
     with pytest.raises(service.UsageError, match="no --config given"):
         service.config_path(None)
+
+
+@pytest.mark.integration
+def test_a_serial_link_at_the_wrong_baud_rate_is_named_while_waiting(tmp_path):
+    """On a serial port that delivers bytes but no frame (what a baud-rate mismatch looks like:
+    here seeded random bytes), the companion's wait for its vehicle names the likely cause."""
+    import os
+
+    import numpy as np
+
+    master, slave = os.openpty()
+    log_file = tmp_path / "companion1.log"
+    proc = subprocess.Popen(
+        [PY, "-m", "companion.cli", "--sysid", "1", "--connect",
+         f"serial://{os.ttyname(slave)}:115200", "--log-file", str(log_file)],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=ROOT,
+    )  # fmt: skip
+    rng = np.random.default_rng(7)
+    try:
+        deadline = time.monotonic() + 40
+        text = ""
+        while "no MAVLink frame" not in text:
+            assert time.monotonic() < deadline, text
+            assert proc.poll() is None, proc.stderr.read() if proc.stderr else ""
+            # 0xFD is the MAVLink 2 start byte: left out, no frame can start.
+            noise = rng.integers(0, 0xFD, 200, dtype=np.uint8).tobytes()
+            os.write(master, noise)
+            time.sleep(0.2)
+            text = log_file.read_text() if log_file.exists() else ""
+    finally:
+        proc.terminate()
+        proc.wait(20)
+        os.close(master)
+        os.close(slave)
+    line = next(x for x in text.splitlines() if "no MAVLink frame" in x)
+    assert re.search(r"waiting for vehicle 1 on serial://.*: no HEARTBEAT in \d+ s; \d+ bytes"
+                     r" arrived", line), line  # fmt: skip
+    assert "wrong baud rate? this port runs at 115200" in line

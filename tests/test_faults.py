@@ -73,6 +73,11 @@ def test_autopilot_link_lost_failsafe_then_companion_reengages(tmp_path, run_wit
     assert "vehicle 2: Failsafe:" in mock_log
     comp = _lines(tmp_path / "stack" / "companion2.log")
     assert "engaging it again" in comp
+    # The silence is noticed, with what the link saw meanwhile (the cut drops everything).
+    silent = re.search(r"vehicle 2 silent for \d+ s; (.*); still sending", comp)
+    assert silent, comp[-3000:]
+    assert silent.group(1).startswith("nothing at all arrives on udpin://127.0.0.1:")
+    assert comp.index("vehicle 2 silent for") < comp.index("vehicle 2 heard again")
     # The vehicle's HEARTBEAT goes out every world second, so the companion sees the hold mode
     # as soon as the link is back (world time 11 s), not after many fast lockstep steps.
     assert comp.index("engaging it again") < comp.index(" step 12:")

@@ -269,3 +269,35 @@ def test_a_companion_that_can_no_longer_plan_hands_the_vehicle_back(
     assert re.search(r"no new track from the ground station for [34] s", text), text[-2000:]
     assert "no new track for 3 s; handed back in HOLD (accepted)" in text
     assert 2.5 < waited < 10.0
+
+
+def test_an_auto_engage_the_vehicle_keeps_refusing_gives_up_and_says_why(
+    tmp_path, port_offset, small_mapping, write_config, start_mock, stop
+):
+    """--auto-engage on a vehicle whose position estimate never becomes ready: each refusal is
+    logged with the vehicle's own reason (its STATUSTEXT), and after --give-up-after of them
+    the companion stops trying and exits with status 1, the vehicle still disarmed."""
+    config = write_config(small_mapping)
+    operator = Operator(14550 + port_offset, Flavour("px4", "plane"))
+    mock = start_mock(config, port_offset, 400, "--no-groundstation", "--keep-running",
+                      "--ready-after", "600")  # fmt: skip
+    log = tmp_path / "companion1.log"
+    proc = subprocess.Popen(
+        [PY, "-m", "companion.cli", "--sysid", "1", "--config", str(config), "--port-offset",
+         str(port_offset), "--auto-engage", "--give-up-after", "2"],
+        stdout=log.open("wb"), stderr=subprocess.STDOUT, cwd=ROOT,
+    )  # fmt: skip
+    try:
+        assert proc.wait(60) == 1
+        operator.pump(1.5)
+    finally:
+        stop(proc)
+        stop(mock)
+    text = log.read_text()
+    refusal = ("arm refused (1, TEMPORARILY_REJECTED); the vehicle says: PreArm: Need Position"
+               " Estimate")  # fmt: skip
+    assert f"vehicle 1: {refusal}; retrying every 0.5 s" in text, text[-2000:]
+    assert text.count("retrying every") == 1  # said once, not at every try
+    assert re.search(rf"not engaged after [23] s of trying \({re.escape(refusal)}\); giving up",
+                     text), text[-2000:]  # fmt: skip
+    assert not operator.armed(1)

@@ -238,6 +238,7 @@ class Endpoint(asyncio.DatagramProtocol):
         if self.fault is not None and self.fault.lose():
             self.counts["fault_dropped"] += 1
             return
+        self.counts["bytes_in"] += len(data)
         if self.tlog is not None:
             self.tlog.write(data)
         try:
@@ -331,6 +332,11 @@ class Endpoint(asyncio.DatagramProtocol):
         keys = ("received", "sent", "bad_frames", "unsigned", "bad_signature", "replayed",
                 "handler_errors", "fault_dropped", "socket_errors")  # fmt: skip
         return {k: int(self.counts[k]) for k in keys}
+
+    @property
+    def stream_open(self) -> bool | None:
+        """Whether a byte stream (TCP connection, serial port) is up; None on UDP."""
+        return None if self.stream is None else self.stream.is_open()
 
     def close(self) -> None:
         if self.stream is not None:

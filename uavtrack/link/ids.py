@@ -154,6 +154,14 @@ MAV_RESULT_TEMPORARILY_REJECTED = 1
 MAV_RESULT_DENIED = 2
 MAV_RESULT_UNSUPPORTED = 3
 MAV_RESULT_FAILED = 4
+_RESULT_NAMES = ("ACCEPTED", "TEMPORARILY_REJECTED", "DENIED", "UNSUPPORTED", "FAILED",
+                 "IN_PROGRESS", "CANCELLED")  # fmt: skip
+
+
+def result_name(result: int) -> str:
+    """A COMMAND_ACK result as MAVLink names it (MAV_RESULT), with its number."""
+    name = _RESULT_NAMES[result] if 0 <= result < len(_RESULT_NAMES) else "unknown"
+    return f"{result}, {name}"
 
 MAV_CMD_NAV_TAKEOFF = 22
 MAV_CMD_DO_SET_MODE = 176

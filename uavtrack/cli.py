@@ -291,6 +291,37 @@ def _build_parser() -> argparse.ArgumentParser:
         ),
     )
     kg.add_argument("file", metavar="FILE", type=Path)
+    sc = sub.add_parser(
+        "scenarios",
+        help="draw random scenario files from a scenario family",
+        description=(
+            "Scenario families (configs/families/, docs/scenario-families.md) give ranges for"
+            " the arena, obstacles, UAVs, targets and stations; `generate` draws valid scenario"
+            " files from one, `families` lists the shipped ones."
+        ),
+    )
+    sc_sub = sc.add_subparsers(dest="scenarios_command", metavar="ACTION", parser_class=_Parser)
+    sc_sub.required = True
+    gen = sc_sub.add_parser(
+        "generate",
+        help="write COUNT scenario files drawn from a family",
+        description=(
+            "Write COUNT scenario files FAMILY-SEED-INDEX.yaml into DIR, each drawn from the"
+            " family with numpy's generator seeded [SEED, INDEX] (the same file whatever COUNT)"
+            " and checked by the scenario loader. Develop on seeds below 1000: seeds from 1000"
+            " on are kept for evaluation. A file that exists with other content is refused"
+            " unless --force."
+        ),
+    )
+    gen.add_argument("--family", default="paper-like", metavar="NAME|FILE",
+                     help="a shipped family (paper-like, open, cluttered, outnumbered, large) or a"
+                     " family file; default paper-like")  # fmt: skip
+    gen.add_argument("--seed", type=int, required=True, metavar="S", help="the draw's seed (>= 0)")
+    gen.add_argument("--count", type=int, default=10, metavar="K", help="how many (default 10)")
+    gen.add_argument("--out", type=Path, required=True, metavar="DIR", help="where to write")
+    gen.add_argument("--force", action="store_true", help="overwrite files with other content")
+    sc_sub.add_parser("families", help="list the shipped families",
+                      description="List the shipped scenario families with what each draws.")
     return parser
 
 
@@ -621,7 +652,30 @@ def _cmd_tlog(args: argparse.Namespace) -> int:
 
 
 #: Each subcommand and the function that runs it; ``_build_parser`` defines their flags.
+def _cmd_scenarios(args: argparse.Namespace) -> int:
+    from uavtrack import scenarios
+
+    if args.scenarios_command == "families":
+        for name in scenarios.shipped_families():
+            family = scenarios.load_family(name)
+            print(f"{name:12} {family.description}")
+        return 0
+    if args.seed < 0:
+        raise ConfigError(f"--seed must be >= 0, got {args.seed}")
+    if args.count < 1:
+        raise ConfigError(f"--count must be >= 1, got {args.count}")
+    family = scenarios.load_family(args.family)
+    paths = scenarios.write_scenarios(family, args.seed, args.count, args.out, args.force)
+    print(f"wrote {len(paths)} scenarios of family {family.name} (seed {args.seed}) to"
+          f" {args.out}/: {paths[0].name} ... {paths[-1].name}")  # fmt: skip
+    if args.seed >= 1000:
+        print("note: seeds from 1000 on are evaluation seeds; develop on seeds below 1000",
+              file=sys.stderr)  # fmt: skip
+    return 0
+
+
 COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
+    "scenarios": _cmd_scenarios,
     "evaluate": _cmd_evaluate,
     "partition": _cmd_partition,
     "bench": _cmd_bench,

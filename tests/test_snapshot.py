@@ -129,3 +129,14 @@ def test_a_target_without_samples_is_skipped_not_the_end():
     h.append("B", 1.0, np.array([1.0, 2.0, 0.0, 0.0]), np.eye(4))
     h.append("C", 1.0, np.array([3.0, 4.0, 0.0, 0.0]), np.eye(4))
     assert [v.target_id for v in h.views()] == ["B", "C"]
+
+
+def test_the_history_keeps_its_own_copy_of_the_covariance():
+    """A caller that reuses its covariance array after appending (a filter updating in place)
+    must not change what the history holds."""
+    history = TrackHistory(("T1",), 2.5, 0.1)
+    cov = np.diag([4.0, 4.0, 1.0, 1.0])
+    history.append("T1", 0.0, np.array([1.0, 2.0, 0.5, 0.0]), cov)
+    cov[0, 0] = 99.0
+    (view,) = history.views()
+    assert view.covariance[0, 0] == 4.0

@@ -131,14 +131,15 @@ class TrackHistory:
     def append(
         self, target_id: str, time_s: float, state: FloatArray, covariance: FloatArray
     ) -> None:
-        """Add one fused sample [x, y, vx, vy]; a sample not newer than the last is ignored."""
+        """Add one fused sample [x, y, vx, vy]; a sample not newer than the last is ignored.
+        The covariance is copied: the caller may go on updating its own array in place."""
         samples = self._samples[target_id]
         if samples and time_s <= samples[-1][0]:
             return
         samples.append((float(time_s), *(float(x) for x in state)))
         if len(samples) > self.length:
             del samples[0]
-        self._covariance[target_id] = np.asarray(covariance, dtype=float)
+        self._covariance[target_id] = np.array(covariance, dtype=float)
 
     def latest_time_s(self, target_id: str) -> float | None:
         samples = self._samples[target_id]

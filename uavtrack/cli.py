@@ -291,6 +291,32 @@ def _build_parser() -> argparse.ArgumentParser:
         ),
     )
     kg.add_argument("file", metavar="FILE", type=Path)
+    sw = sub.add_parser(
+        "sweep",
+        help="run every (scenario, policy, seed) and summarise, resumably, locally or on Ray",
+        description=(
+            "Run every (scenario, policy, seed) cell once in the in-process simulator. One JSON"
+            " record per run goes to OUT/records.jsonl as it ends; a sweep started again with"
+            " the same OUT runs only the cells without a record. Then OUT/summary.json and"
+            " OUT/summary.md: per family and overall, each policy's loss, its ratio to the"
+            " baseline with a paired 95%% interval, the worst scenarios, the safety minima."
+        ),
+    )
+    sw.add_argument("scenarios", nargs="+", type=Path, metavar="SCENARIO",
+                    help="scenario files, or folders of them (every *.yaml)")  # fmt: skip
+    sw.add_argument("--policies", default="passive,strategy", metavar="A,B",
+                    help=f"comma-separated, from {', '.join(POLICIES)}; default passive,strategy")
+    sw.add_argument("--seeds", default="0-9", metavar="SEEDS",
+                    help="e.g. 0-19, 7 or 1,4,9-12 (default 0-9; seeds from 1000 on are"
+                    " evaluation seeds)")  # fmt: skip
+    sw.add_argument("--out", type=Path, required=True, metavar="DIR", help="records and summary")
+    sw.add_argument("--jobs", type=int, default=None, metavar="N",
+                    help="local worker processes (default: the cores)")
+    sw.add_argument("--ray", metavar="ADDRESS", default=None,
+                    help="run the cells on an existing Ray cluster instead: its address"
+                    " (HOST:PORT) or auto")  # fmt: skip
+    sw.add_argument("--baseline", default="passive", metavar="POLICY",
+                    help="the policy ratios are taken to (default passive)")
     sc = sub.add_parser(
         "scenarios",
         help="draw random scenario files from a scenario family",
@@ -652,6 +678,37 @@ def _cmd_tlog(args: argparse.Namespace) -> int:
 
 
 #: Each subcommand and the function that runs it; ``_build_parser`` defines their flags.
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from planner.sim.factory import POLICIES
+    from uavtrack import sweep
+    from uavtrack.evaluate import parse_seeds
+    from uavtrack.sweep_summary import format_summary, summarise
+
+    policies = [p.strip() for p in args.policies.split(",") if p.strip()]
+    unknown = [p for p in policies if p not in POLICIES]
+    if not policies or unknown:
+        raise ConfigError(f"--policies: {', '.join(unknown) or 'none given'}: expected some of"
+                          f" {', '.join(POLICIES)}")  # fmt: skip
+    if len(set(policies)) != len(policies):
+        raise ConfigError("--policies: a policy is listed twice")
+    if args.baseline not in policies:
+        raise ConfigError(f"--baseline {args.baseline}: not among --policies")
+    seeds = parse_seeds(args.seeds)
+    if args.jobs is not None and args.jobs < 1:
+        raise ConfigError("--jobs: must be >= 1")
+    files = sweep.scenario_files(args.scenarios)
+    cells = sweep.plan_cells(files, policies, seeds)
+    records = sweep.run_sweep(cells, args.out, jobs=args.jobs, ray_address=args.ray)
+    summary = summarise(records, baseline=args.baseline)
+    (args.out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n", encoding="utf-8")
+    text = format_summary(summary)
+    (args.out / "summary.md").write_text(text + "\n", encoding="utf-8")
+    print(text)
+    print(f"sweep: {len(records)} runs; records {args.out / sweep.RECORDS}, summary"
+          f" {args.out / 'summary.md'}", file=sys.stderr)  # fmt: skip
+    return 0
+
+
 def _cmd_scenarios(args: argparse.Namespace) -> int:
     from uavtrack import scenarios
 
@@ -676,6 +733,7 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
 
 COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
     "scenarios": _cmd_scenarios,
+    "sweep": _cmd_sweep,
     "evaluate": _cmd_evaluate,
     "partition": _cmd_partition,
     "bench": _cmd_bench,

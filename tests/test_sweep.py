@@ -1,0 +1,214 @@
+"""uavtrack sweep (uavtrack/sweep.py, uavtrack/sweep_summary.py): records, resume after a stop
+with no run lost or repeated, the summary's ratios and intervals by hand, and bad input."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from planner.config import ConfigError
+from uavtrack import sweep
+from uavtrack.sweep_summary import format_summary, ratio_interval, summarise
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _short(tmp_path: Path, name: str, steps: int = 8, source: str = "scenario1") -> Path:
+    data = yaml.safe_load((ROOT / "configs" / f"{source}.yaml").read_text())
+    data["name"], data["time"]["steps"] = name, steps
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def _cells(tmp_path: Path, seeds=(0, 1)) -> list[sweep.Cell]:
+    files = sweep.scenario_files([_short(tmp_path, "a"), _short(tmp_path, "b", source="scenario2")])
+    return sweep.plan_cells(files, ["passive", "strategy"], list(seeds))
+
+
+def test_ratio_interval_by_hand():
+    rng = np.random.default_rng(0)
+    # Every pair has the same ratio: the interval is that ratio, whatever is resampled.
+    r, lo, hi = ratio_interval([2.0, 4.0, 6.0], [4.0, 8.0, 12.0], rng)
+    assert (r, lo, hi) == pytest.approx((0.5, 0.5, 0.5))
+    # The ratio of the sums, 2 / 20, not the mean of the ratios (2/2 + 0/18) / 2 = 0.5. The
+    # resamples of two pairs give 1 (the first twice), 0 (the second twice) or 0.1: the
+    # interval runs from 0 to 1.
+    r, lo, hi = ratio_interval([2.0, 0.0], [2.0, 18.0], rng)
+    assert r == pytest.approx(0.1) and lo == pytest.approx(0.0) and hi == pytest.approx(1.0)
+    assert ratio_interval([3.0], [0.0], rng) == (None, None, None)  # no baseline loss
+    assert ratio_interval([], [], rng) == (None, None, None)
+
+
+def _rec(scenario, policy, seed, loss, family="f", sep=10.0, clear=10.0, d_min=5.0):
+    return {"scenario": scenario, "scenario_sha256": scenario, "policy": policy, "seed": seed,
+            "total_loss": loss, "family": family, "min_uav_separation_m": sep,
+            "min_obstacle_clearance_m": clear, "d_min_m": d_min}  # fmt: skip
+
+
+def test_summary_pairs_by_seed_and_ranks_the_worst_scenarios():
+    records = [
+        _rec("s1", "passive", 0, 10), _rec("s1", "strategy", 0, 5),
+        _rec("s1", "passive", 1, 10), _rec("s1", "strategy", 1, 5),
+        _rec("s2", "passive", 0, 4, family="g"), _rec("s2", "strategy", 0, 6, family="g"),
+        _rec("s2", "passive", 1, 4, family="g"), _rec("s2", "strategy", 1, 6, family="g",
+                                                       sep=4.0),
+        _rec("s3", "passive", 0, 0, family="g"), _rec("s3", "strategy", 0, 2, family="g"),
+        # A strategy run without its passive pair: counted in its mean, not in the ratio.
+        _rec("s1", "strategy", 2, 100),
+    ]  # fmt: skip
+    s = summarise(records)
+    assert s["policies"] == ["passive", "strategy"]
+    f = s["families"]["f"]["policies"]["strategy"]
+    assert f["runs"] == 3 and f["paired_runs"] == 2 and f["ratio"] == 0.5
+    assert f["mean_loss"] == pytest.approx(110 / 3)
+    g = s["families"]["g"]["policies"]["strategy"]
+    assert g["ratio"] == pytest.approx(14 / 8) and g["runs_below_d_min"] == 1
+    assert g["min_uav_separation_m"] == 4.0
+    every = s["families"]["all"]["policies"]["strategy"]
+    assert every["ratio"] == pytest.approx((5 + 5 + 6 + 6 + 2) / (10 + 10 + 4 + 4 + 0))
+    worst = s["families"]["all"]["worst"]["strategy"]
+    # s3: lost where passive lost nothing (no ratio: worst); s2: 1.5 in every seed (beyond the
+    # interval); s1: 0.5.
+    assert [w["scenario"] for w in worst] == ["s3", "s2", "s1"]
+    assert worst[0]["ratio"] is None and not worst[0]["worse_beyond_interval"]
+    assert worst[1]["ratio"] == 1.5 and worst[1]["worse_beyond_interval"]
+    assert not worst[2]["worse_beyond_interval"]
+    text = format_summary(s)
+    assert "| strategy | 3 | 1 | 36.7 | 0.50 [0.50, 0.50] |" in text
+    assert "- s2: 6.0 against 4.0 over 2 seeds, 1.50 [1.50, 1.50] **worse than passive" in text
+
+
+def test_records_are_written_and_a_stopped_sweep_resumes_without_repeats(tmp_path, monkeypatch):
+    cells = _cells(tmp_path)
+    out = tmp_path / "out"
+    real = sweep.run_cell
+    ran: list[tuple] = []
+
+    def stop_after_three(cell):
+        if len(ran) == 3:
+            raise KeyboardInterrupt
+        ran.append(cell.key)
+        return real(cell)
+
+    monkeypatch.setattr(sweep, "run_cell", stop_after_three)
+    with pytest.raises(KeyboardInterrupt):
+        sweep.run_sweep(cells, out, jobs=1, progress=False)
+    lines = (out / sweep.RECORDS).read_text().splitlines()
+    assert len(lines) == 3
+    ran.clear()
+    monkeypatch.setattr(sweep, "run_cell", lambda c: (ran.append(c.key), real(c))[1])
+    records = sweep.run_sweep(cells, out, jobs=1, progress=False)
+    assert len(ran) == len(cells) - 3  # only the missing ones
+    keys = [sweep.record_key(json.loads(x)) for x in (out / sweep.RECORDS).read_text().splitlines()]
+    assert sorted(keys) == sorted(c.key for c in cells)  # each cell once
+    assert [sweep.record_key(r) for r in records] == [c.key for c in cells]
+    r = records[1]
+    assert (r["scenario"], r["policy"], r["seed"]) == ("a", "passive", 1)
+    assert r["steps"] == 8 and r["total_loss"] == sum(r["tracking_loss"].values())
+    assert r["features"]["uavs"] == 4 and r["family"] == "given"
+    # Nothing to do a third time.
+    ran.clear()
+    sweep.run_sweep(cells, out, jobs=1, progress=False)
+    assert ran == []
+
+
+def test_a_changed_scenario_file_is_a_new_cell(tmp_path):
+    path = _short(tmp_path, "a")
+    first = sweep.plan_cells(sweep.scenario_files([path]), ["passive"], [0])
+    path.write_text(path.read_text().replace("steps: 8", "steps: 9"))
+    second = sweep.plan_cells(sweep.scenario_files([path]), ["passive"], [0])
+    assert first[0].key != second[0].key and first[0].key[1:] == second[0].key[1:]
+
+
+def test_a_cut_short_last_record_is_dropped_and_a_damaged_one_refused(tmp_path):
+    path = tmp_path / sweep.RECORDS
+    good = json.dumps(_rec("s", "passive", 0, 3))
+    path.write_text(good + "\n" + good[:20])
+    warned = []
+
+    class Log:
+        def write(self, text):
+            warned.append(text)
+
+    records = sweep.read_records(path, Log())
+    assert len(records) == 1 and path.read_text() == good + "\n"
+    assert "cut short" in "".join(warned)
+    path.write_text("garbage\n" + good + "\n")
+    with pytest.raises(ConfigError, match="records.jsonl: line 1 is not a sweep record"):
+        sweep.read_records(path)
+
+
+@pytest.mark.slow
+def test_the_local_workers_give_the_records_of_one_process(tmp_path):
+    cells = _cells(tmp_path, seeds=(3,))
+    one = sweep.run_sweep(cells, tmp_path / "one", jobs=1, progress=False)
+    two = sweep.run_sweep(cells, tmp_path / "two", jobs=2, progress=False)
+    assert sweep.comparable(one) == sweep.comparable(two)
+    assert len({r["worker"] for r in two}) >= 1
+
+
+@pytest.mark.slow
+def test_bad_sweep_input_is_refused_in_one_line(tmp_path):
+    a = _short(tmp_path, "a")
+    twin = tmp_path / "twin"
+    twin.mkdir()
+    (twin / "a.yaml").write_text(a.read_text())
+    (tmp_path / "empty").mkdir()
+    for args, message in [
+        ([str(a), "--policies", "passive,fly"], "--policies: fly: expected some of"),
+        ([str(a), "--policies", "passive,passive"], "--policies: a policy is listed twice"),
+        ([str(a), "--policies", "strategy"], "--baseline passive: not among --policies"),
+        ([str(a), "--seeds", "5-2"], "--seeds: range '5-2' ends before it starts"),
+        ([str(tmp_path / "none.yaml")], "none.yaml: no such file or folder"),
+        ([str(tmp_path / "empty")], "empty: no scenario files"),
+        ([str(a), str(twin)], "scenario name 'a' is also"),
+        ([str(a), "--jobs", "0"], "--jobs: must be >= 1"),
+    ]:
+        out = subprocess.run(
+            [sys.executable, "-m", "uavtrack.cli", "sweep", *args, "--out", str(tmp_path / "o")],
+            capture_output=True, text=True, cwd=ROOT, timeout=120,
+        )  # fmt: skip
+        assert out.returncode == 2, (args, out.stderr)
+        assert len(out.stderr.strip().splitlines()) == 1 and message in out.stderr, out.stderr
+
+
+@pytest.mark.integration
+def test_sigint_stops_the_sweep_and_the_same_command_runs_the_rest(tmp_path):
+    """Ctrl-C in the middle of a sweep with two workers: exit 130, the records of the runs that
+    ended are kept; the same command again runs only the others, and every cell is recorded
+    once."""
+    import signal
+    import time
+
+    a, b = _short(tmp_path, "a", steps=30), _short(tmp_path, "b", steps=30, source="scenario2")
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "uavtrack.cli", "sweep", str(a), str(b), "--seeds", "0-3",
+           "--jobs", "2", "--out", str(out)]  # fmt: skip
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)  # fmt: skip
+    records = out / sweep.RECORDS
+    deadline = time.monotonic() + 120
+    while not (records.exists() and records.read_text().count("\n") >= 2):
+        assert time.monotonic() < deadline and proc.poll() is None, proc.stderr.read()
+        time.sleep(0.1)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    kept = records.read_text().count("\n")
+    assert 2 <= kept < 16
+    assert f"{kept} of 16 runs recorded" in err and "the same command runs the rest" in err
+    again = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0, again.stderr
+    assert f"{kept} of 16 runs already recorded" in again.stderr
+    keys = [sweep.record_key(json.loads(x)) for x in records.read_text().splitlines()]
+    assert len(keys) == 16 and len(set(keys)) == 16
+    assert "## Family given" in (out / "summary.md").read_text()
+    assert json.loads((out / "summary.json").read_text())["families"]["all"]["policies"][
+        "strategy"]["paired_runs"] == 8

@@ -1,0 +1,331 @@
+"""``uavtrack sweep``: every (scenario, policy, seed) cell run once in the in-process simulator,
+one JSON record per run, resumable, on local worker processes or on a Ray cluster.
+
+Records go to ``OUT/records.jsonl`` as each run ends (one line, flushed and synced), so a sweep
+that is stopped loses at most the runs under way; started again with the same ``OUT`` it runs only
+the cells that have no record. A cell is keyed by the scenario file's content (SHA-256), the
+policy and the seed: a scenario file that changed is a new cell, and records of other sweeps in
+the same folder are kept and left out of this sweep's summary. A last line cut short by a crash
+is dropped (and said so); a damaged line elsewhere stops the sweep with its line number.
+
+Parallel runs use local worker processes (``--jobs``, default: the cores), or the cells go to an
+existing Ray cluster (``--ray ADDRESS`` or ``auto``): Ray is the engine, each cell one task; the
+records are the same either way (runs are seeded per cell), apart from ``wall_s``.
+
+The summary (uavtrack/sweep_summary.py) is written to ``OUT/summary.json`` and
+``OUT/summary.md``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import sys
+import time
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any, TextIO
+
+import yaml
+
+from planner.config import ConfigError, scenario_from_mapping
+from uavtrack.usage import UsageError
+
+RECORDS = "records.jsonl"
+#: Record fields that depend on the machine, not on the run (left out when comparing runs).
+TIMING_FIELDS = ("wall_s", "worker")
+
+
+@dataclass(frozen=True)
+class ScenarioFile:
+    """A scenario to sweep: where it came from, its text (workers parse it: on a Ray cluster
+    they need not share this file system) and the SHA-256 of that text."""
+
+    path: str
+    text: str
+    sha256: str
+    name: str
+    family: str
+
+    @classmethod
+    def read(cls, path: Path) -> ScenarioFile:
+        try:
+            text = path.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ConfigError(f"{path}: cannot read: {exc}") from None
+        try:
+            data = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            raise ConfigError(f"{path}: malformed YAML: {str(exc).splitlines()[0]}") from None
+        scenario = scenario_from_mapping(data, str(path))  # refused here, not in a worker
+        generated = data.get("x-generated") if isinstance(data, dict) else None
+        family = str(generated.get("family", "given")) if isinstance(generated, dict) else "given"
+        sha = hashlib.sha256(text.encode("utf-8")).hexdigest()
+        return cls(str(path), text, sha, scenario.name, family)
+
+
+@dataclass(frozen=True)
+class Cell:
+    scenario: ScenarioFile
+    policy: str
+    seed: int
+
+    @property
+    def key(self) -> tuple[str, str, int]:
+        return (self.scenario.sha256, self.policy, self.seed)
+
+
+def scenario_files(paths: Sequence[Path]) -> list[ScenarioFile]:
+    """The scenarios named on the command line: files, and every ``*.yaml`` of each folder (in
+    name order). Two files with the same scenario name are refused (records are read by name)."""
+    found: list[Path] = []
+    for p in paths:
+        if p.is_dir():
+            inside = sorted(p.glob("*.yaml"))
+            if not inside:
+                raise ConfigError(f"{p}: no scenario files (*.yaml) in this folder")
+            found.extend(inside)
+        elif p.exists():
+            found.append(p)
+        else:
+            raise ConfigError(f"{p}: no such file or folder")
+    files = [ScenarioFile.read(p) for p in found]
+    seen: dict[str, str] = {}
+    for f in files:
+        if f.name in seen and seen[f.name] != f.path:
+            raise ConfigError(f"{f.path}: scenario name {f.name!r} is also {seen[f.name]}'s")
+        seen[f.name] = f.path
+    return files
+
+
+def plan_cells(files: Sequence[ScenarioFile], policies: Sequence[str], seeds: Sequence[int]) -> list[Cell]:
+    """Every (scenario, policy, seed), scenario-major; each learned policy checked to have its
+    file for each scenario before anything runs."""
+    from uavtrack.policy_io import open_policy
+
+    for f in files:
+        scenario = _scenario(f)
+        for policy in policies:
+            open_policy(policy, scenario)  # a missing policy file is refused now, in one line
+    return [Cell(f, p, s) for f in files for p in policies for s in seeds]
+
+
+def _scenario(f: ScenarioFile) -> Any:
+    return scenario_from_mapping(yaml.safe_load(f.text), f.path)
+
+
+def run_cell(cell: Cell) -> dict[str, Any]:
+    """One run: the simulator with a fresh policy, seeded by the cell; its record."""
+    from planner.sim.metrics import run_metrics
+    from planner.sim.simulator import Simulator
+    from uavtrack.families import features
+    from uavtrack.policy_io import open_policy
+
+    started = time.perf_counter()
+    scenario = _scenario(cell.scenario)
+    record = Simulator(scenario).run(open_policy(cell.policy, scenario), cell.seed)
+    metrics = run_metrics(record).to_json()
+    loss = metrics["tracking_loss"]
+    return {
+        "scenario": cell.scenario.name,
+        "scenario_sha256": cell.scenario.sha256,
+        "file": cell.scenario.path,
+        "family": cell.scenario.family,
+        "features": features(scenario),
+        "d_min_m": scenario.algorithm.d_min_m,
+        "policy": cell.policy,
+        **metrics,
+        "total_loss": int(sum(loss.values())),  # type: ignore[union-attr]
+        "wall_s": round(time.perf_counter() - started, 3),
+        "worker": os.getpid(),
+    }
+
+
+def record_key(record: dict[str, Any]) -> tuple[str, str, int]:
+    return (str(record["scenario_sha256"]), str(record["policy"]), int(record["seed"]))
+
+
+def read_records(path: Path, warn: TextIO | None = sys.stderr) -> list[dict[str, Any]]:
+    """The records of ``path`` (none if it does not exist). A last line cut short (a crash in
+    the middle of writing it) is removed from the file; a damaged line elsewhere is refused."""
+    if not path.exists():
+        return []
+    raw = path.read_bytes()
+    lines = raw.split(b"\n")
+    records: list[dict[str, Any]] = []
+    good_end = 0
+    for number, line in enumerate(lines, start=1):
+        if not line.strip():
+            good_end += len(line) + 1
+            continue
+        try:
+            record = json.loads(line)
+            record_key(record)
+        except (ValueError, KeyError, TypeError):
+            if number == len(lines):  # the last line, without its newline: cut short
+                if warn is not None:
+                    print(f"{path}: the last record was cut short (a stopped sweep); dropped,"
+                          " its cell runs again", file=warn)  # fmt: skip
+                with path.open("r+b") as f:
+                    f.truncate(good_end)
+                break
+            raise ConfigError(f"{path}: line {number} is not a sweep record") from None
+        records.append(record)
+        good_end += len(line) + 1
+    return records
+
+
+class RecordFile:
+    """``records.jsonl``, appended to one line per finished run."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self._file = path.open("a", encoding="utf-8")
+
+    def append(self, record: dict[str, Any]) -> None:
+        self._file.write(json.dumps(record, sort_keys=True, separators=(",", ":")) + "\n")
+        self._file.flush()
+        os.fsync(self._file.fileno())
+
+    def close(self) -> None:
+        self._file.close()
+
+
+def run_sweep(
+    cells: Sequence[Cell],
+    out: Path,
+    jobs: int | None = None,
+    ray_address: str | None = None,
+    progress: bool = True,
+    log: TextIO = sys.stderr,
+) -> list[dict[str, Any]]:
+    """Run every cell of ``cells`` that has no record in ``out`` yet; return the records of all
+    of ``cells`` (old and new), in the order of ``cells``."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConfigError(f"--out {out}: cannot create: {exc.strerror or exc}") from None
+    path = out / RECORDS
+    done = {record_key(r): r for r in read_records(path, log)}
+    todo = [c for c in cells if c.key not in done]
+    if len(todo) < len(cells):
+        print(f"sweep: {len(cells) - len(todo)} of {len(cells)} runs already recorded in {path};"
+              f" running the other {len(todo)}", file=log)  # fmt: skip
+    records = RecordFile(path)
+    bar = _progress(len(cells), len(cells) - len(todo), progress, log)
+    try:
+        engine = _ray_results if ray_address else _local_results
+        for record in engine(todo, jobs or os.cpu_count() or 1, ray_address):
+            records.append(record)
+            done[record_key(record)] = record
+            bar(record)
+    except KeyboardInterrupt:
+        missing = sum(c.key not in done for c in cells)
+        print(f"\nsweep: stopped; {len(cells) - missing} of {len(cells)} runs recorded in {path};"
+              " the same command runs the rest", file=log)  # fmt: skip
+        raise
+    finally:
+        records.close()
+        bar(None)
+    return [done[c.key] for c in cells]
+
+
+def _local_results(cells: Sequence[Cell], jobs: int, _: str | None) -> Iterator[dict[str, Any]]:
+    if jobs <= 1 or len(cells) <= 1:
+        for cell in cells:
+            yield run_cell(cell)
+        return
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn")) as pool:
+        pending: set[Future[dict[str, Any]]] = set()
+        queue = iter(cells)
+        try:
+            for cell in _take(queue, 2 * jobs):
+                pending.add(pool.submit(run_cell, cell))
+            while pending:
+                finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+                for future in finished:
+                    yield future.result()
+                    for cell in _take(queue, 1):
+                        pending.add(pool.submit(run_cell, cell))
+        except BaseException:
+            for future in pending:
+                future.cancel()
+            raise
+
+
+def _ray_results(cells: Sequence[Cell], jobs: int, address: str | None) -> Iterator[dict[str, Any]]:
+    import ray
+
+    try:
+        ray.init(address=address, log_to_driver=False, logging_level="ERROR")
+    except (ConnectionError, RuntimeError, ValueError) as exc:
+        raise UsageError(f"--ray {address}: cannot join the Ray cluster: {exc}") from None
+    try:
+        task = ray.remote(run_cell)
+        width = max(2, 2 * int(ray.cluster_resources().get("CPU", jobs)))
+        queue = iter(cells)
+        pending = [task.remote(c) for c in _take(queue, width)]
+        while pending:
+            finished, pending = ray.wait(pending, num_returns=1)
+            for ref in finished:
+                yield ray.get(ref)
+            pending += [task.remote(c) for c in _take(queue, len(finished))]
+    finally:
+        ray.shutdown()
+
+
+def _take(queue: Iterator[Cell], n: int) -> list[Cell]:
+    out = []
+    for _ in range(n):
+        cell = next(queue, None)
+        if cell is None:
+            break
+        out.append(cell)
+    return out
+
+
+def _progress(total: int, already: int, on: bool, log: TextIO) -> Callable[[dict[str, Any] | None], None]:
+    """A tqdm bar with an ETA on a terminal; otherwise a line every 5 % of the runs."""
+    if not on:
+        return lambda _: None
+    if log.isatty():
+        from tqdm import tqdm
+
+        bar = tqdm(total=total, initial=already, unit="run", desc="sweep", file=log)
+
+        def tick(record: dict[str, Any] | None) -> None:
+            if record is None:
+                bar.close()
+                return
+            bar.set_postfix_str(f"{record['scenario']} {record['policy']} {record['seed']}")
+            bar.update(1)
+
+        return tick
+    count = [already]
+    started = time.monotonic()
+    every = max(1, total // 20)
+
+    def line(record: dict[str, Any] | None) -> None:
+        if record is None:
+            return
+        count[0] += 1
+        ran = count[0] - already
+        if ran % every and count[0] != total:
+            return
+        left = (time.monotonic() - started) / ran * (total - count[0])
+        print(f"sweep: {count[0]}/{total} runs ({record['scenario']} {record['policy']} seed"
+              f" {record['seed']}: loss {record['total_loss']}); about {left:.0f} s left",
+              file=log, flush=True)  # fmt: skip
+
+    return line
+
+
+def comparable(records: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Records without the fields that depend on the machine, in key order (to compare two
+    sweeps of the same cells, e.g. local and on Ray)."""
+    rows = [{k: v for k, v in r.items() if k not in TIMING_FIELDS and k != "file"} for r in records]
+    return sorted(rows, key=record_key)

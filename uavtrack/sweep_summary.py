@@ -1,0 +1,174 @@
+"""A sweep's summary: per family and overall, each policy's tracking loss, its ratio to a
+baseline (passive) with a paired 95 % interval, the scenarios where it does worst, and the
+safety minima.
+
+- **Tracking loss** of a run is the sum over its targets of the decision steps at whose end no
+  UAV senses the target (planner/sim/metrics.py).
+- **Ratio** of a policy to the baseline over a set of runs: Σ policy's loss / Σ baseline's loss,
+  over the (scenario, seed) pairs that both ran (paired by seed: the same world draws). Its 95 %
+  interval is the percentile bootstrap over those pairs (2000 resamples from a generator seeded
+  0, so the summary of the same records is always the same).
+- **Worst scenarios**: per scenario, the same ratio over its seeds; a scenario whose whole
+  interval lies above 1 is one where the policy is worse than the baseline beyond chance.
+- **Safety**: the smallest UAV-UAV separation and UAV-obstacle clearance over the runs, and how
+  many runs came closer than the scenario's d_min.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+import numpy as np
+
+RESAMPLES = 2000
+WORST = 5
+
+
+def ratio_interval(
+    policy_loss: Sequence[float], baseline_loss: Sequence[float], rng: np.random.Generator
+) -> tuple[float | None, float | None, float | None]:
+    """Σ policy / Σ baseline over paired runs, and its 95 % percentile-bootstrap interval; None
+    where the baseline's sum is 0 (no loss to compare with)."""
+    p = np.asarray(policy_loss, dtype=float)
+    b = np.asarray(baseline_loss, dtype=float)
+    if len(p) == 0 or b.sum() <= 0:
+        return None, None, None
+    ratio = float(p.sum() / b.sum())
+    idx = rng.integers(0, len(p), size=(RESAMPLES, len(p)))
+    bs, ps = b[idx].sum(axis=1), p[idx].sum(axis=1)
+    keep = bs > 0
+    if not keep.any():
+        return ratio, None, None
+    draws = ps[keep] / bs[keep]
+    lo, hi = np.percentile(draws, [2.5, 97.5])
+    return ratio, float(lo), float(hi)
+
+
+def summarise(records: Iterable[dict[str, Any]], baseline: str = "passive") -> dict[str, Any]:
+    """The summary of a sweep's records (see the module's docstring)."""
+    rows = list(records)
+    policies = sorted({str(r["policy"]) for r in rows}, key=lambda p: (p != baseline, p))
+    families = sorted({str(r["family"]) for r in rows})
+    out: dict[str, Any] = {"baseline": baseline, "policies": policies, "families": {}}
+    for family in [*families, "all"]:
+        chosen = [r for r in rows if family == "all" or r["family"] == family]
+        out["families"][family] = _family_summary(chosen, policies, baseline)
+    return out
+
+
+def _family_summary(rows: list[dict[str, Any]], policies: list[str], baseline: str) -> dict[str, Any]:
+    rng = np.random.default_rng(0)
+    loss: dict[tuple[str, int], dict[str, float]] = defaultdict(dict)
+    for r in rows:
+        loss[(str(r["scenario"]), int(r["seed"]))][str(r["policy"])] = float(r["total_loss"])
+    table: dict[str, Any] = {}
+    worst: dict[str, list[dict[str, Any]]] = {}
+    for policy in policies:
+        mine = [r for r in rows if r["policy"] == policy]
+        if not mine:
+            continue
+        entry: dict[str, Any] = {
+            "runs": len(mine),
+            "scenarios": len({r["scenario"] for r in mine}),
+            "total_loss": float(sum(r["total_loss"] for r in mine)),
+            "mean_loss": float(np.mean([r["total_loss"] for r in mine])),
+            "min_uav_separation_m": _min(r["min_uav_separation_m"] for r in mine),
+            "min_obstacle_clearance_m": _min(r["min_obstacle_clearance_m"] for r in mine),
+            "runs_below_d_min": sum(_below(r) for r in mine),
+        }
+        if policy != baseline:
+            pairs = [(v[policy], v[baseline]) for v in loss.values() if policy in v and baseline in v]
+            ratio, lo, hi = ratio_interval([p for p, _ in pairs], [b for _, b in pairs], rng)
+            entry.update(paired_runs=len(pairs), ratio=ratio, ratio_lo=lo, ratio_hi=hi)
+            worst[policy] = _worst(loss, policy, baseline, rng)
+        table[policy] = entry
+    return {"policies": table, "worst": worst}
+
+
+def _worst(
+    loss: dict[tuple[str, int], dict[str, float]], policy: str, baseline: str, rng: np.random.Generator
+) -> list[dict[str, Any]]:
+    by_scenario: dict[str, list[tuple[float, float]]] = defaultdict(list)
+    for (scenario, _), v in sorted(loss.items()):
+        if policy in v and baseline in v:
+            by_scenario[scenario].append((v[policy], v[baseline]))
+    rows = []
+    for scenario, pairs in by_scenario.items():
+        p, b = [x for x, _ in pairs], [y for _, y in pairs]
+        ratio, lo, hi = ratio_interval(p, b, rng)
+        rows.append({
+            "scenario": scenario, "seeds": len(pairs), "loss": float(np.mean(p)),
+            "baseline_loss": float(np.mean(b)), "ratio": ratio, "ratio_lo": lo, "ratio_hi": hi,
+            "worse_beyond_interval": lo is not None and lo > 1.0,
+        })  # fmt: skip
+    rows.sort(key=lambda r: (-_badness(r), r["scenario"]))
+    return rows[:WORST]
+
+
+def _badness(row: dict[str, Any]) -> float:
+    """Worst first: the highest ratio; where the baseline lost nothing, any loss of the
+    policy's is worst of all, and none is no worse than the baseline."""
+    if row["ratio"] is not None:
+        return float(row["ratio"])
+    return math.inf if row["loss"] > 0 else 0.0
+
+
+def _min(values: Iterable[Any]) -> float | None:
+    finite = [float(v) for v in values if v is not None and math.isfinite(float(v))]
+    return min(finite) if finite else None
+
+
+def _below(r: dict[str, Any]) -> bool:
+    d_min = float(r.get("d_min_m", 0.0))
+    return any(
+        r[k] is not None and float(r[k]) < d_min - 1e-9
+        for k in ("min_uav_separation_m", "min_obstacle_clearance_m")
+    )
+
+
+def format_summary(summary: dict[str, Any]) -> str:
+    """The summary as Markdown: one table per family (and overall), then the worst scenarios."""
+    base = summary["baseline"]
+    lines = ["# Sweep summary", "",
+             f"Tracking loss: the sum over a run's targets of the decision steps with no UAV"
+             f" sensing the target. Ratio: Σ policy / Σ {base} over the runs both made (paired by"
+             " seed), with the 95 % bootstrap interval.", ""]  # fmt: skip
+    for family, fs in summary["families"].items():
+        lines += [f"## {'All families' if family == 'all' else 'Family ' + family}", "",
+                  f"| policy | runs | scenarios | mean loss per run | ratio to {base} [95 %] |"
+                  " min UAV-UAV (m) | min UAV-obstacle (m) | runs below d_min |",
+                  "|---|---|---|---|---|---|---|---|"]  # fmt: skip
+        for policy, e in fs["policies"].items():
+            ratio = "—" if policy == base else _ratio(e["ratio"], e["ratio_lo"], e["ratio_hi"])
+            lines.append(
+                f"| {policy} | {e['runs']} | {e['scenarios']} | {e['mean_loss']:.1f} | {ratio} |"
+                f" {_num(e['min_uav_separation_m'])} | {_num(e['min_obstacle_clearance_m'])} |"
+                f" {e['runs_below_d_min']} |"
+            )
+        for policy, rows in fs["worst"].items():
+            if not rows:
+                continue
+            lines += ["", f"Worst scenarios for {policy} (ratio to {base}):", ""]
+            for r in rows:
+                flag = " **worse than " + base + " beyond the interval**" if r["worse_beyond_interval"] else ""
+                lines.append(
+                    f"- {r['scenario']}: {r['loss']:.1f} against {r['baseline_loss']:.1f} over"
+                    f" {r['seeds']} seeds, {_ratio(r['ratio'], r['ratio_lo'], r['ratio_hi'])}{flag}"
+                )
+        lines.append("")
+    return "\n".join(lines)
+
+
+def _ratio(r: float | None, lo: float | None, hi: float | None) -> str:
+    if r is None:
+        return "n/a (no baseline loss)"
+    if lo is None or hi is None:
+        return f"{r:.2f}"
+    return f"{r:.2f} [{lo:.2f}, {hi:.2f}]"
+
+
+def _num(x: float | None) -> str:
+    return "n/a" if x is None else f"{x:.2f}"

@@ -212,3 +212,60 @@ def test_sigint_stops_the_sweep_and_the_same_command_runs_the_rest(tmp_path):
     assert "## Family given" in (out / "summary.md").read_text()
     assert json.loads((out / "summary.json").read_text())["families"]["all"]["policies"][
         "strategy"]["paired_runs"] == 8
+
+
+@pytest.mark.integration
+def test_a_sweep_on_a_ray_cluster_gives_the_records_of_a_local_one(tmp_path, port_offset):
+    """A real Ray head on loopback (token authentication on, as a cluster should run), and the
+    same cells swept on it and locally: the same records, apart from timing."""
+    import os
+    import secrets
+    import shutil
+    import tempfile
+
+    ray = Path(sys.executable).with_name("ray")
+    env = {**os.environ, "RAY_AUTH_MODE": "token", "RAY_AUTH_TOKEN": secrets.token_hex(16)}
+    # Every port Ray opens inside this test's block of 100 (head 14540 + offset, workers after).
+    port = 14540 + port_offset
+    ports = [f"--node-manager-port={port + 1}", f"--object-manager-port={port + 2}",
+             f"--dashboard-agent-listen-port={port + 3}", f"--dashboard-agent-grpc-port={port + 4}",
+             f"--metrics-export-port={port + 5}", f"--runtime-env-agent-port={port + 6}",
+             f"--min-worker-port={port + 20}",
+             f"--max-worker-port={port + 90}"]  # fmt: skip
+    temp = tempfile.mkdtemp(prefix="ray", dir="/tmp")  # short: Ray's socket paths live in it
+    a, b = _short(tmp_path, "a", steps=10), _short(tmp_path, "b", steps=10, source="scenario2")
+    start = subprocess.run(
+        [str(ray), "start", "--head", "--node-ip-address=127.0.0.1", f"--port={port}",
+         "--num-cpus=2", "--include-dashboard=false", f"--temp-dir={temp}",
+         "--disable-usage-stats", *ports],
+        env=env, capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    try:
+        assert start.returncode == 0, start.stderr[-2000:]
+        base = [sys.executable, "-m", "uavtrack.cli", "sweep", str(a), str(b), "--seeds", "0-2"]
+        on_ray = subprocess.run([*base, "--out", str(tmp_path / "ray"), "--ray",
+                                 f"127.0.0.1:{port}"], env=env, cwd=ROOT, capture_output=True,
+                                text=True, timeout=600)  # fmt: skip
+        assert on_ray.returncode == 0, on_ray.stderr[-3000:]
+    finally:
+        subprocess.run([str(ray), "stop"], env=env, capture_output=True, timeout=120)
+        shutil.rmtree(temp, ignore_errors=True)
+    local = subprocess.run([*base, "--out", str(tmp_path / "local"), "--jobs", "1"], cwd=ROOT,
+                           capture_output=True, text=True, timeout=600)  # fmt: skip
+    assert local.returncode == 0, local.stderr[-3000:]
+    got = {k: sweep.read_records(tmp_path / k / sweep.RECORDS) for k in ("ray", "local")}
+    assert len(got["ray"]) == 12
+    assert sweep.comparable(got["ray"]) == sweep.comparable(got["local"])
+    assert (tmp_path / "ray" / "summary.md").read_text() == (
+        tmp_path / "local" / "summary.md").read_text()
+
+
+def test_an_unreachable_ray_cluster_is_named_in_one_line(tmp_path):
+    out = subprocess.run(
+        [sys.executable, "-m", "uavtrack.cli", "sweep", str(_short(tmp_path, "a")), "--seeds",
+         "0", "--out", str(tmp_path / "o"), "--ray", "127.0.0.1:1"],
+        capture_output=True, text=True, cwd=ROOT, timeout=300,
+    )  # fmt: skip
+    assert out.returncode == 2, out.stderr[-2000:]
+    assert out.stderr.strip().splitlines()[-1].startswith(
+        "uavtrack: error: --ray 127.0.0.1:1: cannot join the Ray cluster")

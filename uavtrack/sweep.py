@@ -258,6 +258,7 @@ def _local_results(cells: Sequence[Cell], jobs: int, _: str | None) -> Iterator[
 
 
 def _ray_results(cells: Sequence[Cell], jobs: int, address: str | None) -> Iterator[dict[str, Any]]:
+    _check_reachable(address)
     import ray
 
     try:
@@ -276,6 +277,25 @@ def _ray_results(cells: Sequence[Cell], jobs: int, address: str | None) -> Itera
             pending += [task.remote(c) for c in _take(queue, len(finished))]
     finally:
         ray.shutdown()
+
+
+def _check_reachable(address: str | None) -> None:
+    """A HOST:PORT that nothing answers on is refused at once (Ray itself would retry for
+    minutes); ``auto`` is left to Ray, which finds the cluster on this machine."""
+    import socket
+
+    if not address or address == "auto" or ":" not in address:
+        return
+    host, _, port = address.rpartition(":")
+    if not port.isdigit():
+        raise UsageError(f"--ray {address}: expected HOST:PORT or auto")
+    try:
+        with socket.create_connection((host, int(port)), timeout=5.0):
+            pass
+    except OSError as exc:
+        raise UsageError(f"--ray {address}: cannot join the Ray cluster: nothing answers there"
+                         f" ({exc.strerror or exc}); is its head node started (ray start"
+                         " --head)?") from None  # fmt: skip
 
 
 def _take(queue: Iterator[Cell], n: int) -> list[Cell]:

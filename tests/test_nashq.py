@@ -697,6 +697,20 @@ def test_policy_file_missing_parts_are_damaged(small_mapping, key):
         QPolicy.from_json(q.to_json(sc, {}), sc, "p.json", "nashq")
 
 
+@pytest.mark.parametrize("bad", [None, float("nan"), float("inf")])
+def test_a_q_value_that_is_not_a_number_is_damage(small_mapping, bad):
+    sc = scenario_from_mapping(small_mapping, "small.yaml")
+    q = QPolicy(kind="iql")
+    q.ensure_tables(sc)
+    q.q[(0,) * q.q.ndim] = 1.5  # one stored entry at least
+    data = q.to_json(sc, {})
+    assert data["q_value"]
+    QPolicy.from_json(dict(data), sc, "p.json")  # the file as written loads
+    data["q_value"] = [bad, *data["q_value"][1:]]
+    with pytest.raises(PolicyFileError, match=r"^p\.json: damaged policy file \(a Q value is not"):
+        QPolicy.from_json(data, sc, "p.json")
+
+
 def test_finish_cycle_shares_by_contribution(small_mapping):
     """Eq. (29)-(30) at the end of a cycle, three UAVs, σ = 0.5, Φ = 200 in the band: nothing
     sensed or flown yet -> equal shares of +100 (Q 0 -> 0.5 * 100/3); with sensing 3, 1, 0 over

@@ -395,6 +395,8 @@ class QPolicy:
             trust = float(data.get("trust_deg", 180.0))
         except (KeyError, TypeError, ValueError, IndexError) as exc:
             raise PolicyFileError(f"{source}: damaged policy file ({exc})") from None
+        if not np.isfinite(q).all():  # JSON null (or NaN) would load as NaN, and win no argmax
+            raise PolicyFileError(f"{source}: damaged policy file (a Q value is not a number)")
         if not 0.0 <= trust <= 180.0:
             raise PolicyFileError(f"{source}: trust_deg {trust:g} is not in [0, 180]")
         policy = cls(kind=str(data["kind"]), q=q, space=space, trust_deg=trust)

@@ -325,3 +325,44 @@ def test_build_snapshot_needs_one_pose_per_uav(small_mapping):
     sc = scenario_from_mapping(small_mapping, "s")
     with pytest.raises(ValueError):
         build_snapshot(sc, Simulator(sc).world, 0, 0.0, [(1.0, 2.0, 0.0)], ())
+
+
+def test_a_cloned_run_flies_on_exactly_and_alone(small_mapping):
+    """LiveRun.clone: the copy, given the same heading changes, goes through the same world
+    (targets, noise, filters) as the run itself; flying the copy elsewhere leaves the run as it
+    was; and the run flown step by step is the simulator's own."""
+    from planner.sim.simulator import LiveRun
+
+    sc = scenario_from_mapping(small_mapping, "small.yaml")
+    sim = Simulator(sc)
+    world_seq, _ = np.random.SeedSequence(4).spawn(2)
+    live = LiveRun(sc, sim.world, np.random.default_rng(world_seq))
+    live.sample()
+    turn = np.full(len(sc.uavs), 0.3)
+    for _ in range(3):
+        live.apply(live.snapshot(), turn)
+    twin, other = live.clone(), live.clone()
+    assert twin.map is live.map and twin.world.rng is not live.world.rng
+    for _ in range(4):
+        live.apply(live.snapshot(), -turn)
+        twin.apply(twin.snapshot(), -turn)
+        other.apply(other.snapshot(), turn)  # elsewhere: must not move the run
+    np.testing.assert_array_equal(twin.world.position_m, live.world.position_m)
+    np.testing.assert_array_equal(twin.world.target_states(), live.world.target_states())
+    np.testing.assert_array_equal(twin.fused, live.fused)
+    assert twin.step == live.step == 7 and twin.index == live.index
+    assert not np.array_equal(other.world.position_m, live.world.position_m)
+
+    class Fixed:
+        name = "fixed"
+
+        def reset(self, scenario, rng):
+            self.k = 0
+
+        def decide(self, snap):
+            self.k += 1
+            return turn if self.k <= 3 else -turn
+
+    record = Simulator(sc).run(Fixed(), 4, steps=7)
+    np.testing.assert_array_equal(record.uav_position_m[-1], live.world.position_m)
+    np.testing.assert_array_equal(record.fused_state[-1], live.fused)

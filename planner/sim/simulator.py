@@ -14,7 +14,9 @@ numbers does not change the world's noise.
 
 from __future__ import annotations
 
+import copy
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -25,7 +27,7 @@ from planner.world.fusion import FusionCenter, fuse
 from planner.world.geometry import WorldMap
 from planner.world.kinematics import wrap_angle_rad
 from planner.sim.policy import Policy
-from planner.tactics.safety import enforce_safety
+from planner.tactics.safety import SafetyResult, enforce_safety
 from planner.world.separation import min_pairwise_separation_m, obstacle_clearance_m
 from planner.sim.snapshot import Snapshot, TrackHistory, TrackView, UavPose, frozen_array
 from planner.wire import commanded_heading_rad, telemetry_pose
@@ -67,6 +69,97 @@ class RunRecord:
     safety_replaced: NDArray[np.bool_] | None = None
 
 
+class LiveRun:
+    """The state of one run between decisions: the world (with its generator), the stations'
+    filters and the fusion centre, the fused track history and the step counter.
+
+    :meth:`snapshot` is what the policy sees at the current step; :meth:`apply` flies one
+    decision step of heading changes (the turn limit and the safety layer first, as in the
+    companion), observing, filtering and fusing at every physics sub-step. :meth:`clone` is an
+    exact copy (the generator's state included) that can be flown on without touching this run:
+    what a clairvoyant reference rolls forward (planner/sim/clairvoyant.py). ``on_sample(index)``
+    is called after every physics sample (the run's record hangs there)."""
+
+    def __init__(self, scenario: Scenario, world_map: WorldMap, world_rng: np.random.Generator) -> None:
+        sc = scenario
+        self.scenario = sc
+        self.map = world_map
+        self.world = World(sc, world_map, world_rng)
+        self.target_ids = tuple(t.target_id for t in sc.targets)
+        self.fusion = FusionCenter(
+            sc.ground_stations,
+            self.target_ids,
+            self.world.physics_dt_s,
+            sc.fusion.process_noise_mps2,
+            sc.fusion.method,
+        )
+        self.history = TrackHistory(self.target_ids, sc.algorithm.dt_o_s, self.world.physics_dt_s)
+        self.step = 0
+        self.index = 0
+        #: The latest (Z, M, 4) station estimates and (M, 4) fused states, and D (N, M).
+        self.station_states = np.zeros((len(sc.ground_stations), len(sc.targets), 4))
+        self.fused = np.zeros((len(sc.targets), 4))
+        self.perf = np.zeros((len(sc.uavs), len(sc.targets)))
+
+    def sample(self) -> FloatArray:
+        """Observe, filter, fuse at this physics instant; D (N, M) of eq. (2) now."""
+        world, fusion, method = self.world, self.fusion, self.fusion.method
+        time_s = world.time_s
+        for i, obs in enumerate(world.observe()):
+            tid = self.target_ids[i]
+            fusion.update(tid, obs)
+            xs, ps = fusion.station_estimates(tid)
+            self.station_states[:, i] = xs
+            state, cov = fuse(xs, ps, method)
+            self.fused[i] = state
+            self.history.append(tid, time_s, state, cov)
+        self.perf = world.sensing()
+        return self.perf
+
+    def poses(self) -> list[tuple[float, float, float]]:
+        """The team as its telemetry shows it (planner/wire.py): what a companion sees."""
+        w = self.world
+        return [
+            telemetry_pose(float(p[0]), float(p[1]), float(h))
+            for p, h in zip(w.position_m, w.heading_rad, strict=True)
+        ]
+
+    def snapshot(self) -> Snapshot:
+        sc, k = self.scenario, self.step
+        return build_snapshot(sc, self.map, k, k * sc.time.dt_s, self.poses(), self.history.views())
+
+    def apply(
+        self,
+        snap: Snapshot,
+        dpsi: FloatArray,
+        on_sample: Callable[[int], None] | None = None,
+    ) -> SafetyResult:
+        """Fly one decision step of the heading changes ``dpsi`` asked at ``snap``; the action
+        as the safety layer let it through (D at the step's end is :attr:`perf`)."""
+        sc = self.scenario
+        substeps = sc.time.substeps
+        safe = enforce_safety(snap, dpsi, substeps)
+        self.world.commanded_rad = np.array(
+            [
+                commanded_heading_rad(float(wrap_angle_rad(u.heading_rad + d)), sc.link.autopilot)
+                for u, d in zip(snap.uavs, safe.heading_change_rad, strict=True)
+            ]
+        )
+        for _ in range(substeps):
+            self.world.advance()
+            self.index += 1
+            self.sample()
+            if on_sample is not None:
+                on_sample(self.index)
+        self.step += 1
+        return safe
+
+    def clone(self) -> LiveRun:
+        """An exact copy to fly on: the world, its generator, the filters and the history are
+        copied; the scenario and the map, which no step changes, are shared."""
+        return copy.deepcopy(self, {id(self.scenario): self.scenario, id(self.map): self.map})
+
+
 class Simulator:
     """Runs one scenario with one policy and one seed. Stateless between runs."""
 
@@ -79,21 +172,14 @@ class Simulator:
         n_steps = sc.time.steps if steps is None else steps
         substeps = sc.time.substeps
         world_seq, policy_seq = np.random.SeedSequence(seed).spawn(2)
-        world = World(sc, self.world, np.random.default_rng(world_seq))
+        live = LiveRun(sc, self.world, np.random.default_rng(world_seq))
+        world = live.world
         policy.reset(sc, np.random.default_rng(policy_seq))
+        sees_the_run = getattr(policy, "sees_the_run", False)
 
         uav_ids = tuple(u.uav_id for u in sc.uavs)
-        target_ids = tuple(t.target_id for t in sc.targets)
+        target_ids = live.target_ids
         n, m, z = len(sc.uavs), len(sc.targets), len(sc.ground_stations)
-        fusion = FusionCenter(
-            sc.ground_stations,
-            target_ids,
-            world.physics_dt_s,
-            sc.fusion.process_noise_mps2,
-            sc.fusion.method,
-        )
-        history = TrackHistory(target_ids, sc.algorithm.dt_o_s, world.physics_dt_s)
-        autopilot = sc.link.autopilot
 
         total = n_steps * substeps + 1
         rec_t = np.empty(total)
@@ -112,62 +198,37 @@ class Simulator:
         min_clear = math.inf
         modes: list[tuple[str, ...]] = []
 
-        def sample(index: int) -> FloatArray:
-            """Observe, filter, fuse and record at one physics instant; returns D (N, M)."""
+        def record(index: int) -> None:
             nonlocal min_sep, min_clear
-            time_s = world.time_s
-            truth = world.target_states()[:, :2]
-            for i, obs in enumerate(world.observe()):
-                fusion.update(target_ids[i], obs)
-                xs, ps = fusion.station_estimates(target_ids[i])
-                rec_station[index, :, i] = xs[:, :2]
-                state, cov = fuse(xs, ps, fusion.method)
-                rec_fused[index, i] = state
-                history.append(target_ids[i], time_s, state, cov)
             pos = world.position_m
-            perf = world.sensing()
-            rec_t[index] = time_s
+            rec_t[index] = world.time_s
             rec_uav[index] = pos
             rec_head[index] = world.heading_rad
-            rec_tgt[index] = truth
-            rec_sensed[index] = perf > 0
+            rec_tgt[index] = world.target_states()[:, :2]
+            rec_station[index] = live.station_states[:, :, :2]
+            rec_fused[index] = live.fused
+            rec_sensed[index] = live.perf > 0
             min_sep = min(min_sep, min_pairwise_separation_m(pos))
             if self.world.polygons:
                 min_clear = min(min_clear, float(obstacle_clearance_m(pos, self.world).min()))
-            return perf
 
-        sample(0)
-        index = 0
+        live.sample()
+        record(0)
         for k in range(n_steps):
             modes.append(world.target_modes())
-            # The team as its telemetry shows it (planner/wire.py): what a companion sees.
-            poses = [
-                telemetry_pose(float(p[0]), float(p[1]), float(h))
-                for p, h in zip(world.position_m, world.heading_rad, strict=True)
-            ]
-            snap = build_snapshot(sc, self.world, k, k * sc.time.dt_s, poses, history.views())
+            snap = live.snapshot()
+            if sees_the_run:  # a clairvoyant reference: told the run itself, to roll it forward
+                policy.see_run(live)  # type: ignore[attr-defined]
             dpsi = np.asarray(policy.decide(snap), dtype=float).reshape(-1)
             if dpsi.shape != (n,) or not np.all(np.isfinite(dpsi)):
                 raise ValueError(
                     f"policy {policy.name!r} returned {dpsi!r}; expected {n} finite heading changes"
                 )
             # The turn limit and the safety layer (planner/tactics/safety.py), as in the companion.
-            safe = enforce_safety(snap, dpsi, substeps)
-            dpsi = safe.heading_change_rad
+            safe = live.apply(snap, dpsi, record)
             replaced[k] = safe.replaced
-            applied[k] = dpsi
-            world.commanded_rad = np.array(
-                [
-                    commanded_heading_rad(float(wrap_angle_rad(pose[2] + d)), autopilot)
-                    for pose, d in zip(poses, dpsi, strict=True)
-                ]
-            )
-            perf = np.zeros((n, m))
-            for _ in range(substeps):
-                world.advance()
-                index += 1
-                perf = sample(index)
-            sensing[k] = perf
+            applied[k] = safe.heading_change_rad
+            sensing[k] = live.perf
 
         return RunRecord(
             scenario=sc,

@@ -59,7 +59,10 @@ def _build_parser() -> argparse.ArgumentParser:
         help="which policy flies the UAVs (default: passive); nashq and iql use the scenario's"
         " shipped policy in configs/policies/ unless --policy-file names another; route-oracle"
         " is a reference, not a controller: the strategy policy told the targets' scripted"
-        " routes (what perfect long-range prediction could give)",
+        " routes (what perfect long-range prediction could give); clairvoyant is the limit"
+        " beside the others: strategy and passive rolled out 20 steps on exact copies of the"
+        " run, the targets' reactions included, the better one's action flown at each step"
+        " (about 20 times strategy's time)",
     )
     ev.add_argument(
         "--policy-file",

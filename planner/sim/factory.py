@@ -1,13 +1,14 @@
 """The catalogue of policies: one name -> one fresh :class:`~planner.sim.policy.Policy`.
 
 ``passive`` (the baseline of Sect. 5), ``strategy`` (Sect. 3.1-3.4 without learning),
-``route-oracle`` (the strategy told the targets' routes: a reference, not a controller), and the
-learned ``nashq`` / ``iql`` (Sect. 4), whose Q table the caller reads from a policy file (the
+``route-oracle`` (the strategy told the targets' routes: a reference, not a controller),
+``clairvoyant`` (parallel rollout of strategy and passive on exact copies of the run: the limit
+beside every result, in-process only), and the learned ``nashq`` / ``iql`` (Sect. 4), whose Q table the caller reads from a policy file (the
 file I/O lives at the edge, in ``uavtrack.policy_io``) and passes in as ``learned``.
 
 >>> from planner.sim.factory import POLICIES
 >>> POLICIES
-('passive', 'strategy', 'nashq', 'iql', 'route-oracle')
+('passive', 'strategy', 'nashq', 'iql', 'route-oracle', 'clairvoyant')
 """
 
 from __future__ import annotations
@@ -18,11 +19,12 @@ from pathlib import Path
 from planner.config import Scenario
 from planner.learn.nashq import PolicyFileError, QPolicy
 from planner.sim.baselines import PassivePolicy
+from planner.sim.clairvoyant import ClairvoyantPolicy
 from planner.sim.policy import Policy
 from planner.sim.route_oracle import RouteOraclePolicy
 from planner.tactics.strategy_policy import StrategyPolicy
 
-POLICIES = ("passive", "strategy", "nashq", "iql", "route-oracle")
+POLICIES = ("passive", "strategy", "nashq", "iql", "route-oracle", "clairvoyant")
 #: The policies that fly a learned Q table.
 LEARNED = ("nashq", "iql")
 
@@ -60,6 +62,11 @@ def make_policy(
     if name in ("strategy", "route-oracle"):
         cls = StrategyPolicy if name == "strategy" else RouteOraclePolicy
         return cls(use_mda=opt.use_mda, use_intent=opt.use_intent, use_relay=opt.use_relay)
+    if name == "clairvoyant":
+        return ClairvoyantPolicy(bases=(
+            StrategyPolicy(use_mda=opt.use_mda, use_intent=opt.use_intent, use_relay=opt.use_relay),
+            PassivePolicy(),
+        ))  # fmt: skip
     if name in LEARNED:
         if learned is None:
             raise PolicyFileError(f"policy {name!r} needs its Q table (a policy file)")

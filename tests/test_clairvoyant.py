@@ -1,0 +1,94 @@
+"""The clairvoyant reference (planner/sim/clairvoyant.py): rollouts on exact copies of the run
+foresee the run itself, they leave the run untouched, and with the horizon to the run's end its
+loss is at most its best base policy's (parallel rollout, Chang, Givan & Chong 2004)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from planner.config import scenario_from_mapping
+from planner.sim.baselines import PassivePolicy
+from planner.sim.clairvoyant import ClairvoyantPolicy, horizon_score
+from planner.sim.metrics import tracking_loss
+from planner.sim.simulator import Simulator
+from planner.tactics.strategy_policy import StrategyPolicy
+
+
+class Spin:
+    """Circle at the full turn limit: a poor base policy."""
+
+    name = "spin"
+
+    def reset(self, scenario, rng):
+        del scenario, rng
+
+    def decide(self, snap):
+        return np.array([u.turn_limit_rad for u in snap.uavs])
+
+
+class Recording(ClairvoyantPolicy):
+    """Keeps every rollout's score, to compare with what then happened."""
+
+    def _rollout(self, index, first, snapshot, horizon):
+        score = super()._rollout(index, first, snapshot, horizon)
+        self.scores.append((snapshot.step, index, horizon, score))
+        return score
+
+
+def _scenario(small_mapping, steps):
+    small_mapping["time"]["steps"] = steps
+    return scenario_from_mapping(small_mapping, "small.yaml")
+
+
+def test_horizon_score_counts_lost_target_steps_then_sensing():
+    perf = [np.array([[0.5, 0.0], [0.0, 0.0]]),  # T2 lost
+            np.array([[0.0, 0.0], [0.0, 0.0]]),  # both lost
+            np.array([[0.2, 0.1], [0.3, 0.0]])]  # fmt: skip
+    assert horizon_score(perf) == (3, pytest.approx(-1.1))
+    assert horizon_score([np.zeros((2, 0))]) == (0, 0.0)  # no targets: nothing to lose
+
+
+def test_one_base_flies_exactly_that_base_and_its_rollouts_foresee_the_run(small_mapping):
+    """With strategy as its only base, the reference flies what strategy flies (the rollouts
+    neither draw from the run's generator nor change the base's memory), and each rollout's
+    score is what the run then did over those steps: the copies are exact."""
+    sc = _scenario(small_mapping, 10)
+    ref = Recording(horizon_steps=4, bases=(StrategyPolicy(),))
+    ref.scores = []
+    clair = Simulator(sc).run(ref, seed=2)
+    plain = Simulator(sc).run(StrategyPolicy(), seed=2)
+    np.testing.assert_array_equal(clair.uav_position_m, plain.uav_position_m)
+    np.testing.assert_array_equal(clair.fused_state, plain.fused_state)
+    assert ref.chosen == [0] * 10
+    for step, index, horizon, score in ref.scores:
+        assert index == 0 and horizon == min(4, 10 - step)
+        assert score == horizon_score(list(plain.sensing[step : step + horizon]))
+
+
+@pytest.mark.slow
+def test_with_the_horizon_to_the_end_it_loses_no_more_than_its_best_base(small_mapping):
+    small_mapping["uavs"][0]["position_m"] = [45, 50]  # the target starts in its disc
+    sc = _scenario(small_mapping, 30)
+    bases = (Spin(), PassivePolicy())
+    loss = {}
+    for seed in (0, 1):
+        for base in bases:
+            loss[(base.name, seed)] = int(tracking_loss(Simulator(sc).run(base, seed).sensing).sum())
+        ref = ClairvoyantPolicy(horizon_steps=30, bases=(Spin(), PassivePolicy()))
+        record = Simulator(sc).run(ref, seed)
+        loss[("clairvoyant", seed)] = int(tracking_loss(record.sensing).sum())
+        assert loss[("clairvoyant", seed)] <= min(loss[("spin", seed)], loss[("passive", seed)])
+        assert set(ref.chosen) <= {0, 1}
+    # Not a vacuous bound: spinning loses targets that passive keeps.
+    assert all(loss[("spin", s)] > loss[("passive", s)] for s in (0, 1)), loss
+
+
+def test_it_refuses_to_run_without_the_run_and_bad_settings():
+    with pytest.raises(ValueError, match="horizon_steps must be >= 1"):
+        ClairvoyantPolicy(horizon_steps=0)
+    with pytest.raises(ValueError, match="at least one base"):
+        ClairvoyantPolicy(bases=())
+    ref = ClairvoyantPolicy()
+    with pytest.raises(RuntimeError, match="only in the in-process simulator"):
+        ref.decide(None)

@@ -149,9 +149,11 @@ def record_key(record: dict[str, Any]) -> tuple[str, str, int]:
     return (str(record["scenario_sha256"]), str(record["policy"]), int(record["seed"]))
 
 
-def read_records(path: Path, warn: TextIO | None = sys.stderr) -> list[dict[str, Any]]:
+def read_records(path: Path, warn: TextIO | None = None) -> list[dict[str, Any]]:
     """The records of ``path`` (none if it does not exist). A last line cut short (a crash in
-    the middle of writing it) is removed from the file; a damaged line elsewhere is refused."""
+    the middle of writing it) is removed from the file, and said so on ``warn`` (default: the
+    standard error); a damaged line elsewhere is refused."""
+    warn = warn or sys.stderr
     if not path.exists():
         return []
     raw = path.read_bytes()
@@ -167,9 +169,8 @@ def read_records(path: Path, warn: TextIO | None = sys.stderr) -> list[dict[str,
             record_key(record)
         except (ValueError, KeyError, TypeError):
             if number == len(lines):  # the last line, without its newline: cut short
-                if warn is not None:
-                    print(f"{path}: the last record was cut short (a stopped sweep); dropped,"
-                          " its cell runs again", file=warn)  # fmt: skip
+                print(f"{path}: the last record was cut short (a stopped sweep); dropped, its"
+                      " cell runs again", file=warn)  # fmt: skip
                 with path.open("r+b") as f:
                     f.truncate(good_end)
                 break
@@ -201,10 +202,12 @@ def run_sweep(
     jobs: int | None = None,
     ray_address: str | None = None,
     progress: bool = True,
-    log: TextIO = sys.stderr,
+    log: TextIO | None = None,
 ) -> list[dict[str, Any]]:
     """Run every cell of ``cells`` that has no record in ``out`` yet; return the records of all
-    of ``cells`` (old and new), in the order of ``cells``."""
+    of ``cells`` (old and new), in the order of ``cells``. Progress goes to ``log`` (default:
+    the standard error at the time of the call)."""
+    log = log or sys.stderr
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:

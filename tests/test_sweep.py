@@ -269,3 +269,20 @@ def test_an_unreachable_ray_cluster_is_named_in_one_line(tmp_path):
     assert out.returncode == 2, out.stderr[-2000:]
     assert out.stderr.strip().splitlines()[-1].startswith(
         "uavtrack: error: --ray 127.0.0.1:1: cannot join the Ray cluster")
+
+
+def test_the_summary_measures_every_policy_against_the_clairvoyant_limit():
+    records = [
+        _rec("s1", "passive", 0, 12), _rec("s1", "strategy", 0, 6), _rec("s1", "clairvoyant", 0, 4),
+        _rec("s1", "passive", 1, 8), _rec("s1", "strategy", 1, 4), _rec("s1", "clairvoyant", 1, 2),
+    ]  # fmt: skip
+    s = summarise(records)
+    e = s["families"]["all"]["policies"]
+    assert e["strategy"]["limit_gap"] == pytest.approx(2.0)  # (6 - 4 + 4 - 2) / 2
+    assert e["strategy"]["limit_ratio"] == pytest.approx(10 / 6)
+    assert e["passive"]["limit_gap"] == pytest.approx(7.0) and "limit_gap" not in e["clairvoyant"]
+    text = format_summary(s)
+    assert "| strategy | 2 | 1 | 5.0 | 0.50 [0.50, 0.50] | +2.0 | 1.67 [" in text
+    assert "| clairvoyant | 2 | 1 | 3.0 |" in text and "| — | — |" in text
+    plain = format_summary(summarise([r for r in records if r["policy"] != "clairvoyant"]))
+    assert "gap to clairvoyant" not in plain

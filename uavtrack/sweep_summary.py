@@ -10,6 +10,9 @@ safety minima.
   0, so the summary of the same records is always the same).
 - **Worst scenarios**: per scenario, the same ratio over its seeds; a scenario whose whole
   interval lies above 1 is one where the policy is worse than the baseline beyond chance.
+- **Limit**: where the clairvoyant reference ran (planner/sim/clairvoyant.py), each policy's
+  gap to it (mean over the paired runs of policy's loss − the reference's) and its ratio to it
+  (Σ policy / Σ reference, with the same interval).
 - **Safety**: the smallest UAV-UAV separation and UAV-obstacle clearance over the runs, and how
   many runs came closer than the scenario's d_min.
 """
@@ -25,6 +28,8 @@ import numpy as np
 
 RESAMPLES = 2000
 WORST = 5
+#: The reference every other policy is measured against, when the sweep ran it.
+LIMIT = "clairvoyant"
 
 
 def ratio_interval(
@@ -84,6 +89,11 @@ def _family_summary(rows: list[dict[str, Any]], policies: list[str], baseline: s
             ratio, lo, hi = ratio_interval([p for p, _ in pairs], [b for _, b in pairs], rng)
             entry.update(paired_runs=len(pairs), ratio=ratio, ratio_lo=lo, ratio_hi=hi)
             worst[policy] = _worst(loss, policy, baseline, rng)
+        if LIMIT in policies and policy != LIMIT:
+            pairs = [(v[policy], v[LIMIT]) for v in loss.values() if policy in v and LIMIT in v]
+            ratio, lo, hi = ratio_interval([p for p, _ in pairs], [b for _, b in pairs], rng)
+            gap = float(np.mean([p - b for p, b in pairs])) if pairs else None
+            entry.update(limit_gap=gap, limit_ratio=ratio, limit_ratio_lo=lo, limit_ratio_hi=hi)
         table[policy] = entry
     return {"policies": table, "worst": worst}
 
@@ -136,17 +146,30 @@ def format_summary(summary: dict[str, Any]) -> str:
              f"Tracking loss: the sum over a run's targets of the decision steps with no UAV"
              f" sensing the target. Ratio: Σ policy / Σ {base} over the runs both made (paired by"
              " seed), with the 95 % bootstrap interval.", ""]  # fmt: skip
+    limited = LIMIT in summary["policies"]
+    if limited:
+        lines += [f"The limit is the {LIMIT} reference (planner/sim/clairvoyant.py): gap = mean of"
+                  f" policy − {LIMIT} over the paired runs; ratio = Σ policy / Σ {LIMIT}.", ""]  # fmt: skip
     for family, fs in summary["families"].items():
+        extra = f" gap to {LIMIT} | ratio to {LIMIT} [95 %] |" if limited else ""
         lines += [f"## {'All families' if family == 'all' else 'Family ' + family}", "",
                   f"| policy | runs | scenarios | mean loss per run | ratio to {base} [95 %] |"
-                  " min UAV-UAV (m) | min UAV-obstacle (m) | runs below d_min |",
-                  "|---|---|---|---|---|---|---|---|"]  # fmt: skip
+                  f"{extra} min UAV-UAV (m) | min UAV-obstacle (m) | runs below d_min |",
+                  "|---|---|---|---|---|---|---|---|" + ("---|---|" if limited else "")]  # fmt: skip
         for policy, e in fs["policies"].items():
             ratio = "—" if policy == base else _ratio(e["ratio"], e["ratio_lo"], e["ratio_hi"])
+            cells = ""
+            if limited:
+                if policy == LIMIT:
+                    cells = " — | — |"
+                else:
+                    gap = "n/a" if e["limit_gap"] is None else f"{e['limit_gap']:+.1f}"
+                    cells = (f" {gap} |"
+                             f" {_ratio(e['limit_ratio'], e['limit_ratio_lo'], e['limit_ratio_hi'])} |")  # fmt: skip
             lines.append(
                 f"| {policy} | {e['runs']} | {e['scenarios']} | {e['mean_loss']:.1f} | {ratio} |"
-                f" {_num(e['min_uav_separation_m'])} | {_num(e['min_obstacle_clearance_m'])} |"
-                f" {e['runs_below_d_min']} |"
+                f"{cells} {_num(e['min_uav_separation_m'])} |"
+                f" {_num(e['min_obstacle_clearance_m'])} | {e['runs_below_d_min']} |"
             )
         for policy, rows in fs["worst"].items():
             if not rows:
@@ -164,7 +187,7 @@ def format_summary(summary: dict[str, Any]) -> str:
 
 def _ratio(r: float | None, lo: float | None, hi: float | None) -> str:
     if r is None:
-        return "n/a (no baseline loss)"
+        return "n/a (no loss to compare with)"
     if lo is None or hi is None:
         return f"{r:.2f}"
     return f"{r:.2f} [{lo:.2f}, {hi:.2f}]"

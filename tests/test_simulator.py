@@ -179,8 +179,19 @@ def test_build_snapshot_takes_fixed_parameters_from_the_scenario(small_mapping):
 
 
 def test_catalogue_names():
-    assert POLICIES == ("passive", "strategy", "nashq", "iql", "route-oracle")
+    assert POLICIES == ("passive", "strategy", "nashq", "iql", "route-oracle", "clairvoyant")
     assert LEARNED == ("nashq", "iql")
+
+
+def test_the_clairvoyant_reference_rolls_out_strategy_with_the_ablations_and_passive(small_mapping):
+    from planner.sim.clairvoyant import ClairvoyantPolicy
+
+    sc = scenario_from_mapping(small_mapping, "s")
+    p = make_policy("clairvoyant", sc, PolicyOptions(use_mda=False, use_relay=False))
+    assert type(p) is ClairvoyantPolicy and p.name == "clairvoyant" and p.horizon_steps == 20
+    strategy, passive = p.bases
+    assert type(strategy) is StrategyPolicy and type(passive) is PassivePolicy
+    assert (strategy.use_mda, strategy.use_intent, strategy.use_relay) == (False, True, False)
     assert PolicyOptions() == PolicyOptions(True, True, True, None, None)
 
 
@@ -203,7 +214,7 @@ def test_make_passive_and_unknown(small_mapping):
     with pytest.raises(UnknownPolicyError) as exc:
         make_policy("magic", sc)
     assert str(exc.value) == (
-        "unknown policy 'magic'; available: passive, strategy, nashq, iql, route-oracle"
+        "unknown policy 'magic'; available: passive, strategy, nashq, iql, route-oracle, clairvoyant"
     )
 
 

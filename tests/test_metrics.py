@@ -256,3 +256,26 @@ def test_escape_probability_path_of_1e12_m_counts_as_still():
     # Just above it, the ratio applies: all of the path escaped.
     pos = np.array([[[0.0, 0.0]], [[2e-12, 0.0]], [[2e-12, 0.0]]])
     assert escape_probability(pos, seen) == pytest.approx([1.0])
+
+
+def test_run_metrics_come_back_from_their_json(small_mapping):
+    """A sweep record's fields give back the run's metrics; distances over nothing (one UAV,
+    no obstacle) come back as inf."""
+    import json
+    import math
+
+    from planner.config import scenario_from_mapping
+    from planner.sim.baselines import PassivePolicy
+    from planner.sim.metrics import RunMetrics, run_metrics
+    from planner.sim.simulator import Simulator
+
+    small_mapping["obstacles"] = []
+    small_mapping["uavs"] = small_mapping["uavs"][:1]
+    sc = scenario_from_mapping(small_mapping, "one.yaml")
+    metrics = run_metrics(Simulator(sc).run(PassivePolicy(), 3, steps=6))
+    assert metrics.min_uav_separation_m == math.inf == metrics.min_obstacle_clearance_m
+    back = RunMetrics.from_json(json.loads(json.dumps(metrics.to_json())))
+    assert back.to_json() == metrics.to_json()  # the same, to the record's 6 decimals
+    assert back.min_uav_separation_m == math.inf == back.min_obstacle_clearance_m
+    assert back.tracking_loss == metrics.tracking_loss and back.seed == 3 and back.steps == 6
+    assert back.track_rmse_m == pytest.approx(metrics.track_rmse_m, abs=1e-6)

@@ -48,7 +48,7 @@ def test_ratio_interval_by_hand():
 
 def _rec(scenario, policy, seed, loss, family="f", sep=10.0, clear=10.0, d_min=5.0):
     return {"scenario": scenario, "scenario_sha256": scenario, "policy": policy, "seed": seed,
-            "total_loss": loss, "family": family, "min_uav_separation_m": sep,
+            "steps": 10, "total_loss": loss, "family": family, "min_uav_separation_m": sep,
             "min_obstacle_clearance_m": clear, "d_min_m": d_min}  # fmt: skip
 
 
@@ -122,9 +122,12 @@ def test_records_are_written_and_a_stopped_sweep_resumes_without_repeats(tmp_pat
 def test_a_changed_scenario_file_is_a_new_cell(tmp_path):
     path = _short(tmp_path, "a")
     first = sweep.plan_cells(sweep.scenario_files([path]), ["passive"], [0])
-    path.write_text(path.read_text().replace("steps: 8", "steps: 9"))
+    path.write_text(path.read_text() + "# edited: another scenario to the sweep\n")
     second = sweep.plan_cells(sweep.scenario_files([path]), ["passive"], [0])
     assert first[0].key != second[0].key and first[0].key[1:] == second[0].key[1:]
+    # Fewer steps asked: another cell too.
+    short = sweep.plan_cells(sweep.scenario_files([path]), ["passive"], [0], steps=5)
+    assert short[0].key[:3] == second[0].key[:3] and (second[0].key[3], short[0].key[3]) == (8, 5)
 
 
 def test_a_cut_short_last_record_is_dropped_and_a_damaged_one_refused(tmp_path):

@@ -184,15 +184,18 @@ def _build_parser() -> argparse.ArgumentParser:
         help="re-run the paper's comparison over many seeds and write a Markdown report",
         description=(
             "Runs passive, strategy, iql and nashq (the shipped policies) and the"
-            " route-oracle reference on both paper scenarios over --seeds and writes OUT"
-            " (Markdown: per target mean ± 95% interval of the tracking loss, escape"
-            " probability, smallest separations, the paper's"
-            " single-run figures) and OUT-stem_figures/ (PNG, first seed)."
+            " route-oracle and clairvoyant references on both paper scenarios over --seeds and"
+            " writes OUT (Markdown: per target mean ± 95%% interval of the tracking loss, escape"
+            " probability, smallest separations, the paper's single-run figures) and"
+            " OUT-stem_figures/ (PNG, first seed). The runs' records are kept in OUT-stem_runs/:"
+            " a stopped report, run again, does only the runs it lacks."
         ),
     )
     rp.add_argument("--out", type=Path, required=True, metavar="FILE.md")
     rp.add_argument("--seeds", default="1000-1049", help="evaluation seeds (default 1000-1049)")
     rp.add_argument("--jobs", type=int, default=2, help="parallel processes (default 2)")
+    rp.add_argument("--ray", metavar="ADDRESS", default=None,
+                    help="run the report's runs on an existing Ray cluster (HOST:PORT or auto)")
     rp.add_argument(
         "--steps",
         type=int,
@@ -546,7 +549,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
         scenario = load_scenario(ROOT / "configs" / f"{name}.yaml")
         for kind in ("nashq", "iql"):
             load_policy(shipped_policy_path(scenario, kind), scenario, kind)
-    build_report(args.out, seeds, args.jobs, steps=args.steps)
+    build_report(args.out, seeds, args.jobs, steps=args.steps, ray_address=args.ray)
     print(f"report: {args.out}")
     return 0
 

@@ -1,10 +1,14 @@
 """`uavtrack report`: the paper's comparison, re-run as seeded Monte Carlo, written as Markdown.
 
-Runs passive, strategy, iql, nashq and the route-oracle reference on both paper scenarios over
-the given seeds (default 1000-1049, disjoint from every training seed), and writes a table per
-target (mean ± 95 % interval of the tracking loss, escape probability, smallest separation and
-clearance) beside the paper's single-run figures, plus Fig. 7 / Fig. 8 style pictures of the
-first seed next to it.
+Runs passive, strategy, iql, nashq and the route-oracle and clairvoyant references on both paper
+scenarios over the given seeds (default 1000-1049, disjoint from every training seed), and writes
+a table per target (mean ± 95 % interval of the tracking loss, escape probability, smallest
+separation and clearance) beside the paper's single-run figures, plus Fig. 7 / Fig. 8 style
+pictures of the first seed next to it.
+
+The runs go through the sweep engine (uavtrack/sweep.py): their records are kept in
+``OUT-stem_runs/records.jsonl``, so a stopped report run again does only the runs it lacks, and
+``ray`` sends them to a Ray cluster.
 """
 
 from __future__ import annotations
@@ -16,8 +20,9 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import TextIO
 
-from planner.sim.metrics import RunMetrics, run_metrics
+from planner.sim.metrics import RunMetrics
 from planner.sim.simulator import Simulator
+from uavtrack import sweep
 from uavtrack.config_io import load_scenario
 from uavtrack.evaluate import summarise
 from uavtrack.policy_io import open_policy
@@ -25,7 +30,10 @@ from uavtrack.policy_io import POLICY_DIR
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ("scenario1", "scenario2")
-REPORT_POLICIES = ("passive", "strategy", "iql", "nashq", "route-oracle")
+REPORT_POLICIES = ("passive", "strategy", "iql", "nashq", "route-oracle", "clairvoyant")
+#: The figures of the first seed are drawn for these (the clairvoyant reference's run would cost
+#: as much again as all the others).
+FIGURE_POLICIES = ("passive", "strategy", "iql", "nashq", "route-oracle")
 #: The paper's single-run tracking losses (Sect. 5): proposed method vs passive.
 PAPER = {
     ("scenario1", "T1"): {"nashq": 0, "passive": 29},
@@ -34,17 +42,14 @@ PAPER = {
 }
 
 
-def _run_one(
-    job: tuple[str, str, int, str | None, int | None],
-) -> tuple[str, str, int, RunMetrics]:
+def _plot_one(job: tuple[str, str, int, str, int | None]) -> None:
+    """The figures of one run (the first seed's)."""
+    from uavtrack.plots import write_run_plots
+
     scenario_name, policy_name, seed, plot_dir, steps = job
     scenario = load_scenario(ROOT / "configs" / f"{scenario_name}.yaml")
-    record = Simulator(scenario).run(open_policy(policy_name, scenario), seed, steps)
-    if plot_dir is not None:
-        from uavtrack.plots import write_run_plots
-
-        write_run_plots(record, Path(plot_dir))
-    return scenario_name, policy_name, seed, run_metrics(record)
+    write_run_plots(Simulator(scenario).run(open_policy(policy_name, scenario), seed, steps),
+                    Path(plot_dir))  # fmt: skip
 
 
 def _m(x: object) -> str:
@@ -82,26 +87,27 @@ def build_report(
     out: Path,
     seeds: list[int],
     jobs: int,
-    progress: TextIO | None = sys.stderr,
+    progress: TextIO | None = None,
     steps: int | None = None,
+    ray_address: str | None = None,
 ) -> str:
-    """Run every (scenario, policy, seed), write the Markdown report to ``out`` and its figures
+    """Run every (scenario, policy, seed) through the sweep engine (records kept beside
+    ``out``, so a stopped report resumes), write the Markdown report to ``out`` and its figures
     beside it; return the text. ``steps`` shortens every run (None: each scenario's own)."""
     figures = out.parent / (out.stem + "_figures")
     figures.mkdir(parents=True, exist_ok=True)
-    work = [
-        (s, p, seed, str(figures) if seed == seeds[0] else None, steps)
-        for s in SCENARIOS
-        for p in REPORT_POLICIES
-        for seed in seeds
-    ]
+    files = [sweep.ScenarioFile.read(ROOT / "configs" / f"{s}.yaml") for s in SCENARIOS]
+    cells = sweep.plan_cells(files, REPORT_POLICIES, seeds, steps)
+    records = sweep.run_sweep(cells, out.parent / (out.stem + "_runs"), jobs=jobs,
+                              ray_address=ray_address, log=progress or sys.stderr)  # fmt: skip
     results: dict[tuple[str, str], list[RunMetrics]] = {}
+    for r in records:
+        results.setdefault((str(r["scenario"]), str(r["policy"])), []).append(
+            RunMetrics.from_json(r)
+        )
+    plots = [(s, p, seeds[0], str(figures), steps) for s in SCENARIOS for p in FIGURE_POLICIES]
     with ProcessPoolExecutor(max_workers=max(1, jobs)) as pool:
-        for k, (s, p, seed, metrics) in enumerate(pool.map(_run_one, work), start=1):
-            results.setdefault((s, p), []).append(metrics)
-            if progress is not None:
-                loss = ", ".join(f"{t}={v}" for t, v in metrics.tracking_loss.items())
-                print(f"[{k}/{len(work)}] {s} {p} seed {seed}: {loss}", file=progress, flush=True)
+        list(pool.map(_plot_one, plots))
     for s in SCENARIOS:
         q_png = POLICY_DIR / f"{s}_nashq_q.png"
         if q_png.exists():
@@ -123,6 +129,9 @@ def build_report(
         "route-oracle is a reference, not a controller: the strategy policy told the targets'"
         " scripted routes (`planner/sim/route_oracle.py`), what perfect long-range prediction could"
         " give.",
+        "clairvoyant is the limit beside the others (`planner/sim/clairvoyant.py`): strategy and"
+        " passive rolled out 20 steps on exact copies of the run, the targets' reactions included,"
+        " the better one's action flown at each step; the best team could lose no more than it.",
         *_learned_lines(),
         "",
         "| scenario | target | policy | tracking loss | escape probability | min UAV-UAV (m) |"
@@ -155,7 +164,8 @@ def build_report(
             verdict.append(
                 f"- {s} {t}: strategy {st:.1f} vs passive {pa:.1f}"
                 f" (ratio {st / pa if pa else 0:.2f}); route-oracle"
-                f" {summaries['route-oracle']['tracking_loss_mean'][t]:.1f}."  # type: ignore[index]
+                f" {summaries['route-oracle']['tracking_loss_mean'][t]:.1f}; the clairvoyant limit"
+                f" {summaries['clairvoyant']['tracking_loss_mean'][t]:.1f}."  # type: ignore[index]
             )
         seps = [summaries[p]["min_uav_separation_m"] for p in ("nashq",)]
         verdict.append(f"- {s}: smallest nashq separation {_m(seps[0])} m (d_min = 5 m).")

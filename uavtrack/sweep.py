@@ -4,7 +4,7 @@ one JSON record per run, resumable, on local worker processes or on a Ray cluste
 Records go to ``OUT/records.jsonl`` as each run ends (one line, flushed and synced), so a sweep
 that is stopped loses at most the runs under way; started again with the same ``OUT`` it runs only
 the cells that have no record. A cell is keyed by the scenario file's content (SHA-256), the
-policy and the seed: a scenario file that changed is a new cell, and records of other sweeps in
+policy, the seed and the number of decision steps: a scenario file that changed is a new cell, and records of other sweeps in
 the same folder are kept and left out of this sweep's summary. A last line cut short by a crash
 is dropped (and said so); a damaged line elsewhere stops the sweep with its line number.
 
@@ -70,13 +70,16 @@ class ScenarioFile:
 
 @dataclass(frozen=True)
 class Cell:
+    """One run: a scenario, a policy, a seed and how many decision steps to fly."""
+
     scenario: ScenarioFile
     policy: str
     seed: int
+    steps: int
 
     @property
-    def key(self) -> tuple[str, str, int]:
-        return (self.scenario.sha256, self.policy, self.seed)
+    def key(self) -> tuple[str, str, int, int]:
+        return (self.scenario.sha256, self.policy, self.seed, self.steps)
 
 
 def scenario_files(paths: Sequence[Path]) -> list[ScenarioFile]:
@@ -102,16 +105,25 @@ def scenario_files(paths: Sequence[Path]) -> list[ScenarioFile]:
     return files
 
 
-def plan_cells(files: Sequence[ScenarioFile], policies: Sequence[str], seeds: Sequence[int]) -> list[Cell]:
-    """Every (scenario, policy, seed), scenario-major; each learned policy checked to have its
-    file for each scenario before anything runs."""
+def plan_cells(
+    files: Sequence[ScenarioFile],
+    policies: Sequence[str],
+    seeds: Sequence[int],
+    steps: int | None = None,
+) -> list[Cell]:
+    """Every (scenario, policy, seed), scenario-major, for ``steps`` decision steps (None: each
+    scenario's own); each learned policy checked to have its file for each scenario before
+    anything runs."""
     from uavtrack.policy_io import open_policy
 
+    cells = []
     for f in files:
         scenario = _scenario(f)
         for policy in policies:
             open_policy(policy, scenario)  # a missing policy file is refused now, in one line
-    return [Cell(f, p, s) for f in files for p in policies for s in seeds]
+        length = scenario.time.steps if steps is None else steps
+        cells += [Cell(f, p, s, length) for p in policies for s in seeds]
+    return cells
 
 
 def _scenario(f: ScenarioFile) -> Any:
@@ -127,7 +139,7 @@ def run_cell(cell: Cell) -> dict[str, Any]:
 
     started = time.perf_counter()
     scenario = _scenario(cell.scenario)
-    record = Simulator(scenario).run(open_policy(cell.policy, scenario), cell.seed)
+    record = Simulator(scenario).run(open_policy(cell.policy, scenario), cell.seed, cell.steps)
     metrics = run_metrics(record).to_json()
     loss = metrics["tracking_loss"]
     return {
@@ -145,8 +157,9 @@ def run_cell(cell: Cell) -> dict[str, Any]:
     }
 
 
-def record_key(record: dict[str, Any]) -> tuple[str, str, int]:
-    return (str(record["scenario_sha256"]), str(record["policy"]), int(record["seed"]))
+def record_key(record: dict[str, Any]) -> tuple[str, str, int, int]:
+    return (str(record["scenario_sha256"]), str(record["policy"]), int(record["seed"]),
+            int(record["steps"]))  # fmt: skip
 
 
 def read_records(path: Path, warn: TextIO | None = None) -> list[dict[str, Any]]:

@@ -10,7 +10,9 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -101,6 +103,27 @@ class RunMetrics:
             "mean_sensing": {k: num(v) for k, v in self.mean_sensing.items()},
             "safety_replacements": self.safety_replacements,
         }
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> RunMetrics:
+        """The inverse of :meth:`to_json` (a sweep record holds these fields): a smallest
+        distance written as null was over nothing (inf), any other null was not a number."""
+
+        def num(x: Any, missing: float = math.nan) -> float:
+            return missing if x is None else float(x)
+
+        return cls(
+            seed=int(data["seed"]),
+            steps=int(data["steps"]),
+            tracking_loss={str(k): int(v) for k, v in data["tracking_loss"].items()},
+            escape_probability={str(k): num(v) for k, v in data["escape_probability"].items()},
+            min_uav_separation_m=num(data["min_uav_separation_m"], math.inf),
+            min_obstacle_clearance_m=num(data["min_obstacle_clearance_m"], math.inf),
+            track_rmse_m=num(data["track_rmse_m"]),
+            flight_distance_m={str(k): num(v) for k, v in data["flight_distance_m"].items()},
+            mean_sensing={str(k): num(v) for k, v in data["mean_sensing"].items()},
+            safety_replacements=int(data.get("safety_replacements", 0)),
+        )
 
 
 def run_metrics(record: RunRecord) -> RunMetrics:

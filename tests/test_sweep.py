@@ -127,7 +127,7 @@ def test_a_changed_scenario_file_is_a_new_cell(tmp_path):
     assert first[0].key != second[0].key and first[0].key[1:] == second[0].key[1:]
     # Fewer steps asked: another cell too.
     short = sweep.plan_cells(sweep.scenario_files([path]), ["passive"], [0], steps=5)
-    assert short[0].key[:3] == second[0].key[:3] and (second[0].key[3], short[0].key[3]) == (8, 5)
+    assert short[0].key[:4] == second[0].key[:4] and (second[0].key[4], short[0].key[4]) == (8, 5)
 
 
 def test_a_cut_short_last_record_is_dropped_and_a_damaged_one_refused(tmp_path):
@@ -289,3 +289,61 @@ def test_the_summary_measures_every_policy_against_the_clairvoyant_limit():
     assert "| clairvoyant | 2 | 1 | 3.0 |" in text and "| — | — |" in text
     plain = format_summary(summarise([r for r in records if r["policy"] != "clairvoyant"]))
     assert "gap to clairvoyant" not in plain
+
+
+def test_a_file_named_twice_is_one_cell_and_is_run_once(tmp_path, monkeypatch):
+    a = _short(tmp_path, "a")
+    files = sweep.scenario_files([tmp_path, a, Path(str(a.resolve()))])  # the folder holds a.yaml
+    assert [f.name for f in files] == ["a"]
+    cells = sweep.plan_cells(files, ["passive"], [0, 0, 1])
+    assert [c.seed for c in cells] == [0, 1]
+
+
+def test_a_record_whose_newline_was_not_written_is_kept_and_its_line_ended(tmp_path):
+    path = tmp_path / sweep.RECORDS
+    good = json.dumps(_rec("s", "passive", 0, 3))
+    path.write_text(good + "\n" + json.dumps(_rec("s", "passive", 1, 4)))
+    records = sweep.read_records(path)
+    assert [r["seed"] for r in records] == [0, 1] and path.read_text().endswith("}\n")
+    sweep.RecordFile(path).append(_rec("s", "passive", 2, 5))
+    assert [r["seed"] for r in sweep.read_records(path)] == [0, 1, 2]
+
+
+def test_a_retrained_policy_file_is_a_new_cell(tmp_path, monkeypatch):
+    """The key holds a learned policy's file by its SHA-256: records of an older file are not
+    reused for a new one."""
+    import shutil
+
+    from uavtrack import policy_io
+
+    shipped = ROOT / "configs" / "policies" / "scenario1_iql.json"
+    mine = tmp_path / "policies"
+    mine.mkdir()
+    shutil.copy(shipped, mine / shipped.name)
+    monkeypatch.setattr(policy_io, "POLICY_DIR", mine)
+    files = sweep.scenario_files([ROOT / "configs" / "scenario1.yaml"])
+    before = sweep.plan_cells(files, ["iql", "passive"], [0])
+    data = json.loads((mine / shipped.name).read_text())
+    data["training"]["note"] = "retrained"
+    (mine / shipped.name).write_text(json.dumps(data))
+    after = sweep.plan_cells(files, ["iql", "passive"], [0])
+    assert before[0].key != after[0].key and before[1].key == after[1].key
+    assert before[1].policy_sha256 == ""  # passive has no file
+
+
+def test_a_run_that_fails_is_named_and_the_finished_ones_kept(tmp_path, monkeypatch):
+    cells = _cells(tmp_path, seeds=(0,))
+    real = sweep.run_cell
+
+    def fail_on_b(cell):
+        if cell.scenario.name == "b" and cell.policy == "strategy":
+            raise ValueError("a bug")
+        return real(cell)
+
+    monkeypatch.setattr(sweep, "run_cell", fail_on_b)
+    with pytest.raises(sweep.RunFailed, match=r"the run of b \(.*b\.yaml\) with strategy, seed 0,"
+                                              r" failed: ValueError: a bug"):  # fmt: skip
+        sweep.run_sweep(cells, tmp_path / "out", jobs=1, progress=False)
+    kept = sweep.read_records(tmp_path / "out" / sweep.RECORDS)
+    assert [(r["scenario"], r["policy"]) for r in kept] == [
+        ("a", "passive"), ("a", "strategy"), ("b", "passive")]

@@ -683,7 +683,6 @@ def _cmd_tlog(args: argparse.Namespace) -> int:
     return 0
 
 
-#: Each subcommand and the function that runs it; ``_build_parser`` defines their flags.
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from planner.sim.factory import POLICIES
     from uavtrack import sweep
@@ -737,6 +736,7 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
     return 0
 
 
+#: Each subcommand and the function that runs it; ``_build_parser`` defines their flags.
 COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
     "scenarios": _cmd_scenarios,
     "sweep": _cmd_sweep,
@@ -757,6 +757,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from planner.sim.factory import UnknownPolicyError
     from uavtrack.usage import UsageError
     from uavtrack.link.endpoint import LinkError
+    from uavtrack.sweep import RunFailed
 
     parser = _build_parser()
     args = parser.parse_args(argv)
@@ -768,6 +769,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ConfigError, UsageError, UnknownPolicyError, PolicyFileError, LinkError) as exc:
         print(f"uavtrack: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    except RunFailed as exc:  # a bug in a run: named, the other runs' records kept
+        print(f"uavtrack: error: {exc}; the other runs' records are kept", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("uavtrack: interrupted", file=sys.stderr)
         return 130

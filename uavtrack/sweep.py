@@ -4,7 +4,7 @@ one JSON record per run, resumable, on local worker processes or on a Ray cluste
 Records go to ``OUT/records.jsonl`` as each run ends (one line, flushed and synced), so a sweep
 that is stopped loses at most the runs under way; started again with the same ``OUT`` it runs only
 the cells that have no record. A cell is keyed by the scenario file's content (SHA-256), the
-policy, the seed and the number of decision steps: a scenario file that changed is a new cell, and records of other sweeps in
+policy (and a learned policy's file, by its SHA-256), the seed and the number of decision steps: a scenario file that changed is a new cell, and records of other sweeps in
 the same folder are kept and left out of this sweep's summary. A last line cut short by a crash
 is dropped (and said so); a damaged line elsewhere stops the sweep with its line number.
 
@@ -70,16 +70,18 @@ class ScenarioFile:
 
 @dataclass(frozen=True)
 class Cell:
-    """One run: a scenario, a policy, a seed and how many decision steps to fly."""
+    """One run: a scenario, a policy (with the SHA-256 of its file, for a learned one), a seed
+    and how many decision steps to fly."""
 
     scenario: ScenarioFile
     policy: str
     seed: int
     steps: int
+    policy_sha256: str = ""
 
     @property
-    def key(self) -> tuple[str, str, int, int]:
-        return (self.scenario.sha256, self.policy, self.seed, self.steps)
+    def key(self) -> tuple[str, str, str, int, int]:
+        return (self.scenario.sha256, self.policy, self.policy_sha256, self.seed, self.steps)
 
 
 def scenario_files(paths: Sequence[Path]) -> list[ScenarioFile]:
@@ -96,10 +98,13 @@ def scenario_files(paths: Sequence[Path]) -> list[ScenarioFile]:
             found.append(p)
         else:
             raise ConfigError(f"{p}: no such file or folder")
-    files = [ScenarioFile.read(p) for p in found]
+    unique: dict[Path, Path] = {}  # a file named twice (a folder and a file in it) counts once
+    for p in found:
+        unique.setdefault(p.resolve(), p)
+    files = [ScenarioFile.read(p) for p in unique.values()]
     seen: dict[str, str] = {}
     for f in files:
-        if f.name in seen and seen[f.name] != f.path:
+        if f.name in seen:
             raise ConfigError(f"{f.path}: scenario name {f.name!r} is also {seen[f.name]}'s")
         seen[f.name] = f.path
     return files
@@ -114,16 +119,22 @@ def plan_cells(
     """Every (scenario, policy, seed), scenario-major, for ``steps`` decision steps (None: each
     scenario's own); each learned policy checked to have its file for each scenario before
     anything runs."""
-    from uavtrack.policy_io import open_policy
+    from planner.sim.factory import LEARNED
+    from uavtrack.policy_io import open_policy, shipped_policy_path
 
     cells = []
     for f in files:
         scenario = _scenario(f)
+        prints = {}
         for policy in policies:
             open_policy(policy, scenario)  # a missing policy file is refused now, in one line
+            prints[policy] = (
+                hashlib.sha256(shipped_policy_path(scenario, policy).read_bytes()).hexdigest()
+                if policy in LEARNED else ""
+            )  # fmt: skip
         length = scenario.time.steps if steps is None else steps
-        cells += [Cell(f, p, s, length) for p in policies for s in seeds]
-    return cells
+        cells += [Cell(f, p, s, length, prints[p]) for p in policies for s in seeds]
+    return list(dict.fromkeys(cells))  # each cell once, in order
 
 
 def _scenario(f: ScenarioFile) -> Any:
@@ -150,6 +161,7 @@ def run_cell(cell: Cell) -> dict[str, Any]:
         "features": features(scenario),
         "d_min_m": scenario.algorithm.d_min_m,
         "policy": cell.policy,
+        "policy_sha256": cell.policy_sha256,
         **metrics,
         "total_loss": int(sum(loss.values())),  # type: ignore[union-attr]
         "wall_s": round(time.perf_counter() - started, 3),
@@ -157,8 +169,9 @@ def run_cell(cell: Cell) -> dict[str, Any]:
     }
 
 
-def record_key(record: dict[str, Any]) -> tuple[str, str, int, int]:
-    return (str(record["scenario_sha256"]), str(record["policy"]), int(record["seed"]),
+def record_key(record: dict[str, Any]) -> tuple[str, str, str, int, int]:
+    return (str(record["scenario_sha256"]), str(record["policy"]),
+            str(record.get("policy_sha256", "")), int(record["seed"]),
             int(record["steps"]))  # fmt: skip
 
 
@@ -170,6 +183,16 @@ def read_records(path: Path, warn: TextIO | None = None) -> list[dict[str, Any]]
     if not path.exists():
         return []
     raw = path.read_bytes()
+    if raw and not raw.endswith(b"\n"):
+        last = raw.rsplit(b"\n", 1)[-1]
+        try:  # a whole record whose newline was not written: end its line, keep it
+            record_key(json.loads(last))
+        except (ValueError, KeyError, TypeError):
+            pass
+        else:
+            with path.open("ab") as f:
+                f.write(b"\n")
+            raw += b"\n"
     lines = raw.split(b"\n")
     records: list[dict[str, Any]] = []
     good_end = 0
@@ -235,7 +258,7 @@ def run_sweep(
     bar = _progress(len(cells), len(cells) - len(todo), progress, log)
     try:
         engine = _ray_results if ray_address else _local_results
-        for record in engine(todo, jobs or os.cpu_count() or 1, ray_address):
+        for record in engine(todo, jobs or os.cpu_count() or 1, ray_address) if todo else ():
             records.append(record)
             done[record_key(record)] = record
             bar(record)
@@ -250,23 +273,42 @@ def run_sweep(
     return [done[c.key] for c in cells]
 
 
+class RunFailed(RuntimeError):
+    """A run raised: the message names its cell (the records of the others are kept)."""
+
+
+def _failed(cell: Cell, exc: BaseException) -> RunFailed:
+    return RunFailed(f"the run of {cell.scenario.name} ({cell.scenario.path}) with"
+                     f" {cell.policy}, seed {cell.seed}, failed: {type(exc).__name__}: {exc}")  # fmt: skip
+
+
 def _local_results(cells: Sequence[Cell], jobs: int, _: str | None) -> Iterator[dict[str, Any]]:
     if jobs <= 1 or len(cells) <= 1:
         for cell in cells:
-            yield run_cell(cell)
+            try:
+                record = run_cell(cell)
+            except Exception as exc:
+                raise _failed(cell, exc) from exc
+            yield record
         return
     with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn")) as pool:
-        pending: set[Future[dict[str, Any]]] = set()
+        pending: dict[Future[dict[str, Any]], Cell] = {}
         queue = iter(cells)
         try:
             for cell in _take(queue, 2 * jobs):
-                pending.add(pool.submit(run_cell, cell))
+                pending[pool.submit(run_cell, cell)] = cell
             while pending:
-                finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-                for future in finished:
-                    yield future.result()
-                    for cell in _take(queue, 1):
-                        pending.add(pool.submit(run_cell, cell))
+                finished, _running = wait(pending, return_when=FIRST_COMPLETED)
+                done_now = [(future, pending.pop(future)) for future in finished]
+                for future, _cell in done_now:  # every good one recorded before any error
+                    if future.exception() is None:
+                        yield future.result()
+                for future, cell in done_now:
+                    error = future.exception()
+                    if error is not None:
+                        raise _failed(cell, error)
+                for cell in _take(queue, len(finished)):
+                    pending[pool.submit(run_cell, cell)] = cell
         except BaseException:
             for future in pending:
                 future.cancel()
@@ -285,12 +327,17 @@ def _ray_results(cells: Sequence[Cell], jobs: int, address: str | None) -> Itera
         task = ray.remote(run_cell)
         width = max(2, 2 * int(ray.cluster_resources().get("CPU", jobs)))
         queue = iter(cells)
-        pending = [task.remote(c) for c in _take(queue, width)]
+        pending = {task.remote(c): c for c in _take(queue, width)}
         while pending:
-            finished, pending = ray.wait(pending, num_returns=1)
+            finished, _ = ray.wait(list(pending), num_returns=1)
             for ref in finished:
-                yield ray.get(ref)
-            pending += [task.remote(c) for c in _take(queue, len(finished))]
+                cell = pending.pop(ref)
+                try:
+                    record = ray.get(ref)
+                except Exception as exc:  # the task's own error, as Ray hands it back
+                    raise _failed(cell, getattr(exc, "cause", None) or exc) from exc
+                yield record
+            pending |= {task.remote(c): c for c in _take(queue, len(finished))}
     finally:
         ray.shutdown()
 

@@ -92,3 +92,16 @@ def test_it_refuses_to_run_without_the_run_and_bad_settings():
     ref = ClairvoyantPolicy()
     with pytest.raises(RuntimeError, match="only in the in-process simulator"):
         ref.decide(None)
+
+
+def test_the_horizon_ends_with_the_run_asked_for_not_the_scenario(small_mapping):
+    """A run of 7 steps of a 20-step scenario: the rollouts stop at step 7."""
+    sc = _scenario(small_mapping, 20)
+    ref = Recording(horizon_steps=4, bases=(PassivePolicy(),))
+    ref.scores = []
+    Simulator(sc).run(ref, seed=0, steps=7)
+    assert [h for _, _, h, _ in ref.scores] == [4, 4, 4, 4, 3, 2, 1]
+    longer = Recording(horizon_steps=4, bases=(PassivePolicy(),))
+    longer.scores = []
+    Simulator(sc).run(longer, seed=0, steps=24)
+    assert [h for _, _, h, _ in longer.scores][18:] == [4, 4, 4, 3, 2, 1]  # past the 20

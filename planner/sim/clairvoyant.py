@@ -69,12 +69,10 @@ class ClairvoyantPolicy:
         if not self.bases:
             raise ValueError("a clairvoyant reference needs at least one base policy")
         self._run: Any = None
-        self._steps = 0
 
     def reset(self, scenario: Scenario, rng: np.random.Generator) -> None:
         for base, child in zip(self.bases, rng.spawn(len(self.bases)), strict=True):
             base.reset(scenario, child)
-        self._steps = scenario.time.steps
         self.chosen = []
         self._run = None
 
@@ -85,7 +83,7 @@ class ClairvoyantPolicy:
     def decide(self, snapshot: Snapshot) -> FloatArray:
         if self._run is None:
             raise RuntimeError("the clairvoyant reference runs only in the in-process simulator")
-        horizon = max(1, min(self.horizon_steps, self._steps - snapshot.step))
+        horizon = max(1, min(self.horizon_steps, self._run.total_steps - snapshot.step))
         firsts = [np.asarray(b.decide(snapshot), dtype=float).reshape(-1) for b in self.bases]
         scores = [self._rollout(i, first, snapshot, horizon) for i, first in enumerate(firsts)]
         best = min(range(len(scores)), key=lambda i: (scores[i], i))

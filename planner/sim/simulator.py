@@ -80,9 +80,18 @@ class LiveRun:
     what a clairvoyant reference rolls forward (planner/sim/clairvoyant.py). ``on_sample(index)``
     is called after every physics sample (the run's record hangs there)."""
 
-    def __init__(self, scenario: Scenario, world_map: WorldMap, world_rng: np.random.Generator) -> None:
+    def __init__(
+        self,
+        scenario: Scenario,
+        world_map: WorldMap,
+        world_rng: np.random.Generator,
+        total_steps: int | None = None,
+    ) -> None:
         sc = scenario
         self.scenario = sc
+        #: How many decision steps the run has (the scenario's, unless the caller asks fewer or
+        #: more): how far ahead there is anything to foresee.
+        self.total_steps = sc.time.steps if total_steps is None else total_steps
         self.map = world_map
         self.world = World(sc, world_map, world_rng)
         self.target_ids = tuple(t.target_id for t in sc.targets)
@@ -172,7 +181,7 @@ class Simulator:
         n_steps = sc.time.steps if steps is None else steps
         substeps = sc.time.substeps
         world_seq, policy_seq = np.random.SeedSequence(seed).spawn(2)
-        live = LiveRun(sc, self.world, np.random.default_rng(world_seq))
+        live = LiveRun(sc, self.world, np.random.default_rng(world_seq), n_steps)
         world = live.world
         policy.reset(sc, np.random.default_rng(policy_seq))
         sees_the_run = getattr(policy, "sees_the_run", False)

@@ -347,3 +347,26 @@ def test_a_run_that_fails_is_named_and_the_finished_ones_kept(tmp_path, monkeypa
     kept = sweep.read_records(tmp_path / "out" / sweep.RECORDS)
     assert [(r["scenario"], r["policy"]) for r in kept] == [
         ("a", "passive"), ("a", "strategy"), ("b", "passive")]
+
+
+def test_over_several_scenarios_the_interval_resamples_scenarios_first():
+    """Two scenarios, five seeds each, every seed alike within its scenario (ratios 0.1 and 1):
+    resampling scenarios gives 0.1, 0.55 or 1, so the interval is [0.1, 1]. Resampling the ten
+    runs as if independent would give about [0.28, 0.82], too narrow for two scenarios."""
+    rng = np.random.default_rng(5)
+    p, b = [1.0] * 5 + [10.0] * 5, [10.0] * 10
+    r, lo, hi = ratio_interval(p, b, rng, ["s1"] * 5 + ["s2"] * 5)
+    assert r == pytest.approx(0.55) and lo == pytest.approx(0.1) and hi == pytest.approx(1.0)
+    _, naive_lo, naive_hi = ratio_interval(p, b, np.random.default_rng(5))
+    assert 0.2 < naive_lo < 0.4 and 0.7 < naive_hi < 0.9
+
+
+def test_a_policy_interval_does_not_depend_on_the_other_policies_swept():
+    base = [_rec(s, pol, seed, loss) for s, pol, seed, loss in [
+        ("s1", "passive", 0, 10), ("s1", "strategy", 0, 3), ("s1", "passive", 1, 10),
+        ("s1", "strategy", 1, 9), ("s2", "passive", 0, 8), ("s2", "strategy", 0, 8)]]  # fmt: skip
+    more = base + [_rec("s1", "iql", 0, 4), _rec("s1", "iql", 1, 4)]
+    one, two = summarise(base), summarise(more)
+    for fam in ("f", "all"):
+        assert one["families"][fam]["policies"]["strategy"] == (
+            two["families"][fam]["policies"]["strategy"])

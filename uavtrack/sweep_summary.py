@@ -6,8 +6,11 @@ safety minima.
   UAV senses the target (planner/sim/metrics.py).
 - **Ratio** of a policy to the baseline over a set of runs: Σ policy's loss / Σ baseline's loss,
   over the (scenario, seed) pairs that both ran (paired by seed: the same world draws). Its 95 %
-  interval is the percentile bootstrap over those pairs (2000 resamples from a generator seeded
-  0, so the summary of the same records is always the same).
+  interval is the percentile bootstrap (2000 resamples). Over several scenarios it resamples
+  the scenarios, then the seeds within each (the seeds of one scenario are alike, so resampling
+  them as if independent would make the interval too narrow); over one scenario, its seeds.
+  Each comparison draws from its own generator, seeded by its family, policy and reference, so
+  the summary of the same records is always the same whatever else the sweep holds.
 - **Worst scenarios**: per scenario, the same ratio over its seeds; a scenario whose whole
   interval lies above 1 is one where the policy is worse than the baseline beyond chance.
 - **Limit**: where the clairvoyant reference ran (planner/sim/clairvoyant.py), each policy's
@@ -20,6 +23,7 @@ safety minima.
 from __future__ import annotations
 
 import math
+import zlib
 from collections import defaultdict
 from collections.abc import Iterable, Sequence
 from typing import Any
@@ -33,17 +37,35 @@ LIMIT = "clairvoyant"
 
 
 def ratio_interval(
-    policy_loss: Sequence[float], baseline_loss: Sequence[float], rng: np.random.Generator
+    policy_loss: Sequence[float],
+    baseline_loss: Sequence[float],
+    rng: np.random.Generator,
+    clusters: Sequence[str] | None = None,
 ) -> tuple[float | None, float | None, float | None]:
     """Σ policy / Σ baseline over paired runs, and its 95 % percentile-bootstrap interval; None
-    where the baseline's sum is 0 (no loss to compare with)."""
+    where the baseline's sum is 0 (no loss to compare with). With ``clusters`` (each run's
+    scenario) naming more than one, the bootstrap is two-stage: clusters, then runs within."""
     p = np.asarray(policy_loss, dtype=float)
     b = np.asarray(baseline_loss, dtype=float)
     if len(p) == 0 or b.sum() <= 0:
         return None, None, None
     ratio = float(p.sum() / b.sum())
-    idx = rng.integers(0, len(p), size=(RESAMPLES, len(p)))
-    bs, ps = b[idx].sum(axis=1), p[idx].sum(axis=1)
+    groups = [np.arange(len(p))]
+    if clusters is not None:
+        labels = np.asarray(clusters)
+        groups = [np.nonzero(labels == c)[0] for c in dict.fromkeys(clusters)]
+    if len(groups) == 1:
+        idx = rng.integers(0, len(p), size=(RESAMPLES, len(p)))
+        bs, ps = b[idx].sum(axis=1), p[idx].sum(axis=1)
+    else:
+        bs, ps = np.zeros(RESAMPLES), np.zeros(RESAMPLES)
+        picks = rng.integers(0, len(groups), size=(RESAMPLES, len(groups)))
+        for k in range(RESAMPLES):
+            for g in picks[k]:
+                members = groups[g]
+                within = members[rng.integers(0, len(members), len(members))]
+                bs[k] += b[within].sum()
+                ps[k] += p[within].sum()
     keep = bs > 0
     if not keep.any():
         return ratio, None, None
@@ -60,12 +82,18 @@ def summarise(records: Iterable[dict[str, Any]], baseline: str = "passive") -> d
     out: dict[str, Any] = {"baseline": baseline, "policies": policies, "families": {}}
     for family in [*families, "all"]:
         chosen = [r for r in rows if family == "all" or r["family"] == family]
-        out["families"][family] = _family_summary(chosen, policies, baseline)
+        out["families"][family] = _family_summary(chosen, policies, baseline, family)
     return out
 
 
-def _family_summary(rows: list[dict[str, Any]], policies: list[str], baseline: str) -> dict[str, Any]:
-    rng = np.random.default_rng(0)
+def _rng(*names: str) -> np.random.Generator:
+    """The generator of one comparison, seeded by what it compares."""
+    return np.random.default_rng(zlib.crc32("|".join(names).encode("utf-8")))
+
+
+def _family_summary(
+    rows: list[dict[str, Any]], policies: list[str], baseline: str, family: str
+) -> dict[str, Any]:
     loss: dict[tuple[str, int], dict[str, float]] = defaultdict(dict)
     for r in rows:
         loss[(str(r["scenario"]), int(r["seed"]))][str(r["policy"])] = float(r["total_loss"])
@@ -85,17 +113,27 @@ def _family_summary(rows: list[dict[str, Any]], policies: list[str], baseline: s
             "runs_below_d_min": sum(_below(r) for r in mine),
         }
         if policy != baseline:
-            pairs = [(v[policy], v[baseline]) for v in loss.values() if policy in v and baseline in v]
-            ratio, lo, hi = ratio_interval([p for p, _ in pairs], [b for _, b in pairs], rng)
+            pairs = _pairs(loss, policy, baseline)
+            ratio, lo, hi = ratio_interval([p for _, p, _ in pairs], [b for _, _, b in pairs],
+                                           _rng(family, policy, baseline), [s for s, _, _ in pairs])  # fmt: skip
             entry.update(paired_runs=len(pairs), ratio=ratio, ratio_lo=lo, ratio_hi=hi)
-            worst[policy] = _worst(loss, policy, baseline, rng)
+            worst[policy] = _worst(loss, policy, baseline, _rng(family, policy, baseline, "worst"))
         if LIMIT in policies and policy != LIMIT:
-            pairs = [(v[policy], v[LIMIT]) for v in loss.values() if policy in v and LIMIT in v]
-            ratio, lo, hi = ratio_interval([p for p, _ in pairs], [b for _, b in pairs], rng)
-            gap = float(np.mean([p - b for p, b in pairs])) if pairs else None
+            pairs = _pairs(loss, policy, LIMIT)
+            ratio, lo, hi = ratio_interval([p for _, p, _ in pairs], [b for _, _, b in pairs],
+                                           _rng(family, policy, LIMIT), [s for s, _, _ in pairs])  # fmt: skip
+            gap = float(np.mean([p - b for _, p, b in pairs])) if pairs else None
             entry.update(limit_gap=gap, limit_ratio=ratio, limit_ratio_lo=lo, limit_ratio_hi=hi)
         table[policy] = entry
     return {"policies": table, "worst": worst}
+
+
+def _pairs(
+    loss: dict[tuple[str, int], dict[str, float]], policy: str, other: str
+) -> list[tuple[str, float, float]]:
+    """(scenario, policy's loss, other's loss) of every run both made."""
+    return [(s, v[policy], v[other]) for (s, _), v in sorted(loss.items())
+            if policy in v and other in v]  # fmt: skip
 
 
 def _worst(

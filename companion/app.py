@@ -592,6 +592,26 @@ class CompanionApp:
         await asyncio.sleep(REFUSAL_PAUSE_S - REFUSAL_TEXT_WAIT_S)
         return True
 
+    async def _leave_unengaged(self) -> None:
+        """Giving up on --auto-engage: a vehicle it armed on the ground is disarmed again (the
+        ACK checked); one that is in the air is left to the pilot, and said so."""
+        report = self.vehicle.report
+        if not report.armed:
+            return
+        up = airborne(report, self.scenario.link.flight_alt_m)
+        if up is False:
+            result = await self.command(ids.MAV_CMD_COMPONENT_ARM_DISARM, 0.0)
+            if result == ids.MAV_RESULT_ACCEPTED:
+                log.warning("vehicle %d: disarmed again (it was armed on the ground)", self.sysid)
+                return
+            log.error("vehicle %d: left ARMED on the ground: the disarm was %s", self.sysid,
+                      _outcome(result))  # fmt: skip
+        else:
+            log.error("vehicle %d: left ARMED %s in %s: the pilot must take it", self.sysid,
+                      "in the air" if up else "(in the air or not: it does not say)",
+                      self.flavour.mode_name(report.custom_mode or 0).upper())  # fmt: skip
+        self._say(ids.MAV_SEVERITY_WARNING, "gave up engaging; vehicle left armed")
+
     async def hand_back(self, why: str) -> None:
         """A vehicle the companion is flying goes to PX4 AUTO.LOITER / ArduPilot LOITER, the ACK
         checked; one the pilot has is left alone."""
@@ -626,6 +646,7 @@ class CompanionApp:
                         " what the vehicle reports, or engage it by hand without --auto-engage",
                         self.sysid, time.monotonic() - started, self.last_refusal,
                     )  # fmt: skip
+                    await self._leave_unengaged()
                     self.exit_code = 1
                     return
             self.last_refusal = ""

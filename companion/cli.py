@@ -46,7 +46,8 @@ def build_parser() -> service.Parser:
         metavar="S",
         help="on a real clock: engaged with no new track for S seconds, hand the vehicle back"
         " (LOITER / HOLD) and exit with status 1; with --auto-engage, also stop trying to"
-        " engage a vehicle that refuses for S seconds (exit 1, the vehicle's reason logged);"
+        " engage a vehicle that refuses for S seconds (exit 1, the vehicle's reason logged, a"
+        " vehicle armed on the ground disarmed again);"
         " default 120",
     )
     p.add_argument(

@@ -520,6 +520,10 @@ class CompanionApp:
                 reported = now
             await asyncio.sleep(0.02)
         self._update_engagement()
+        # The silence watch counts from here, not from the start (an early bad frame or signing
+        # drop must not colour a later diagnosis).
+        self.heard_counts = dict(self.vehicle_link.counts)
+        self.vehicle.others.clear()
         log.info(
             "vehicle %d heard (%s); it is %s, in %s; %s",
             self.sysid, self.flavour, "armed" if self.vehicle.armed else "disarmed",

@@ -78,3 +78,11 @@ def test_socket_errors_mean_nothing_listens_there():
 )
 def test_nothing_at_all_is_said_the_way_each_link_kind_fails(url, stream_open, expected):
     assert expected in _why(url, stream_open)
+
+
+def test_a_gcs_heard_through_a_router_is_not_taken_for_the_wrong_vehicle():
+    why = _why(UDPIN, None, [(255, 190)], received=12)
+    assert why.startswith("only other senders' frames arrive (system 255 component 190")
+    assert "none from vehicle 2" in why and "--sysid" not in why
+    # Another vehicle's autopilot beside the GCS: that is the likelier mistake.
+    assert "is --sysid 2 right" in _why(UDPIN, None, [(255, 190), (3, 1)], received=12)

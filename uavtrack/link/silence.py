@@ -7,7 +7,9 @@ a wrong cable, so it looks at what did arrive on the link in the same time:
 - a byte stream that is down: the TCP connection closed, the serial port gone;
 - frames dropped by MAVLink 2 signing: the vehicle signs with another key, or not at all;
 - bytes that never parse as a frame: on a serial port most often the wrong baud rate;
-- frames from other systems or components only: the wrong ``--sysid``;
+- frames from other vehicles' autopilots only: the wrong ``--sysid``; from other components of
+  the vehicle's own system only: its autopilot is silent; from other senders only (a GCS behind
+  the same router): the vehicle is not on this link;
 - errors from the socket (e.g. ICMP "port unreachable" on ``udpout://``): nothing listens there;
 - nothing at all: the vehicle (or mavlink-router) is not sending to this address.
 
@@ -63,16 +65,25 @@ def why_silent(url: LinkUrl, sysid: int, autopilot_compid: int, window: SilentWi
                 " the team's key (--signing-key), or the link must run without one")
     if c.get("bad_frames", 0) and not c.get("received", 0):
         hint = (f"wrong baud rate? this port runs at {url.baud}"
-                if url.mode == "serial" else "not MAVLink, or a MAVLink 1 only sender?")  # fmt: skip
+                if url.mode == "serial" else "not MAVLink, or another dialect?")  # fmt: skip
         return (f"{c.get('bytes_in', 0)} bytes arrived but no MAVLink frame could be read from"
                 f" them ({hint})")  # fmt: skip
-    if window.others:
-        heard = ", ".join(f"system {s} component {k}" for s, k in sorted(window.others))
-        if any(s == sysid for s, _ in window.others):
-            return (f"frames arrive from {heard}, but none from system {sysid}'s autopilot"
-                    f" (component {autopilot_compid})")  # fmt: skip
-        return (f"frames arrive only from {heard}: is --sysid {sysid} right (the vehicle's"
-                " SYSID_THISMAV / MAV_SYS_ID)?")  # fmt: skip
+    own = sorted(o for o in window.others if o[0] == sysid)
+    autopilots = sorted(o for o in window.others if o[0] != sysid and o[1] == autopilot_compid)
+    rest = sorted(window.others - set(own) - set(autopilots))
+
+    def named(senders: list[tuple[int, int]]) -> str:
+        return ", ".join(f"system {s} component {k}" for s, k in senders)
+
+    if own:
+        return (f"frames arrive from {named(own)}, but none from system {sysid}'s autopilot"
+                f" (component {autopilot_compid})")  # fmt: skip
+    if autopilots:
+        return (f"frames arrive only from {named(autopilots)}: is --sysid {sysid} right (the"
+                " vehicle's SYSID_THISMAV / MAV_SYS_ID)?")  # fmt: skip
+    if rest:
+        return (f"only other senders' frames arrive ({named(rest)}, e.g. a GCS behind the same"
+                f" router), none from vehicle {sysid}: is it connected to this link?")  # fmt: skip
     if c.get("socket_errors", 0):
         return (f"the link reports errors ({c['socket_errors']}, e.g. port unreachable):"
                 f" nothing listens at {url}")  # fmt: skip

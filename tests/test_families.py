@@ -160,6 +160,11 @@ def test_features_by_hand_on_scenario1():
         ({"targets__at_least_uavs": True, "targets__count": [1, 2]},
          "targets.count: at most 2 targets, but at_least_uavs asks for at least uavs.count = 4"),
         ({"name": ""}, "name: expected text"),
+        ({"name": "../up"}, "name: '../up' must be letters, digits"),
+        ({"name": "all"}, "name: 'all' must be .* and not all or given"),
+        ({"targets__count": [1, 1e30]}, "targets.count: must be <= 1000"),
+        ({"arena__width_m": 1e308}, "arena.width_m: must be <= 100000"),
+        ({"time__steps": [1, 10**9]}, "time.steps: must be <= 1e\\+06"),
     ],
 )
 def test_bad_family_fields_are_named(changes, message):
@@ -208,3 +213,15 @@ def test_the_command_line(tmp_path):
         bad = run(*args)
         assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1, bad.stderr
         assert message in bad.stderr
+
+
+def test_an_output_path_that_is_a_folder_or_not_text_is_handled(tmp_path):
+    family = load_family("open")
+    (tmp_path / "open-1-000.yaml").mkdir()
+    with pytest.raises(ConfigError, match="open-1-000.yaml: is a folder"):
+        write_scenarios(family, 1, 1, tmp_path, progress=False)
+    other = tmp_path / "b"
+    other.mkdir()
+    (other / "open-1-000.yaml").write_bytes(b"\xff\xfe binary")
+    with pytest.raises(ConfigError, match="exists with other content"):
+        write_scenarios(family, 1, 1, other, progress=False)

@@ -21,6 +21,7 @@ is the same file whatever ``--count`` was asked for.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -54,6 +55,12 @@ TABLE1: dict[str, Any] = {
     "grid_resolution_m": 1.0,
 }
 SHAPES = ("ellipse", "rectangle", "polygon")
+#: Bounds that keep a family file's numbers in what can be drawn and flown.
+MAX_SIDE_M = 100_000.0
+MAX_COUNT = 1000
+MAX_STEPS = 1_000_000
+#: Names a sweep summary uses for itself (its overall table; scenarios of no family).
+RESERVED = ("all", "given")
 #: Draws of one scenario before the family is called impossible (each draw is a fresh layout).
 ATTEMPTS = 40
 #: Draws of one obstacle's or point's position before the layout is drawn afresh.
@@ -116,12 +123,18 @@ class Family:
         r = _Reader(data, source, "")
         arena, obst, uavs = r.sub("arena"), r.sub("obstacles"), r.sub("uavs")
         targets, stations, time = r.sub("targets"), r.sub("ground_stations"), r.sub("time")
+        name = r.text("name")
+        if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]*", name) or name in RESERVED:
+            raise FamilyError(
+                f"{source}: name: {name!r} must be letters, digits, '_', '.' or '-' (it starts"
+                f" the files' names), and not {' or '.join(RESERVED)}"
+            )
         family = cls(
-            name=r.text("name"),
+            name=name,
             description=r.text("description", ""),
-            width_m=arena.range("width_m", gt=0),
-            height_m=arena.range("height_m", gt=0),
-            obstacle_count=obst.range("count", ge=0, integer=True),
+            width_m=arena.range("width_m", gt=0, le=MAX_SIDE_M),
+            height_m=arena.range("height_m", gt=0, le=MAX_SIDE_M),
+            obstacle_count=obst.range("count", ge=0, le=MAX_COUNT, integer=True),
             obstacle_shapes=obst.choices("shapes", SHAPES),
             obstacle_radius_m=obst.range("radius_m", gt=0, default=(20.0, 40.0)),
             passage_m=obst.number("passage_m", gt=0, default=20.0),
@@ -130,18 +143,20 @@ class Family:
             sensing_radius_m=uavs.range("sensing_radius_m", gt=0),
             turn_rate_deg_s=uavs.range("turn_rate_deg_s", gt=0, default=(90.0, 90.0),
                                        nullable=True),  # fmt: skip
-            target_count=targets.range("count", ge=1, integer=True),
+            target_count=targets.range("count", ge=1, le=MAX_COUNT, integer=True),
             targets_at_least_uavs=targets.flag("at_least_uavs", False),
             target_speed_ratio=targets.range("speed_ratio", ge=1, default=(1.0, 1.0)),
             boost_min_ratio=targets.range("boost_min_ratio", gt=0, default=(0.67, 0.67)),
             boost_max_ratio=targets.range("boost_max_ratio", gt=0, default=(1.33, 1.33)),
             evasive_share=targets.number("evasive_share", ge=0, le=1, default=1.0),
-            route_points=targets.range("route_points", ge=1, integer=True, default=(3, 4)),
+            route_points=targets.range("route_points", ge=1, le=MAX_COUNT, integer=True,
+                                       default=(3, 4)),  # fmt: skip
             loop_share=targets.number("loop_share", ge=0, le=1, default=0.0),
-            station_count=stations.range("count", ge=1, integer=True, default=(4, 4)),
+            station_count=stations.range("count", ge=1, le=MAX_COUNT, integer=True,
+                                         default=(4, 4)),  # fmt: skip
             position_noise_m=stations.range("position_noise_m", gt=0, default=(3.0, 3.0)),
             velocity_noise_mps=stations.range("velocity_noise_mps", gt=0, default=(0.5, 0.5)),
-            steps=time.range("steps", ge=1, integer=True, default=(160, 160)),
+            steps=time.range("steps", ge=1, le=MAX_STEPS, integer=True, default=(160, 160)),
             dt_s=time.number("dt_s", gt=0, default=1.0),
         )
         for reader in (r, arena, obst, uavs, targets, stations, time):

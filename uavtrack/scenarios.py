@@ -94,7 +94,9 @@ def write_scenarios(
     paths = []
     for stem, text in texts:  # every file drawn before any is written: all or none refused
         path = out / f"{stem}.yaml"
-        if path.exists() and not force and path.read_text(encoding="utf-8") != text:
+        if path.is_dir():
+            raise ConfigError(f"{path}: is a folder; a scenario file goes there")
+        if path.exists() and not force and _read(path) != text:
             raise ConfigError(f"{path}: exists with other content; --force overwrites it")
         paths.append(path)
     for path, (_, text) in zip(paths, texts, strict=True):
@@ -103,6 +105,14 @@ def write_scenarios(
         except OSError as exc:
             raise ConfigError(f"{path}: cannot write: {exc.strerror or exc}") from None
     return paths
+
+
+def _read(path: Path) -> str | None:
+    """An existing file's text; None if it cannot be read as text (then it differs)."""
+    try:
+        return path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError):
+        return None
 
 
 def _bar(items: range, progress: bool, what: str) -> Any:

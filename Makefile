@@ -38,10 +38,13 @@ test-fast: $(STAMP)
 # Mutation testing over planner/ (mutmut): every mutant of the planner is run against the fast
 # tests; the numba kernels run as plain Python so that they are mutated too. Prints the score
 # and the surviving mutants (`.venv/bin/mutmut show NAME` shows one). MUTATE narrows it, e.g.
-# MUTATE='planner.world.sensing*'.
+# MUTATE='planner.world.sensing*'. Each process may take at most MUTATION_MEMORY bytes of
+# address space: a mutant that makes the tests grow without bound (a loop that never ends
+# appending) then fails with MemoryError, counted as killed, instead of filling the machine.
 MUTATE ?=
+MUTATION_MEMORY ?= 6000000000
 mutation: $(STAMP)
-	NUMBA_DISABLE_JIT=1 $(BIN)/mutmut run --max-children $(shell nproc) $(MUTATE)
+	NUMBA_DISABLE_JIT=1 prlimit --as=$(MUTATION_MEMORY) $(BIN)/mutmut run --max-children $(shell nproc) $(MUTATE)
 	$(BIN)/python tools/mutation_score.py
 
 # The shipped policies (configs/policies/): 500 cycles of 80 steps each, the paper's σ, γ and

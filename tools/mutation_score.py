@@ -2,7 +2,7 @@
 
 Reads mutmut's own records (mutants/**/*.py.meta: each mutant's exit code) and prints, per module
 and in total, how many mutants the tests killed (a timeout counts as killed: the mutant made the
-code loop), how many survived, and the score = killed / (killed + survived). A mutant whose code no
+code loop; so does a run killed for its memory), how many survived, and the score = killed / (killed + survived). A mutant whose code no
 fast test runs ("no tests") counts as survived. Then the survivors' names, for `mutmut show NAME`.
 
 Usage: python tools/mutation_score.py [--survivors] [--json FILE]
@@ -16,7 +16,10 @@ import sys
 from collections import Counter
 from pathlib import Path
 
-KILLED = {1, 3, 24, -24, 152, 255, 36}
+#: Exit codes of a mutant the tests caught: they failed (1, 3), or timed out (24, -24, 152, 36:
+#: the mutant made the code loop), or the run was SIGKILLed (-9), which only a memory guard or
+#: the kernel's out-of-memory killer does here: the mutant made the tests grow without bound.
+KILLED = {1, 3, 24, -24, 152, 255, 36, -9}
 SKIPPED = {None, 2, 34}
 
 

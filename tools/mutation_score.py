@@ -2,8 +2,8 @@
 
 Reads mutmut's own records (mutants/**/*.py.meta: each mutant's exit code) and prints, per module
 and in total, how many mutants the tests killed (a timeout counts as killed: the mutant made the
-code loop; so does a run killed for its memory), how many survived, and the score = killed / (killed + survived). A mutant whose code no
-fast test runs ("no tests") counts as survived. Then the survivors' names, for `mutmut show NAME`.
+code loop; so does a run killed for its memory), how many survived, and the score = killed /
+(killed + survived). A mutant whose code no fast test runs ("no tests") counts as survived. Then the survivors' names, for `mutmut show NAME`.
 
 Usage: python tools/mutation_score.py [--survivors] [--json FILE]
 """

@@ -105,3 +105,57 @@ def test_the_horizon_ends_with_the_run_asked_for_not_the_scenario(small_mapping)
     longer.scores = []
     Simulator(sc).run(longer, seed=0, steps=24)
     assert [h for _, _, h, _ in longer.scores][18:] == [4, 4, 4, 3, 2, 1]  # past the 20
+
+
+class Peek:
+    """Flies straight on, and notes every run it is handed (shared by its copies)."""
+
+    name = "peek"
+    sees_the_run = True
+    seen: list = []
+
+    def reset(self, scenario, rng):
+        del scenario, rng
+
+    def see_run(self, run):
+        Peek.seen.append((run, run.step))
+
+    def decide(self, snap):
+        return np.zeros(len(snap.uavs))
+
+
+def test_two_bases_each_rollout_is_that_base_flown_from_here_and_the_better_one_flies(
+    small_mapping,
+):
+    """At step 0 the run is at its start, so each base's rollout must score what a run of that
+    base alone does over the horizon; the reference flies the base with the better score (spin
+    loses the target sooner than passive), and a base that sees the run is handed the copies,
+    never the run itself."""
+    small_mapping["uavs"][0]["position_m"] = [45, 50]  # the target starts in its disc
+    sc = _scenario(small_mapping, 10)
+    horizon = 6
+    ref = Recording(horizon_steps=horizon, bases=(Spin(), PassivePolicy(), Peek()))
+    ref.scores = []
+    Peek.seen = []
+    record = Simulator(sc).run(ref, seed=1)
+    # The real run for its own first action at each step (at that step); copies, flown on
+    # past it, in its rollouts: one fresh copy per step that has a horizon > 1 (steps 0-8).
+    real = [step for run, step in Peek.seen if run is ref._run]
+    copies = [(run, step) for run, step in Peek.seen if run is not ref._run]
+    assert real == list(range(10))
+    assert {step for _, step in copies} == set(range(1, 10))
+    assert len({id(run) for run, _ in copies}) == 9
+    at_start = {i: score for step, i, _, score in ref.scores if step == 0}
+    for i, base in enumerate((Spin(), PassivePolicy(), Peek())):
+        alone = Simulator(sc).run(base, seed=1, steps=horizon)
+        assert at_start[i] == horizon_score(list(alone.sensing)), base.name
+    assert at_start[0] > at_start[1]  # spinning is worse from the start
+    for step in range(10):
+        scores = [s for k, _, _, s in ref.scores if k == step]
+        assert ref.chosen[step] == min(range(3), key=lambda i: (scores[i], i))
+    assert ref.chosen[0] == 1
+    # What was flown is the chosen base's action: at step 0, passive's.
+    np.testing.assert_allclose(
+        record.heading_change_rad[0],
+        Simulator(sc).run(PassivePolicy(), seed=1, steps=1).heading_change_rad[0],
+    )

@@ -84,7 +84,11 @@ class ClairvoyantPolicy:
         if self._run is None:
             raise RuntimeError("the clairvoyant reference runs only in the in-process simulator")
         horizon = max(1, min(self.horizon_steps, self._run.total_steps - snapshot.step))
-        firsts = [np.asarray(b.decide(snapshot), dtype=float).reshape(-1) for b in self.bases]
+        firsts = []
+        for base in self.bases:
+            if getattr(base, "sees_the_run", False):  # a base that sees the run sees this one
+                base.see_run(self._run)
+            firsts.append(np.asarray(base.decide(snapshot), dtype=float).reshape(-1))
         scores = [self._rollout(i, first, snapshot, horizon) for i, first in enumerate(firsts)]
         best = min(range(len(scores)), key=lambda i: (scores[i], i))
         self.chosen.append(best)

@@ -47,6 +47,7 @@ def test_horizon_score_counts_lost_target_steps_then_sensing():
             np.array([[0.2, 0.1], [0.3, 0.0]])]  # fmt: skip
     assert horizon_score(perf) == (3, pytest.approx(-1.1))
     assert horizon_score([np.zeros((2, 0))]) == (0, 0.0)  # no targets: nothing to lose
+    assert horizon_score([np.zeros((0, 2))]) == (2, 0.0)  # no UAVs: every target lost
 
 
 def test_one_base_flies_exactly_that_base_and_its_rollouts_foresee_the_run(small_mapping):
@@ -84,14 +85,45 @@ def test_with_the_horizon_to_the_end_it_loses_no_more_than_its_best_base(small_m
     assert all(loss[("spin", s)] > loss[("passive", s)] for s in (0, 1)), loss
 
 
-def test_it_refuses_to_run_without_the_run_and_bad_settings():
-    with pytest.raises(ValueError, match="horizon_steps must be >= 1"):
+def test_it_refuses_to_run_without_the_run_and_bad_settings(small_mapping):
+    with pytest.raises(ValueError, match="^horizon_steps must be >= 1, got 0$"):
         ClairvoyantPolicy(horizon_steps=0)
-    with pytest.raises(ValueError, match="at least one base"):
+    assert ClairvoyantPolicy(horizon_steps=1).horizon_steps == 1  # one step ahead is allowed
+    with pytest.raises(ValueError, match="^a clairvoyant reference needs at least one base policy$"):
         ClairvoyantPolicy(bases=())
-    ref = ClairvoyantPolicy()
-    with pytest.raises(RuntimeError, match="only in the in-process simulator"):
+    ref = ClairvoyantPolicy(bases=(PassivePolicy(),))
+    ref.reset(_scenario(small_mapping, 5), np.random.default_rng(0))
+    with pytest.raises(RuntimeError,
+                       match="^the clairvoyant reference runs only in the in-process simulator$"):
         ref.decide(None)
+
+
+class Counting:
+    """Flies straight on and counts its decisions and resets (its state, which rollouts must
+    copy, not share)."""
+
+    name = "counting"
+
+    def reset(self, scenario, rng):
+        self.reset_with = (scenario, rng)
+        self.decisions = []
+
+    def decide(self, snap):
+        self.decisions.append(snap.step)
+        return np.zeros(len(snap.uavs))
+
+
+def test_each_base_is_reset_with_the_scenario_and_its_own_generator_and_rollouts_copy_its_state(
+    small_mapping,
+):
+    sc = _scenario(small_mapping, 6)
+    a, b = Counting(), Counting()
+    ref = ClairvoyantPolicy(horizon_steps=3, bases=(a, b))
+    Simulator(sc).run(ref, seed=0)
+    for base in (a, b):
+        assert base.reset_with[0] is sc and isinstance(base.reset_with[1], np.random.Generator)
+        assert base.decisions == list(range(6))  # the real steps only: rollouts fly copies
+    assert a.reset_with[1] is not b.reset_with[1]
 
 
 def test_the_horizon_ends_with_the_run_asked_for_not_the_scenario(small_mapping):

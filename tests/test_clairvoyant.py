@@ -92,10 +92,11 @@ def test_it_refuses_to_run_without_the_run_and_bad_settings(small_mapping):
     with pytest.raises(ValueError, match="^a clairvoyant reference needs at least one base policy$"):
         ClairvoyantPolicy(bases=())
     ref = ClairvoyantPolicy(bases=(PassivePolicy(),))
-    ref.reset(_scenario(small_mapping, 5), np.random.default_rng(0))
-    with pytest.raises(RuntimeError,
-                       match="^the clairvoyant reference runs only in the in-process simulator$"):
-        ref.decide(None)
+    for _ in range(2):  # before any reset, and after one
+        with pytest.raises(RuntimeError,
+                           match="^the clairvoyant reference runs only in the in-process simulator$"):
+            ref.decide(None)
+        ref.reset(_scenario(small_mapping, 5), np.random.default_rng(0))
 
 
 class Counting:

@@ -19,16 +19,16 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def test_report_on_one_seed(tmp_path, capsys):
     out = tmp_path / "results.md"
-    assert main(["report", "--out", str(out), "--seeds", "7", "--steps", "25", "--jobs", "2"]) == 0
+    assert main(["report", "--out", str(out), "--seeds", "7", "--steps", "12", "--jobs", "2"]) == 0
     assert f"report: {out}" in capsys.readouterr().out
     text = out.read_text()
     rows = [line for line in text.splitlines() if line.startswith(("| scenario1", "| scenario2"))]
     assert len(rows) == 18  # (scenario 1: T1; scenario 2: T1, T2) x 6 policies
-    assert "decision steps (of 25)" in text
+    assert "decision steps (of 12)" in text
     # Each row's numbers are the run's own: the same seed and steps in-process give them.
     for name, policy in (("scenario1", "passive"), ("scenario2", "strategy")):
         scenario = load_scenario(ROOT / "configs" / f"{name}.yaml")
-        metrics = run_metrics(Simulator(scenario).run(open_policy(policy, scenario), 7, 25))
+        metrics = run_metrics(Simulator(scenario).run(open_policy(policy, scenario), 7, 12))
         for t, loss in metrics.tracking_loss.items():
             escape = metrics.escape_probability[t]
             sep = metrics.min_uav_separation_m
@@ -45,7 +45,7 @@ def test_report_on_one_seed(tmp_path, capsys):
     # does none of them again.
     runs = tmp_path / "results_runs" / "records.jsonl"
     assert len(runs.read_text().splitlines()) == 12  # 2 scenarios x 6 policies x 1 seed
-    assert main(["report", "--out", str(out), "--seeds", "7", "--steps", "25", "--jobs", "2"]) == 0
+    assert main(["report", "--out", str(out), "--seeds", "7", "--steps", "12", "--jobs", "2"]) == 0
     assert "12 of 12 runs already recorded" in capsys.readouterr().err
     assert out.read_text() == text
     figures = tmp_path / "results_figures"

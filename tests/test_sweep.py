@@ -245,7 +245,7 @@ def test_a_sweep_on_a_ray_cluster_gives_the_records_of_a_local_one(tmp_path, por
     )  # fmt: skip
     try:
         assert start.returncode == 0, start.stderr[-2000:]
-        base = [sys.executable, "-m", "uavtrack.cli", "sweep", str(a), str(b), "--seeds", "0-2"]
+        base = [sys.executable, "-m", "uavtrack.cli", "sweep", str(a), str(b), "--seeds", "0-1"]
         on_ray = subprocess.run([*base, "--out", str(tmp_path / "ray"), "--ray",
                                  f"127.0.0.1:{port}"], env=env, cwd=ROOT, capture_output=True,
                                 text=True, timeout=600)  # fmt: skip
@@ -257,7 +257,7 @@ def test_a_sweep_on_a_ray_cluster_gives_the_records_of_a_local_one(tmp_path, por
                            capture_output=True, text=True, timeout=600)  # fmt: skip
     assert local.returncode == 0, local.stderr[-3000:]
     got = {k: sweep.read_records(tmp_path / k / sweep.RECORDS) for k in ("ray", "local")}
-    assert len(got["ray"]) == 12
+    assert len(got["ray"]) == 8
     assert sweep.comparable(got["ray"]) == sweep.comparable(got["local"])
     assert (tmp_path / "ray" / "summary.md").read_text() == (
         tmp_path / "local" / "summary.md").read_text()

@@ -195,10 +195,11 @@ class CompanionApp:
             self.sysid, self.vehicle_url, self.gs_url, self.policy.name,
         )
 
-    def close(self) -> None:
+    async def close(self) -> None:
+        """Close both links, the last frames delivered first (Endpoint.aclose)."""
         for ep in (self.vehicle_link, self.gs_link):
             if ep is not None:
-                ep.close()
+                await ep.aclose()
 
     def _send_vehicle(self, msg: Any) -> bool:
         assert self.vehicle_link is not None
@@ -1015,7 +1016,7 @@ class CompanionApp:
             await self._hand_back_quietly("a fatal error")
             raise
         finally:
-            self.close()
+            await self.close()
             log_link_stats(log, [self.vehicle_link, self.gs_link])
 
     async def _hand_back_quietly(self, why: str) -> None:

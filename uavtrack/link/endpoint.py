@@ -344,6 +344,16 @@ class Endpoint(asyncio.DatagramProtocol):
         if self.transport is not None:
             self.transport.close()
 
+    async def aclose(self, linger_s: float = 0.3) -> None:
+        """Close after the last frames have reached the peer. A TCP socket closed with telemetry
+        still unread in it is reset, and a reset makes the peer drop what it has not read yet
+        (e.g. the STATUSTEXT said just before a stop): so end our side first (FIN after our data)
+        and keep reading for ``linger_s`` before closing."""
+        if isinstance(self.stream, _TcpLink) and self.stream.connections:
+            self.stream.end_writing()
+            await asyncio.sleep(linger_s)
+        self.close()
+
 
 _WHY = {
     "unsigned": " (the sender has no signing key?)",
@@ -452,7 +462,18 @@ class _TcpLink:
     def is_open(self) -> bool:
         return bool(self.connections)
 
+    def end_writing(self) -> None:
+        """Half-close every connection: the peer reads our last frames, then EOF. The link is
+        closing from here on: nothing more is written, and no reconnection is tried."""
+        self.closed = True
+        for conn in list(self.connections):
+            transport = conn.transport
+            if transport is not None and not transport.is_closing() and transport.can_write_eof():
+                transport.write_eof()
+
     def write(self, frame: bytes) -> None:
+        if self.closed:
+            return
         for conn in list(self.connections):
             if conn.transport is not None and not conn.transport.is_closing():
                 conn.transport.write(frame)

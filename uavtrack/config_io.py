@@ -7,6 +7,7 @@ Every failure (missing file, unreadable file, malformed YAML, a bad field) raise
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import yaml
 
@@ -14,6 +15,12 @@ from planner.config import ConfigError, Scenario, scenario_from_mapping
 
 
 def load_scenario(path: str | Path) -> Scenario:
+    _, data = read_yaml(path)
+    return scenario_from_mapping(data, str(path))
+
+
+def read_yaml(path: str | Path) -> tuple[str, Any]:
+    """A YAML file's text and what it holds; every failure a one-line :class:`ConfigError`."""
     p = Path(path)
     source = str(path)
     if not p.exists():
@@ -31,4 +38,4 @@ def load_scenario(path: str | Path) -> Scenario:
         where = f"line {mark.line + 1}, column {mark.column + 1}" if mark is not None else "?"
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
         raise ConfigError(f"{source}: malformed YAML at {where}: {problem}") from None
-    return scenario_from_mapping(data, source)
+    return text, data

@@ -17,6 +17,7 @@ import numpy as np
 import yaml
 
 from planner.config import ConfigError, scenario_from_mapping
+from uavtrack.config_io import read_yaml
 from uavtrack.families import Family, FamilyError, features, generate
 
 #: The shipped families (docs/scenario-families.md).
@@ -37,14 +38,7 @@ def load_family(name_or_path: str) -> Family:
                 f"--family {name_or_path}: no such family (shipped: {', '.join(shipped_families())};"
                 " or give a family file's path)"
             )
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{path}: cannot read: {exc}") from None
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: malformed YAML: {str(exc).splitlines()[0]}") from None
+    _, data = read_yaml(path)
     try:
         return Family.from_mapping(data, str(path))
     except FamilyError as exc:

@@ -53,14 +53,9 @@ class ScenarioFile:
 
     @classmethod
     def read(cls, path: Path) -> ScenarioFile:
-        try:
-            text = path.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            raise ConfigError(f"{path}: cannot read: {exc}") from None
-        try:
-            data = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            raise ConfigError(f"{path}: malformed YAML: {str(exc).splitlines()[0]}") from None
+        from uavtrack.config_io import read_yaml
+
+        text, data = read_yaml(path)
         scenario = scenario_from_mapping(data, str(path))  # refused here, not in a worker
         generated = data.get("x-generated") if isinstance(data, dict) else None
         family = str(generated.get("family", "given")) if isinstance(generated, dict) else "given"

@@ -25,11 +25,15 @@ demo: $(STAMP)
 	$(BIN)/uavtrack partition configs/scenario1.yaml --time 30 --out out/demo/scenario1_partition_t30.png
 
 # Everything: the planner's tests and doctests, spread over the cores (pytest-xdist), then the
-# integration tests (whole services as processes, real peers, the report) one at a time: each
-# runs a whole stack of processes in lockstep and must have the cores to itself.
+# integration tests (whole services as processes, real peers, the report). Those whose stack runs
+# in lockstep (the mock's clock waits for every companion) run two at a time: a busy core only
+# slows them. Those on the wall clock (a real-time mock, MAVSDK / MAVProxy / SITL peers, link
+# time-outs, operator take-overs: marker `realclock`) run one at a time, with the cores to
+# themselves.
 test: $(STAMP)
 	$(BIN)/python -m pytest -n auto -m "not integration"
-	$(BIN)/python -m pytest -m integration
+	$(BIN)/python -m pytest -n 2 -m "integration and not realclock"
+	$(BIN)/python -m pytest -m "integration and realclock"
 
 # The inner loop: all but the integration tests.
 test-fast: $(STAMP)

@@ -133,6 +133,7 @@ def test_the_default_config_is_found_or_asked_for(tmp_path, monkeypatch):
 
 
 @pytest.mark.integration
+@pytest.mark.realclock
 def test_a_serial_link_at_the_wrong_baud_rate_is_named_while_waiting(tmp_path):
     """On a serial port that delivers bytes but no frame (what a baud-rate mismatch looks like:
     here seeded random bytes), the companion's wait for its vehicle names the likely cause."""

@@ -25,7 +25,7 @@ import pytest
 from uavtrack.link import ids
 from uavtrack.link.dialect import load
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.integration, pytest.mark.realclock]
 
 ROOT = Path(__file__).resolve().parents[1]
 PY = sys.executable

@@ -20,7 +20,7 @@ from uavtrack.config_io import load_scenario
 
 #: Whole services as processes, real peers or the report: `make test` runs these,
 #: `make test-fast` leaves them out.
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.integration, pytest.mark.realclock]
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "configs" / "scenario1.yaml"

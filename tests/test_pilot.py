@@ -29,7 +29,7 @@ from pymavlink import mavutil  # noqa: E402
 from uavtrack.link import ids  # noqa: E402
 from uavtrack.link.ids import Flavour  # noqa: E402
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.integration, pytest.mark.realclock]
 
 ROOT = Path(__file__).resolve().parents[1]
 PY = sys.executable

@@ -158,6 +158,7 @@ def test_attacker_changes_nothing_in_a_signed_run(tmp_path, port_offset, wait_fo
     assert "dropped a bad signature" in gs_log
 
 
+@pytest.mark.realclock
 def test_replayed_signed_frames_are_dropped(tmp_path, port_offset):
     key_file = tmp_path / "fleet.key"
     write_key(key_file)

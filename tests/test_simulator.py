@@ -179,7 +179,7 @@ def test_build_snapshot_takes_fixed_parameters_from_the_scenario(small_mapping):
 
 
 def test_catalogue_names():
-    assert POLICIES == ("passive", "strategy", "nashq", "iql", "route-oracle", "clairvoyant")
+    assert POLICIES == ("passive", "strategy", "lookahead", "nashq", "iql", "route-oracle", "clairvoyant")
     assert LEARNED == ("nashq", "iql")
 
 
@@ -193,6 +193,17 @@ def test_the_clairvoyant_reference_rolls_out_strategy_with_the_ablations_and_pas
     assert type(strategy) is StrategyPolicy and type(passive) is PassivePolicy
     assert (strategy.use_mda, strategy.use_intent, strategy.use_relay) == (False, True, False)
     assert PolicyOptions() == PolicyOptions(True, True, True, None, None)
+
+
+def test_the_lookahead_builds_on_a_strategy_with_the_ablations(small_mapping):
+    from planner.tactics.lookahead import LookaheadPolicy
+
+    sc = scenario_from_mapping(small_mapping, "s")
+    p = make_policy("lookahead", sc, PolicyOptions(use_intent=False, use_relay=False))
+    assert type(p) is LookaheadPolicy and p.name == "lookahead"
+    assert type(p.strategy) is StrategyPolicy
+    assert (p.strategy.use_mda, p.strategy.use_intent, p.strategy.use_relay) == (True, False, False)
+    assert make_policy("lookahead", sc).strategy is not p.strategy
 
 
 @pytest.mark.parametrize("name", ["strategy", "route-oracle"])
@@ -214,7 +225,7 @@ def test_make_passive_and_unknown(small_mapping):
     with pytest.raises(UnknownPolicyError) as exc:
         make_policy("magic", sc)
     assert str(exc.value) == (
-        "unknown policy 'magic'; available: passive, strategy, nashq, iql, route-oracle, clairvoyant"
+        "unknown policy 'magic'; available: passive, strategy, lookahead, nashq, iql, route-oracle, clairvoyant"
     )
 
 

@@ -1,6 +1,8 @@
 """The catalogue of policies: one name -> one fresh :class:`~planner.sim.policy.Policy`.
 
 ``passive`` (the baseline of Sect. 5), ``strategy`` (Sect. 3.1-3.4 without learning),
+``lookahead`` (the strategy's plan as one candidate of a joint receding-horizon choice scored by
+expected coverage: planner/tactics/lookahead.py),
 ``route-oracle`` (the strategy told the targets' routes: a reference, not a controller),
 ``clairvoyant`` (parallel rollout of strategy and passive on exact copies of the run: the limit
 beside every result, in-process only), and the learned ``nashq`` / ``iql`` (Sect. 4), whose Q table the caller reads from a policy file (the
@@ -8,7 +10,7 @@ file I/O lives at the edge, in ``uavtrack.policy_io``) and passes in as ``learne
 
 >>> from planner.sim.factory import POLICIES
 >>> POLICIES
-('passive', 'strategy', 'nashq', 'iql', 'route-oracle', 'clairvoyant')
+('passive', 'strategy', 'lookahead', 'nashq', 'iql', 'route-oracle', 'clairvoyant')
 """
 
 from __future__ import annotations
@@ -22,9 +24,10 @@ from planner.sim.baselines import PassivePolicy
 from planner.sim.clairvoyant import ClairvoyantPolicy
 from planner.sim.policy import Policy
 from planner.sim.route_oracle import RouteOraclePolicy
+from planner.tactics.lookahead import LookaheadPolicy
 from planner.tactics.strategy_policy import StrategyPolicy
 
-POLICIES = ("passive", "strategy", "nashq", "iql", "route-oracle", "clairvoyant")
+POLICIES = ("passive", "strategy", "lookahead", "nashq", "iql", "route-oracle", "clairvoyant")
 #: The policies that fly a learned Q table.
 LEARNED = ("nashq", "iql")
 
@@ -62,6 +65,12 @@ def make_policy(
     if name in ("strategy", "route-oracle"):
         cls = StrategyPolicy if name == "strategy" else RouteOraclePolicy
         return cls(use_mda=opt.use_mda, use_intent=opt.use_intent, use_relay=opt.use_relay)
+    if name == "lookahead":
+        return LookaheadPolicy(
+            strategy=StrategyPolicy(
+                use_mda=opt.use_mda, use_intent=opt.use_intent, use_relay=opt.use_relay
+            )
+        )
     if name == "clairvoyant":
         return ClairvoyantPolicy(bases=(
             StrategyPolicy(use_mda=opt.use_mda, use_intent=opt.use_intent, use_relay=opt.use_relay),

@@ -188,6 +188,48 @@ def trend_direction(
     return np.asarray(lce_line(samples, sensing_radius_m).direction, dtype=float)
 
 
+@dataclass(frozen=True)
+class Steering:
+    """Per UAV: the point steered at (the first hop of its MDA route to its aim, or the aim when
+    no route exists), the action of eq. (26) and whether a safe action existed."""
+
+    aim_m: FloatArray
+    action_rad: FloatArray
+    safe: NDArray[np.bool_]
+
+
+def steer_toward(snapshot: Snapshot, pm: PlanningMap, aims_m: FloatArray) -> Steering:
+    """Each UAV's safe action of eq. (26) toward the first hop of its MDA route (eq. 15) to its
+    aim point ``aims_m`` (N, 2), keeping d_min from obstacles and the other UAVs."""
+    a = snapshot.algorithm
+    pos = snapshot.uav_positions_m()
+    head = snapshot.uav_headings_rad()
+    speeds = np.array([u.speed_mps for u in snapshot.uavs])
+    n = len(pos)
+    aims_m = np.asarray(aims_m, dtype=float).reshape(n, 2)
+    routes = mda_each_to_point(pm, pos, head, aims_m)
+    steered = np.where(np.isfinite(routes.length_m)[:, None], routes.first_hop_m, aims_m)
+    actions = np.zeros(n)
+    safe = np.zeros(n, dtype=bool)
+    for i, uav in enumerate(snapshot.uavs):
+        others = np.delete(np.arange(n), i)
+        actions[i], safe[i] = safe_action_toward(
+            pos[i],
+            float(head[i]),
+            uav.speed_mps,
+            uav.turn_limit_rad,
+            snapshot.dt_s,
+            steered[i],
+            snapshot.world,
+            pos[others],
+            head[others],
+            speeds[others],
+            a.d_min_m,
+        )
+    return Steering(steered, actions, safe)
+
+
+
 @dataclass
 class StrategyPolicy:
     """Def. 6 strategies on the MDA-Voronoi partition, steering by the safe action of eq. (26)."""
@@ -202,6 +244,8 @@ class StrategyPolicy:
     name: str = "strategy"
     intent_log: list[dict[str, object]] = field(default_factory=list)
     last_info: StrategyInfo | None = None
+    #: The per-target predictions of the last decision (what a look-ahead planner builds on).
+    last_predictions: dict[str, TargetPrediction] = field(default_factory=dict)
 
     def reset(self, scenario: Scenario, rng: np.random.Generator) -> None:
         del rng  # deterministic
@@ -212,6 +256,7 @@ class StrategyPolicy:
         self._virtual: dict[int, tuple[str | None, str, FloatArray]] = {}
         self.intent_log = []
         self.last_info = None
+        self.last_predictions = {}
 
     def planning_map(self, world: WorldMap, d_min_m: float, resolution_m: float) -> PlanningMap:
         key = id(world)
@@ -332,27 +377,12 @@ class StrategyPolicy:
                     snapshot,
                 )
             aims.append((plan, choice, vp))
-        routes = mda_each_to_point(pm, pos, head, np.array([vp for _, _, vp in aims]))
+        steer = steer_toward(snapshot, pm, np.array([vp for _, _, vp in aims]))
         plans = []
-        actions = np.zeros(n)
+        actions = steer.action_rad
         for i, uav in enumerate(snapshot.uavs):
             plan, choice, vp = aims[i]
-            aim = routes.first_hop_m[i] if np.isfinite(routes.length_m[i]) else vp
-            others = np.delete(np.arange(n), i)
-            action, safe = safe_action_toward(
-                pos[i],
-                float(head[i]),
-                uav.speed_mps,
-                uav.turn_limit_rad,
-                snapshot.dt_s,
-                aim,
-                world,
-                pos[others],
-                head[others],
-                speeds[others],
-                a.d_min_m,
-            )
-            actions[i] = action
+            aim, action, safe = steer.aim_m[i], float(actions[i]), bool(steer.safe[i])
             if plan is not None:
                 case, tid = RELAY, snapshot.tracks[plan.target].target_id
                 state = GREEN if sensing_now[i, plan.target] else RED
@@ -380,6 +410,7 @@ class StrategyPolicy:
             else p
             for p in plans
         ]
+        self.last_predictions = predictions
         self.last_info = StrategyInfo(
             snapshot.step,
             snapshot.time_s,

@@ -1,0 +1,380 @@
+"""The ``lookahead`` policy: the team's next tens of seconds planned jointly, scored by expected
+coverage of the predicted targets (issue "tracking that holds on any map", section 3).
+
+The paper decides per UAV with a short look-ahead: Def. 6 (Fig. 6) on the MDA-Voronoi partition
+(eq. 15-18), then the safe action of eq. (26) toward one point. Here the strategy policy
+(planner/tactics/strategy_policy.py: intent eq. 8-13, the trunk line and its branches eq. 6-7,
+Def. 6 and relay planning) runs first, and its plan is one candidate among many. For every UAV a
+set of candidate manoeuvres is rolled out over ``horizon_steps`` decision steps in eq. (1)'s
+kinematics (:func:`planner.world.kinematics.uav_step`, the simulator's own), all UAVs' candidates
+in one batch:
+
+- ``strategy``: fly at the point the strategy policy aims at (its action is flown unchanged);
+- ``hold``: keep the heading;
+- ``pursue`` target i: aim at where target i is predicted to be ``lead`` seconds later
+  (0 and 10 s), at each step of the rollout;
+- ``meet`` target i: fly to where target i is predicted to be in τ seconds (5-45 s) and wait
+  there: "wait where the target must pass".
+
+Each target's future is a set of sample trajectories (:func:`future_samples`): the predicted paths
+of eq. (6) (the trunk line and its branches round an obstacle, with their probabilities) continued
+straight beyond the planning horizon, plus an offset that grows with lead time, σ(t)² = σ₀² +
+(κ v t)² (σ₀ from the fused covariance, v the target's speed). A sample counts as covered at a
+step when some UAV's rolled-out position is within its sensing radius r of it (eq. 2's disc).
+The score of a joint choice is the expected number of target-steps that no UAV covers over the
+horizon, the tracking loss of planner/sim/metrics.py in expectation. It is minimised by
+coordinate descent (each UAV in turn takes its best candidate given the others', a few rounds,
+starting from the strategy's plan); a UAV leaves the strategy's plan only for a gain of at least
+``switch_margin`` target-steps. Handover, relay, waiting where a target must pass, and leaving a
+target that no one can keep are not special cases: they are the candidates that score best.
+
+A rolled-out position within d_min of an obstacle ends that candidate's coverage from there on
+(the flown path will detour); line of sight is not modelled in the score. The chosen candidate's
+first aim is flown through the MDA route's first hop and the safe action of eq. (26), and the
+safety layer (planner/tactics/safety.py) checks it as every command.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planner.config import Scenario
+from planner.sim.snapshot import Snapshot
+from planner.tactics.strategy_policy import StrategyPolicy, TargetPrediction, steer_toward
+from planner.world.geometry import WorldMap
+from planner.world.kinematics import uav_step, wrap_angle_rad
+
+FloatArray = NDArray[np.float64]
+
+#: Seconds ahead a ``pursue`` candidate aims (0: the target's predicted position now).
+PURSUE_LEADS_S = (0.0, 10.0)
+#: Seconds ahead of the place a ``meet`` candidate flies to and waits at.
+MEET_LEADS_S = (5.0, 10.0, 20.0, 30.0, 45.0)
+#: Branches of a prediction below this probability get no candidates of their own (they are
+#: still in the samples that score every candidate).
+MIN_BRANCH_PROBABILITY = 0.25
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """One manoeuvre of one UAV: its kind, the target it is for (None: strategy or hold), the
+    branch index and lead (s), and its aim at each step of the rollout (H, 2)."""
+
+    kind: str
+    target: int | None
+    branch: int
+    lead_s: float
+    aims_m: FloatArray
+
+
+def mode_positions(
+    points_m: FloatArray,
+    times_s: FloatArray,
+    speed_mps: float,
+    grid_s: FloatArray,
+    world: WorldMap,
+) -> FloatArray:
+    """A predicted path (P, 2) at times (P,) on the time grid ``grid_s`` (G,): interpolated along
+    the path, continued straight beyond its end at ``speed_mps`` in the direction of its last
+    segment, and kept inside the arena (G, 2)."""
+    pts = np.asarray(points_m, dtype=float).reshape(-1, 2)
+    ts = np.asarray(times_s, dtype=float).reshape(-1)
+    grid = np.asarray(grid_s, dtype=float)
+    if len(ts) == 1:
+        out = np.repeat(pts, len(grid), axis=0)
+    else:
+        out = np.stack([np.interp(grid, ts, pts[:, 0]), np.interp(grid, ts, pts[:, 1])], axis=1)
+        last = pts[-1] - pts[-2]
+        norm = float(np.linalg.norm(last))
+        beyond = grid > ts[-1]
+        if norm > 1e-9 and beyond.any():
+            out[beyond] = pts[-1] + (grid[beyond] - ts[-1])[:, None] * speed_mps * last / norm
+    out[:, 0] = np.clip(out[:, 0], 0.0, world.width_m)
+    out[:, 1] = np.clip(out[:, 1], 0.0, world.height_m)
+    return out
+
+
+def sample_branches(probabilities: FloatArray, count: int) -> NDArray[np.int64]:
+    """Which branch each of ``count`` samples follows: stratified, sample s takes the branch whose
+    cumulative probability first reaches (s + 1/2) / count.
+
+    >>> sample_branches(np.array([0.75, 0.25]), 4).tolist()
+    [0, 0, 0, 1]
+    """
+    p = np.asarray(probabilities, dtype=float)
+    cum = np.cumsum(p / p.sum())
+    u = (np.arange(count) + 0.5) / count
+    return np.minimum(np.searchsorted(cum, u), len(p) - 1).astype(np.int64)
+
+
+def spread_m(sigma0_m: float, speed_mps: float, growth: float, grid_s: FloatArray) -> FloatArray:
+    """σ(t) = sqrt(σ₀² + (κ v t)²): how far a target may be from its predicted path t seconds
+    ahead (κ = ``growth``).
+
+    >>> spread_m(3.0, 2.0, 1.0, np.array([0.0, 2.0])).tolist()
+    [3.0, 5.0]
+    """
+    t = np.asarray(grid_s, dtype=float)
+    return np.sqrt(sigma0_m**2 + (growth * speed_mps * t) ** 2)
+
+
+def future_samples(
+    modes_m: FloatArray,
+    probabilities: FloatArray,
+    sigma_m: FloatArray,
+    offsets: FloatArray,
+    world: WorldMap,
+) -> FloatArray:
+    """Sample trajectories of one target (S, G, 2): sample s follows branch ``b_s`` of
+    ``modes_m`` (B, G, 2) (stratified by ``probabilities``), offset by σ(t) times its fixed
+    standard-normal offset ``offsets[s]`` (S, 2) at every t (one hypothesis per sample, not
+    independent draws per step), kept inside the arena."""
+    modes = np.asarray(modes_m, dtype=float)
+    z = np.asarray(offsets, dtype=float).reshape(-1, 2)
+    branch = sample_branches(probabilities, len(z))
+    out = modes[branch] + np.asarray(sigma_m)[None, :, None] * z[:, None, :]
+    out[..., 0] = np.clip(out[..., 0], 0.0, world.width_m)
+    out[..., 1] = np.clip(out[..., 1], 0.0, world.height_m)
+    return out
+
+
+def fly_toward(
+    position_m: FloatArray,
+    heading_rad: FloatArray,
+    speed_mps: FloatArray,
+    turn_limit_rad: FloatArray,
+    aims_m: FloatArray,
+    dt_s: float,
+) -> FloatArray:
+    """Roll out C candidates (C UAV states) over H steps of eq. (1): at each step turn toward that
+    step's aim (C, H, 2) under the turn limit and fly one step; a UAV within one step of its aim
+    holds there (it circles tighter than any sensing radius). Positions at each step's end
+    (C, H, 2)."""
+    pos = np.array(position_m, dtype=float).reshape(-1, 2)
+    head = np.array(heading_rad, dtype=float).reshape(-1)
+    speed = np.asarray(speed_mps, dtype=float).reshape(-1)
+    limit = np.asarray(turn_limit_rad, dtype=float).reshape(-1)
+    aims = np.asarray(aims_m, dtype=float)
+    out = np.empty_like(aims)
+    for k in range(aims.shape[1]):
+        gap = aims[:, k] - pos
+        bearing = np.arctan2(gap[:, 1], gap[:, 0])
+        new_pos, new_head = uav_step(pos, head, speed, wrap_angle_rad(bearing - head), dt_s, limit)
+        arrived = np.linalg.norm(gap, axis=1) <= speed * dt_s
+        pos = np.where(arrived[:, None], aims[:, k], new_pos)
+        head = np.where(arrived, head, new_head)
+        out[:, k] = pos
+    return out
+
+
+def blocked_from(path_m: FloatArray, world: WorldMap, d_min_m: float) -> NDArray[np.bool_]:
+    """(C, H) True from the first step at which a rolled-out path (C, H, 2) comes within d_min
+    of an obstacle on: the straight rollout is not what will be flown there."""
+    c, h, _ = path_m.shape
+    if not world.polygons:
+        return np.zeros((c, h), dtype=bool)
+    near = (world.obstacle_distance_m(path_m.reshape(-1, 2)) < d_min_m).reshape(c, h)
+    return np.logical_or.accumulate(near, axis=1)
+
+
+def coverage(
+    path_m: FloatArray,
+    blocked: NDArray[np.bool_],
+    radius_m: float,
+    samples_m: FloatArray,
+) -> NDArray[np.bool_]:
+    """(C, M, S, H) True where candidate c's rolled-out position at step t is within
+    ``radius_m`` of sample s of target m (``samples_m``: (M, S, H, 2)) and not blocked."""
+    d = path_m[:, None, None, :, :] - samples_m[None]
+    inside = (d * d).sum(axis=-1) <= radius_m * radius_m
+    return inside & ~blocked[:, None, None, :]
+
+
+def best_responses(
+    covers: list[NDArray[np.bool_]],
+    start: list[int],
+    switch_margin: float,
+    rounds: int = 3,
+) -> tuple[list[int], float]:
+    """Coordinate descent on the joint choice: ``covers[j]`` (C_j, M, S, H) is UAV j's candidates'
+    coverage; each UAV in turn takes the candidate that covers the most samples that no other UAV
+    covers, leaving its ``start`` candidate only for at least ``switch_margin`` more target-steps
+    (covered samples / S); a tie keeps the current choice. Each change lowers the expected loss
+    plus the margins paid, so it ends. Returns the choice and its expected lost target-steps."""
+    choice = list(start)
+    if not covers:
+        return choice, 0.0
+    shape = covers[0].shape[1:]
+    samples = shape[1]
+    count = np.zeros(shape, dtype=np.int32)
+    for j, c in enumerate(choice):
+        count += covers[j][c]
+    for _ in range(rounds):
+        changed = False
+        for j, cov in enumerate(covers):
+            count -= cov[choice[j]]
+            free = count == 0
+            gain = (cov & free[None]).sum(axis=(1, 2, 3)) / samples
+            gain[np.arange(len(gain)) != start[j]] -= switch_margin
+            best = int(np.argmax(gain))
+            if gain[best] > gain[choice[j]] + 1e-12:
+                choice[j], changed = best, True
+            count += cov[choice[j]]
+        if not changed:
+            break
+    lost = float((count == 0).sum()) / samples
+    return choice, lost
+
+
+@dataclass
+class LookaheadPolicy:
+    """Joint receding-horizon choice among candidate manoeuvres (see the module docstring)."""
+
+    horizon_steps: int = 30
+    samples: int = 24
+    growth: float = 0.3
+    switch_margin: float = 0.5
+    #: At most this many nearest targets get candidates of their own per UAV.
+    targets_per_uav: int = 4
+    strategy: StrategyPolicy = field(default_factory=StrategyPolicy)
+    name: str = "lookahead"
+    #: Per decision: each UAV's chosen candidate kind and target (for logs and tests).
+    last_choice: list[tuple[str, int | None]] = field(default_factory=list)
+    last_expected_loss: float = 0.0
+    #: Per decision and UAV: its candidates (kind, target) and the target-steps each would cover
+    #: on its own over the horizon (the expected number of covered samples / S).
+    last_candidates: list[list[tuple[str, int | None, float]]] = field(default_factory=list)
+
+    def reset(self, scenario: Scenario, rng: np.random.Generator) -> None:
+        strategy_rng, own = rng.spawn(2)
+        self.strategy.reset(scenario, strategy_rng)
+        self._offsets = own.standard_normal((self.samples, 2))
+        self.last_choice = []
+        self.last_expected_loss = 0.0
+        self.last_candidates = []
+
+    def decide(self, snapshot: Snapshot) -> FloatArray:
+        base = np.asarray(self.strategy.decide(snapshot), dtype=float)
+        info = self.strategy.last_info
+        preds = self.strategy.last_predictions
+        n = len(snapshot.uavs)
+        if not snapshot.tracks or info is None or n == 0:
+            self.last_choice = [("strategy", None)] * n
+            return base
+        world = snapshot.world
+        a = snapshot.algorithm
+        dt = snapshot.dt_s
+        h = self.horizon_steps
+        grid = dt * np.arange(1, h + 1)
+        lead_grid = np.unique(
+            np.concatenate([grid, grid + PURSUE_LEADS_S[-1], np.asarray(MEET_LEADS_S)])
+        )
+        futures, modes_on_lead = self._futures(snapshot, preds, grid, lead_grid)
+        pos = snapshot.uav_positions_m()
+        head = snapshot.uav_headings_rad()
+        cands = self._candidates(snapshot, info, modes_on_lead, lead_grid, grid, pos, head)
+        owners = np.concatenate([np.full(len(c), j) for j, c in enumerate(cands)])
+        flat = [c for cs in cands for c in cs]
+        speeds = np.array([u.speed_mps for u in snapshot.uavs])
+        limits = np.array(
+            [min(u.turn_limit_rad, u.turn_rate_rad_s * dt) for u in snapshot.uavs]
+        )
+        paths = fly_toward(
+            pos[owners],
+            head[owners],
+            speeds[owners],
+            limits[owners],
+            np.stack([c.aims_m for c in flat]),
+            dt,
+        )
+        blocked = blocked_from(paths, world, a.d_min_m)
+        covers = []
+        start = 0
+        for j, cs in enumerate(cands):
+            r = snapshot.uavs[j].sensing_radius_m
+            sl = slice(start, start + len(cs))
+            covers.append(coverage(paths[sl], blocked[sl], r, futures))
+            start += len(cs)
+        self.last_candidates = [
+            [(c.kind, c.target, float(v)) for c, v in zip(cs, cov.sum(axis=(1, 2, 3)) / self.samples, strict=True)]
+            for cs, cov in zip(cands, covers, strict=True)
+        ]
+        choice, lost = best_responses(covers, [0] * n, self.switch_margin)
+        self.last_choice = [(cands[j][c].kind, cands[j][c].target) for j, c in enumerate(choice)]
+        self.last_expected_loss = lost
+        if all(c == 0 for c in choice):
+            return base
+        aims = np.array(
+            [info.plans[j].virtual_point_m if c == 0 else cands[j][c].aims_m[0]
+             for j, c in enumerate(choice)]
+        )  # fmt: skip
+        steer = steer_toward(snapshot, self.strategy.planning_map(world, a.d_min_m, a.grid_resolution_m), aims)
+        return np.where(np.array(choice) == 0, base, steer.action_rad)
+
+    def _futures(
+        self,
+        snapshot: Snapshot,
+        preds: dict[str, TargetPrediction],
+        grid: FloatArray,
+        lead_grid: FloatArray,
+    ) -> tuple[FloatArray, list[tuple[FloatArray, FloatArray]]]:
+        """Every target's sample trajectories on the step grid (M, S, H, 2), and per target its
+        branch means on the lead grid with their probabilities."""
+        world = snapshot.world
+        samples, modes = [], []
+        for track in snapshot.tracks:
+            pred = preds[track.target_id]
+            speed = float(np.linalg.norm(track.velocity_mps))
+            cov = np.asarray(track.covariance, dtype=float)
+            sigma0 = math.sqrt(max(float(cov[0, 0] + cov[1, 1]), 0.0) / 2.0)
+            probs = np.array([p.probability for p in pred.paths], dtype=float)
+            on_grid = np.stack(
+                [mode_positions(p.points_m, p.times_s, speed, grid, world) for p in pred.paths]
+            )
+            sigma = spread_m(sigma0, max(speed, 1e-3), self.growth, grid)
+            samples.append(future_samples(on_grid, probs, sigma, self._offsets, world))
+            on_lead = np.stack(
+                [mode_positions(p.points_m, p.times_s, speed, lead_grid, world) for p in pred.paths]
+            )
+            modes.append((on_lead, probs))
+        return np.stack(samples), modes
+
+    def _candidates(
+        self,
+        snapshot: Snapshot,
+        info,
+        modes: list[tuple[FloatArray, FloatArray]],
+        lead_grid: FloatArray,
+        grid: FloatArray,
+        pos: FloatArray,
+        head: FloatArray,
+    ) -> list[list[Candidate]]:
+        """Per UAV: its candidates, the strategy's first."""
+        h = len(grid)
+        track_pos = snapshot.track_positions_m()
+        out = []
+        for j, uav in enumerate(snapshot.uavs):
+            vp = np.asarray(info.plans[j].virtual_point_m, dtype=float)
+            cs = [Candidate("strategy", None, 0, 0.0, np.repeat(vp[None], h, axis=0))]
+            ahead = pos[j] + 1e3 * np.array([math.cos(head[j]), math.sin(head[j])])
+            cs.append(Candidate("hold", None, 0, 0.0, np.repeat(ahead[None], h, axis=0)))
+            near = np.argsort(np.linalg.norm(track_pos - pos[j], axis=1), kind="stable")
+            for i in near[: self.targets_per_uav]:
+                on_lead, probs = modes[int(i)]
+                for b in range(len(probs)):
+                    if probs[b] < MIN_BRANCH_PROBABILITY and b != int(np.argmax(probs)):
+                        continue
+                    for lead in PURSUE_LEADS_S:
+                        idx = np.searchsorted(lead_grid, grid + lead - 1e-9)
+                        cs.append(Candidate("pursue", int(i), b, lead, on_lead[b][idx]))
+                    for lead in MEET_LEADS_S:
+                        k = int(np.searchsorted(lead_grid, lead - 1e-9))
+                        cs.append(
+                            Candidate("meet", int(i), b, lead, np.repeat(on_lead[b][k][None], h, axis=0))
+                        )
+            out.append(cs)
+        return out

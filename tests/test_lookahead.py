@@ -1,0 +1,255 @@
+"""The look-ahead team planner (planner/tactics/lookahead.py): each part checked against values
+worked by hand, and the policy against the strategy it builds on."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from planner.config import scenario_from_mapping
+from planner.sim.simulator import Simulator
+from planner.sim.snapshot import Snapshot, TrackView, UavPose, frozen_array
+from planner.tactics.lookahead import (
+    LookaheadPolicy,
+    best_responses,
+    blocked_from,
+    coverage,
+    fly_toward,
+    future_samples,
+    mode_positions,
+    sample_branches,
+    spread_m,
+)
+from planner.tactics.strategy_policy import StrategyPolicy
+from planner.world.geometry import WorldMap
+
+OPEN = WorldMap(100.0, 100.0, [])
+BOX = WorldMap(100.0, 100.0, [[(40.0, 40.0), (60.0, 40.0), (60.0, 60.0), (40.0, 60.0)]])
+
+
+# ---------------------------------------------------------------- target futures
+
+
+def test_mode_positions_interpolates_then_goes_straight_on_then_stops_at_the_edge():
+    pts = np.array([[10.0, 10.0], [10.0, 20.0], [20.0, 20.0]])
+    times = np.array([0.0, 5.0, 10.0])  # 2 m/s
+    grid = np.array([0.0, 2.5, 7.5, 10.0, 12.0, 100.0])
+    got = mode_positions(pts, times, 2.0, grid, OPEN)
+    # 2.5 s: half way up the first leg; 7.5 s: half way along the second; 12 s: 4 m beyond the
+    # end along +x; 100 s: 180 m beyond it, held at the arena's edge x = 100.
+    want = [[10, 10], [10, 15], [15, 20], [20, 20], [24, 20], [100, 20]]
+    np.testing.assert_allclose(got, want, atol=1e-12)
+
+
+def test_mode_positions_of_a_single_point_is_that_point():
+    got = mode_positions(np.array([[3.0, 4.0]]), np.array([0.0]), 2.0, np.array([1.0, 9.0]), OPEN)
+    np.testing.assert_array_equal(got, [[3.0, 4.0], [3.0, 4.0]])
+
+
+def test_sample_branches_is_stratified_by_probability():
+    assert sample_branches(np.array([0.5, 0.5]), 4).tolist() == [0, 0, 1, 1]
+    assert sample_branches(np.array([0.2, 0.8]), 5).tolist() == [0, 1, 1, 1, 1]
+    # Unnormalised weights are normalised; a zero-weight branch gets no sample.
+    assert sample_branches(np.array([0.0, 3.0, 1.0]), 4).tolist() == [1, 1, 1, 2]
+    assert sample_branches(np.array([1.0]), 3).tolist() == [0, 0, 0]
+
+
+def test_spread_grows_with_lead_time_as_the_root_sum_of_squares():
+    got = spread_m(5.0, 3.0, 0.5, np.array([0.0, 1.0, 8.0]))
+    np.testing.assert_allclose(got, [5.0, math.hypot(5.0, 1.5), math.hypot(5.0, 12.0)])
+
+
+def test_future_samples_follow_their_branch_offset_by_sigma_times_their_offset():
+    modes = np.array(
+        [[[10.0, 10.0], [12.0, 10.0]], [[10.0, 10.0], [10.0, 12.0]]]  # (B=2, G=2, 2)
+    )
+    sigma = np.array([1.0, 2.0])
+    offsets = np.array([[1.0, 0.0], [0.0, -1.0], [-200.0, 0.0]])
+    got = future_samples(modes, np.array([0.6, 0.4]), sigma, offsets, OPEN)
+    # Branches by stratification of 3 samples at 0.6 / 0.4: [0, 0, 1].
+    np.testing.assert_allclose(got[0], [[11.0, 10.0], [14.0, 10.0]])
+    np.testing.assert_allclose(got[1], [[10.0, 9.0], [12.0, 8.0]])
+    # A sample pushed out of the arena is held at its edge.
+    np.testing.assert_allclose(got[2], [[0.0, 10.0], [0.0, 12.0]])
+
+
+# ---------------------------------------------------------------- rollouts
+
+
+def test_fly_toward_turns_under_its_limit_flies_and_holds_on_arrival():
+    aims = np.repeat(np.array([[[0.0, 3.0]]]), 6, axis=1)  # (C=1, H=6, 2)
+    got = fly_toward(
+        np.array([[0.0, 0.0]]), np.array([-math.pi / 2]), np.array([1.0]),
+        np.array([math.pi / 2]), aims, 1.0,
+    )  # fmt: skip
+    # Heading -90° with the aim straight behind: the error wraps to -180°, the turn is the
+    # limit, -90°, to west. From (-1, 0) the aim bears 71.6°, 108.4° off west: -90° again, north.
+    # From (-1, 1) it bears 63.4°: within the limit, straight at it, and once more; then it is
+    # within one step and the UAV holds there.
+    p1 = np.array([-1.0, 0.0])
+    p2 = np.array([-1.0, 1.0])
+    u = np.array([1.0, 2.0]) / math.sqrt(5.0)
+    p3 = p2 + u
+    p4 = p3 + u
+    np.testing.assert_allclose(got[0, :4], [p1, p2, p3, p4], atol=1e-12)
+    assert np.linalg.norm(p4 - [0.0, 3.0]) <= 1.0 < np.linalg.norm(p3 - [0.0, 3.0])
+    np.testing.assert_allclose(got[0, 4:], [[0.0, 3.0], [0.0, 3.0]], atol=1e-12)
+
+
+def test_fly_toward_rolls_out_every_candidate_with_its_own_state():
+    aims = np.array([[[10.0, 0.0]] * 3, [[0.0, -10.0]] * 3])
+    got = fly_toward(
+        np.array([[0.0, 0.0], [5.0, 5.0]]), np.array([0.0, -math.pi / 2]), np.array([2.0, 1.0]),
+        np.array([0.1, 0.1]), aims, 1.0,
+    )  # fmt: skip
+    np.testing.assert_allclose(got[0], [[2, 0], [4, 0], [6, 0]], atol=1e-12)
+    # The second flies south (its aim is south-west of it, 45° off, more than its 0.1 rad limit).
+    h1 = -math.pi / 2 - 0.1
+    np.testing.assert_allclose(got[1, 0], [5 + math.cos(h1), 5 + math.sin(h1)], atol=1e-12)
+
+
+def test_blocked_from_the_first_step_near_an_obstacle_on():
+    path = np.array([[[30.0, 50.0], [36.0, 50.0], [20.0, 20.0], [30.0, 20.0]]])
+    got = blocked_from(path, BOX, 5.0)
+    # 36 m is 4 m from the box's side x = 40: blocked there and after, though step 3 is clear.
+    assert got.tolist() == [[False, True, True, True]]
+    assert blocked_from(path, BOX, 3.9).tolist() == [[False, False, False, False]]
+    assert not blocked_from(path, OPEN, 50.0).any()
+
+
+def test_coverage_counts_the_disc_boundary_and_not_blocked_steps():
+    path = np.array([[[0.0, 0.0], [0.0, 0.0]]])  # (C=1, H=2)
+    samples = np.array([[[[3.0, 4.0], [3.0, 4.0]], [[3.0, 4.001], [0.0, 0.0]]]])  # (M=1, S=2, H=2)
+    got = coverage(path, np.array([[False, False]]), 5.0, samples)
+    assert got.shape == (1, 1, 2, 2)
+    assert got[0, 0].tolist() == [[True, True], [False, True]]
+    got = coverage(path, np.array([[False, True]]), 5.0, samples)
+    assert got[0, 0].tolist() == [[True, False], [False, False]]
+
+
+# ---------------------------------------------------------------- the joint choice
+
+
+def _cov(rows):
+    """(C, M=1, S, H=1) from per-candidate lists of covered samples."""
+    return np.array(rows, dtype=bool)[:, None, :, None]
+
+
+def test_best_responses_spread_the_team_over_what_is_not_yet_covered():
+    # Four samples. Both UAVs' start candidate (0) covers samples 0-1; candidate 1 covers 2-3.
+    covers = [_cov([[1, 1, 0, 0], [0, 0, 1, 1]]), _cov([[1, 1, 0, 0], [0, 0, 1, 1]])]
+    choice, lost = best_responses(covers, [0, 0], switch_margin=0.0)
+    # UAV 0 keeps its start (moving gains nothing while UAV 1 covers 0-1 too? no: UAV 0 moves
+    # first; given UAV 1 on 0-1, candidate 1 gains 2/4 against 0/4) -> [1, 0], nothing lost.
+    assert choice == [1, 0]
+    assert lost == 0.0
+
+
+def test_best_responses_leave_the_start_only_for_more_than_the_margin():
+    covers = [_cov([[1, 0, 0, 0], [1, 1, 1, 0]])]
+    # Candidate 1 covers two samples more: 2/4 = 0.5 target-steps.
+    assert best_responses(covers, [0], switch_margin=0.5)[0] == [0]
+    assert best_responses(covers, [0], switch_margin=0.49)[0] == [1]
+    choice, lost = best_responses(covers, [0], switch_margin=0.49)
+    assert lost == pytest.approx(0.25)
+
+
+def test_best_responses_ties_keep_the_current_choice_and_empty_teams_lose_nothing():
+    covers = [_cov([[1, 0], [1, 0], [0, 1]])]
+    assert best_responses(covers, [1], switch_margin=0.0)[0] == [1]
+    assert best_responses([], [], 0.0) == ([], 0.0)
+
+
+def test_best_responses_loss_is_the_share_of_samples_nobody_covers():
+    # Two targets (M=2), two samples, two steps; one UAV with one candidate covering 3 of 8.
+    cov = np.zeros((1, 2, 2, 2), dtype=bool)
+    cov[0, 0, 0, :] = True
+    cov[0, 1, 1, 0] = True
+    _, lost = best_responses([cov], [0], 0.0)
+    assert lost == pytest.approx(5 / 2)  # 5 uncovered sample-steps over 2 samples
+
+
+# ---------------------------------------------------------------- the policy
+
+
+def _snapshot(world, uavs, tracks):
+    from planner.config import AlgorithmParams
+
+    params = AlgorithmParams(
+        sensing_threshold=0.55, xi=0.05, d_bar_m=20, d_min_m=5, alpha=0.5, beta=0.5,
+        alpha_tilde=1.0, beta_tilde=1.0, h_bar=4, delta_m=5, sigma=0.4, gamma=0.85,
+        initial_exploration=0.55, dt_o_s=4, dt_p_bar_s=2, learning_cycles=1,
+        learning_steps=1, grid_resolution_m=2,
+    )  # fmt: skip
+    return Snapshot(20, 20.0, 1.0, tuple(tracks), tuple(uavs), world, params)
+
+
+def _uav(i, x, y, heading):
+    return UavPose(i, frozen_array([x, y]), heading, 1.5, 20.0, math.radians(90))
+
+
+def _track(tid, start, velocity):
+    t = np.arange(0.0, 8.01, 0.1)
+    v = np.asarray(velocity, dtype=float)
+    pts = np.asarray(start, dtype=float) + t[:, None] * v
+    return TrackView.from_history(tid, t + 12.0, pts, np.repeat(v[None], len(t), 0), np.eye(4) * 0.1)
+
+
+def test_it_leaves_a_target_it_cannot_keep_for_one_it_can():
+    """One UAV (1.5 m/s, r = 20 m) heading north; T1 40 m ahead running north at 3 m/s (it can
+    never be caught), T2 60 m behind coming north at 1 m/s (caught in about 16 s after a turn).
+    The nearest target is T1; the look-ahead turns round, at the turn limit, for T2."""
+    world = WorldMap(300.0, 400.0, [])
+    snap = _snapshot(
+        world,
+        [_uav(1, 150.0, 150.0, math.pi / 2)],
+        [_track("T1", (150.0, 166.0), (0.0, 3.0)), _track("T2", (150.0, 82.0), (0.0, 1.0))],
+    )
+    policy = LookaheadPolicy()
+    policy.reset(None, np.random.default_rng(0))
+    action = policy.decide(snap)
+    scores = policy.last_candidates[0]
+    for_t1 = [v for kind, target, v in scores if target == 0]
+    for_t2 = [v for kind, target, v in scores if target == 1 and kind == "pursue"]
+    assert len(for_t1) == 7 and max(for_t1) == 0.0  # 2 pursuits and 5 meeting points, all useless
+    # Pursuing T2: closing at 2.5 m/s after the half-turn (two steps of 90°) from 60 m to 20 m
+    # takes about 16 steps of the 30: about 14 covered, less the spread of the samples.
+    assert 10.0 < max(for_t2) <= 15.0
+    # The strategy saw it too (its relay plan meets T2): it turns round at the turn limit.
+    assert policy.strategy.last_info.plans[0].target_id == "T2"
+    assert abs(float(action[0])) == pytest.approx(math.radians(90))
+    # Expected loss over the horizon: T1 all 30 steps, T2 until it is in range.
+    assert 30.0 + 15.0 <= policy.last_expected_loss < 30.0 + 20.0
+
+
+def test_without_tracks_it_flies_the_strategy():
+    world = WorldMap(300.0, 300.0, [])
+    snap = _snapshot(world, [_uav(1, 150.0, 100.0, 0.0), _uav(2, 100.0, 100.0, 1.0)], [])
+    policy, strategy = LookaheadPolicy(), StrategyPolicy()
+    policy.reset(None, np.random.default_rng(0))
+    strategy.reset(None, np.random.default_rng(0))
+    np.testing.assert_array_equal(policy.decide(snap), strategy.decide(snap))
+    assert policy.last_choice == [("strategy", None), ("strategy", None)]
+
+
+def test_with_an_infinite_margin_it_flies_the_strategy_bit_for_bit(small_mapping):
+    small_mapping["time"]["steps"] = 25
+    sc = scenario_from_mapping(small_mapping, "small")
+    sim = Simulator(sc)
+    a = sim.run(StrategyPolicy(), seed=3, steps=25)
+    b = sim.run(LookaheadPolicy(switch_margin=math.inf), seed=3, steps=25)
+    np.testing.assert_array_equal(a.heading_change_rad, b.heading_change_rad)
+    np.testing.assert_array_equal(a.uav_position_m, b.uav_position_m)
+
+
+def test_its_runs_are_reproducible_and_pass_the_safety_layer(small_mapping):
+    small_mapping["time"]["steps"] = 30
+    sc = scenario_from_mapping(small_mapping, "small")
+    sim = Simulator(sc)
+    a = sim.run(LookaheadPolicy(), seed=5, steps=30)
+    b = sim.run(LookaheadPolicy(), seed=5, steps=30)
+    np.testing.assert_array_equal(a.heading_change_rad, b.heading_change_rad)
+    assert a.min_uav_separation_m >= sc.algorithm.d_min_m
+    assert a.min_obstacle_clearance_m >= sc.algorithm.d_min_m

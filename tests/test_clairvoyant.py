@@ -91,6 +91,9 @@ def test_it_refuses_to_run_without_the_run_and_bad_settings(small_mapping):
     assert ClairvoyantPolicy(horizon_steps=1).horizon_steps == 1  # one step ahead is allowed
     with pytest.raises(ValueError, match="^a clairvoyant reference needs at least one base policy$"):
         ClairvoyantPolicy(bases=())
+    with pytest.raises(ValueError, match="^replan_steps must be >= 1, got 0$"):
+        ClairvoyantPolicy(replan_steps=0)
+    assert ClairvoyantPolicy(replan_steps=1).replan_steps == 1
     ref = ClairvoyantPolicy(bases=(PassivePolicy(),))
     for _ in range(2):  # before any reset, and after one
         with pytest.raises(RuntimeError,
@@ -192,3 +195,28 @@ def test_two_bases_each_rollout_is_that_base_flown_from_here_and_the_better_one_
         record.heading_change_rad[0],
         Simulator(sc).run(PassivePolicy(), seed=1, steps=1).heading_change_rad[0],
     )
+
+
+def test_replanning_every_k_steps_rolls_out_there_and_flies_the_chosen_base_in_between(
+    small_mapping,
+):
+    """With replan_steps 3 on a 10-step run, rollouts happen at steps 0, 3, 6 and 9 only; in
+    between the base chosen at the last rollout flies, and every base still sees every step."""
+    small_mapping["uavs"][0]["position_m"] = [45, 50]
+    sc = _scenario(small_mapping, 10)
+    a = Counting()
+    ref = Recording(horizon_steps=4, bases=(Spin(), PassivePolicy(), a), replan_steps=3)
+    ref.scores = []
+    record = Simulator(sc).run(ref, seed=1)
+    assert sorted({step for step, *_ in ref.scores}) == [0, 3, 6, 9]
+    assert len(ref.scores) == 4 * 3
+    assert a.decisions == list(range(10))
+    for step in range(10):
+        at = 3 * (step // 3)
+        scores = [s for k, _, _, s in ref.scores if k == at]
+        assert ref.chosen[step] == min(range(3), key=lambda i: (scores[i], i))
+    # Spinning is never chosen: flying it loses the target from the start.
+    assert 0 not in ref.chosen
+    spin = np.array([u.turn_limit_deg for u in sc.uavs]) * np.pi / 180
+    for step in range(10):
+        assert not np.allclose(record.heading_change_rad[step], spin)

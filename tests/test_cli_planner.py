@@ -41,6 +41,7 @@ def test_bench_json_records(capsys):
     names = [r["name"] for r in records]
     assert names == [
         "decision_step",
+        "lookahead_decision_step",
         "partition_grid",
         "stage_game_solve",
         "train_scenario2",
@@ -48,12 +49,15 @@ def test_bench_json_records(capsys):
         "stack_scenario1",
         "mock_50_vehicles",
     ]
-    step = records[0]
+    step, look = records[0], records[1]
     assert step["params"] == {"N": 5, "M": 2} and step["repeats"] == 3
     assert 0 < step["p50_ms"] <= step["p99_ms"]
-    train = records[3]
+    assert look["params"] == {"N": 5, "M": 2} and look["repeats"] == 3
+    # The look-ahead runs the strategy's decision and then its own search.
+    assert look["p50_ms"] > step["p50_ms"] * 0.5 and look["p50_ms"] <= look["p99_ms"]
+    train = records[4]
     assert train["total_s"] > 0 and train["projected_full_training_s"] > train["total_s"]
-    stack, fifty = records[5], records[6]
+    stack, fifty = records[6], records[7]
     assert stack["params"]["steps"] == 10 and stack["wall_s"] > stack["world_loop_s"] > 0
     assert 0 < fifty["cpu_percent"] < 100 * 2  # at most the machine's two cores
 

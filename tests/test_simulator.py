@@ -183,15 +183,19 @@ def test_catalogue_names():
     assert LEARNED == ("nashq", "iql")
 
 
-def test_the_clairvoyant_reference_rolls_out_strategy_with_the_ablations_and_passive(small_mapping):
+def test_the_clairvoyant_reference_rolls_out_lookahead_strategy_with_the_ablations_and_passive(small_mapping):
     from planner.sim.clairvoyant import ClairvoyantPolicy
+    from planner.tactics.lookahead import LookaheadPolicy
 
     sc = scenario_from_mapping(small_mapping, "s")
     p = make_policy("clairvoyant", sc, PolicyOptions(use_mda=False, use_relay=False))
     assert type(p) is ClairvoyantPolicy and p.name == "clairvoyant" and p.horizon_steps == 20
-    strategy, passive = p.bases
+    assert p.replan_steps == 4
+    look, strategy, passive = p.bases
     assert type(strategy) is StrategyPolicy and type(passive) is PassivePolicy
-    assert (strategy.use_mda, strategy.use_intent, strategy.use_relay) == (False, True, False)
+    assert type(look) is LookaheadPolicy and look.strategy is not strategy
+    for s in (strategy, look.strategy):
+        assert (s.use_mda, s.use_intent, s.use_relay) == (False, True, False)
     assert PolicyOptions() == PolicyOptions(True, True, True, None, None)
 
 

@@ -2,7 +2,9 @@
 
 Each record is ``{"name": str, "params": {...}, "p50_ms": float, "p99_ms": float, "mean_ms":
 float, "repeats": int}``. ``decision_step`` times one full decision of the strategy policy for N
-UAVs and M targets on the paper's 250 m x 400 m arena with scenario 2's two obstacles;
+UAVs and M targets on the paper's 250 m x 400 m arena with scenario 2's two obstacles,
+``lookahead_decision_step`` the same for the look-ahead team planner (the strategy's decision
+included: planner/tactics/lookahead.py);
 ``partition_grid`` times the 1 m grid MDA-Voronoi partition (eq. 16) with the coverage holes of
 Def. 4; ``stage_game_solve`` the five 13 x 13 stage games of one Nash-Q decision at N = 5;
 ``train_scenario2`` a short Nash-Q training on scenario 2 (``total_s``, ``steps_per_s`` and the
@@ -25,6 +27,7 @@ from planner.world.geometry import WorldMap
 from planner.partition.mda import mda_partition
 from planner.partition.regions import coverage_holes, reachable_radius_m
 from planner.sim.snapshot import Snapshot, TrackView, UavPose, frozen_array
+from planner.tactics.lookahead import LookaheadPolicy
 from planner.tactics.strategy_policy import StrategyPolicy
 
 CASES = [(5, 2), (20, 2), (50, 2), (5, 10), (20, 10), (50, 10)]
@@ -96,6 +99,15 @@ def run_bench(repeats: int = 30, quick: bool = False) -> list[dict[str, object]]
             policy.decide(snap)
             times.append(time.perf_counter() - t0)
         records.append(_stats("decision_step", {"N": n, "M": m}, times))
+        look = LookaheadPolicy()
+        look.reset(scenario, np.random.default_rng(0))
+        look.decide(snaps[0])
+        times = []
+        for snap in snaps[1:]:
+            t0 = time.perf_counter()
+            look.decide(snap)
+            times.append(time.perf_counter() - t0)
+        records.append(_stats("lookahead_decision_step", {"N": n, "M": m}, times))
         if m == cases[0][1]:
             pm = policy.planning_map(world, a.d_min_m, a.grid_resolution_m)
             times = []

@@ -21,7 +21,9 @@ best possible team: no search over joint manoeuvres beyond the base policies is 
 
 Each base policy sees the real snapshot at every step (so its memory of the run is the run's,
 whichever policy's action was flown) and is copied with its state into each rollout. Costs
-``len(bases) * horizon_steps`` base decisions per step; only the in-process simulator can run it.
+``len(bases) * horizon_steps`` base decisions per rollout step; only the in-process simulator can
+run it. With ``replan_steps`` k > 1 it rolls out at every k-th step only and flies the chosen
+base in between (the switching policy of parallel rollout, at a coarser grain: k times cheaper).
 """
 
 from __future__ import annotations
@@ -59,6 +61,8 @@ class ClairvoyantPolicy:
     name: str = "clairvoyant"
     horizon_steps: int = 20
     bases: tuple[Policy, ...] = field(default_factory=lambda: (StrategyPolicy(), PassivePolicy()))
+    #: Roll out every this many steps; in between, fly the base chosen last (1: every step).
+    replan_steps: int = 1
     #: Which base policy's action was flown at each step (for reports and tests).
     chosen: list[int] = field(default_factory=list)
     sees_the_run: bool = True
@@ -68,6 +72,8 @@ class ClairvoyantPolicy:
             raise ValueError(f"horizon_steps must be >= 1, got {self.horizon_steps}")
         if not self.bases:
             raise ValueError("a clairvoyant reference needs at least one base policy")
+        if self.replan_steps < 1:
+            raise ValueError(f"replan_steps must be >= 1, got {self.replan_steps}")
         self._run: Any = None
 
     def reset(self, scenario: Scenario, rng: np.random.Generator) -> None:
@@ -89,8 +95,11 @@ class ClairvoyantPolicy:
             if getattr(base, "sees_the_run", False):  # a base that sees the run sees this one
                 base.see_run(self._run)
             firsts.append(np.asarray(base.decide(snapshot), dtype=float).reshape(-1))
-        scores = [self._rollout(i, first, snapshot, horizon) for i, first in enumerate(firsts)]
-        best = min(range(len(scores)), key=lambda i: (scores[i], i))
+        if self.chosen and snapshot.step % self.replan_steps:
+            best = self.chosen[-1]
+        else:
+            scores = [self._rollout(i, f, snapshot, horizon) for i, f in enumerate(firsts)]
+            best = min(range(len(scores)), key=lambda i: (scores[i], i))
         self.chosen.append(best)
         return firsts[best]
 

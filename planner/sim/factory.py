@@ -4,8 +4,8 @@
 ``lookahead`` (the strategy's plan as one candidate of a joint receding-horizon choice scored by
 expected coverage: planner/tactics/lookahead.py),
 ``route-oracle`` (the strategy told the targets' routes: a reference, not a controller),
-``clairvoyant`` (parallel rollout of strategy and passive on exact copies of the run: the limit
-beside every result, in-process only), and the learned ``nashq`` / ``iql`` (Sect. 4), whose Q table the caller reads from a policy file (the
+``clairvoyant`` (parallel rollout of lookahead, strategy and passive on exact copies of the run:
+the limit beside every result, in-process only), and the learned ``nashq`` / ``iql`` (Sect. 4), whose Q table the caller reads from a policy file (the
 file I/O lives at the edge, in ``uavtrack.policy_io``) and passes in as ``learned``.
 
 >>> from planner.sim.factory import POLICIES
@@ -28,6 +28,9 @@ from planner.tactics.lookahead import LookaheadPolicy
 from planner.tactics.strategy_policy import StrategyPolicy
 
 POLICIES = ("passive", "strategy", "lookahead", "nashq", "iql", "route-oracle", "clairvoyant")
+#: The clairvoyant reference rolls its bases out every this many steps (k times cheaper than at
+#: every step; planner/sim/clairvoyant.py).
+REFERENCE_REPLAN_STEPS = 4
 #: The policies that fly a learned Q table.
 LEARNED = ("nashq", "iql")
 
@@ -72,10 +75,16 @@ def make_policy(
             )
         )
     if name == "clairvoyant":
-        return ClairvoyantPolicy(bases=(
-            StrategyPolicy(use_mda=opt.use_mda, use_intent=opt.use_intent, use_relay=opt.use_relay),
-            PassivePolicy(),
-        ))  # fmt: skip
+        return ClairvoyantPolicy(
+            bases=(
+                LookaheadPolicy(strategy=StrategyPolicy(
+                    use_mda=opt.use_mda, use_intent=opt.use_intent, use_relay=opt.use_relay)),
+                StrategyPolicy(
+                    use_mda=opt.use_mda, use_intent=opt.use_intent, use_relay=opt.use_relay),
+                PassivePolicy(),
+            ),
+            replan_steps=REFERENCE_REPLAN_STEPS,
+        )  # fmt: skip
     if name in LEARNED:
         if learned is None:
             raise PolicyFileError(f"policy {name!r} needs its Q table (a policy file)")

@@ -27,9 +27,10 @@ def build_parser() -> service.Parser:
     p.add_argument(
         "--policy",
         default="strategy",
-        choices=("strategy", "nashq", "iql", "passive"),
-        help="strategy (default), nashq / iql (the scenario's shipped policy file unless"
-        " --policy-file), or passive (fly at the target)",
+        choices=("strategy", "lookahead", "nashq", "iql", "passive"),
+        help="strategy (default), lookahead (the team planner that looks ahead), nashq / iql"
+        " (the scenario's shipped policy file unless --policy-file), or passive (fly at the"
+        " target)",
     )
     p.add_argument("--policy-file", type=Path, metavar="FILE", help="a `uavtrack train` file")
     p.add_argument(

@@ -183,8 +183,9 @@ def _build_parser() -> argparse.ArgumentParser:
         "report",
         help="re-run the paper's comparison over many seeds and write a Markdown report",
         description=(
-            "Runs passive, strategy, iql and nashq (the shipped policies) and the"
-            " route-oracle and clairvoyant references on both paper scenarios over --seeds and"
+            "Runs passive, strategy, lookahead, iql and nashq (the shipped policies) and the"
+            " route-oracle and clairvoyant references on both paper scenarios over --seeds (the"
+            " clairvoyant reference, 15 times as costly, on the first --reference-seeds) and"
             " writes OUT (Markdown: per target mean ± 95%% interval of the tracking loss, escape"
             " probability, smallest separations, the paper's single-run figures) and"
             " OUT-stem_figures/ (PNG, first seed). The runs' records are kept in OUT-stem_runs/:"
@@ -193,6 +194,8 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     rp.add_argument("--out", type=Path, required=True, metavar="FILE.md")
     rp.add_argument("--seeds", default="1000-1049", help="evaluation seeds (default 1000-1049)")
+    rp.add_argument("--reference-seeds", type=int, default=5, metavar="K",
+                    help="run the clairvoyant reference on the first K seeds (default 5)")
     rp.add_argument("--jobs", type=int, default=2, help="parallel processes (default 2)")
     rp.add_argument("--ray", metavar="ADDRESS", default=None,
                     help="run the report's runs on an existing Ray cluster (HOST:PORT or auto)")
@@ -238,9 +241,9 @@ def _build_parser() -> argparse.ArgumentParser:
     de.add_argument(
         "--policy",
         default="strategy",
-        choices=("strategy", "nashq", "iql", "passive"),
-        help="the companions' policy (default strategy, the best measured on scenario 1;"
-        " docs/results.md)",
+        choices=("strategy", "lookahead", "nashq", "iql", "passive"),
+        help="the companions' policy (default strategy; lookahead: the team planner that looks"
+        " ahead; docs/results.md)",
     )
     de.add_argument("--policy-file", type=Path, metavar="FILE", help="for nashq / iql")
     de.add_argument("--seed", type=int, default=0, help="world seed (default 0)")
@@ -542,6 +545,8 @@ def _cmd_report(args: argparse.Namespace) -> int:
         raise ConfigError("--jobs: must be >= 1")
     if args.steps is not None and args.steps < 1:
         raise ConfigError("--steps: must be >= 1")
+    if args.reference_seeds < 1:
+        raise ConfigError("--reference-seeds: must be >= 1")
     if args.out.suffix.lower() != ".md":
         raise ConfigError(f"--out {args.out}: the report is Markdown (.md)")
     _writable_file(args.out, "--out")
@@ -549,7 +554,8 @@ def _cmd_report(args: argparse.Namespace) -> int:
         scenario = load_scenario(ROOT / "configs" / f"{name}.yaml")
         for kind in ("nashq", "iql"):
             load_policy(shipped_policy_path(scenario, kind), scenario, kind)
-    build_report(args.out, seeds, args.jobs, steps=args.steps, ray_address=args.ray)
+    build_report(args.out, seeds, args.jobs, steps=args.steps, ray_address=args.ray,
+                 reference_seeds=args.reference_seeds)  # fmt: skip
     print(f"report: {args.out}")
     return 0
 

@@ -30,10 +30,16 @@ from uavtrack.policy_io import POLICY_DIR
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ("scenario1", "scenario2")
-REPORT_POLICIES = ("passive", "strategy", "iql", "nashq", "route-oracle", "clairvoyant")
+REPORT_POLICIES = (
+    "passive", "strategy", "lookahead", "iql", "nashq", "route-oracle", "clairvoyant"
+)  # fmt: skip
+#: The clairvoyant reference costs about 15 runs of the others: it runs on the first
+#: ``reference_seeds`` seeds only, and is compared with the others on those seeds.
+REFERENCE = "clairvoyant"
+DEFAULT_REFERENCE_SEEDS = 5
 #: The figures of the first seed are drawn for these (the clairvoyant reference's run would cost
 #: as much again as all the others).
-FIGURE_POLICIES = ("passive", "strategy", "iql", "nashq", "route-oracle")
+FIGURE_POLICIES = ("passive", "strategy", "lookahead", "iql", "nashq", "route-oracle")
 #: The paper's single-run tracking losses (Sect. 5): proposed method vs passive.
 PAPER = {
     ("scenario1", "T1"): {"nashq": 0, "passive": 29},
@@ -50,6 +56,10 @@ def _plot_one(job: tuple[str, str, int, str, int | None]) -> None:
     scenario = load_scenario(ROOT / "configs" / f"{scenario_name}.yaml")
     write_run_plots(Simulator(scenario).run(open_policy(policy_name, scenario), seed, steps),
                     Path(plot_dir))  # fmt: skip
+
+
+def _seed_range(seeds: list[int]) -> str:
+    return f"{seeds[0]}-{seeds[-1]}" if len(seeds) > 1 else f"{seeds[0]}"
 
 
 def _m(x: object) -> str:
@@ -83,6 +93,16 @@ def _learned_lines() -> list[str]:
     return ["iql / nashq use the shipped policies: " + "; ".join(parts) + "."]
 
 
+def report_cells(
+    files: list[sweep.ScenarioFile], seeds: list[int], steps: int | None, reference_seeds: int
+) -> list[sweep.Cell]:
+    """The report's runs: every policy but the reference on every seed, the reference on the
+    first ``reference_seeds`` seeds (at least one)."""
+    main = [p for p in REPORT_POLICIES if p != REFERENCE]
+    cells = sweep.plan_cells(files, main, seeds, steps)
+    return cells + sweep.plan_cells(files, (REFERENCE,), seeds[: max(1, reference_seeds)], steps)
+
+
 def build_report(
     out: Path,
     seeds: list[int],
@@ -90,14 +110,17 @@ def build_report(
     progress: TextIO | None = None,
     steps: int | None = None,
     ray_address: str | None = None,
+    reference_seeds: int = DEFAULT_REFERENCE_SEEDS,
 ) -> str:
     """Run every (scenario, policy, seed) through the sweep engine (records kept beside
-    ``out``, so a stopped report resumes), write the Markdown report to ``out`` and its figures
+    ``out``, so a stopped report resumes; the clairvoyant reference on the first
+    ``reference_seeds`` seeds only), write the Markdown report to ``out`` and its figures
     beside it; return the text. ``steps`` shortens every run (None: each scenario's own)."""
     figures = out.parent / (out.stem + "_figures")
     figures.mkdir(parents=True, exist_ok=True)
     files = [sweep.ScenarioFile.read(ROOT / "configs" / f"{s}.yaml") for s in SCENARIOS]
-    cells = sweep.plan_cells(files, REPORT_POLICIES, seeds, steps)
+    ref_seeds = list(seeds[: max(1, reference_seeds)])
+    cells = report_cells(files, seeds, steps, reference_seeds)
     records = sweep.run_sweep(cells, out.parent / (out.stem + "_runs"), jobs=jobs,
                               ray_address=ray_address, log=progress or sys.stderr)  # fmt: skip
     results: dict[tuple[str, str], list[RunMetrics]] = {}
@@ -129,9 +152,15 @@ def build_report(
         "route-oracle is a reference, not a controller: the strategy policy told the targets'"
         " scripted routes (`planner/sim/route_oracle.py`), what perfect long-range prediction could"
         " give.",
-        "clairvoyant is the limit beside the others (`planner/sim/clairvoyant.py`): strategy and"
-        " passive rolled out 20 steps on exact copies of the run, the targets' reactions included,"
-        " the better one's action flown at each step; the best team could lose no more than it.",
+        "lookahead is the team planner that looks ahead (`planner/tactics/lookahead.py`,"
+        " docs/lookahead.md): the strategy's plan as one of many candidate manoeuvres per UAV,"
+        " the team's choice made jointly over 30 s by expected coverage of the predicted targets.",
+        "clairvoyant is the limit beside the others (`planner/sim/clairvoyant.py`): lookahead,"
+        " strategy and passive rolled out 20 steps on exact copies of the run, the targets'"
+        " reactions included, the best one's action flown (chosen every 4th step); the best team"
+        f" could lose no more than it. It costs about 15 runs of the others, so it ran on seeds"
+        f" {_seed_range(ref_seeds)} only ({len(ref_seeds)} runs per cell), and each policy is"
+        " compared with it on those seeds.",
         *_learned_lines(),
         "",
         "| scenario | target | policy | tracking loss | escape probability | min UAV-UAV (m) |"
@@ -156,16 +185,29 @@ def build_report(
             nq = summaries["nashq"]["tracking_loss_mean"][t]  # type: ignore[index]
             pa = summaries["passive"]["tracking_loss_mean"][t]  # type: ignore[index]
             st = summaries["strategy"]["tracking_loss_mean"][t]  # type: ignore[index]
-            verdict.append(
-                f"- {s} {t}: nashq {nq:.1f} vs passive {pa:.1f} (ratio {nq / pa if pa else 0:.2f};"
-                f" goal <= 0.25: {'met' if nq <= 0.25 * pa else 'not met'}), vs strategy"
-                f" {st:.1f} ({'no worse' if nq <= st else 'worse'})."
+            la = summaries["lookahead"]["tracking_loss_mean"][t]  # type: ignore[index]
+            for name, value in (("strategy", st), ("lookahead", la), ("nashq", nq)):
+                verdict.append(
+                    f"- {s} {t}: {name} {value:.1f} vs passive {pa:.1f} (ratio"
+                    f" {value / pa if pa else 0:.2f}; goal <= 0.25:"
+                    f" {'met' if value <= 0.25 * pa else 'not met'})"
+                    + ("." if name == "strategy" else
+                       f", vs strategy {st:.1f} ({'no worse' if value <= st else 'worse'}).")
+                )  # fmt: skip
+            on_ref = {
+                p: summarise([r for r in results[(s, p)] if r.seed in ref_seeds], targets)
+                for p in ("strategy", "lookahead")
+            }
+            limit = summaries[REFERENCE]["tracking_loss_mean"][t]  # type: ignore[index]
+            gaps = "; ".join(
+                f"{p} {on_ref[p]['tracking_loss_mean'][t]:.1f}"  # type: ignore[index]
+                f" (gap {on_ref[p]['tracking_loss_mean'][t] - limit:+.1f})"  # type: ignore[index]
+                for p in ("strategy", "lookahead")
             )
             verdict.append(
-                f"- {s} {t}: strategy {st:.1f} vs passive {pa:.1f}"
-                f" (ratio {st / pa if pa else 0:.2f}); route-oracle"
+                f"- {s} {t}: route-oracle"
                 f" {summaries['route-oracle']['tracking_loss_mean'][t]:.1f}; the clairvoyant limit"
-                f" {summaries['clairvoyant']['tracking_loss_mean'][t]:.1f}."  # type: ignore[index]
+                f" {limit:.1f} on seeds {_seed_range(ref_seeds)}, where {gaps}."
             )
         seps = [summaries[p]["min_uav_separation_m"] for p in ("nashq",)]
         verdict.append(f"- {s}: smallest nashq separation {_m(seps[0])} m (d_min = 5 m).")

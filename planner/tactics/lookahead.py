@@ -236,7 +236,7 @@ class LookaheadPolicy:
 
     horizon_steps: int = 30
     samples: int = 24
-    growth: float = 0.3
+    growth: float = 0.6
     switch_margin: float = 0.5
     #: At most this many nearest targets get candidates of their own per UAV.
     targets_per_uav: int = 4

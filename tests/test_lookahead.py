@@ -207,15 +207,13 @@ def test_it_leaves_a_target_it_cannot_keep_for_one_it_can():
         [_uav(1, 150.0, 150.0, math.pi / 2)],
         [_track("T1", (150.0, 166.0), (0.0, 3.0)), _track("T2", (150.0, 82.0), (0.0, 1.0))],
     )
-    policy = LookaheadPolicy()
+    policy = LookaheadPolicy(growth=0.0)  # the targets' futures spread by σ₀ = 0.32 m only
     policy.reset(None, np.random.default_rng(0))
     action = policy.decide(snap)
     scores = policy.last_candidates[0]
     for_t1 = [v for kind, target, v in scores if target == 0]
     for_t2 = [v for kind, target, v in scores if target == 1 and kind == "pursue"]
-    # 2 pursuits and 5 meeting points, all nearly useless: only the few samples that fall far
-    # behind the predicted path (σ grows 1.8 m per second of lead) come within 20 m.
-    assert len(for_t1) == 7 and max(for_t1) < 1.0
+    assert len(for_t1) == 7 and max(for_t1) == 0.0  # 2 pursuits and 5 meeting points, all useless
     # Pursuing T2: closing at 2.5 m/s after the half-turn (two steps of 90°) from 60 m to 20 m
     # takes about 16 steps of the 30: about 14 covered, less the spread of the samples.
     assert 10.0 < max(for_t2) <= 15.0

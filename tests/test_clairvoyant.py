@@ -220,3 +220,26 @@ def test_replanning_every_k_steps_rolls_out_there_and_flies_the_chosen_base_in_b
     spin = np.array([u.turn_limit_deg for u in sc.uavs]) * np.pi / 180
     for step in range(10):
         assert not np.allclose(record.heading_change_rad[step], spin)
+
+
+@pytest.mark.slow
+def test_the_catalogues_reference_with_the_horizon_to_the_end_beats_each_of_its_policies(
+    small_mapping,
+):
+    """The reference as `make_policy` builds it (lookahead, strategy, passive; rollouts every
+    4th step), with its horizon to the end of a 24-step run: it loses no more than any of the
+    three flown alone, on two seeds (the choice at each rollout is at least as good as flying
+    on with the base chosen before, whose rollout the last one already was)."""
+    from planner.sim.factory import make_policy
+
+    small_mapping["uavs"][0]["position_m"] = [45, 50]
+    sc = _scenario(small_mapping, 24)
+    for seed in (0, 1):
+        alone = {
+            name: int(tracking_loss(Simulator(sc).run(make_policy(name, sc), seed).sensing).sum())
+            for name in ("lookahead", "strategy", "passive")
+        }
+        ref = make_policy("clairvoyant", sc)
+        ref.horizon_steps = 24
+        loss = int(tracking_loss(Simulator(sc).run(ref, seed).sensing).sum())
+        assert loss <= min(alone.values()), (seed, loss, alone)

@@ -85,7 +85,8 @@ def test_fly_toward_turns_under_its_limit_flies_and_holds_on_arrival():
         np.array([math.pi / 2]), aims, 1.0,
     )  # fmt: skip
     # Heading -90° with the aim straight behind: the error wraps to -180°, the turn is the
-    # limit, -90°, to west. From (-1, 0) the aim bears 71.6°, 108.4° off west: -90° again, north.
+    # limit, -90°, to west. From (-1, 0) the aim bears 71.6°, 108.4° off west: -90° again,
+    # north.
     # From (-1, 1) it bears 63.4°: within the limit, straight at it, and once more; then it is
     # within one step and the UAV holds there.
     p1 = np.array([-1.0, 0.0])
@@ -194,7 +195,8 @@ def _track(tid, start, velocity):
     t = np.arange(0.0, 8.01, 0.1)
     v = np.asarray(velocity, dtype=float)
     pts = np.asarray(start, dtype=float) + t[:, None] * v
-    return TrackView.from_history(tid, t + 12.0, pts, np.repeat(v[None], len(t), 0), np.eye(4) * 0.1)
+    vel = np.repeat(v[None], len(t), 0)
+    return TrackView.from_history(tid, t + 12.0, pts, vel, np.eye(4) * 0.1)
 
 
 def test_it_leaves_a_target_it_cannot_keep_for_one_it_can():

@@ -44,7 +44,12 @@ from numpy.typing import NDArray
 
 from planner.config import Scenario
 from planner.sim.snapshot import Snapshot
-from planner.tactics.strategy_policy import StrategyPolicy, TargetPrediction, steer_toward
+from planner.tactics.strategy_policy import (
+    StrategyInfo,
+    StrategyPolicy,
+    TargetPrediction,
+    steer_toward,
+)
 from planner.world.geometry import WorldMap
 from planner.world.kinematics import uav_step, wrap_angle_rad
 
@@ -299,9 +304,10 @@ class LookaheadPolicy:
             sl = slice(start, start + len(cs))
             covers.append(coverage(paths[sl], blocked[sl], r, futures))
             start += len(cs)
+        alone = [cov.sum(axis=(1, 2, 3)) / self.samples for cov in covers]
         self.last_candidates = [
-            [(c.kind, c.target, float(v)) for c, v in zip(cs, cov.sum(axis=(1, 2, 3)) / self.samples, strict=True)]
-            for cs, cov in zip(cands, covers, strict=True)
+            [(c.kind, c.target, float(v)) for c, v in zip(cs, vs, strict=True)]
+            for cs, vs in zip(cands, alone, strict=True)
         ]
         choice, lost = best_responses(covers, [0] * n, self.switch_margin)
         self.last_choice = [(cands[j][c].kind, cands[j][c].target) for j, c in enumerate(choice)]
@@ -312,7 +318,8 @@ class LookaheadPolicy:
             [info.plans[j].virtual_point_m if c == 0 else cands[j][c].aims_m[0]
              for j, c in enumerate(choice)]
         )  # fmt: skip
-        steer = steer_toward(snapshot, self.strategy.planning_map(world, a.d_min_m, a.grid_resolution_m), aims)
+        pm = self.strategy.planning_map(world, a.d_min_m, a.grid_resolution_m)
+        steer = steer_toward(snapshot, pm, aims)
         return np.where(np.array(choice) == 0, base, steer.action_rad)
 
     def _futures(
@@ -346,7 +353,7 @@ class LookaheadPolicy:
     def _candidates(
         self,
         snapshot: Snapshot,
-        info,
+        info: StrategyInfo,
         modes: list[tuple[FloatArray, FloatArray]],
         lead_grid: FloatArray,
         grid: FloatArray,
@@ -373,8 +380,7 @@ class LookaheadPolicy:
                         cs.append(Candidate("pursue", int(i), b, lead, on_lead[b][idx]))
                     for lead in MEET_LEADS_S:
                         k = int(np.searchsorted(lead_grid, lead - 1e-9))
-                        cs.append(
-                            Candidate("meet", int(i), b, lead, np.repeat(on_lead[b][k][None], h, axis=0))
-                        )
+                        wait = np.repeat(on_lead[b][k][None], h, axis=0)
+                        cs.append(Candidate("meet", int(i), b, lead, wait))
             out.append(cs)
         return out

@@ -108,6 +108,20 @@ def test_stack_scenario2_learned_policy_agrees(tmp_path, port_offset):
     assert sum(" step " in line and "action" in line for line in lines) == AGREEMENT_STEPS
 
 
+def test_stack_scenario2_lookahead_agrees(tmp_path, port_offset):
+    """Each companion plans the whole team's look-ahead from what it hears and flies its own
+    part: the same joint plan as in-process, where it already differs from the strategy's."""
+    config = ROOT / "configs" / "scenario2.yaml"
+    steps = 20
+    result = run_stack(config, "lookahead", 1, tmp_path, steps=steps, port_offset=port_offset,
+                       progress=None)  # fmt: skip
+    loss, positions = _in_process(config, "lookahead", 1, steps)
+    assert result["tracking_loss"] == loss
+    assert np.abs(np.array(result["decision_positions_m"]) - positions).max() <= 1.0
+    _, strategy_positions = _in_process(config, "strategy", 1, steps)
+    assert np.abs(strategy_positions - positions).max() > 5.0
+
+
 def test_tlog_reads_back_with_pymavlink(tmp_path, port_offset):
     config = ROOT / "configs" / "scenario1.yaml"
     run_stack(config, "passive", 0, tmp_path, steps=5, port_offset=port_offset, progress=None)

@@ -233,7 +233,7 @@ def test_without_tracks_it_flies_the_strategy():
     policy.reset(None, np.random.default_rng(0))
     strategy.reset(None, np.random.default_rng(0))
     np.testing.assert_array_equal(policy.decide(snap), strategy.decide(snap))
-    assert policy.last_choice == [("strategy", None), ("strategy", None)]
+    assert policy.last_choice == [] and policy.last_candidates == []
 
 
 def test_with_an_infinite_margin_it_flies_the_strategy_bit_for_bit(small_mapping):
@@ -255,3 +255,216 @@ def test_its_runs_are_reproducible_and_pass_the_safety_layer(small_mapping):
     np.testing.assert_array_equal(a.heading_change_rad, b.heading_change_rad)
     assert a.min_uav_separation_m >= sc.algorithm.d_min_m
     assert a.min_obstacle_clearance_m >= sc.algorithm.d_min_m
+
+
+# ---------------------------------------------------------------- candidates and futures
+
+
+def _two_targets_snapshot():
+    world = WorldMap(400.0, 400.0, [])
+    uavs = [_uav(1, 100.0, 100.0, 0.0), _uav(2, 300.0, 300.0, math.pi)]
+    tracks = [_track("T1", (96.0, 140.0), (0.5, 0.0)), _track("T2", (300.0, 264.0), (0.0, -0.5))]
+    return _snapshot(world, uavs, tracks)
+
+
+def test_the_candidates_of_each_uav_and_where_they_aim():
+    snap = _two_targets_snapshot()
+    policy = LookaheadPolicy(growth=0.0)
+    policy.reset(None, np.random.default_rng(1))
+    policy.decide(snap)
+    info = policy.strategy.last_info
+    preds = policy.strategy.last_predictions
+    h = policy.horizon_steps
+    grid = np.arange(1.0, h + 1.0)
+    lead_grid = np.unique(np.concatenate([grid, grid + 10.0, [5.0, 10.0, 20.0, 30.0, 45.0]]))
+    _, modes = policy._futures(snap, preds, grid, lead_grid)
+    cands = policy._candidates(
+        snap, info, modes, lead_grid, grid, snap.uav_positions_m(), snap.uav_headings_rad()
+    )
+    assert len(cands) == 2
+    for j, cs in enumerate(cands):
+        # strategy, hold, then per target (nearest first; one branch each in the open):
+        # pursue 0 s and 10 s ahead, meet 5, 10, 20, 30, 45 s ahead.
+        kinds = [(c.kind, c.target, c.lead_s) for c in cs]
+        near = [0, 1] if j == 0 else [1, 0]
+        want = [("strategy", None, 0.0), ("hold", None, 0.0)]
+        for i in near:
+            want += [("pursue", i, 0.0), ("pursue", i, 10.0)]
+            want += [("meet", i, t) for t in (5.0, 10.0, 20.0, 30.0, 45.0)]
+        assert kinds == want
+        assert all(c.aims_m.shape == (h, 2) for c in cs)
+        np.testing.assert_array_equal(cs[0].aims_m, np.repeat(info.plans[j].virtual_point_m[None], h, 0))
+        u = snap.uavs[j]
+        ahead = u.position_m + 1e3 * np.array([math.cos(u.heading_rad), math.sin(u.heading_rad)])
+        np.testing.assert_allclose(cs[1].aims_m, np.repeat(ahead[None], h, 0))
+    # T1's only path starts where the track is ((100, 140) at t = 20 s) and runs east at
+    # 0.5 m/s.
+    t1 = {(c.kind, c.lead_s): c.aims_m for c in cands[0] if c.target == 0}
+    start = np.asarray(preds["T1"].paths[0].points_m[0])
+    np.testing.assert_allclose(start, [100.0, 140.0], atol=1e-6)
+    east = np.array([0.5, 0.0])
+    np.testing.assert_allclose(t1[("pursue", 0.0)], start + grid[:, None] * east, atol=1e-6)
+    np.testing.assert_allclose(t1[("pursue", 10.0)], start + (grid[:, None] + 10) * east, atol=1e-6)
+    for lead in (5.0, 10.0, 20.0, 30.0, 45.0):
+        np.testing.assert_allclose(t1[("meet", lead)], np.repeat([start + lead * east], h, 0),
+                                   atol=1e-6)  # fmt: skip
+
+
+def test_only_the_nearest_targets_get_candidates():
+    snap = _two_targets_snapshot()
+    policy = LookaheadPolicy(targets_per_uav=1)
+    policy.reset(None, np.random.default_rng(1))
+    policy.decide(snap)
+    targets = [{t for _, t, _ in cs if t is not None} for cs in policy.last_candidates]
+    assert targets == [{0}, {1}]
+
+
+def test_the_sample_futures_spread_by_the_fused_covariance():
+    """With no growth, every sample is its branch's path plus σ₀ z_s, σ₀² the mean of the
+    fused position variances (here (4 + 9) / 2)."""
+    snap = _two_targets_snapshot()
+    tracks = tuple(
+        TrackView(t.target_id, t.time_s, t.position_m, t.velocity_mps,
+                  frozen_array(np.diag([4.0, 9.0, 1.0, 1.0])), t.history_time_s,
+                  t.history_position_m, t.history_velocity_mps)
+        for t in snap.tracks
+    )  # fmt: skip
+    snap = _snapshot(snap.world, list(snap.uavs), list(tracks))
+    policy = LookaheadPolicy(growth=0.0, samples=6)
+    policy.reset(None, np.random.default_rng(3))
+    policy.decide(snap)
+    grid = np.arange(1.0, 31.0)
+    futures, modes = policy._futures(snap, policy.strategy.last_predictions, grid, grid)
+    assert futures.shape == (2, 6, 30, 2)
+    sigma0 = math.sqrt((4.0 + 9.0) / 2.0)
+    for i, tid in enumerate(("T1", "T2")):
+        path = policy.strategy.last_predictions[tid].paths[0]
+        mean = mode_positions(path.points_m, path.times_s, 0.5, grid, snap.world)
+        want = mean[None] + sigma0 * policy._offsets[:, None, :]
+        np.testing.assert_allclose(futures[i], want, atol=1e-6)
+        np.testing.assert_allclose(modes[i][0][0], mean, atol=1e-6)
+        assert modes[i][1].tolist() == [1.0]
+
+
+class Misled(StrategyPolicy):
+    """A strategy whose plan is useless: every UAV aims at the arena's corner (0, 0)."""
+
+    def decide(self, snapshot):
+        from dataclasses import replace
+
+        super().decide(snapshot)
+        corner = np.zeros(2)
+        self.last_info = replace(
+            self.last_info,
+            plans=tuple(replace(p, virtual_point_m=corner) for p in self.last_info.plans),
+        )
+        return np.full(len(snapshot.uavs), 0.7)
+
+
+def test_a_uav_that_leaves_the_strategy_flies_its_candidates_first_aim_safely():
+    from planner.tactics.strategy_policy import steer_toward
+
+    snap = _two_targets_snapshot()
+    policy = LookaheadPolicy(strategy=Misled(), switch_margin=0.0)
+    policy.reset(None, np.random.default_rng(1))
+    action = policy.decide(snap)
+    chosen = policy.last_choice
+    assert [c.kind for c in chosen] != ["strategy", "strategy"]
+    assert {c.target for c in chosen if c.kind != "strategy"} == {0, 1}  # one target each
+    aims = np.array([c.aims_m[0] for c in chosen])
+    a = snap.algorithm
+    pm = policy.strategy.planning_map(snap.world, a.d_min_m, a.grid_resolution_m)
+    steer = steer_toward(snap, pm, aims)
+    for j, c in enumerate(chosen):
+        assert action[j] == (0.7 if c.kind == "strategy" else steer.action_rad[j])
+    # Each UAV can reach one target only, so the joint choice is each UAV's best candidate on
+    # its own, and what the two leave uncovered of the 2 x 30 target-steps is the expected loss.
+    alone = [[v for _, _, v in cs] for cs in policy.last_candidates]
+    for j in range(2):
+        best = policy.last_candidates[j][int(np.argmax(alone[j]))]
+        assert (chosen[j].kind, chosen[j].target) == best[:2] and best[2] > 5.0
+    assert policy.last_expected_loss == pytest.approx(60.0 - sum(max(a) for a in alone))
+
+
+def test_reset_forgets_the_last_decision():
+    snap = _two_targets_snapshot()
+    policy = LookaheadPolicy()
+    policy.reset(None, np.random.default_rng(1))
+    policy.decide(snap)
+    assert policy.last_choice and policy.last_candidates and policy.last_expected_loss > 0
+    policy.reset(None, np.random.default_rng(1))
+    assert policy.last_choice == [] and policy.last_candidates == []
+    assert policy.last_expected_loss == 0.0
+
+
+# ---------------------------------------------------------------- boundaries
+
+
+def test_mode_positions_follow_the_paths_own_times_and_clip_every_edge():
+    # The path's times say 1 m/s; asked at 3 m/s, the part inside the path still follows its
+    # times, and only the part beyond it goes at the speed asked, along the last segment.
+    pts = np.array([[50.0, 50.0], [50.0, 60.0], [60.0, 60.0]])
+    times = np.array([0.0, 10.0, 20.0])
+    got = mode_positions(pts, times, 3.0, np.array([5.0, 15.0, 20.0, 21.0]), OPEN)
+    np.testing.assert_allclose(got, [[50, 55], [55, 60], [60, 60], [63, 60]], atol=1e-12)
+    # A last segment shorter than a metre still sets the direction beyond the end.
+    short = np.array([[50.0, 50.0], [50.0, 50.5]])
+    got = mode_positions(short, np.array([0.0, 1.0]), 1.0, np.array([3.0]), OPEN)
+    np.testing.assert_allclose(got, [[50.0, 52.5]], atol=1e-12)
+    # A path that ends where it stopped (its last two points equal) holds there.
+    held = np.array([[50.0, 50.0], [70.0, 50.0], [70.0, 50.0]])
+    got = mode_positions(held, np.array([0.0, 10.0, 20.0]), 2.0, np.array([25.0, 90.0]), OPEN)
+    np.testing.assert_array_equal(got, [[70.0, 50.0], [70.0, 50.0]])
+    # Every edge of the arena: south-west beyond (0, 0), north beyond y = 100.
+    sw = np.array([[10.0, 5.0], [5.0, 2.5]])
+    got = mode_positions(sw, np.array([0.0, 1.0]), 5.0 * math.sqrt(1.25), np.array([3.0]), OPEN)
+    np.testing.assert_allclose(got, [[0.0, 0.0]], atol=1e-12)
+    north = np.array([[10.0, 90.0], [10.0, 95.0]])
+    got = mode_positions(north, np.array([0.0, 1.0]), 5.0, np.array([4.0]), OPEN)
+    np.testing.assert_allclose(got, [[10.0, 100.0]], atol=1e-12)
+
+
+def test_future_samples_are_clipped_at_every_edge():
+    modes = np.array([[[50.0, 50.0]]])
+    offsets = np.array([[80.0, 0.0], [0.0, 80.0], [-80.0, -80.0], [-0.5, 0.25]])
+    got = future_samples(modes, np.array([1.0]), np.array([1.0]), offsets, OPEN)
+    np.testing.assert_allclose(
+        got[:, 0], [[100.0, 50.0], [50.0, 100.0], [0.0, 0.0], [49.5, 50.25]], atol=1e-12
+    )
+
+
+def test_fly_toward_arrival_is_within_one_step_of_the_aim_at_any_step_length():
+    # An aim exactly one step (V dt = 2 x 0.5 m) away, 90° off the heading, with a 45° limit:
+    # it counts as reached, so the UAV is put on it rather than turned 45° and flown on.
+    got = fly_toward(
+        np.array([[0.0, 0.0], [10.0, 10.0]]), np.array([0.0, 0.0]), np.array([2.0, 2.0]),
+        np.array([math.pi / 4, math.pi / 4]), np.array([[[0.0, 1.0]], [[10.0, 12.0]]]), 0.5,
+    )  # fmt: skip
+    np.testing.assert_allclose(got[0, 0], [0.0, 1.0], atol=1e-12)
+    # The second UAV's aim is 2 m away: not reached; it turns 45° and flies 1 m.
+    h = math.sqrt(0.5)
+    np.testing.assert_allclose(got[1, 0], [10.0 + h, 10.0 + h], atol=1e-12)
+
+
+def test_fly_toward_keeps_the_heading_of_a_uav_holding_on_its_aim():
+    # Step 1: the aim (0, 0.5) is within the step, the UAV holds there, heading still east.
+    # Step 2: the aim bears -0.5 rad; with the 0.3 rad limit it turns to -0.3 rad. (Had the
+    # hold turned it toward the first aim, 0.3 rad north of east, it would turn back to 0.)
+    aims = np.array([[[0.0, 0.5], [100.0 * math.cos(-0.5), 0.5 + 100.0 * math.sin(-0.5)]]])
+    got = fly_toward(np.zeros((1, 2)), np.zeros(1), np.ones(1), np.array([0.3]), aims, 1.0)
+    np.testing.assert_allclose(got[0, 0], [0.0, 0.5], atol=1e-12)
+    np.testing.assert_allclose(got[0, 1], [math.cos(-0.3), 0.5 + math.sin(-0.3)], atol=1e-12)
+
+
+def test_best_responses_go_on_until_no_uav_changes():
+    # Six samples. Round 1: UAV 0 leaves {0, 1} (which UAV 1 covers) for {2, 3}; UAV 1 then
+    # takes {1..5} (3 new against 2). Round 2: UAV 0's best is back on {0, 1} (sample 0), and
+    # then nothing changes. Stopping after round 1 would leave sample 0 uncovered.
+    covers = [
+        _cov([[1, 1, 0, 0, 0, 0], [0, 0, 1, 1, 0, 0], [0, 0, 0, 0, 1, 0]]),
+        _cov([[1, 1, 0, 0, 0, 0], [0, 1, 1, 1, 1, 1]]),
+    ]
+    choice, lost = best_responses(covers, [0, 0], switch_margin=0.0)
+    assert choice == [0, 1] and lost == 0.0
+    choice, lost = best_responses(covers, [0, 0], switch_margin=0.0, rounds=1)
+    assert choice == [1, 1] and lost == pytest.approx(1 / 6)

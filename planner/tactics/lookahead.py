@@ -247,8 +247,9 @@ class LookaheadPolicy:
     targets_per_uav: int = 4
     strategy: StrategyPolicy = field(default_factory=StrategyPolicy)
     name: str = "lookahead"
-    #: Per decision: each UAV's chosen candidate kind and target (for logs and tests).
-    last_choice: list[tuple[str, int | None]] = field(default_factory=list)
+    #: Per decision: each UAV's chosen candidate (empty when there was nothing to plan for and
+    #: every UAV flew the strategy's action).
+    last_choice: list[Candidate] = field(default_factory=list)
     last_expected_loss: float = 0.0
     #: Per decision and UAV: its candidates (kind, target) and the target-steps each would cover
     #: on its own over the horizon (the expected number of covered samples / S).
@@ -268,7 +269,7 @@ class LookaheadPolicy:
         preds = self.strategy.last_predictions
         n = len(snapshot.uavs)
         if not snapshot.tracks or info is None or n == 0:
-            self.last_choice = [("strategy", None)] * n
+            self.last_choice = []
             return base
         world = snapshot.world
         a = snapshot.algorithm
@@ -310,7 +311,7 @@ class LookaheadPolicy:
             for cs, vs in zip(cands, alone, strict=True)
         ]
         choice, lost = best_responses(covers, [0] * n, self.switch_margin)
-        self.last_choice = [(cands[j][c].kind, cands[j][c].target) for j, c in enumerate(choice)]
+        self.last_choice = [cands[j][c] for j, c in enumerate(choice)]
         self.last_expected_loss = lost
         if all(c == 0 for c in choice):
             return base

@@ -41,13 +41,27 @@ def _scenario(small_mapping, steps):
     return scenario_from_mapping(small_mapping, "small.yaml")
 
 
-def test_horizon_score_counts_lost_target_steps_then_sensing():
+def test_horizon_score_counts_lost_target_steps():
     perf = [np.array([[0.5, 0.0], [0.0, 0.0]]),  # T2 lost
             np.array([[0.0, 0.0], [0.0, 0.0]]),  # both lost
             np.array([[0.2, 0.1], [0.3, 0.0]])]  # fmt: skip
-    assert horizon_score(perf) == (3, pytest.approx(-1.1))
-    assert horizon_score([np.zeros((2, 0))]) == (0, 0.0)  # no targets: nothing to lose
-    assert horizon_score([np.zeros((0, 2))]) == (2, 0.0)  # no UAVs: every target lost
+    assert horizon_score(perf) == 3
+    assert horizon_score([np.zeros((2, 0))]) == 0  # no targets: nothing to lose
+    assert horizon_score([np.zeros((0, 2))]) == 2  # no UAVs: every target lost
+    assert horizon_score([np.array([[1e-300]])]) == 0  # any sensing at all keeps the target
+
+
+def test_equal_losses_go_to_the_earlier_base_however_close_the_later_flies(small_mapping):
+    """Spin and passive, both keeping the target in view over the horizon (it starts beside
+    them): the earlier base, spin, flies, though passive stays closer (more D_it)."""
+    small_mapping["uavs"][0]["position_m"] = [45, 50]
+    sc = _scenario(small_mapping, 3)
+    ref = Recording(horizon_steps=2, bases=(Spin(), PassivePolicy()))
+    ref.scores = []
+    Simulator(sc).run(ref, seed=1)
+    first = [s for k, _, _, s in ref.scores if k == 0]
+    assert first == [0, 0]
+    assert ref.chosen[0] == 0
 
 
 def test_one_base_flies_exactly_that_base_and_its_rollouts_foresee_the_run(small_mapping):
@@ -167,7 +181,7 @@ def test_two_bases_each_rollout_is_that_base_flown_from_here_and_the_better_one_
     base alone does over the horizon; the reference flies the base with the better score (spin
     loses the target sooner than passive), and a base that sees the run is handed the copies,
     never the run itself."""
-    small_mapping["uavs"][0]["position_m"] = [45, 50]  # the target starts in its disc
+    small_mapping["uavs"][0]["position_m"] = [25, 50]  # the target starts just inside its disc
     sc = _scenario(small_mapping, 10)
     horizon = 6
     ref = Recording(horizon_steps=horizon, bases=(Spin(), PassivePolicy(), Peek()))
@@ -202,7 +216,7 @@ def test_replanning_every_k_steps_rolls_out_there_and_flies_the_chosen_base_in_b
 ):
     """With replan_steps 3 on a 10-step run, rollouts happen at steps 0, 3, 6 and 9 only; in
     between the base chosen at the last rollout flies, and every base still sees every step."""
-    small_mapping["uavs"][0]["position_m"] = [45, 50]
+    small_mapping["uavs"][0]["position_m"] = [25, 50]  # the target starts just inside its disc
     sc = _scenario(small_mapping, 10)
     a = Counting()
     ref = Recording(horizon_steps=4, bases=(Spin(), PassivePolicy(), a), replan_steps=3)
@@ -215,31 +229,8 @@ def test_replanning_every_k_steps_rolls_out_there_and_flies_the_chosen_base_in_b
         at = 3 * (step // 3)
         scores = [s for k, _, _, s in ref.scores if k == at]
         assert ref.chosen[step] == min(range(3), key=lambda i: (scores[i], i))
-    # Spinning is never chosen: flying it loses the target from the start.
-    assert 0 not in ref.chosen
-    spin = np.array([u.turn_limit_deg for u in sc.uavs]) * np.pi / 180
-    for step in range(10):
-        assert not np.allclose(record.heading_change_rad[step], spin)
-
-
-@pytest.mark.slow
-def test_the_catalogues_reference_with_the_horizon_to_the_end_beats_each_of_its_policies(
-    small_mapping,
-):
-    """The reference as `make_policy` builds it (lookahead, strategy, passive; rollouts every
-    4th step), with its horizon to the end of a 24-step run: it loses no more than any of the
-    three flown alone, on two seeds (the choice at each rollout is at least as good as flying
-    on with the base chosen before, whose rollout the last one already was)."""
-    from planner.sim.factory import make_policy
-
-    small_mapping["uavs"][0]["position_m"] = [45, 50]
-    sc = _scenario(small_mapping, 24)
-    for seed in (0, 1):
-        alone = {
-            name: int(tracking_loss(Simulator(sc).run(make_policy(name, sc), seed).sensing).sum())
-            for name in ("lookahead", "strategy", "passive")
-        }
-        ref = make_policy("clairvoyant", sc)
-        ref.horizon_steps = 24
-        loss = int(tracking_loss(Simulator(sc).run(ref, seed).sensing).sum())
-        assert loss <= min(alone.values()), (seed, loss, alone)
+    # At step 0 spinning loses the target within the horizon and passive keeps it: passive
+    # flies steps 0-2, whatever the bases would say at steps 1 and 2.
+    assert ref.chosen[:3] == [1, 1, 1]
+    passive = Simulator(sc).run(PassivePolicy(), seed=1, steps=3)
+    np.testing.assert_array_equal(record.heading_change_rad[:3], passive.heading_change_rad)

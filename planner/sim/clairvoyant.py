@@ -2,13 +2,18 @@
 the UAVs included.
 
 At every decision step the simulator hands this policy the run itself (``sees_the_run``:
-planner/sim/simulator.py ``LiveRun``). For each of its base policies (default: the strategy
-policy and passive) it clones the run, the world's generator included, and flies the copy on
-for ``horizon_steps`` with that policy: the targets move, dodge, run for cover and draw their
-speeds (eq. 3-5) exactly as they would if the team flew that policy. It then flies, for one
-step, the first action of the policy whose copy lost the fewest target-steps over the horizon
-(ties: the larger summed sensing performance D_it of eq. 2, then the earlier policy in the
-list), and does it all again at the next step.
+planner/sim/simulator.py ``LiveRun``). For each of its base policies (as the catalogue builds
+it: lookahead, strategy, passive) it clones the run, the world's generator included, and flies
+the copy on for ``horizon_steps`` with that policy: the targets move, dodge, run for cover and
+draw their speeds (eq. 3-5) exactly as they would if the team flew that policy. It then flies,
+for one step, the first action of the policy whose copy lost the fewest target-steps over the
+horizon (ties: the earlier policy in the list), and does it all again at the next step.
+
+Ties are not broken by the summed sensing performance D_it of eq. (2): over a 20-step horizon
+the policies often all keep every target, and the one closest to them (passive) then won the
+tie every time, to lose the targets later that the others would have kept. On development
+scenarios and seeds this tie-break cost the reference about a quarter more loss (225 against
+176 target-steps on four paper-like and open scenarios, seed 0).
 
 This is parallel rollout (Chang, Givan & Chong 2004, "Parallel rollout for online solution of
 partially observable Markov decision processes", Discrete Event Dyn. Syst. 14): with the exact
@@ -45,13 +50,11 @@ from planner.tactics.strategy_policy import StrategyPolicy
 FloatArray = NDArray[np.float64]
 
 
-def horizon_score(perf_by_step: Sequence[FloatArray]) -> tuple[int, float]:
-    """How a rollout went: (target-steps lost, -Σ D) over its steps, smaller is better. A
-    target is lost at a step's end when no UAV senses it (D_it = 0 for every i: the tracking
-    loss of planner/sim/metrics.py)."""
-    lost = sum(int((np.asarray(p).max(axis=0, initial=0.0) <= 0.0).sum()) for p in perf_by_step)
-    sensed = float(sum(float(np.asarray(p).sum()) for p in perf_by_step))
-    return lost, -sensed
+def horizon_score(perf_by_step: Sequence[FloatArray]) -> int:
+    """How a rollout went: the target-steps it lost, smaller is better. A target is lost at a
+    step's end when no UAV senses it (D_it = 0 for every i: the tracking loss of
+    planner/sim/metrics.py)."""
+    return sum(int((np.asarray(p).max(axis=0, initial=0.0) <= 0.0).sum()) for p in perf_by_step)
 
 
 @dataclass
@@ -103,7 +106,7 @@ class ClairvoyantPolicy:
         self.chosen.append(best)
         return firsts[best]
 
-    def _rollout(self, index: int, first: FloatArray, snapshot: Snapshot, horizon: int) -> tuple[int, float]:
+    def _rollout(self, index: int, first: FloatArray, snapshot: Snapshot, horizon: int) -> int:
         """Fly a copy of the run ``horizon`` steps: ``first`` now, then base ``index`` (a copy
         of it, with its memory) deciding on the copy's own snapshots."""
         run = self._run.clone()

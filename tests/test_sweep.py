@@ -370,3 +370,32 @@ def test_a_policy_interval_does_not_depend_on_the_other_policies_swept():
     for fam in ("f", "all"):
         assert one["families"][fam]["policies"]["strategy"] == (
             two["families"][fam]["policies"]["strategy"])
+
+
+def test_summary_command_summarises_several_sweeps_together(tmp_path, capsys):
+    """A sweep of passive and strategy, and one of the clairvoyant reference on one of the two
+    seeds: `uavtrack summary` pairs the reference with the others where it ran."""
+    from uavtrack.cli import main
+
+    a, b = tmp_path / "all", tmp_path / "limit"
+    a.mkdir()
+    b.mkdir()
+    rows = [_rec("s1", "passive", 0, 10), _rec("s1", "strategy", 0, 6),
+            _rec("s1", "passive", 1, 12), _rec("s1", "strategy", 1, 8)]  # fmt: skip
+    (a / "records.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    (b / "records.jsonl").write_text(json.dumps(_rec("s1", "clairvoyant", 1, 4)) + "\n")
+    out = tmp_path / "sum.md"
+    assert main(["summary", str(a), str(b), "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert out.read_text() == text
+    row = next(line for line in text.splitlines() if line.startswith("| strategy |"))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    # Strategy against passive over both seeds: 14 / 22; against the limit on seed 1 only:
+    # gap 8 - 4 = +4.0, ratio 8 / 4 = 2.00.
+    assert cells[:4] == ["strategy", "2", "1", "7.0"]
+    assert cells[4].startswith("0.64 ")
+    assert cells[5] == "+4.0" and cells[6].startswith("2.00")
+    assert main(["summary", str(a), "--baseline", "route-oracle"]) == 2
+    assert "--baseline route-oracle: no run of it in the records" in capsys.readouterr().err
+    assert main(["summary", str(tmp_path)]) == 2
+    assert "no records.jsonl (not a sweep's --out folder)" in capsys.readouterr().err

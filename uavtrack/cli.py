@@ -326,6 +326,21 @@ def _build_parser() -> argparse.ArgumentParser:
                     " (HOST:PORT) or auto")  # fmt: skip
     sw.add_argument("--baseline", default="passive", metavar="POLICY",
                     help="the policy ratios are taken to (default passive)")
+    sm = sub.add_parser(
+        "summary",
+        help="summarise the records of one or more sweeps together, running nothing",
+        description=(
+            "Read OUT/records.jsonl of each sweep folder given (e.g. one sweep of every policy"
+            " and one of the clairvoyant reference on a subset of the cells) and print the"
+            " summary of all their records together, as `uavtrack sweep` writes it; the limit's"
+            " gap and ratio are taken over the cells where both ran."
+        ),
+    )
+    sm.add_argument("sweeps", nargs="+", type=Path, metavar="OUT", help="sweep output folders")
+    sm.add_argument("--baseline", default="passive", metavar="POLICY",
+                    help="the policy ratios are taken to (default passive)")
+    sm.add_argument("--out", type=Path, default=None, metavar="FILE.md",
+                    help="also write the summary there")
     sc = sub.add_parser(
         "scenarios",
         help="draw random scenario files from a scenario family",
@@ -720,6 +735,26 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_summary(args: argparse.Namespace) -> int:
+    from uavtrack import sweep
+    from uavtrack.sweep_summary import format_summary, summarise
+
+    records: list[dict[str, object]] = []
+    for folder in args.sweeps:
+        path = folder / sweep.RECORDS
+        if not path.is_file():
+            raise ConfigError(f"{folder}: no {sweep.RECORDS} (not a sweep's --out folder)")
+        records += sweep.read_records(path)
+    if not any(r["policy"] == args.baseline for r in records):
+        raise ConfigError(f"--baseline {args.baseline}: no run of it in the records")
+    text = format_summary(summarise(records, baseline=args.baseline))
+    if args.out is not None:
+        _writable_file(args.out, "--out")
+        args.out.write_text(text + "\n", encoding="utf-8")
+    print(text)
+    return 0
+
+
 def _cmd_scenarios(args: argparse.Namespace) -> int:
     from uavtrack import scenarios
 
@@ -746,6 +781,7 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
 COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
     "scenarios": _cmd_scenarios,
     "sweep": _cmd_sweep,
+    "summary": _cmd_summary,
     "evaluate": _cmd_evaluate,
     "partition": _cmd_partition,
     "bench": _cmd_bench,

@@ -182,9 +182,24 @@ def test_bad_sweep_input_is_refused_in_one_line(tmp_path):
         assert len(out.stderr.strip().splitlines()) == 1 and message in out.stderr, out.stderr
 
 
+def _children(pid: int) -> list[int]:
+    out = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                stat = (entry / "stat").read_text()
+            except OSError:
+                continue
+            if int(stat.rsplit(")", 1)[1].split()[1]) == pid:
+                out.append(int(entry.name))
+    return out
+
+
 @pytest.mark.integration
-def test_sigint_stops_the_sweep_and_the_same_command_runs_the_rest(tmp_path):
-    """Ctrl-C in the middle of a sweep with two workers: exit 130, the records of the runs that
+@pytest.mark.parametrize("signame, code", [("SIGINT", 130), ("SIGTERM", 143)])
+def test_a_signal_stops_the_sweep_and_the_same_command_runs_the_rest(tmp_path, signame, code):
+    """Ctrl-C (SIGINT) or SIGTERM, to the sweep's process alone, in the middle of a sweep with
+    two workers: it exits (130 / 143) and its workers with it, the records of the runs that
     ended are kept; the same command again runs only the others, and every cell is recorded
     once."""
     import signal
@@ -201,9 +216,15 @@ def test_sigint_stops_the_sweep_and_the_same_command_runs_the_rest(tmp_path):
     while not (records.exists() and records.read_text().count("\n") >= 2):
         assert time.monotonic() < deadline and proc.poll() is None, proc.stderr.read()
         time.sleep(0.1)
-    proc.send_signal(signal.SIGINT)
+    workers = _children(proc.pid)
+    assert workers  # the two workers (and the pool's resource tracker)
+    proc.send_signal(getattr(signal, signame))
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130, err
+    assert proc.returncode == code, err
+    deadline = time.monotonic() + 10
+    while any(Path(f"/proc/{w}").exists() for w in workers):
+        assert time.monotonic() < deadline, "a worker outlived the stopped sweep"
+        time.sleep(0.1)
     kept = records.read_text().count("\n")
     assert 2 <= kept < 16
     assert f"{kept} of 16 runs recorded" in err and "the same command runs the rest" in err

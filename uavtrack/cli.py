@@ -569,6 +569,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
         scenario = load_scenario(ROOT / "configs" / f"{name}.yaml")
         for kind in ("nashq", "iql"):
             load_policy(shipped_policy_path(scenario, kind), scenario, kind)
+    _stop_on_sigterm()
     build_report(args.out, seeds, args.jobs, steps=args.steps, ray_address=args.ray,
                  reference_seeds=args.reference_seeds)  # fmt: skip
     print(f"report: {args.out}")
@@ -704,6 +705,23 @@ def _cmd_tlog(args: argparse.Namespace) -> int:
     return 0
 
 
+class Stopped(KeyboardInterrupt):
+    """SIGTERM, handled as Ctrl-C is (what has been recorded stays recorded), exit 143."""
+
+    exit_code = 128 + 15
+
+
+def _stop_on_sigterm() -> None:
+    """Long runs (sweep, report) stop on SIGTERM as on Ctrl-C, their workers with them."""
+    import signal
+
+    def stop(signum: int, frame: object) -> None:
+        del signum, frame
+        raise Stopped
+
+    signal.signal(signal.SIGTERM, stop)
+
+
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from planner.sim.factory import POLICIES
     from uavtrack import sweep
@@ -724,6 +742,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         raise ConfigError("--jobs: must be >= 1")
     files = sweep.scenario_files(args.scenarios)
     cells = sweep.plan_cells(files, policies, seeds)
+    _stop_on_sigterm()
     records = sweep.run_sweep(cells, args.out, jobs=args.jobs, ray_address=args.ray)
     summary = summarise(records, baseline=args.baseline)
     (args.out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n", encoding="utf-8")
@@ -814,9 +833,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except RunFailed as exc:  # a bug in a run: named, the other runs' records kept
         print(f"uavtrack: error: {exc}; the other runs' records are kept", file=sys.stderr)
         return 1
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         print("uavtrack: interrupted", file=sys.stderr)
-        return 130
+        return getattr(exc, "exit_code", 130)
     except BrokenPipeError:
         # The reader went away (e.g. `| head`); files are already written. Point stdout at
         # /dev/null so that the interpreter's final flush does not fail again.

@@ -307,6 +307,11 @@ def _local_results(cells: Sequence[Cell], jobs: int, _: str | None) -> Iterator[
         except BaseException:
             for future in pending:
                 future.cancel()
+            # Stopped (Ctrl-C, SIGTERM) or failed: the runs in progress are dropped, not waited
+            # for (a terminal's Ctrl-C reaches the workers too; a SIGTERM to this process alone
+            # does not, and they would run on, orphaned, to the end of their cells).
+            for proc in list(getattr(pool, "_processes", {}).values()):
+                proc.terminate()
             raise
 
 

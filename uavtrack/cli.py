@@ -12,6 +12,7 @@ import math
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 from planner.config import ConfigError
 
@@ -196,6 +197,9 @@ def _build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--seeds", default="1000-1049", help="evaluation seeds (default 1000-1049)")
     rp.add_argument("--reference-seeds", type=int, default=5, metavar="K",
                     help="run the clairvoyant reference on the first K seeds (default 5)")
+    rp.add_argument("--families", nargs="+", type=Path, default=None, metavar="SWEEP",
+                    help="sweep folders (`uavtrack sweep --out`) over scenario families: their"
+                    " records' summary becomes a section of the report")
     rp.add_argument("--jobs", type=int, default=2, help="parallel processes (default 2)")
     rp.add_argument("--ray", metavar="ADDRESS", default=None,
                     help="run the report's runs on an existing Ray cluster (HOST:PORT or auto)")
@@ -569,9 +573,10 @@ def _cmd_report(args: argparse.Namespace) -> int:
         scenario = load_scenario(ROOT / "configs" / f"{name}.yaml")
         for kind in ("nashq", "iql"):
             load_policy(shipped_policy_path(scenario, kind), scenario, kind)
+    families = _sweep_records(args.families, "--families") if args.families else None
     _stop_on_sigterm()
     build_report(args.out, seeds, args.jobs, steps=args.steps, ray_address=args.ray,
-                 reference_seeds=args.reference_seeds)  # fmt: skip
+                 reference_seeds=args.reference_seeds, families=families)  # fmt: skip
     print(f"report: {args.out}")
     return 0
 
@@ -754,16 +759,25 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def _sweep_records(folders: list[Path], flag: str = "") -> list[dict[str, Any]]:
+    """Every record of the sweeps' output folders, in order."""
+    from uavtrack import sweep
+
+    records: list[dict[str, Any]] = []
+    for folder in folders:
+        path = folder / sweep.RECORDS
+        if not path.is_file():
+            where = f"{flag} {folder}" if flag else str(folder)
+            raise ConfigError(f"{where}: no {sweep.RECORDS} (not a sweep's --out folder)")
+        records += sweep.read_records(path)
+    return records
+
+
 def _cmd_summary(args: argparse.Namespace) -> int:
     from uavtrack import sweep
     from uavtrack.sweep_summary import format_summary, summarise
 
-    records: list[dict[str, object]] = []
-    for folder in args.sweeps:
-        path = folder / sweep.RECORDS
-        if not path.is_file():
-            raise ConfigError(f"{folder}: no {sweep.RECORDS} (not a sweep's --out folder)")
-        records += sweep.read_records(path)
+    records = _sweep_records(args.sweeps)
     if not any(r["policy"] == args.baseline for r in records):
         raise ConfigError(f"--baseline {args.baseline}: no run of it in the records")
     text = format_summary(summarise(records, baseline=args.baseline))

@@ -18,7 +18,7 @@ import shutil
 import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
-from typing import TextIO
+from typing import Any, TextIO
 
 from planner.sim.metrics import RunMetrics
 from planner.sim.simulator import Simulator
@@ -93,6 +93,24 @@ def _learned_lines() -> list[str]:
     return ["iql / nashq use the shipped policies: " + "; ".join(parts) + "."]
 
 
+def family_section(records: list[dict[str, Any]]) -> list[str]:
+    """The scenario families' section: the sweep summary of ``records`` (ratios to passive),
+    its headings one level down, with which scenarios and seeds the records hold."""
+    from uavtrack.sweep_summary import format_summary, summarise
+
+    seeds = sorted({int(r["seed"]) for r in records})
+    scenarios = sorted({str(r["scenario"]) for r in records})
+    body = format_summary(summarise(records, baseline="passive")).splitlines()[1:]
+    return [
+        "## Scenario families (`uavtrack sweep` records)",
+        "",
+        f"{len(records)} runs on {len(scenarios)} generated scenarios, seeds"
+        f" {_seed_range(seeds) if seeds == list(range(seeds[0], seeds[-1] + 1)) else seeds};"
+        " how they were drawn and run: docs/results-families.md.",
+        *[("#" + line if line.startswith("## ") else line) for line in body],
+    ]
+
+
 def report_cells(
     files: list[sweep.ScenarioFile], seeds: list[int], steps: int | None, reference_seeds: int
 ) -> list[sweep.Cell]:
@@ -111,11 +129,14 @@ def build_report(
     steps: int | None = None,
     ray_address: str | None = None,
     reference_seeds: int = DEFAULT_REFERENCE_SEEDS,
+    families: list[dict[str, Any]] | None = None,
 ) -> str:
     """Run every (scenario, policy, seed) through the sweep engine (records kept beside
     ``out``, so a stopped report resumes; the clairvoyant reference on the first
     ``reference_seeds`` seeds only), write the Markdown report to ``out`` and its figures
-    beside it; return the text. ``steps`` shortens every run (None: each scenario's own)."""
+    beside it; return the text. ``steps`` shortens every run (None: each scenario's own).
+    ``families``: records of sweeps over scenario families, summarised in a section of their
+    own (ratios to passive, the limit where it ran)."""
     figures = out.parent / (out.stem + "_figures")
     figures.mkdir(parents=True, exist_ok=True)
     files = [sweep.ScenarioFile.read(ROOT / "configs" / f"{s}.yaml") for s in SCENARIOS]
@@ -211,7 +232,10 @@ def build_report(
             )
         seps = [summaries[p]["min_uav_separation_m"] for p in ("nashq",)]
         verdict.append(f"- {s}: smallest nashq separation {_m(seps[0])} m (d_min = 5 m).")
-    lines += ["", "## Against the goal", "", *verdict, "", "## Figures (first seed)", ""]
+    lines += ["", "## Against the goal", "", *verdict]
+    if families:
+        lines += ["", *family_section(families)]
+    lines += ["", "## Figures (first seed)", ""]
     for png in sorted(figures.glob("*.png")):
         lines.append(f"![{png.stem}]({figures.name}/{png.name})")
     text = "\n".join(lines) + "\n"

@@ -18,6 +18,7 @@ from planner.tactics.lookahead import (
     coverage,
     fly_toward,
     future_samples,
+    in_sight,
     mode_positions,
     sample_branches,
     spread_m,
@@ -128,6 +129,21 @@ def test_coverage_counts_the_disc_boundary_and_not_blocked_steps():
     assert got[0, 0].tolist() == [[True, True], [False, True]]
     got = coverage(path, np.array([[False, True]]), 5.0, samples)
     assert got[0, 0].tolist() == [[True, False], [False, False]]
+
+
+def test_in_sight_drops_samples_behind_an_obstacle_branch_by_branch():
+    path = np.array([[[30.0, 50.0], [50.0, 20.0]]])  # (C=1, H=2): west of the box, then south
+    # One target, two branches: east of the box (both steps), and north-west (both steps).
+    means = np.array([[[[70.0, 50.0], [70.0, 50.0]], [[30.0, 80.0], [30.0, 80.0]]]])
+    branch_of = np.array([[0, 1, 0]])  # samples 0 and 2 on branch 0, sample 1 on branch 1
+    covered = np.ones((1, 1, 3, 2), dtype=bool)
+    covered[0, 0, 2, 1] = False  # not covered stays not covered
+    got = in_sight(covered, path, means, branch_of, BOX)
+    # From (30, 50) the east branch is behind the box; from (50, 20) the segment to (70, 50)
+    # passes below its corner (60, 40), at y = 35 there. The north-west branch is in sight from
+    # (30, 50) (along x = 30), but not from (50, 20): that segment enters the box at (43.3, 40).
+    assert got[0, 0].tolist() == [[False, True], [True, False], [False, False]]
+    assert in_sight(covered, path, means, branch_of, OPEN) is covered
 
 
 # ---------------------------------------------------------------- the joint choice
@@ -277,7 +293,7 @@ def test_the_candidates_of_each_uav_and_where_they_aim():
     h = policy.horizon_steps
     grid = np.arange(1.0, h + 1.0)
     lead_grid = np.unique(np.concatenate([grid, grid + 10.0, [5.0, 10.0, 20.0, 30.0, 45.0]]))
-    _, modes = policy._futures(snap, preds, grid, lead_grid)
+    _, modes, _, _ = policy._futures(snap, preds, grid, lead_grid)
     cands = policy._candidates(
         snap, info, modes, lead_grid, grid, snap.uav_positions_m(), snap.uav_headings_rad()
     )
@@ -334,7 +350,7 @@ def test_the_sample_futures_spread_by_the_fused_covariance():
     policy.reset(None, np.random.default_rng(3))
     policy.decide(snap)
     grid = np.arange(1.0, 31.0)
-    futures, modes = policy._futures(snap, policy.strategy.last_predictions, grid, grid)
+    futures, modes, means, branch_of = policy._futures(snap, policy.strategy.last_predictions, grid, grid)
     assert futures.shape == (2, 6, 30, 2)
     sigma0 = math.sqrt((4.0 + 9.0) / 2.0)
     for i, tid in enumerate(("T1", "T2")):

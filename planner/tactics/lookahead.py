@@ -199,6 +199,33 @@ def coverage(
     return inside & ~blocked[:, None, None, :]
 
 
+def in_sight(
+    covered: NDArray[np.bool_],
+    path_m: FloatArray,
+    means_m: FloatArray,
+    branch_of: NDArray[np.int64],
+    world: WorldMap,
+) -> NDArray[np.bool_]:
+    """``covered`` (C, M, S, H) kept only where the line of sight is clear (eq. 2: no sensing
+    behind an obstacle), checked from the candidate's rolled-out position (C, H, 2) to the mean
+    of the sample's branch, ``means_m`` (M, B, H, 2) with ``branch_of`` (M, S): one segment per
+    (candidate, target, branch, step) that some sample of that branch needs, not one per
+    sample."""
+    if not world.polygons or not covered.any():
+        return covered
+    c, m, _, h = covered.shape
+    b = means_m.shape[1]
+    need = np.zeros((c, m, b, h), dtype=bool)
+    for branch in range(b):
+        of = branch_of == branch  # (M, S)
+        need[:, :, branch] = (covered & of[None, :, :, None]).any(axis=2)
+    ci, mi, bi, ti = np.nonzero(need)
+    clear = np.ones((c, m, b, h), dtype=bool)
+    clear[ci, mi, bi, ti] = world.line_of_sight(path_m[ci, ti], means_m[mi, bi, ti])
+    rows = np.arange(m)[:, None]
+    return covered & clear[:, rows, branch_of, :]
+
+
 def best_responses(
     covers: list[NDArray[np.bool_]],
     start: list[int],
@@ -245,6 +272,8 @@ class LookaheadPolicy:
     switch_margin: float = 0.5
     #: At most this many nearest targets get candidates of their own per UAV.
     targets_per_uav: int = 4
+    #: Count a sample as covered only with a clear line of sight to its branch's mean.
+    line_of_sight: bool = False
     strategy: StrategyPolicy = field(default_factory=StrategyPolicy)
     name: str = "lookahead"
     #: Per decision: each UAV's chosen candidate (empty when there was nothing to plan for and
@@ -279,7 +308,7 @@ class LookaheadPolicy:
         lead_grid = np.unique(
             np.concatenate([grid, grid + PURSUE_LEADS_S[-1], np.asarray(MEET_LEADS_S)])
         )
-        futures, modes_on_lead = self._futures(snapshot, preds, grid, lead_grid)
+        futures, modes_on_lead, means, branch_of = self._futures(snapshot, preds, grid, lead_grid)
         pos = snapshot.uav_positions_m()
         head = snapshot.uav_headings_rad()
         cands = self._candidates(snapshot, info, modes_on_lead, lead_grid, grid, pos, head)
@@ -303,7 +332,10 @@ class LookaheadPolicy:
         for j, cs in enumerate(cands):
             r = snapshot.uavs[j].sensing_radius_m
             sl = slice(start, start + len(cs))
-            covers.append(coverage(paths[sl], blocked[sl], r, futures))
+            cov = coverage(paths[sl], blocked[sl], r, futures)
+            if self.line_of_sight:
+                cov = in_sight(cov, paths[sl], means, branch_of, world)
+            covers.append(cov)
             start += len(cs)
         alone = [cov.sum(axis=(1, 2, 3)) / self.samples for cov in covers]
         self.last_candidates = [
@@ -329,11 +361,13 @@ class LookaheadPolicy:
         preds: dict[str, TargetPrediction],
         grid: FloatArray,
         lead_grid: FloatArray,
-    ) -> tuple[FloatArray, list[tuple[FloatArray, FloatArray]]]:
-        """Every target's sample trajectories on the step grid (M, S, H, 2), and per target its
-        branch means on the lead grid with their probabilities."""
+    ) -> tuple[FloatArray, list[tuple[FloatArray, FloatArray]], FloatArray, NDArray[np.int64]]:
+        """Every target's sample trajectories on the step grid (M, S, H, 2); per target its
+        branch means on the lead grid with their probabilities; the branch means on the step
+        grid (M, B, H, 2, a target with fewer branches repeating its last) and each sample's
+        branch (M, S)."""
         world = snapshot.world
-        samples, modes = [], []
+        samples, modes, means, branches = [], [], [], []
         for track in snapshot.tracks:
             pred = preds[track.target_id]
             speed = float(np.linalg.norm(track.velocity_mps))
@@ -349,7 +383,11 @@ class LookaheadPolicy:
                 [mode_positions(p.points_m, p.times_s, speed, lead_grid, world) for p in pred.paths]
             )
             modes.append((on_lead, probs))
-        return np.stack(samples), modes
+            means.append(on_grid)
+            branches.append(sample_branches(probs, self.samples))
+        most = max(len(g) for g in means)
+        padded = np.stack([np.concatenate([g, np.repeat(g[-1:], most - len(g), 0)]) for g in means])
+        return np.stack(samples), modes, padded, np.stack(branches)
 
     def _candidates(
         self,

@@ -484,3 +484,70 @@ def test_best_responses_go_on_until_no_uav_changes():
     assert choice == [0, 1] and lost == 0.0
     choice, lost = best_responses(covers, [0, 0], switch_margin=0.0, rounds=1)
     assert choice == [1, 1] and lost == pytest.approx(1 / 6)
+
+
+class MisledLast(StrategyPolicy):
+    """The strategy, except that the last UAV's plan is useless: it aims at (0, 0) and its
+    action is a fixed 0.7 rad."""
+
+    def decide(self, snapshot):
+        from dataclasses import replace
+
+        actions = np.array(super().decide(snapshot), dtype=float)
+        plans = list(self.last_info.plans)
+        plans[-1] = replace(plans[-1], virtual_point_m=np.zeros(2))
+        self.last_info = replace(self.last_info, plans=tuple(plans))
+        actions[-1] = 0.7
+        self.base_actions = actions.copy()
+        return actions
+
+
+def test_a_team_where_one_uav_keeps_the_strategy_and_one_leaves_it():
+    from planner.tactics.strategy_policy import steer_toward
+
+    world = WorldMap(400.0, 400.0, [])
+    uavs = [_uav(1, 100.0, 128.0, 0.0), _uav(2, 300.0, 300.0, math.pi)]
+    tracks = [_track("T1", (96.0, 140.0), (0.5, 0.0)), _track("T2", (300.0, 264.0), (0.0, -0.5))]
+    snap = _snapshot(world, uavs, tracks)
+    # UAV 1's plan (already on T1) is within 3 target-steps of its best candidate; UAV 2's
+    # useless plan is 7.5 short of its own.
+    policy = LookaheadPolicy(strategy=MisledLast(), switch_margin=3.0)
+    policy.reset(None, np.random.default_rng(1))
+    action = policy.decide(snap)
+    first, last = policy.last_choice
+    assert first.kind == "strategy" and last.kind != "strategy" and last.target == 1
+    a = snap.algorithm
+    pm = policy.strategy.planning_map(snap.world, a.d_min_m, a.grid_resolution_m)
+    aims = np.array([policy.strategy.last_info.plans[0].virtual_point_m, last.aims_m[0]])
+    steer = steer_toward(snap, pm, aims)
+    assert action[0] == policy.strategy.base_actions[0]  # the strategy's own action, unchanged
+    assert action[1] == steer.action_rad[1] != 0.7
+
+
+def test_branches_below_a_quarter_get_no_candidates_unless_most_likely():
+    """Three UAVs and a target running at the box: its prediction branches round it. Each
+    branch has candidates of its own if it has probability >= 0.25 or is the most likely."""
+    world = WorldMap(300.0, 200.0, [[(140.0, 80.0), (160.0, 80.0), (160.0, 120.0), (140.0, 120.0)]])
+    uavs = [_uav(1, 100.0, 60.0, 0.0), _uav(2, 100.0, 140.0, 0.0), _uav(3, 60.0, 100.0, 0.0)]
+    snap = _snapshot(world, uavs, [_track("T1", (104.0, 103.0), (2.0, 0.0))])
+    policy = LookaheadPolicy()
+    policy.reset(None, np.random.default_rng(1))
+    policy.decide(snap)
+    probs = [p.probability for p in policy.strategy.last_predictions["T1"].paths]
+    assert len(probs) == 2
+    want = {b for b, p in enumerate(probs) if p >= 0.25 or b == int(np.argmax(probs))}
+    grid = np.arange(1.0, 31.0)
+    lead_grid = np.unique(np.concatenate([grid, grid + 10.0, [5.0, 10.0, 20.0, 30.0, 45.0]]))
+    _, modes, _, _ = policy._futures(snap, policy.strategy.last_predictions, grid, lead_grid)
+    cands = policy._candidates(snap, policy.strategy.last_info, modes, lead_grid, grid,
+                               snap.uav_positions_m(), snap.uav_headings_rad())  # fmt: skip
+    for cs in cands:
+        got = {c.branch for c in cs if c.target == 0}
+        assert got == want
+        assert len([c for c in cs if c.target == 0]) == 7 * len(want)
+        for c in cs:
+            if c.target == 0 and c.kind == "meet" and c.lead_s == 20.0:
+                k = int(np.searchsorted(lead_grid, 20.0))
+                np.testing.assert_array_equal(c.aims_m[0], modes[0][0][c.branch][k])
+    # Each UAV's scores come from its own rolled-out candidates (three blocks, in order).
+    assert [len(s) for s in policy.last_candidates] == [len(cs) for cs in cands]

@@ -28,6 +28,8 @@ from planner.config import Scenario
 from planner.world.fusion import FusionCenter, fuse
 from planner.sim.snapshot import TrackHistory
 from uavtrack.link import ids
+from uavtrack.link.adsb import target_adsb
+from uavtrack.link.datum import Datum
 from uavtrack.link.signing import Signing
 from uavtrack.link.endpoint import Address, Endpoint, LinkUrl
 from uavtrack.service import UNSIGNED_WARNING, log_link_stats, repeat_until
@@ -35,6 +37,8 @@ from uavtrack.service import UNSIGNED_WARNING, log_link_stats, repeat_until
 log = logging.getLogger("groundstation")
 
 COMPANION_SILENT_S = 3.0
+#: How often every fused target goes to the GCS link as ADSB_VEHICLE (Hz).
+GCS_TARGETS_HZ = 2.0
 #: On a real clock (no world ticks), a progress line this often (wall s).
 PROGRESS_PERIOD_S = 10.0
 _UPPER = np.triu_indices(4)
@@ -64,8 +68,13 @@ class GroundStationService:
         self.telemetry: dict[int, dict[str, Any]] = {}
         self.feed: Endpoint | None = None
         self.team: Endpoint | None = None
+        #: The GCS link (gcs_port): each fused target as ADSB_VEHICLE, for the operator's map.
+        self.gcs: Endpoint | None = None
+        self.datum = Datum.of(scenario.link)
+        #: target index -> (fused state, wall time fused)
+        self.latest: dict[int, tuple[np.ndarray, float]] = {}
         self.world_addr: Address | None = None
-        self.counts = {"tracks_sent": 0, "ticks": 0, "rejected": 0}
+        self.counts = {"tracks_sent": 0, "ticks": 0, "rejected": 0, "gcs_targets_sent": 0}
         # What a companion that joins late is sent first: the recent tracks (enough history for
         # the planner's observation windows) and the last team picture and tick.
         history = TrackHistory(
@@ -92,15 +101,24 @@ class GroundStationService:
             self._on_companion,
             signing=Signing.optional(key, 5),
         )
+        self.gcs = await Endpoint.open(
+            "gcs", LinkUrl("udpout", link.host, link.gcs_port), self._ignore,
+            signing=Signing.optional(key, 6),
+        )  # fmt: skip
         log.info(
-            "listening for the world's feed on udp %s:%d and for companions on udp %s:%d",
+            "listening for the world's feed on udp %s:%d and for companions on udp %s:%d;"
+            " targets to the GCS on udp %s:%d (ADSB_VEHICLE)",
             link.host, link.groundstation_port, link.host, link.groundstation_companion_port,
+            link.host, link.gcs_port,
         )
 
     def close(self) -> None:
-        for ep in (self.feed, self.team):
+        for ep in (self.feed, self.team, self.gcs):
             if ep is not None:
                 ep.close()
+
+    def _ignore(self, msg: Any, addr: Address) -> None:
+        del msg, addr  # the GCS link only carries targets out
 
     # ------------------------------------------------------------------ companions
 
@@ -198,6 +216,23 @@ class GroundStationService:
         self._to_companions(msg)
         self.recent_tracks.append(msg)
         self.counts["tracks_sent"] += 1
+        self.latest[i] = (np.asarray(state, dtype=float), time.monotonic())
+
+    async def targets_to_gcs(self) -> None:
+        """Every fused target to the GCS link as ADSB_VEHICLE, GCS_TARGETS_HZ times a second
+        (QGroundControl and MAVProxy draw them as traffic, callsign = the target's id)."""
+
+        def send() -> None:
+            if self.gcs is None:
+                return
+            now = time.monotonic()
+            for i, (state, wall) in sorted(self.latest.items()):
+                msg = target_adsb(self.gcs.mav, i, self.target_ids[i], tuple(state[:4]),
+                                  self.datum, now - wall)  # fmt: skip
+                self.gcs.send(msg, ids.GROUNDSTATION_SYSID, ids.GROUNDSTATION_COMPID)
+                self.counts["gcs_targets_sent"] += 1
+
+        await repeat_until(self.done, 1.0 / GCS_TARGETS_HZ, send)
 
     def _reported_picture(self) -> list[Any]:
         """The team picture from the companions' own reports (a real clock: no world ticks)."""
@@ -308,6 +343,7 @@ class GroundStationService:
             async with asyncio.TaskGroup() as tg:
                 tg.create_task(self.heartbeats())
                 tg.create_task(self.pictures())
+                tg.create_task(self.targets_to_gcs())
                 if exit_at_end:
                     await self.done.wait()
                     await asyncio.sleep(0.3)  # the last frames
@@ -316,7 +352,7 @@ class GroundStationService:
                     await asyncio.Event().wait()
         finally:
             self.close()
-            log_link_stats(log, [self.feed, self.team])
+            log_link_stats(log, [self.feed, self.team, self.gcs])
         log.info(
             "done: %d tracks sent over %d ticks; %d frames rejected",
             self.counts["tracks_sent"], self.counts["ticks"], self.counts["rejected"],

@@ -175,6 +175,8 @@ class CompanionApp:
         self.setpoint: Any = None
         self.policy_seed: int | None = None
         self.decisions = 0
+        #: The (state, target) last told to the GCS in a STATUSTEXT.
+        self.said_plan: tuple[str, str | None] | None = None
         self.safety_replacements = 0
         self.done = asyncio.Event()
 
@@ -948,6 +950,9 @@ class CompanionApp:
             step, state, math.degrees(dpsi), target or "-",
             math.degrees(heading_to_yaw_rad(heading)) % 360.0, self._team_plan(state),
         )
+        if (state, target) != self.said_plan:  # the operator hears of changes, not every step
+            self._say(ids.MAV_SEVERITY_INFO, f"{state}, target {target or '-'}")
+            self.said_plan = (state, target)
 
     def _last_info(self) -> Any:
         """The strategy planner's record of its last decision (the policy's own, or that of the

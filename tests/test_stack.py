@@ -120,6 +120,18 @@ def test_stack_scenario2_lookahead_agrees(tmp_path, port_offset):
     assert np.abs(np.array(result["decision_positions_m"]) - positions).max() <= 1.0
     _, strategy_positions = _in_process(config, "strategy", 1, steps)
     assert np.abs(strategy_positions - positions).max() > 5.0
+    # Each companion tells the GCS (a STATUSTEXT its autopilot routes there) when its state or
+    # target changes, not every step: the changes in its own log, in order, once each.
+    import re
+
+    mock_log = (tmp_path / "sitl-mock.log").read_text()
+    for sysid in (1, 2, 3, 4):
+        steps_seen = re.findall(r"step \d+: state (\S+), action \S+ deg, target (\S+),",
+                                (tmp_path / f"companion{sysid}.log").read_text())  # fmt: skip
+        changes = [p for k, p in enumerate(steps_seen) if k == 0 or p != steps_seen[k - 1]]
+        said = re.findall(rf"companion {sysid} says: uavtrack {sysid}: (\S+), target (\S+)",
+                          mock_log)  # fmt: skip
+        assert said == changes and len(said) < len(steps_seen), (sysid, said, changes)
 
 
 def test_tlog_reads_back_with_pymavlink(tmp_path, port_offset):

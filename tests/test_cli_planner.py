@@ -19,11 +19,16 @@ def test_partition_picture(tmp_path, capsys):
         == 0
     )
     text = capsys.readouterr().out
-    assert f"picture: {out}" in text and "teco_area_m2" in text
+    assert f"picture: {out}" in text and "extreme coverage holes of Def. 4" in text
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 20_000
-    # Six regions that tile the free arena.
-    areas = dict(zip(text.split()[2::2], map(float, text.split()[3::2]), strict=False))
-    assert sum(v for k, v in areas.items() if k.startswith("region_U")) > 0.95 * 250 * 400
+    # Six regions that tile the free arena, and the holes within them.
+    import re
+
+    regions = {int(u): float(a) for u, a in re.findall(r"U(\d+) (\d+)", text)}
+    assert sorted(regions) == [1, 2, 3, 4, 5, 6]
+    assert sum(regions.values()) > 0.95 * 250 * 400
+    teco = float(re.search(r"TECO\): (\d+)", text).group(1))
+    assert 0 <= teco < sum(regions.values())
 
 
 def test_partition_bad_time_and_suffix(tmp_path, capsys):

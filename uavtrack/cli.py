@@ -472,7 +472,12 @@ def _cmd_partition(args: argparse.Namespace) -> int:
     _writable_file(args.out, "--out")
     areas = draw_partition(scenario, args.time, args.seed, args.out)
     print(f"picture: {args.out}")
-    print("  ".join(f"{k} {v:.0f}" for k, v in areas.items()))
+    regions = ", ".join(f"{k[len('region_'):-len('_m2')]} {v:.0f}"
+                        for k, v in areas.items() if k.startswith("region_"))  # fmt: skip
+    print(f"areas at t = {args.time:g} s, m²: the MDA-Voronoi region of each UAV (eq. 16):"
+          f" {regions}; the parts of the regions beyond their UAV's maximum reachable radius"
+          f" (eq. 18: the extreme coverage holes of Def. 4, in all, TECO):"
+          f" {areas['teco_area_m2']:.0f}")  # fmt: skip
     return 0
 
 

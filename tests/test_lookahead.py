@@ -139,6 +139,11 @@ def test_in_sight_drops_samples_behind_an_obstacle_branch_by_branch():
     covered = np.ones((1, 1, 3, 2), dtype=bool)
     covered[0, 0, 2, 1] = False  # not covered stays not covered
     got = in_sight(covered, path, means, branch_of, BOX)
+    # Sample 0's segment at step 0 is checked for its own branch, whatever sample 1 (the other
+    # branch) does there.
+    only = covered.copy()
+    only[0, 0, 1, 0] = False
+    assert in_sight(only, path, means, branch_of, BOX)[0, 0, 0].tolist() == [False, True]
     # From (30, 50) the east branch is behind the box; from (50, 20) the segment to (70, 50)
     # passes below its corner (60, 40), at y = 35 there. The north-west branch is in sight from
     # (30, 50) (along x = 30), but not from (50, 20): that segment enters the box at (43.3, 40).
@@ -551,3 +556,18 @@ def test_branches_below_a_quarter_get_no_candidates_unless_most_likely():
                 np.testing.assert_array_equal(c.aims_m[0], modes[0][0][c.branch][k])
     # Each UAV's scores come from its own rolled-out candidates (three blocks, in order).
     assert [len(s) for s in policy.last_candidates] == [len(cs) for cs in cands]
+
+
+def test_with_line_of_sight_a_target_behind_an_obstacle_counts_less():
+    """A thin wall between the UAV and a target 16 m away: without line of sight the samples
+    behind the wall count as covered; with it, not, for some candidates, and never more."""
+    world = WorldMap(300.0, 200.0, [[(140.0, 40.0), (142.0, 40.0), (142.0, 160.0), (140.0, 160.0)]])
+    uavs = [_uav(1, 130.0, 100.0, math.pi / 2)]
+    snap = _snapshot(world, uavs, [_track("T1", (146.0, 96.0), (0.0, 0.5))])
+    values = {}
+    for los in (False, True):
+        policy = LookaheadPolicy(line_of_sight=los, growth=0.0)
+        policy.reset(None, np.random.default_rng(1))
+        policy.decide(snap)
+        values[los] = np.array([v for _, _, v in policy.last_candidates[0]])
+    assert (values[True] <= values[False]).all() and (values[True] < values[False]).any()

@@ -25,15 +25,16 @@ demo: $(STAMP)
 	$(BIN)/uavtrack partition configs/scenario1.yaml --time 30 --out out/demo/scenario1_partition_t30.png
 
 # Everything: the planner's tests and doctests, spread over the cores (pytest-xdist), then the
-# integration tests (whole services as processes, real peers, the report). Those whose stack runs
-# in lockstep (the mock's clock waits for every companion) run two at a time: a busy core only
-# slows them. Those on the wall clock (a real-time mock, MAVSDK / MAVProxy / SITL peers, link
-# time-outs, operator take-overs: marker `realclock`) run one at a time, with the cores to
-# themselves.
+# integration tests (whole services as processes, real peers, the report) in two phases, two at a
+# time each. First those whose stack runs in lockstep (the mock's clock waits for every
+# companion): they keep the cores busy, and a busy core only slows them. Then those on the wall
+# clock (a real-time mock, MAVSDK / MAVProxy / SITL peers, link time-outs, operator take-overs:
+# marker `realclock`): they mostly wait on the clock and use little CPU, but must never share
+# the machine with a lockstep stack, which would delay their processes past their time-outs.
 test: $(STAMP)
 	$(BIN)/python -m pytest -n auto -m "not integration"
 	$(BIN)/python -m pytest -n 2 -m "integration and not realclock"
-	$(BIN)/python -m pytest -m "integration and realclock"
+	$(BIN)/python -m pytest -n 2 -m "integration and realclock"
 
 # The inner loop: all but the integration tests.
 test-fast: $(STAMP)

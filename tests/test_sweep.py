@@ -228,6 +228,8 @@ def test_a_signal_stops_the_sweep_and_the_same_command_runs_the_rest(tmp_path, s
     kept = records.read_text().count("\n")
     assert 2 <= kept < 16
     assert f"{kept} of 16 runs recorded" in err and "the same command runs the rest" in err
+    if signame == "SIGTERM":
+        return  # resuming is the same whichever signal stopped it (SIGINT's case goes on)
     again = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert again.returncode == 0, again.stderr
     assert f"{kept} of 16 runs already recorded" in again.stderr

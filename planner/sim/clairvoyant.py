@@ -24,6 +24,13 @@ scenario family, either the horizon is too short there or the planner has a bug 
 "tracking that holds on any map", section 4). It is the limit beside every sweep result, not the
 best possible team: no search over joint manoeuvres beyond the base policies is made.
 
+Known failure: on the paper's scenario 2 it loses more than strategy alone (seed 1000: 90
+target-steps against 81; with a 60-step horizon, 114). The copies are exact there: each of the 44
+rollouts whose base then flew the whole horizon scored exactly what happened. So the fault is the
+switching itself. Between bases whose plans assume they keep flying, a short-horizon choice
+(passive, in the first steps) leaves the team where no base recovers, and the 20-step guarantee
+says nothing about that.
+
 Each base policy sees the real snapshot at every step (so its memory of the run is the run's,
 whichever policy's action was flown) and is copied with its state into each rollout. Costs
 ``len(bases) * horizon_steps`` base decisions per rollout step; only the in-process simulator can

@@ -95,6 +95,19 @@ def small_mapping() -> dict[str, Any]:
 
 
 @pytest.fixture
+def straight_recording(tmp_path: Path) -> Path:
+    """A recording (`uavtrack feed` CSV) of the small scenario's T1 seen by both its stations at
+    x = 60 + 2 t, y = 60, going east at 2 m/s, every 0.1 s for 2 s, noise-free."""
+    rows = ["time_s,station,target,x_m,y_m,vx_mps,vy_mps"]
+    for k in range(21):
+        t = k / 10
+        rows += [f"{t},GS1,T1,{60 + 2 * t},60,2,0", f"{t},GS2,T1,{60 + 2 * t},60,2,0"]
+    path = tmp_path / "straight.csv"
+    path.write_text("\n".join(rows) + "\n", encoding="utf-8")
+    return path
+
+
+@pytest.fixture
 def write_config(tmp_path: Path):
     def write(data: Any, name: str = "scenario.yaml") -> Path:
         path = tmp_path / name

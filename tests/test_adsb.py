@@ -38,8 +38,7 @@ def _roundtrip(msg):
 
 def test_a_target_as_adsb_vehicle_by_hand():
     datum = Datum(47.0, 8.0, 400.0)
-    mav = mavlink  # the dialect module, as an endpoint's .mav
-    got = _roundtrip(target_adsb(mav, 2, "T3", (100.0, -50.0, 3.0, 4.0), datum, 1.7))
+    got = _roundtrip(target_adsb(mavlink, 2, "T3", (100.0, -50.0, 3.0, 4.0), datum, 1.7))
     assert got.get_type() == "ADSB_VEHICLE"
     assert got.ICAO_address == ICAO_BASE + 2 and got.callsign == "T3"
     # 100 m east and 50 m south of 47° N 8° E on the WGS 84 ellipsoid: the meridian radius M
@@ -63,25 +62,18 @@ def test_a_target_as_adsb_vehicle_by_hand():
 
 
 def test_long_ids_high_speeds_and_old_samples_are_bounded():
-    mav = mavlink  # the dialect module, as an endpoint's .mav
-    got = _roundtrip(target_adsb(mav, 0, "TARGET-LONG-NAME", (0.0, 0.0, 700.0, 0.0),
+    got = _roundtrip(target_adsb(mavlink, 0, "TARGET-LONG-NAME", (0.0, 0.0, 700.0, 0.0),
                                  Datum(0.0, 0.0, 0.0), 1e6))  # fmt: skip
     assert got.callsign == "TARGET-L" and got.hor_velocity == 0xFFFF and got.tslc == 255
 
 
 def test_the_ground_station_sends_every_fused_target_to_the_gcs(
-    tmp_path, port_offset, small_mapping, write_config
+    port_offset, small_mapping, write_config, straight_recording
 ):
     config = write_config(small_mapping)
     scenario = service.load(str(config), port_offset)
     link = scenario.link
-    rows = ["time_s,station,target,x_m,y_m,vx_mps,vy_mps"]
-    for k in range(21):
-        t = k / 10
-        rows += [f"{t},GS1,T1,{60 + 2 * t},60,2,0", f"{t},GS2,T1,{60 + 2 * t},60,2,0"]
-    path = tmp_path / "rec.csv"
-    path.write_text("\n".join(rows) + "\n", encoding="utf-8")
-    observations = read_feed(path, scenario)
+    observations = read_feed(straight_recording, scenario)
     gcs = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     gcs.bind(("127.0.0.1", link.gcs_port))
     gcs.setblocking(False)

@@ -75,17 +75,13 @@ def test_bad_recordings_are_refused_with_the_line(tmp_path, scenario, text, mess
 
 
 def test_replay_feeds_a_ground_station_whose_tracks_a_companion_gets(
-    tmp_path, port_offset, small_mapping, write_config
+    port_offset, small_mapping, write_config, straight_recording
 ):
     config = write_config(small_mapping)
     scenario = service.load(str(config), port_offset)
     link = scenario.link
     # Both stations see T1 at x = 60 + 2 t, y = 60, 10 Hz for 2 s (noise-free).
-    rows = ["time_s,station,target,x_m,y_m,vx_mps,vy_mps"]
-    for k in range(21):
-        t = k / 10
-        rows += [f"{t},GS1,T1,{60 + 2 * t},60,2,0", f"{t},GS2,T1,{60 + 2 * t},60,2,0"]
-    observations = read_feed(write(tmp_path, "\n".join(rows) + "\n"), scenario)
+    observations = read_feed(straight_recording, scenario)
 
     async def go() -> list[tuple[float, float, float]]:
         gs = GroundStationService(scenario)

@@ -89,25 +89,18 @@ def run_bench(repeats: int = 30, quick: bool = False) -> list[dict[str, object]]
     cases = CASES[:1] if quick else CASES
     a = scenario.algorithm
     for n, m in cases:
-        policy = StrategyPolicy()
-        policy.reset(scenario, np.random.default_rng(0))
         snaps = [_snapshot(scenario, world, n, m, rng) for _ in range(repeats + 1)]
-        policy.decide(snaps[0])  # builds the planning map, compiles the kernels
-        times = []
-        for snap in snaps[1:]:
-            t0 = time.perf_counter()
-            policy.decide(snap)
-            times.append(time.perf_counter() - t0)
-        records.append(_stats("decision_step", {"N": n, "M": m}, times))
-        look = LookaheadPolicy()
-        look.reset(scenario, np.random.default_rng(0))
-        look.decide(snaps[0])
-        times = []
-        for snap in snaps[1:]:
-            t0 = time.perf_counter()
-            look.decide(snap)
-            times.append(time.perf_counter() - t0)
-        records.append(_stats("lookahead_decision_step", {"N": n, "M": m}, times))
+        policy = StrategyPolicy()
+        for name, timed in (("decision_step", policy), ("lookahead_decision_step",
+                                                          LookaheadPolicy())):  # fmt: skip
+            timed.reset(scenario, np.random.default_rng(0))
+            timed.decide(snaps[0])  # builds the planning map, compiles the kernels
+            times = []
+            for snap in snaps[1:]:
+                t0 = time.perf_counter()
+                timed.decide(snap)
+                times.append(time.perf_counter() - t0)
+            records.append(_stats(name, {"N": n, "M": m}, times))
         if m == cases[0][1]:
             pm = policy.planning_map(world, a.d_min_m, a.grid_resolution_m)
             times = []

@@ -65,26 +65,18 @@ def make_policy(
     opt = options or PolicyOptions()
     if name == "passive":
         return PassivePolicy()
-    if name in ("strategy", "route-oracle"):
-        cls = StrategyPolicy if name == "strategy" else RouteOraclePolicy
+    def ablated(cls: type[StrategyPolicy] = StrategyPolicy) -> StrategyPolicy:
         return cls(use_mda=opt.use_mda, use_intent=opt.use_intent, use_relay=opt.use_relay)
+
+    if name in ("strategy", "route-oracle"):
+        return ablated(StrategyPolicy if name == "strategy" else RouteOraclePolicy)
     if name == "lookahead":
-        return LookaheadPolicy(
-            strategy=StrategyPolicy(
-                use_mda=opt.use_mda, use_intent=opt.use_intent, use_relay=opt.use_relay
-            )
-        )
+        return LookaheadPolicy(strategy=ablated())
     if name == "clairvoyant":
         return ClairvoyantPolicy(
-            bases=(
-                LookaheadPolicy(strategy=StrategyPolicy(
-                    use_mda=opt.use_mda, use_intent=opt.use_intent, use_relay=opt.use_relay)),
-                StrategyPolicy(
-                    use_mda=opt.use_mda, use_intent=opt.use_intent, use_relay=opt.use_relay),
-                PassivePolicy(),
-            ),
+            bases=(LookaheadPolicy(strategy=ablated()), ablated(), PassivePolicy()),
             replan_steps=REFERENCE_REPLAN_STEPS,
-        )  # fmt: skip
+        )
     if name in LEARNED:
         if learned is None:
             raise PolicyFileError(f"policy {name!r} needs its Q table (a policy file)")

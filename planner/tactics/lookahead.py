@@ -298,7 +298,7 @@ class LookaheadPolicy:
         preds = self.strategy.last_predictions
         n = len(snapshot.uavs)
         if not snapshot.tracks or info is None or n == 0:
-            self.last_choice = []
+            self.last_choice, self.last_candidates, self.last_expected_loss = [], [], 0.0
             return base
         world = snapshot.world
         a = snapshot.algorithm
@@ -345,15 +345,14 @@ class LookaheadPolicy:
         choice, lost = best_responses(covers, [0] * n, self.switch_margin)
         self.last_choice = [cands[j][c] for j, c in enumerate(choice)]
         self.last_expected_loss = lost
-        if all(c == 0 for c in choice):
+        moved = [j for j, c in enumerate(choice) if c != 0]
+        if not moved:
             return base
-        aims = np.array(
-            [info.plans[j].virtual_point_m if c == 0 else cands[j][c].aims_m[0]
-             for j, c in enumerate(choice)]
-        )  # fmt: skip
         pm = self.strategy.planning_map(world, a.d_min_m, a.grid_resolution_m)
-        steer = steer_toward(snapshot, pm, aims)
-        return np.where(np.array(choice) == 0, base, steer.action_rad)
+        steer = steer_toward(snapshot, pm, [cands[j][choice[j]].aims_m[0] for j in moved], moved)
+        out = base.copy()
+        out[moved] = steer.action_rad
+        return out
 
     def _futures(
         self,
@@ -367,6 +366,7 @@ class LookaheadPolicy:
         grid (M, B, H, 2, a target with fewer branches repeating its last) and each sample's
         branch (M, S)."""
         world = snapshot.world
+        on_step = np.searchsorted(lead_grid, grid - 1e-9)  # the step grid within the lead grid
         samples, modes, means, branches = [], [], [], []
         for track in snapshot.tracks:
             pred = preds[track.target_id]
@@ -374,14 +374,12 @@ class LookaheadPolicy:
             cov = np.asarray(track.covariance, dtype=float)
             sigma0 = math.sqrt(max(float(cov[0, 0] + cov[1, 1]), 0.0) / 2.0)
             probs = np.array([p.probability for p in pred.paths], dtype=float)
-            on_grid = np.stack(
-                [mode_positions(p.points_m, p.times_s, speed, grid, world) for p in pred.paths]
-            )
-            sigma = spread_m(sigma0, max(speed, 1e-3), self.growth, grid)
-            samples.append(future_samples(on_grid, probs, sigma, self._offsets, world))
             on_lead = np.stack(
                 [mode_positions(p.points_m, p.times_s, speed, lead_grid, world) for p in pred.paths]
             )
+            on_grid = on_lead[:, on_step]
+            sigma = spread_m(sigma0, max(speed, 1e-3), self.growth, grid)
+            samples.append(future_samples(on_grid, probs, sigma, self._offsets, world))
             modes.append((on_lead, probs))
             means.append(on_grid)
             branches.append(sample_branches(probs, self.samples))

@@ -22,6 +22,7 @@ trunk line is extended over ``planning_horizon_s`` (20 s by default) for Def. 6.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -198,28 +199,37 @@ class Steering:
     safe: NDArray[np.bool_]
 
 
-def steer_toward(snapshot: Snapshot, pm: PlanningMap, aims_m: FloatArray) -> Steering:
-    """Each UAV's safe action of eq. (26) toward the first hop of its MDA route (eq. 15) to its
-    aim point ``aims_m`` (N, 2), keeping d_min from obstacles and the other UAVs."""
+def steer_toward(
+    snapshot: Snapshot,
+    pm: PlanningMap,
+    aims_m: FloatArray,
+    which: Sequence[int] | None = None,
+) -> Steering:
+    """The safe action of eq. (26) of each UAV in ``which`` (default: all, in snapshot order)
+    toward the first hop of its MDA route (eq. 15) to its aim point (``aims_m``, one row per UAV
+    in ``which``), keeping d_min from obstacles and every other UAV. One UAV's action does not
+    depend on the others' aims, so steering a few of them gives what steering all would."""
     a = snapshot.algorithm
     pos = snapshot.uav_positions_m()
     head = snapshot.uav_headings_rad()
     speeds = np.array([u.speed_mps for u in snapshot.uavs])
     n = len(pos)
-    aims_m = np.asarray(aims_m, dtype=float).reshape(n, 2)
-    routes = mda_each_to_point(pm, pos, head, aims_m)
+    idx = np.arange(n) if which is None else np.asarray(which, dtype=np.int64)
+    aims_m = np.asarray(aims_m, dtype=float).reshape(len(idx), 2)
+    routes = mda_each_to_point(pm, pos[idx], head[idx], aims_m)
     steered = np.where(np.isfinite(routes.length_m)[:, None], routes.first_hop_m, aims_m)
-    actions = np.zeros(n)
-    safe = np.zeros(n, dtype=bool)
-    for i, uav in enumerate(snapshot.uavs):
+    actions = np.zeros(len(idx))
+    safe = np.zeros(len(idx), dtype=bool)
+    for k, i in enumerate(idx):
+        uav = snapshot.uavs[i]
         others = np.delete(np.arange(n), i)
-        actions[i], safe[i] = safe_action_toward(
+        actions[k], safe[k] = safe_action_toward(
             pos[i],
             float(head[i]),
             uav.speed_mps,
             uav.turn_limit_rad,
             snapshot.dt_s,
-            steered[i],
+            steered[k],
             snapshot.world,
             pos[others],
             head[others],
@@ -227,7 +237,6 @@ def steer_toward(snapshot: Snapshot, pm: PlanningMap, aims_m: FloatArray) -> Ste
             a.d_min_m,
         )
     return Steering(steered, actions, safe)
-
 
 
 @dataclass

@@ -1,8 +1,11 @@
 """The clairvoyant reference (planner/sim/clairvoyant.py): rollouts on exact copies of the run
-foresee the run itself, they leave the run untouched, and with the horizon to the run's end its
-loss is at most its best base policy's (parallel rollout, Chang, Givan & Chong 2004)."""
+foresee the run itself, they leave the run untouched, and, fortified, it loses at most what its
+best base policy loses alone, switching only where a rollout strictly beats the plan's rest."""
 
 from __future__ import annotations
+
+import copy
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -30,10 +33,10 @@ class Spin:
 class Recording(ClairvoyantPolicy):
     """Keeps every rollout's score, to compare with what then happened."""
 
-    def _rollout(self, index, first, snapshot, horizon):
-        score = super()._rollout(index, first, snapshot, horizon)
-        self.scores.append((snapshot.step, index, horizon, score))
-        return score
+    def _rollout(self, index, first, snapshot):
+        steps = super()._rollout(index, first, snapshot)
+        self.scores.append((snapshot.step, index, len(steps), sum(p.lost for p in steps)))
+        return steps
 
 
 def _scenario(small_mapping, steps):
@@ -52,11 +55,11 @@ def test_horizon_score_counts_lost_target_steps():
 
 
 def test_equal_losses_go_to_the_earlier_base_however_close_the_later_flies(small_mapping):
-    """Spin and passive, both keeping the target in view over the horizon (it starts beside
+    """Spin and passive, both keeping the target in view to the run's end (it starts beside
     them): the earlier base, spin, flies, though passive stays closer (more D_it)."""
     small_mapping["uavs"][0]["position_m"] = [45, 50]
     sc = _scenario(small_mapping, 3)
-    ref = Recording(horizon_steps=2, bases=(Spin(), PassivePolicy()))
+    ref = Recording(bases=(Spin(), PassivePolicy()))
     ref.scores = []
     Simulator(sc).run(ref, seed=1)
     first = [s for k, _, _, s in ref.scores if k == 0]
@@ -66,23 +69,30 @@ def test_equal_losses_go_to_the_earlier_base_however_close_the_later_flies(small
 
 def test_one_base_flies_exactly_that_base_and_its_rollouts_foresee_the_run(small_mapping):
     """With strategy as its only base, the reference flies what strategy flies (the rollouts
-    neither draw from the run's generator nor change the base's memory), and each rollout's
-    score is what the run then did over those steps: the copies are exact."""
+    neither draw from the run's generator nor change the base's memory); its one rollout, at
+    step 0, foretold the run step by step (the copies are exact), and the plan's own base is
+    never rolled out again."""
     sc = _scenario(small_mapping, 10)
-    ref = Recording(horizon_steps=4, bases=(StrategyPolicy(),))
-    ref.scores = []
+    foretold = []
+
+    class Foretelling(ClairvoyantPolicy):
+        def _rollout(self, index, first, snapshot):
+            steps = super()._rollout(index, first, snapshot)
+            foretold.append((snapshot.step, [p.lost for p in steps]))
+            return steps
+
+    ref = Foretelling(bases=(StrategyPolicy(),), replan_steps=3)
     clair = Simulator(sc).run(ref, seed=2)
     plain = Simulator(sc).run(StrategyPolicy(), seed=2)
     np.testing.assert_array_equal(clair.uav_position_m, plain.uav_position_m)
     np.testing.assert_array_equal(clair.fused_state, plain.fused_state)
     assert ref.chosen == [0] * 10
-    for step, index, horizon, score in ref.scores:
-        assert index == 0 and horizon == min(4, 10 - step)
-        assert score == horizon_score(list(plain.sensing[step : step + horizon]))
+    assert foretold == [(0, [horizon_score([p]) for p in plain.sensing])]
+    assert sum(foretold[0][1]) > 0  # the run does lose steps: the foretelling is not all zeros
 
 
 @pytest.mark.slow
-def test_with_the_horizon_to_the_end_it_loses_no_more_than_its_best_base(small_mapping):
+def test_it_loses_no_more_than_its_best_base_and_never_replanned_exactly_as_much(small_mapping):
     small_mapping["uavs"][0]["position_m"] = [45, 50]  # the target starts in its disc
     sc = _scenario(small_mapping, 30)
     bases = (Spin(), PassivePolicy())
@@ -90,19 +100,20 @@ def test_with_the_horizon_to_the_end_it_loses_no_more_than_its_best_base(small_m
     for seed in (0, 1):
         for base in bases:
             loss[(base.name, seed)] = int(tracking_loss(Simulator(sc).run(base, seed).sensing).sum())
-        ref = ClairvoyantPolicy(horizon_steps=30, bases=(Spin(), PassivePolicy()))
+        best = min(loss[("spin", seed)], loss[("passive", seed)])
+        ref = ClairvoyantPolicy(bases=(Spin(), PassivePolicy()), replan_steps=5)
         record = Simulator(sc).run(ref, seed)
         loss[("clairvoyant", seed)] = int(tracking_loss(record.sensing).sum())
-        assert loss[("clairvoyant", seed)] <= min(loss[("spin", seed)], loss[("passive", seed)])
+        assert loss[("clairvoyant", seed)] <= best
         assert set(ref.chosen) <= {0, 1}
+        # Never replanned, it is its best base's run exactly.
+        once = ClairvoyantPolicy(bases=(Spin(), PassivePolicy()), replan_steps=1000)
+        assert int(tracking_loss(Simulator(sc).run(once, seed).sensing).sum()) == best
     # Not a vacuous bound: spinning loses targets that passive keeps.
     assert all(loss[("spin", s)] > loss[("passive", s)] for s in (0, 1)), loss
 
 
 def test_it_refuses_to_run_without_the_run_and_bad_settings(small_mapping):
-    with pytest.raises(ValueError, match="^horizon_steps must be >= 1, got 0$"):
-        ClairvoyantPolicy(horizon_steps=0)
-    assert ClairvoyantPolicy(horizon_steps=1).horizon_steps == 1  # one step ahead is allowed
     with pytest.raises(ValueError, match="^a clairvoyant reference needs at least one base policy$"):
         ClairvoyantPolicy(bases=())
     with pytest.raises(ValueError, match="^replan_steps must be >= 1, got 0$"):
@@ -136,7 +147,7 @@ def test_each_base_is_reset_with_the_scenario_and_its_own_generator_and_rollouts
 ):
     sc = _scenario(small_mapping, 6)
     a, b = Counting(), Counting()
-    ref = ClairvoyantPolicy(horizon_steps=3, bases=(a, b))
+    ref = ClairvoyantPolicy(bases=(a, b), replan_steps=2)
     Simulator(sc).run(ref, seed=0)
     for base in (a, b):
         assert base.reset_with[0] is sc and isinstance(base.reset_with[1], np.random.Generator)
@@ -144,17 +155,18 @@ def test_each_base_is_reset_with_the_scenario_and_its_own_generator_and_rollouts
     assert a.reset_with[1] is not b.reset_with[1]
 
 
-def test_the_horizon_ends_with_the_run_asked_for_not_the_scenario(small_mapping):
-    """A run of 7 steps of a 20-step scenario: the rollouts stop at step 7."""
+def test_rollouts_end_with_the_run_asked_for_not_the_scenario(small_mapping):
+    """A run of 7 steps of a 20-step scenario: the rollouts stop at step 7; one of 24 goes past
+    the scenario's 20."""
     sc = _scenario(small_mapping, 20)
-    ref = Recording(horizon_steps=4, bases=(PassivePolicy(),))
+    ref = Recording(bases=(Spin(), PassivePolicy()), replan_steps=3)
     ref.scores = []
     Simulator(sc).run(ref, seed=0, steps=7)
-    assert [h for _, _, h, _ in ref.scores] == [4, 4, 4, 4, 3, 2, 1]
-    longer = Recording(horizon_steps=4, bases=(PassivePolicy(),))
+    assert {(k, n) for k, _, n, _ in ref.scores} == {(0, 7), (3, 4), (6, 1)}
+    longer = Recording(bases=(Spin(), PassivePolicy()), replan_steps=3)
     longer.scores = []
     Simulator(sc).run(longer, seed=0, steps=24)
-    assert [h for _, _, h, _ in longer.scores][18:] == [4, 4, 4, 3, 2, 1]  # past the 20
+    assert {(k, n) for k, _, n, _ in longer.scores if k >= 18} == {(18, 6), (21, 3)}
 
 
 class Peek:
@@ -178,32 +190,32 @@ def test_two_bases_each_rollout_is_that_base_flown_from_here_and_the_better_one_
     small_mapping,
 ):
     """At step 0 the run is at its start, so each base's rollout must score what a run of that
-    base alone does over the horizon; the reference flies the base with the better score (spin
-    loses the target sooner than passive), and a base that sees the run is handed the copies,
-    never the run itself."""
+    base alone loses; the reference flies the base with the lower score (spin loses the target
+    sooner than passive), and a base that sees the run is handed the copies, never the run
+    itself."""
     small_mapping["uavs"][0]["position_m"] = [25, 50]  # the target starts just inside its disc
     sc = _scenario(small_mapping, 10)
-    horizon = 6
-    ref = Recording(horizon_steps=horizon, bases=(Spin(), PassivePolicy(), Peek()))
+    ref = Recording(bases=(Spin(), PassivePolicy(), Peek()))
     ref.scores = []
     Peek.seen = []
     record = Simulator(sc).run(ref, seed=1)
     # The real run for its own first action at each step (at that step); copies, flown on
-    # past it, in its rollouts: one fresh copy per step that has a horizon > 1 (steps 0-8).
+    # past it, in its rollouts: one fresh copy per rollout of Peek that has more than one step.
     real = [step for run, step in Peek.seen if run is ref._run]
     copies = [(run, step) for run, step in Peek.seen if run is not ref._run]
     assert real == list(range(10))
-    assert {step for _, step in copies} == set(range(1, 10))
-    assert len({id(run) for run, _ in copies}) == 9
+    peek_rollouts = [(k, n) for k, i, n, _ in ref.scores if i == 2]
+    assert len({id(run) for run, _ in copies}) == sum(1 for _, n in peek_rollouts if n > 1)
+    assert {step for _, step in copies} <= set(range(1, 10)) and copies
     at_start = {i: score for step, i, _, score in ref.scores if step == 0}
     for i, base in enumerate((Spin(), PassivePolicy(), Peek())):
-        alone = Simulator(sc).run(base, seed=1, steps=horizon)
-        assert at_start[i] == horizon_score(list(alone.sensing)), base.name
+        alone = Simulator(sc).run(base, seed=1)
+        assert at_start[i] == int(tracking_loss(alone.sensing).sum()), base.name
     assert at_start[0] > at_start[1]  # spinning is worse from the start
-    for step in range(10):
-        scores = [s for k, _, _, s in ref.scores if k == step]
-        assert ref.chosen[step] == min(range(3), key=lambda i: (scores[i], i))
     assert ref.chosen[0] == 1
+    # At every step the plan's base is not rolled out again; the others are.
+    for step in range(1, 10):
+        assert {i for k, i, _, _ in ref.scores if k == step} == {0, 1, 2} - {ref.chosen[step - 1]}
     # What was flown is the chosen base's action: at step 0, passive's.
     np.testing.assert_allclose(
         record.heading_change_rad[0],
@@ -211,26 +223,96 @@ def test_two_bases_each_rollout_is_that_base_flown_from_here_and_the_better_one_
     )
 
 
-def test_replanning_every_k_steps_rolls_out_there_and_flies_the_chosen_base_in_between(
+class Line:
+    """A stand-in run on a line of steps: one target, seen at a step's end exactly when the
+    action flown was positive. Cloned, applied, snapshot as LiveRun is."""
+
+    def __init__(self, total_steps):
+        self.step, self.total_steps, self.perf = 0, total_steps, np.zeros((1, 1))
+
+    def clone(self):
+        return copy.deepcopy(self)
+
+    def snapshot(self):
+        return SimpleNamespace(step=self.step)
+
+    def apply(self, snap, dpsi):
+        assert snap.step == self.step
+        self.perf = np.array([[1.0 if dpsi[0] > 0 else 0.0]])
+        self.step += 1
+
+
+class Scripted:
+    """Keeps the target (+1) on the steps in ``keeps``, loses it (-1) on the others."""
+
+    def __init__(self, name, keeps):
+        self.name, self.keeps = name, set(keeps)
+
+    def reset(self, scenario, rng):
+        del scenario, rng
+
+    def decide(self, snap):
+        return np.array([1.0 if snap.step in self.keeps else -1.0])
+
+
+def _fly(ref, run):
+    lost = 0
+    while run.step < run.total_steps:
+        ref.see_run(run)
+        run.apply(run.snapshot(), ref.decide(run.snapshot()))
+        lost += int(run.perf[0, 0] <= 0)
+    return lost
+
+
+def test_fortified_it_switches_only_to_a_strictly_better_rest_and_the_plan_comes_true():
+    """Ten steps, replanning every 4. A keeps the target on steps 0-4 (loses 5), B on 3-7
+    (loses 5: 0-2 and 8-9). Step 0: a tie, so A (the earlier). Step 4: A's rest loses 5-9 (5),
+    B from here loses 8-9 (2): B. Step 8: A from here loses 8-9, as B's rest does: a tie keeps
+    B. The run loses 5 and 6 nothing, so 2 target-steps in all, the plan's at step 4."""
+    ref = ClairvoyantPolicy(bases=(Scripted("A", range(5)), Scripted("B", range(3, 8))),
+                            replan_steps=4)  # fmt: skip
+    ref.reset(None, np.random.default_rng(0))
+    run = Line(10)
+    plans = []
+    while run.step < run.total_steps:
+        ref.see_run(run)
+        action = ref.decide(run.snapshot())
+        plans.append(ref.planned_loss)
+        run.apply(run.snapshot(), action)
+    assert ref.chosen == [0] * 4 + [1] * 6
+    # After step k's action the plan still loses, from step k+1 on: at step 3 A's 5-9; from 4, B's.
+    assert plans == [5, 5, 5, 5, 2, 2, 2, 2, 1, 0]
+    ref.reset(None, np.random.default_rng(0))
+    assert _fly(ref, Line(10)) == 2 and ref.chosen[4] == 1
+
+
+def test_without_replanning_it_is_the_best_base_and_with_a_worse_base_only_it_stays():
+    once = ClairvoyantPolicy(bases=(Scripted("A", range(5)), Scripted("B", range(3, 8))),
+                             replan_steps=100)  # fmt: skip
+    once.reset(None, np.random.default_rng(0))
+    assert _fly(once, Line(10)) == 5 and once.chosen == [0] * 10
+    # B alone beats A (it keeps 0-8): chosen at step 0 and never left for A, whose rest ties or
+    # loses at every replan.
+    ref = ClairvoyantPolicy(bases=(Scripted("A", range(5)), Scripted("B", range(9))),
+                            replan_steps=1)  # fmt: skip
+    ref.reset(None, np.random.default_rng(0))
+    assert _fly(ref, Line(10)) == 1 and ref.chosen == [1] * 10
+
+
+def test_replanning_every_k_steps_rolls_out_there_only_and_flies_the_plan_in_between(
     small_mapping,
 ):
-    """With replan_steps 3 on a 10-step run, rollouts happen at steps 0, 3, 6 and 9 only; in
-    between the base chosen at the last rollout flies, and every base still sees every step."""
+    """With replan_steps 3 on a 10-step run, rollouts happen at steps 0, 3, 6 and 9 only (at 0
+    every base, later all but the plan's), and every base still sees every real step."""
     small_mapping["uavs"][0]["position_m"] = [25, 50]  # the target starts just inside its disc
     sc = _scenario(small_mapping, 10)
     a = Counting()
-    ref = Recording(horizon_steps=4, bases=(Spin(), PassivePolicy(), a), replan_steps=3)
+    ref = Recording(bases=(Spin(), PassivePolicy(), a), replan_steps=3)
     ref.scores = []
     record = Simulator(sc).run(ref, seed=1)
     assert sorted({step for step, *_ in ref.scores}) == [0, 3, 6, 9]
-    assert len(ref.scores) == 4 * 3
+    assert len(ref.scores) == 3 + 3 * 2
     assert a.decisions == list(range(10))
-    for step in range(10):
-        at = 3 * (step // 3)
-        scores = [s for k, _, _, s in ref.scores if k == at]
-        assert ref.chosen[step] == min(range(3), key=lambda i: (scores[i], i))
-    # At step 0 spinning loses the target within the horizon and passive keeps it: passive
-    # flies steps 0-2, whatever the bases would say at steps 1 and 2.
-    assert ref.chosen[:3] == [1, 1, 1]
+    assert ref.chosen[:3] == [1, 1, 1]  # spinning loses the target, passive keeps it longer
     passive = Simulator(sc).run(PassivePolicy(), seed=1, steps=3)
     np.testing.assert_array_equal(record.heading_change_rad[:3], passive.heading_change_rad)

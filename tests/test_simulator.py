@@ -189,8 +189,8 @@ def test_the_clairvoyant_reference_rolls_out_lookahead_strategy_with_the_ablatio
 
     sc = scenario_from_mapping(small_mapping, "s")
     p = make_policy("clairvoyant", sc, PolicyOptions(use_mda=False, use_relay=False))
-    assert type(p) is ClairvoyantPolicy and p.name == "clairvoyant" and p.horizon_steps == 20
-    assert p.replan_steps == 4
+    assert type(p) is ClairvoyantPolicy and p.name == "clairvoyant"
+    assert p.replan_steps == 20
     look, strategy, passive = p.bases
     assert type(strategy) is StrategyPolicy and type(passive) is PassivePolicy
     assert type(look) is LookaheadPolicy and look.strategy is not strategy

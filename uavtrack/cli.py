@@ -61,9 +61,10 @@ def _build_parser() -> argparse.ArgumentParser:
         " shipped policy in configs/policies/ unless --policy-file names another; route-oracle"
         " is a reference, not a controller: the strategy policy told the targets' scripted"
         " routes (what perfect long-range prediction could give); clairvoyant is the limit"
-        " beside the others: strategy and passive rolled out 20 steps on exact copies of the"
-        " run, the targets' reactions included, the better one's action flown at each step"
-        " (about 20 times strategy's time)",
+        " beside the others: lookahead, strategy and passive flown to the run's end on exact"
+        " copies of it, the targets' reactions included, the best copy's actions flown and"
+        " another base taken every 20th step only if its copy then loses less (about 10 times"
+        " strategy's time)",
     )
     ev.add_argument(
         "--policy-file",
@@ -186,8 +187,8 @@ def _build_parser() -> argparse.ArgumentParser:
         description=(
             "Runs passive, strategy, lookahead, iql and nashq (the shipped policies) and the"
             " route-oracle and clairvoyant references on both paper scenarios over --seeds (the"
-            " clairvoyant reference, 15 times as costly, on the first --reference-seeds) and"
-            " writes OUT (Markdown: per target mean ± 95%% interval of the tracking loss, escape"
+            " clairvoyant reference, much costlier, on the first --reference-seeds) and"
+            " writes OUT (Markdown: per target mean ± 95 % interval of the tracking loss, escape"
             " probability, smallest separations, the paper's single-run figures) and"
             " OUT-stem_figures/ (PNG, first seed). The runs' records are kept in OUT-stem_runs/:"
             " a stopped report, run again, does only the runs it lacks."
@@ -312,7 +313,7 @@ def _build_parser() -> argparse.ArgumentParser:
             " record per run goes to OUT/records.jsonl as it ends; a sweep started again with"
             " the same OUT runs only the cells without a record. Then OUT/summary.json and"
             " OUT/summary.md: per family and overall, each policy's loss, its ratio to the"
-            " baseline with a paired 95%% interval, the worst scenarios, the safety minima."
+            " baseline with a paired 95 % interval, the worst scenarios, the safety minima."
         ),
     )
     sw.add_argument("scenarios", nargs="+", type=Path, metavar="SCENARIO",

@@ -30,7 +30,7 @@ from planner.tactics.strategy_policy import StrategyPolicy
 POLICIES = ("passive", "strategy", "lookahead", "nashq", "iql", "route-oracle", "clairvoyant")
 #: The clairvoyant reference rolls its bases out every this many steps (k times cheaper than at
 #: every step; planner/sim/clairvoyant.py).
-REFERENCE_REPLAN_STEPS = 4
+REFERENCE_REPLAN_STEPS = 20
 #: The policies that fly a learned Q table.
 LEARNED = ("nashq", "iql")
 

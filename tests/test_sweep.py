@@ -422,3 +422,15 @@ def test_summary_command_summarises_several_sweeps_together(tmp_path, capsys):
     assert "--baseline route-oracle: no run of it in the records" in capsys.readouterr().err
     assert main(["summary", str(tmp_path)]) == 2
     assert "no records.jsonl (not a sweep's --out folder)" in capsys.readouterr().err
+
+
+def test_a_record_names_its_file_relative_to_the_working_folder_when_it_lies_there(
+    tmp_path, monkeypatch,
+):
+    from uavtrack.sweep import shown_path
+
+    monkeypatch.chdir(tmp_path)
+    assert shown_path(str(tmp_path / "scen" / "a.yaml")) == "scen/a.yaml"
+    assert shown_path("scen/a.yaml") == "scen/a.yaml"  # as given
+    outside = str(tmp_path.parent / "elsewhere.yaml")
+    assert shown_path(outside) == outside  # no relative path can name it: kept whole

@@ -151,7 +151,7 @@ def run_cell(cell: Cell) -> dict[str, Any]:
     return {
         "scenario": cell.scenario.name,
         "scenario_sha256": cell.scenario.sha256,
-        "file": cell.scenario.path,
+        "file": shown_path(cell.scenario.path),
         "family": cell.scenario.family,
         "features": features(scenario),
         "d_min_m": scenario.algorithm.d_min_m,
@@ -162,6 +162,18 @@ def run_cell(cell: Cell) -> dict[str, Any]:
         "wall_s": round(time.perf_counter() - started, 3),
         "worker": os.getpid(),
     }
+
+
+def shown_path(path: str) -> str:
+    """A scenario file as a record names it: relative to the working folder when it lies in it
+    (records kept with a project then name no folder of the machine that made them)."""
+    p = Path(path)
+    if p.is_absolute():
+        try:
+            return str(p.relative_to(Path.cwd()))
+        except ValueError:
+            return path
+    return path
 
 
 def record_key(record: dict[str, Any]) -> tuple[str, str, str, int, int]:

@@ -142,17 +142,48 @@ class Counting:
         return np.zeros(len(snap.uavs))
 
 
-def test_each_base_is_reset_with_the_scenario_and_its_own_generator_and_rollouts_copy_its_state(
+def test_each_base_is_reset_with_a_copy_of_the_runs_generator_and_rollouts_copy_its_state(
     small_mapping,
 ):
+    """Each base gets its own copy of the generator a policy flying the run alone would get
+    (so its rollout from step 0 is that run, draw for draw); the copies are not shared."""
     sc = _scenario(small_mapping, 6)
     a, b = Counting(), Counting()
     ref = ClairvoyantPolicy(bases=(a, b), replan_steps=2)
-    Simulator(sc).run(ref, seed=0)
+    Simulator(sc).run(ref, seed=3)
+    alone = Counting()
+    Simulator(sc).run(alone, seed=3)
+    expected = alone.reset_with[1].random(4)
     for base in (a, b):
         assert base.reset_with[0] is sc and isinstance(base.reset_with[1], np.random.Generator)
         assert base.decisions == list(range(6))  # the real steps only: rollouts fly copies
     assert a.reset_with[1] is not b.reset_with[1]
+    np.testing.assert_array_equal(a.reset_with[1].random(4), expected)
+    np.testing.assert_array_equal(b.reset_with[1].random(4), expected)  # a's draws left b's alone
+
+
+class Drawing:
+    """Turns by a random amount each step (a base whose run depends on its generator)."""
+
+    name = "drawing"
+
+    def reset(self, scenario, rng):
+        del scenario
+        self.rng = rng
+
+    def decide(self, snap):
+        return self.rng.uniform(-0.5, 0.5, len(snap.uavs))
+
+
+def test_a_base_that_draws_random_numbers_is_flown_exactly_as_alone(small_mapping):
+    """Never replanned, a reference with one random base flies that base's own run, draw for
+    draw: the run's generator copy, not a child of it."""
+    sc = _scenario(small_mapping, 8)
+    ref = ClairvoyantPolicy(bases=(Drawing(),), replan_steps=100)
+    clair = Simulator(sc).run(ref, seed=5)
+    alone = Simulator(sc).run(Drawing(), seed=5)
+    np.testing.assert_array_equal(clair.heading_change_rad, alone.heading_change_rad)
+    assert np.abs(alone.heading_change_rad).max() > 0.05  # it does turn at random
 
 
 def test_rollouts_end_with_the_run_asked_for_not_the_scenario(small_mapping):

@@ -91,8 +91,10 @@ class ClairvoyantPolicy:
         self._plan_base = -1
 
     def reset(self, scenario: Scenario, rng: np.random.Generator) -> None:
-        for base, child in zip(self.bases, rng.spawn(len(self.bases)), strict=True):
-            base.reset(scenario, child)
+        # Each base draws from a copy of the generator the run gives this policy, as it would
+        # if it flew the run alone: its rollout from step 0 is then its own run, draw for draw.
+        for base in self.bases:
+            base.reset(scenario, copy.deepcopy(rng))
         self.chosen = []
         self._run = None
         self._plan = []

@@ -67,6 +67,8 @@ REPORT_PERIOD_S = 0.2
 TEAMMATE_SILENT_S = 3.0
 #: How often the stream requests are repeated until position and attitude arrive (wall s).
 STREAM_REQUEST_PERIOD_S = 2.0
+#: UAVTRACK_DECISION's state field (uavtrack/link/uavtrack.xml).
+DECISION_STATES = {"passive": 0, "green": 1, "red": 2, "yellow": 3, "search": 4, "no-track": 5}
 #: A refused engagement step: how long to wait for the vehicle's STATUSTEXT saying why, and the
 #: whole pause before trying again (wall s).
 REFUSAL_TEXT_WAIT_S = 0.2
@@ -950,9 +952,29 @@ class CompanionApp:
             step, state, math.degrees(dpsi), target or "-",
             math.degrees(heading_to_yaw_rad(heading)) % 360.0, self._team_plan(state),
         )
+        self._send_decision(step, time_s, state, target, dpsi, bool(safe.replaced[me]))
         if (state, target) != self.said_plan:  # the operator hears of changes, not every step
             self._say(ids.MAV_SEVERITY_INFO, f"{state}, target {target or '-'}")
             self.said_plan = (state, target)
+
+    def _send_decision(self, step: int, time_s: float, state: str, target: str | None,
+                       dpsi: float, replaced: bool) -> None:
+        """This step's decision to the ground-station service, for the operator's picture
+        (UAVTRACK_DECISION; nothing acts on it)."""
+        if self.gs_link is None:
+            return
+        aim = (math.nan, math.nan)
+        info = self._last_info()
+        if info is not None and state not in ("search", "no-track"):
+            for plan in info.plans:
+                if plan.uav_id == self.sysid:
+                    aim = (float(plan.aim_m[0]), float(plan.aim_m[1]))
+        index = self.target_ids.index(target) if target in self.target_ids else 255
+        flags = (1 if self.state.engaged else 0) | (2 if replaced else 0)
+        msg = self.gs_link.mav.MAVLink_uavtrack_decision_message(
+            int(round(time_s * 1e6)), step, DECISION_STATES.get(state, 0), index, *aim, dpsi, flags
+        )
+        self.gs_link.send(msg, self.sysid, ids.COMPANION_COMPID)
 
     def _last_info(self) -> Any:
         """The strategy planner's record of its last decision (the policy's own, or that of the

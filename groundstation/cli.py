@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 from uavtrack import service
 
@@ -25,6 +26,19 @@ def build_parser() -> service.Parser:
         action="store_true",
         help="do not exit when the world announces the end of the run",
     )
+    p.add_argument(
+        "--web",
+        metavar="HOST:PORT",
+        help="serve the operator's live map there (a page, GET /api/state as JSON, no commands);"
+        " PORT alone binds 127.0.0.1; any other address needs --web-token-file",
+    )
+    p.add_argument(
+        "--web-token-file",
+        type=Path,
+        metavar="FILE",
+        help="the token (first line) every request to the live map must carry, as ?token=... or"
+        " Authorization: Bearer ...; required when --web is not a loopback address",
+    )
     return p
 
 
@@ -32,12 +46,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
 
     async def go() -> int:
+        web = None
+        if args.web is not None or args.web_token_file is not None:
+            from uavtrack.web.server import parse_address, read_token
+
+            host, port = parse_address(args.web or "8080")
+            web = (host, port, read_token(host, args.web_token_file))
         scenario = service.load(args.config, args.port_offset)
         key = service.signing_key(scenario, args.config, args.signing_key)
         # Imported once the inputs are checked: a bad flag is refused at once.
         from groundstation.service import GroundStationService
 
-        await GroundStationService(scenario, key).run(exit_at_end=not args.keep_running)
+        await GroundStationService(scenario, key).run(exit_at_end=not args.keep_running, web=web)
         return 0
 
     return service.run("groundstation", args.log_level, go, args.log_file)

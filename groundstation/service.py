@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from planner.config import Scenario
-from planner.world.fusion import FusionCenter, fuse
+from groundstation.fusing import ObservationFuser
 from planner.sim.snapshot import TrackHistory
 from uavtrack.link import ids
 from uavtrack.link.adsb import target_adsb
@@ -33,6 +33,8 @@ from uavtrack.link.datum import Datum
 from uavtrack.link.signing import Signing
 from uavtrack.link.endpoint import Address, Endpoint, LinkUrl
 from uavtrack.service import UNSIGNED_WARNING, log_link_stats, repeat_until
+from uavtrack.web.picture import Picture
+from planner.wire import decode_pose
 
 log = logging.getLogger("groundstation")
 
@@ -44,24 +46,31 @@ PROGRESS_PERIOD_S = 10.0
 _UPPER = np.triu_indices(4)
 
 
+def member_status(heartbeat: Any, companion_heard: bool) -> int:
+    """UAVTRACK_TEAM_MEMBER's status bits: 1 armed and 2 guided (from the vehicle's HEARTBEAT,
+    if any), 4 its companion is heard."""
+    status = 4 if companion_heard else 0
+    if heartbeat is not None:
+        status |= 1 if heartbeat.base_mode & ids.MAV_MODE_FLAG_SAFETY_ARMED else 0
+        status |= 2 if heartbeat.base_mode & ids.MAV_MODE_FLAG_GUIDED_ENABLED else 0
+    return status
+
+
 class GroundStationService:
-    def __init__(self, scenario: Scenario, signing_key: bytes | None = None) -> None:
+    def __init__(
+        self,
+        scenario: Scenario,
+        signing_key: bytes | None = None,
+        picture: Picture | None = None,
+    ) -> None:
         self.scenario = scenario
+        #: The operator's picture (``--web``: uavtrack/web/picture.py), fed with what is heard.
+        self.picture = picture
         self.signing_key = signing_key
         self.link = scenario.link
         self.target_ids = tuple(t.target_id for t in scenario.targets)
         self.uav_ids = frozenset(u.uav_id for u in scenario.uavs)
-        self.n_stations = len(scenario.ground_stations)
-        self.fusion = FusionCenter(
-            scenario.ground_stations,
-            self.target_ids,
-            scenario.time.physics_dt_s,
-            scenario.fusion.process_noise_mps2,
-            scenario.fusion.method,
-        )
-        #: (time_usec, target index) -> {station index: observation}
-        self.pending: dict[tuple[int, int], dict[int, np.ndarray]] = {}
-        self.last_sample_usec = [-1] * len(self.target_ids)
+        self.fuser = ObservationFuser(scenario)
         #: sysid -> (address, wall time last heard)
         self.companions: dict[int, tuple[Address, float]] = {}
         #: sysid -> {"LOCAL_POSITION_NED": (ms, north, east), "ATTITUDE": (ms, yaw), ...}
@@ -123,6 +132,8 @@ class GroundStationService:
     # ------------------------------------------------------------------ companions
 
     def _on_companion(self, msg: Any, addr: Address) -> None:
+        if self.picture is not None and msg.get_srcComponent() == ids.COMPANION_COMPID:
+            self._to_picture(msg)
         if (
             msg.get_type() == "UAVTRACK_TEAM_MEMBER"
             and msg.get_srcComponent() == ids.COMPANION_COMPID
@@ -146,6 +157,25 @@ class GroundStationService:
                 for m in [*self.recent_tracks, *self.last_picture]:
                     self.team.send(m, ids.GROUNDSTATION_SYSID, ids.GROUNDSTATION_COMPID, addr)
             self.companions[sysid] = (addr, time.monotonic())
+
+    def _to_picture(self, msg: Any) -> None:
+        """What a companion sent, into the operator's picture."""
+        assert self.picture is not None
+        sysid, kind, now = msg.get_srcSystem(), msg.get_type(), time.monotonic()
+        self.picture.heard(sysid, msg.get_seq(), now)
+        if kind == "UAVTRACK_DECISION":
+            self.picture.decision(sysid, msg, now)
+        elif kind == "STATUSTEXT":
+            text = msg.text if isinstance(msg.text, str) else bytes(msg.text).decode(errors="replace")
+            self.picture.statustext(sysid, text.rstrip("\x00"), self.picture.time_s)
+
+    def _picture_members(self, picture: list[Any]) -> None:
+        """A team picture (UAVTRACK_TEAM_MEMBER frames) into the operator's picture."""
+        assert self.picture is not None
+        for m in picture:
+            if m.get_type() == "UAVTRACK_TEAM_MEMBER":
+                x, y, h = decode_pose(m.north, m.east, m.yaw)
+                self.picture.member(int(m.member_sysid), x, y, h, int(m.status))
 
     def live_companions(self) -> list[int]:
         """The companions heard within COMPANION_SILENT_S: the team as it is now."""
@@ -183,32 +213,14 @@ class GroundStationService:
             self._tick(msg, addr)
 
     def _observation(self, msg: Any) -> None:
-        i, j = int(msg.target_index), int(msg.station_index)
-        values = np.array([msg.x, msg.y, msg.vx, msg.vy], dtype=float)
-        if i >= len(self.target_ids) or j >= self.n_stations or not np.all(np.isfinite(values)):
+        fused = self.fuser.add(msg)
+        if fused is None:
             self.counts["rejected"] += 1
             return
-        usec = int(msg.time_usec)
-        if usec <= self.last_sample_usec[i]:
-            self.counts["rejected"] += 1  # late or repeated
-            return
-        # An older sample of this target that never completed is fused with what came.
-        for key in sorted(k for k in self.pending if k[1] == i and k[0] < usec):
-            self._fuse(key)
-        bucket = self.pending.setdefault((usec, i), {})
-        bucket[j] = values
-        if len(bucket) == self.n_stations:
-            self._fuse((usec, i))
+        for usec, i, state, cov in fused:
+            self._send_track(usec, i, state, cov)
 
-    def _fuse(self, key: tuple[int, int]) -> None:
-        usec, i = key
-        bucket = self.pending.pop(key)
-        tid = self.target_ids[i]
-        for j in sorted(bucket):
-            self.fusion.update_station(j, tid, bucket[j])
-        self.last_sample_usec[i] = usec
-        xs, ps = self.fusion.station_estimates(tid)
-        state, cov = fuse(xs, ps, self.fusion.method)
+    def _send_track(self, usec: int, i: int, state: np.ndarray, cov: np.ndarray) -> None:
         assert self.team is not None
         msg = self.team.mav.MAVLink_uavtrack_track_message(
             usec, i, len(self.target_ids), *map(float, state), [float(c) for c in cov[_UPPER]]
@@ -217,6 +229,8 @@ class GroundStationService:
         self.recent_tracks.append(msg)
         self.counts["tracks_sent"] += 1
         self.latest[i] = (np.asarray(state, dtype=float), time.monotonic())
+        if self.picture is not None:
+            self.picture.track(usec / 1e6, i, state, cov, time.monotonic())
 
     async def targets_to_gcs(self) -> None:
         """Every fused target to the GCS link as ADSB_VEHICLE, GCS_TARGETS_HZ times a second
@@ -265,6 +279,10 @@ class GroundStationService:
                     self._to_companions(m)
                 if picture:
                     self.last_picture = picture
+                if self.picture is not None:
+                    self._picture_members(picture)
+                    now_s = self.picture.time_s
+                    self.picture.advance(int(now_s // period), now_s)
                 if time.monotonic() - said >= PROGRESS_PERIOD_S:
                     said = time.monotonic()
                     log.info("team picture of %d reported members; %d companions heard; %d"
@@ -284,13 +302,8 @@ class GroundStationService:
             lp, att, hb = tel.get("LOCAL_POSITION_NED"), tel.get("ATTITUDE"), tel.get("HEARTBEAT")
             if lp is None or att is None:
                 continue
-            status = 0
-            if hb is not None:
-                status |= 1 if hb.base_mode & ids.MAV_MODE_FLAG_SAFETY_ARMED else 0
-                status |= 2 if hb.base_mode & ids.MAV_MODE_FLAG_GUIDED_ENABLED else 0
             seen = self.companions.get(u.uav_id)
-            if seen is not None and now - seen[1] <= COMPANION_SILENT_S:
-                status |= 4
+            status = member_status(hb, seen is not None and now - seen[1] <= COMPANION_SILENT_S)
             members.append((u.uav_id, lp, att, status))
         mav = self.team.mav
         picture = [
@@ -307,6 +320,9 @@ class GroundStationService:
         for m in picture:
             self._to_companions(m)
         self.last_picture = picture
+        if self.picture is not None:
+            self._picture_members(picture)
+            self.picture.advance(int(msg.step), int(msg.time_usec) / 1e6, int(msg.total_steps))
         self.feed.send(
             mav.MAVLink_uavtrack_lockstep_ack_message(msg.time_usec, msg.step),
             ids.GROUNDSTATION_SYSID,
@@ -335,11 +351,24 @@ class GroundStationService:
 
         await repeat_until(self.done, 1.0, beat)
 
-    async def run(self, exit_at_end: bool = True) -> None:
+    async def run(
+        self, exit_at_end: bool = True, web: tuple[str, int, str | None] | None = None
+    ) -> None:
+        """Until the world announces the end of the run (or for ever). ``web`` (host, port,
+        token): serve the operator's live map there (uavtrack/web/server.py)."""
         await self.open()
         if self.signing_key is None:
             log.warning(UNSIGNED_WARNING)
+        runner = None
         try:
+            if web is not None:
+                from uavtrack.web.server import make_app, serve
+
+                if self.picture is None:
+                    self.picture = Picture(self.scenario)
+                picture = self.picture
+                app = make_app(lambda frame: picture.state(time.monotonic()), token=web[2])
+                runner, _ = await serve(app, web[0], web[1])
             async with asyncio.TaskGroup() as tg:
                 tg.create_task(self.heartbeats())
                 tg.create_task(self.pictures())
@@ -351,6 +380,8 @@ class GroundStationService:
                 else:
                     await asyncio.Event().wait()
         finally:
+            if runner is not None:
+                await runner.cleanup()
             self.close()
             log_link_stats(log, [self.feed, self.team, self.gcs])
         log.info(

@@ -513,6 +513,7 @@ class MockServer:
         wall = time.perf_counter() - self.wall_start
         return {
             "scenario": self.scenario.name,
+            "config": self.scenario.source,
             "seed": self.options.seed,
             "clock": self.options.clock,
             "steps": len(self.sensing) if self.options.keep_running else self.steps,

@@ -263,6 +263,9 @@ def _build_parser() -> argparse.ArgumentParser:
         " OUT/stack/signing.key)",
     )
     de.add_argument("--unsigned", action="store_true", help="run the links unsigned")
+    de.add_argument("--web", metavar="PORT",
+                    help="the ground station serves the live map on http://127.0.0.1:PORT/"
+                    " while the stack runs")  # fmt: skip
     fd = sub.add_parser(
         "feed",
         help="replay recorded sensor observations into a ground station in real time",
@@ -294,6 +297,27 @@ def _build_parser() -> argparse.ArgumentParser:
     tl.add_argument("file", metavar="FILE", type=Path)
     tl.add_argument("--types", metavar="A,B", help="only these message types, e.g. HEARTBEAT")
     tl.add_argument("--count", action="store_true", help="count messages per type instead")
+    rl = sub.add_parser(
+        "replay",
+        help="a recorded run (sitl-mock.tlog) in the live map's page, with a time slider",
+        description=(
+            "Read TLOG (the .tlog of a run, e.g. out/demo/stack/sitl-mock.tlog) into the"
+            " operator's picture, one frame per decision step (the stations' observations fused"
+            " as the ground station does, the vehicles' telemetry, the companions' STATUSTEXTs),"
+            " and serve it on http://HOST:PORT/ with a slider and GET /api/state?frame=K, until"
+            " Ctrl-C. The scenario is the run's (result.json beside TLOG) unless --config names"
+            " it."
+        ),
+    )
+    rl.add_argument("tlog", metavar="TLOG", type=Path)
+    rl.add_argument("--web", metavar="HOST:PORT", default="8080",
+                    help="where to serve the page (default 8080: 127.0.0.1:8080); any address"
+                    " but loopback needs --web-token-file")  # fmt: skip
+    rl.add_argument("--web-token-file", type=Path, metavar="FILE",
+                    help="the token every request must carry (?token=...)")
+    rl.add_argument("--config", type=Path, metavar="CONFIG",
+                    help="the run's scenario (default: the config named by result.json beside"
+                    " TLOG)")  # fmt: skip
     kg = sub.add_parser(
         "keygen",
         help="write a new MAVLink 2 signing key",
@@ -620,6 +644,17 @@ def _cmd_demo(args: argparse.Namespace) -> int:
         raise ConfigError("--seed: must be >= 0")
     _writable_dir(args.out, "--out")
     refuse_taken_ports(load(str(config), args.port_offset), args.port_offset)
+    web = None
+    if args.web is not None:
+        from uavtrack.web.server import parse_address
+
+        host, port = parse_address(str(args.web))
+        if host != "127.0.0.1":
+            raise ConfigError("--web: the demo's map is served on 127.0.0.1 only; give a PORT")
+        web = f"{host}:{port}"
+        print(f"live map: http://127.0.0.1:{port}/ while the stack runs; afterwards"
+              f" `uavtrack replay {args.out / 'stack' / 'sitl-mock.tlog'} --web {port}`",
+              file=sys.stderr)  # fmt: skip
     stack_dir = args.out / "stack"
     if args.unsigned and args.signing_key:
         raise ConfigError("--unsigned and --signing-key: choose one")
@@ -650,6 +685,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
             args.port_offset,
             args.policy_file,
             signing_key=key_file,
+            web=web,
         )
     except StackFailure as exc:
         print(f"uavtrack demo: {exc}", file=sys.stderr)
@@ -696,6 +732,49 @@ def _cmd_feed(args: argparse.Namespace) -> int:
     sent = asyncio.run(replay(observations, url, args.speed, Signing.optional(key, 4),
                               say=lambda text: print(f"feed: {text}", flush=True)))  # fmt: skip
     print(f"feed: sent {sent} observations")
+    return 0
+
+
+def _cmd_replay(args: argparse.Namespace) -> int:
+    import asyncio
+    import json
+
+    from uavtrack.config_io import load_scenario
+    from uavtrack.web.replay import replay_frames
+    from uavtrack.web.server import make_app, parse_address, read_token, serve
+
+    host, port = parse_address(args.web)
+    token = read_token(host, args.web_token_file)
+    if not args.tlog.is_file():
+        raise ConfigError(f"{args.tlog}: no such file")
+    config = args.config
+    if config is None:
+        result = args.tlog.parent / "result.json"
+        try:
+            config = Path(json.loads(result.read_text())["config"])
+        except (OSError, ValueError, KeyError, TypeError):
+            raise ConfigError(f"{args.tlog}: no result.json naming the run's config beside it;"
+                              " give --config CONFIG") from None  # fmt: skip
+    frames = replay_frames(args.tlog, load_scenario(config))
+
+    def frame(k: int | None) -> dict:
+        if k is None:
+            return frames[0]
+        if not 0 <= k < len(frames):
+            raise KeyError(k)
+        return frames[k]
+
+    async def go() -> None:
+        runner, bound = await serve(make_app(frame, token, live=False), host, port)
+        shown = f"[{host}]" if ":" in host else host
+        print(f"replay: {len(frames)} frames (steps {frames[0]['step']}-{frames[-1]['step']})"
+              f" of {args.tlog}; open http://{shown}:{bound}/ (Ctrl-C to stop)", flush=True)
+        try:
+            await asyncio.Event().wait()
+        finally:
+            await runner.cleanup()
+
+    asyncio.run(go())
     return 0
 
 
@@ -830,6 +909,7 @@ COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
     "keygen": _cmd_keygen,
     "feed": _cmd_feed,
     "tlog": _cmd_tlog,
+    "replay": _cmd_replay,
 }
 
 

@@ -135,8 +135,10 @@ def run_stack(
     progress: IO[str] | None = sys.stderr,
     timeout_s: float = 900.0,
     signing_key: Path | None = None,
+    web: str | None = None,
 ) -> dict[str, Any]:
     """Run the multi-process stack once; returns the mock's result.json (plus ``stack_wall_s``).
+    ``web`` (HOST:PORT): the ground station serves the live map there.
 
     Raises :class:`StackFailure` naming the component that died.
     """
@@ -150,7 +152,8 @@ def run_stack(
     if signing_key is not None:
         common += ["--signing-key", str(signing_key)]
     components = [
-        Component("groundstation", [py, "-m", "groundstation.cli", *common],
+        Component("groundstation", [py, "-m", "groundstation.cli", *common,
+                                    *(["--web", web] if web is not None else [])],
                   out_dir / "groundstation.log"),
     ]
     for u in scenario.uavs:

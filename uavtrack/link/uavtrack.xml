@@ -49,5 +49,16 @@
       <field type="uint64_t" name="time_usec" units="us">World time of the step.</field>
       <field type="uint32_t" name="step">Decision step index.</field>
     </message>
+    <message id="53105" name="UAVTRACK_DECISION">
+      <description>A companion's decision at one step, to the ground-station service (for the operator's picture; nothing acts on it): its tracking state, its target, the point it flies at and whether the safety layer changed its action.</description>
+      <field type="uint64_t" name="time_usec" units="us">World time of the decision.</field>
+      <field type="uint32_t" name="step">Decision step index.</field>
+      <field type="uint8_t" name="state">0 passive (no plan), 1 green (senses its target), 2 red (involved, not sensing), 3 yellow (patrolling), 4 search (tracks stale), 5 no-track.</field>
+      <field type="uint8_t" name="target_index">Index of its target in the scenario; 255: none.</field>
+      <field type="float" name="aim_x" units="m">The point it flies at (the virtual point or relay aim), east; NaN: none.</field>
+      <field type="float" name="aim_y" units="m">The point it flies at, north; NaN: none.</field>
+      <field type="float" name="heading_change" units="rad">The heading change flown this step, after the safety layer.</field>
+      <field type="uint8_t" name="flags">Bit 0: engaged (its companion commands the vehicle); bit 1: the safety layer replaced the policy's action this step.</field>
+    </message>
   </messages>
 </mavlink>

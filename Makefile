@@ -18,6 +18,15 @@ $(STAMP): $(BIN)/python pyproject.toml uavtrack/link/uavtrack.xml
 
 install: $(STAMP)
 
+# The live map's browser test (tests/test_web_browser.py) drives Debian's Chromium through its
+# ChromeDriver: installed here when missing, as root or through sudo.
+CHROMEDRIVER := /usr/bin/chromedriver
+$(CHROMEDRIVER):
+	if [ "$$(id -u)" = 0 ]; then SUDO=; else SUDO=sudo; fi; \
+	export DEBIAN_FRONTEND=noninteractive; \
+	$$SUDO apt-get install -y -q chromium chromium-driver \
+	  || { $$SUDO apt-get update -q && $$SUDO apt-get install -y -q chromium chromium-driver; }
+
 # The main job: the whole MAVLink stack as separate processes on scenario 1 (strategy, the
 # companion's default policy), checked against the in-process simulator; then the partition picture.
 demo: $(STAMP)
@@ -31,7 +40,7 @@ demo: $(STAMP)
 # clock (a real-time mock, MAVSDK / MAVProxy / SITL peers, link time-outs, operator take-overs:
 # marker `realclock`): they mostly wait on the clock and use little CPU, but must never share
 # the machine with a lockstep stack, which would delay their processes past their time-outs.
-test: $(STAMP)
+test: $(STAMP) $(CHROMEDRIVER)
 	$(BIN)/python -m pytest -n auto -m "not integration"
 	$(BIN)/python -m pytest -n 2 -m "integration and not realclock"
 	$(BIN)/python -m pytest -n 2 -m "integration and realclock"

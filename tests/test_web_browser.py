@@ -129,6 +129,14 @@ def test_the_live_map_follows_the_team_and_raises_an_alarm_when_a_companion_dies
         for name, m in first.items():
             u = by_id[name]
             assert abs(m["x"] - u["x_m"]) + abs(m["y"] - u["y_m"]) <= 2 * 2 * 2.0 + 0.5, name
+        # Each companion's decision reached the picture: engaged, a tracking state, and the
+        # page's table says the same.
+        assert all(u["engaged"] and u["state"] in ("green", "red", "yellow") for u in state["uavs"])
+        rows = browser.execute_script(
+            "return [...document.querySelectorAll('#uav-rows tr')].map((r) =>"
+            " [...r.cells].map((c) => c.textContent));")
+        assert [r[0] for r in rows] == ["U1", "U2", "U3", "U4"]
+        assert all(r[1] in ("green", "red", "yellow") and r[3] == "yes" for r in rows), rows
         target = state["targets"][0]
         drawn = _markers(browser, "target")[f"target-{target['id']}"]
         assert abs(drawn["x"] - target["x_m"]) + abs(drawn["y"] - target["y_m"]) <= 2 * 2 * 4.0

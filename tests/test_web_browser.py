@@ -115,6 +115,10 @@ def test_the_live_map_follows_the_team_and_raises_an_alarm_when_a_companion_dies
                "4 UAV markers and a target marker", alive)  # fmt: skip
         _until(lambda: int(browser.execute_script("return document.body.dataset.step || 0"))
                >= 3, 30, "step 3", alive)  # fmt: skip
+        # Each companion's decision reaches the picture once it is engaged and deciding (on a
+        # real clock each at its own pace).
+        _until(lambda: all(u["state"] for u in _api(url)["uavs"]), 60,
+               "every companion's decision", alive)  # fmt: skip
         first = _markers(browser, "uav")
         state = _api(url)
         # Drawn where the API says: one scale for every marker, the arena's y pointing up.
@@ -131,12 +135,18 @@ def test_the_live_map_follows_the_team_and_raises_an_alarm_when_a_companion_dies
             assert abs(m["x"] - u["x_m"]) + abs(m["y"] - u["y_m"]) <= 2 * 2 * 2.0 + 0.5, name
         # Each companion's decision reached the picture: engaged, a tracking state, and the
         # page's table says the same.
-        assert all(u["engaged"] and u["state"] in ("green", "red", "yellow") for u in state["uavs"])
-        rows = browser.execute_script(
-            "return [...document.querySelectorAll('#uav-rows tr')].map((r) =>"
-            " [...r.cells].map((c) => c.textContent));")
-        assert [r[0] for r in rows] == ["U1", "U2", "U3", "U4"]
-        assert all(r[1] in ("green", "red", "yellow") and r[3] == "yes" for r in rows), rows
+        assert all(u["engaged"] and u["state"] in ("green", "red", "yellow") for u in state["uavs"]), [(u["state"], u["engaged"]) for u in state["uavs"]]
+        def rows():
+            return browser.execute_script(
+                "return [...document.querySelectorAll('#uav-rows tr')].map((r) =>"
+                " [...r.cells].map((c) => c.textContent));")
+
+        # The page is redrawn a quarter of a second at most after the API.
+        shown = _until(lambda: (lambda r: r if all(c[1] in ("green", "red", "yellow")
+                                                   for c in r) else None)(rows()),
+                       5, "the states in the page's table", alive)  # fmt: skip
+        assert [r[0] for r in shown] == ["U1", "U2", "U3", "U4"]
+        assert all(r[3] == "yes" for r in shown), shown
         target = state["targets"][0]
         drawn = _markers(browser, "target")[f"target-{target['id']}"]
         assert abs(drawn["x"] - target["x_m"]) + abs(drawn["y"] - target["y_m"]) <= 2 * 2 * 4.0

@@ -32,13 +32,12 @@ from uavtrack.link.adsb import target_adsb
 from uavtrack.link.datum import Datum
 from uavtrack.link.signing import Signing
 from uavtrack.link.endpoint import Address, Endpoint, LinkUrl
-from uavtrack.service import UNSIGNED_WARNING, log_link_stats, repeat_until
+from uavtrack.service import COMPANION_SILENT_S, UNSIGNED_WARNING, log_link_stats, repeat_until
 from uavtrack.web.picture import Picture
 from planner.wire import decode_pose
 
 log = logging.getLogger("groundstation")
 
-COMPANION_SILENT_S = 3.0
 #: How often every fused target goes to the GCS link as ADSB_VEHICLE (Hz).
 GCS_TARGETS_HZ = 2.0
 #: On a real clock (no world ticks), a progress line this often (wall s).
@@ -83,7 +82,8 @@ class GroundStationService:
         #: target index -> (fused state, wall time fused)
         self.latest: dict[int, tuple[np.ndarray, float]] = {}
         self.world_addr: Address | None = None
-        self.counts = {"tracks_sent": 0, "ticks": 0, "rejected": 0, "gcs_targets_sent": 0}
+        self.counts = {"tracks_sent": 0, "ticks": 0, "rejected": 0, "gcs_targets_sent": 0,
+                       "picture_errors": 0}  # fmt: skip
         # What a companion that joins late is sent first: the recent tracks (enough history for
         # the planner's observation windows) and the last team picture and tick.
         history = TrackHistory(
@@ -133,7 +133,7 @@ class GroundStationService:
 
     def _on_companion(self, msg: Any, addr: Address) -> None:
         if self.picture is not None and msg.get_srcComponent() == ids.COMPANION_COMPID:
-            self._to_picture(msg)
+            self._guarded(self._to_picture, msg)
         if (
             msg.get_type() == "UAVTRACK_TEAM_MEMBER"
             and msg.get_srcComponent() == ids.COMPANION_COMPID
@@ -157,6 +157,16 @@ class GroundStationService:
                 for m in [*self.recent_tracks, *self.last_picture]:
                     self.team.send(m, ids.GROUNDSTATION_SYSID, ids.GROUNDSTATION_COMPID, addr)
             self.companions[sysid] = (addr, time.monotonic())
+
+    def _guarded(self, feed: Any, *args: Any) -> None:
+        """Feed the operator's picture; a failure there is logged (the first in full) and
+        never stops the service's own work (tracks, the team picture, the world's ACKs)."""
+        try:
+            feed(*args)
+        except Exception:
+            self.counts["picture_errors"] += 1
+            if self.counts["picture_errors"] == 1:
+                log.exception("the operator's picture failed; the service goes on without it")
 
     def _to_picture(self, msg: Any) -> None:
         """What a companion sent, into the operator's picture."""
@@ -230,7 +240,7 @@ class GroundStationService:
         self.counts["tracks_sent"] += 1
         self.latest[i] = (np.asarray(state, dtype=float), time.monotonic())
         if self.picture is not None:
-            self.picture.track(usec / 1e6, i, state, cov, time.monotonic())
+            self._guarded(self.picture.track, usec / 1e6, i, state, cov, time.monotonic())
 
     async def targets_to_gcs(self) -> None:
         """Every fused target to the GCS link as ADSB_VEHICLE, GCS_TARGETS_HZ times a second
@@ -280,9 +290,9 @@ class GroundStationService:
                 if picture:
                     self.last_picture = picture
                 if self.picture is not None:
-                    self._picture_members(picture)
+                    self._guarded(self._picture_members, picture)
                     now_s = self.picture.time_s
-                    self.picture.advance(int(now_s // period), now_s)
+                    self._guarded(self.picture.advance, int(now_s // period), now_s)
                 if time.monotonic() - said >= PROGRESS_PERIOD_S:
                     said = time.monotonic()
                     log.info("team picture of %d reported members; %d companions heard; %d"
@@ -320,15 +330,16 @@ class GroundStationService:
         for m in picture:
             self._to_companions(m)
         self.last_picture = picture
-        if self.picture is not None:
-            self._picture_members(picture)
-            self.picture.advance(int(msg.step), int(msg.time_usec) / 1e6, int(msg.total_steps))
         self.feed.send(
             mav.MAVLink_uavtrack_lockstep_ack_message(msg.time_usec, msg.step),
             ids.GROUNDSTATION_SYSID,
             ids.GROUNDSTATION_COMPID,
             addr,
         )
+        if self.picture is not None:  # after the ACK: the world never waits for the picture
+            self._guarded(self._picture_members, picture)
+            self._guarded(self.picture.advance, int(msg.step), int(msg.time_usec) / 1e6,
+                          int(msg.total_steps))  # fmt: skip
         if int(msg.step) % 20 == 0 or msg.step == msg.total_steps:
             log.info(
                 "step %d/%d: %d tracks sent, %d companions heard, %d team members",

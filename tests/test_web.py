@@ -250,3 +250,112 @@ def test_a_token_guards_every_route_and_a_replay_serves_its_frames():
         assert (await client.get("/ws?token=right-token")).status == 404  # a replay: no socket
 
     _with_client(make_app(source, token="right-token", live=False), body)
+
+
+# ---------------------------------------------------------------------- what is refused
+
+
+def test_a_statustext_cannot_name_an_unknown_target_or_sender(picture):
+    picture.statustext(1, "uavtrack 1: green, target <svg/onload=alert(1)>", 1.0)
+    picture.statustext(9, "uavtrack 9: green, target T1", 1.0)  # not a UAV of the scenario
+    doc = picture.state(0.0)
+    assert doc["uavs"][0]["target"] is None and doc["uavs"][0]["state"] is None
+    assert [e["from"] for e in doc["events"]] == [1]  # kept as text, only from a known UAV
+
+
+def test_non_finite_poses_and_tracks_are_ignored_and_the_document_stays_strict(picture):
+    picture.member(1, math.nan, 20.0, 0.0, 7)
+    picture.member(2, 20.0, 100.0, math.inf, 7)
+    picture.track(0.0, 0, np.array([math.nan, 1.0, 0.0, 0.0]), np.eye(4), 0.0)
+    picture.track(0.1, 0, np.array([1.0, 1.0, 0.0, 0.0]), np.full((4, 4), math.inf), 0.0)
+    doc = picture.state(0.0)
+    assert [u["heard"] for u in doc["uavs"]] == [False, False]
+    assert doc["targets"][0]["tracked"] is False
+    json.dumps(doc, allow_nan=False)
+
+
+def test_skipped_steps_each_count_and_an_obstacle_blocks_the_view(picture):
+    """Steps 0, 1, then 5 (a real clock's step jumps): four steps lost while out of view. Then
+    the estimate 30 m behind the 20 m box at (150, 60), seen from 45 m away: in the disc, but
+    the box is in the way (eq. 2's line of sight), so still lost."""
+    picture.member(1, 20.0, 20.0, 0.0, 7)
+    _track(picture, 0.0, 200.0, 20.0)
+    for step in (0, 1, 5):
+        picture.advance(step, float(step))
+    assert picture.targets[0].lost_steps == 5 - 0  # steps 1-5, judged by what is known now
+    picture.member(1, 125.0, 60.0, 0.0, 7)
+    _track(picture, 5.5, 170.0, 60.0)  # 45 m east of the UAV, past the box (140-160)
+    picture.advance(6, 6.0)
+    assert picture.targets[0].lost_steps == 6
+    picture.member(1, 170.0, 25.0, 0.0, 7)  # 35 m south of it, in clear view
+    picture.advance(7, 7.0)
+    assert picture.targets[0].lost_steps == 6
+
+
+def test_the_regions_leave_out_a_uav_whose_companion_is_silent(picture):
+    picture.member(1, 30.0, 30.0, 0.0, 7)
+    picture.member(2, 270.0, 90.0, 0.0, 3)  # armed and guided, its companion not heard
+    picture.advance(1, 1.0)
+    r = picture.state(0.0)["regions"]
+    assert r["uav_ids"] == [1]
+    assert set(r["labels"]) == {-1, 0}
+    picture.member(2, 270.0, 90.0, 0.0, 7)  # heard again: the same step is partitioned anew
+    assert picture.state(0.0)["regions"]["uav_ids"] == [1, 2]
+
+
+def test_a_failing_picture_never_keeps_the_ground_station_from_answering_the_world(
+    small_mapping, caplog
+):
+    from groundstation.service import GroundStationService
+    from uavtrack.link.dialect import load
+
+    mav = load()
+
+    class Link:
+        def __init__(self):
+            self.mav, self.sent = mav, []
+
+        def send(self, msg, *args):
+            self.sent.append(msg.get_type())
+
+    class Broken(Picture):
+        def advance(self, *args, **kwargs):
+            raise RuntimeError("a bug in the picture")
+
+    scenario = scenario_from_mapping(small_mapping, "small.yaml")
+    gs = GroundStationService(scenario, picture=Broken(scenario))
+    gs.team, gs.feed = Link(), Link()
+    for step in (1, 2):
+        tick = mav.MAVLink_uavtrack_world_tick_message(step * 1_000_000, step, 10, 0)
+        gs._tick(tick, ("127.0.0.1", 9))
+    assert gs.feed.sent == ["UAVTRACK_LOCKSTEP_ACK"] * 2
+    assert gs.counts["picture_errors"] == 2
+    assert caplog.text.count("the operator's picture failed") == 1  # said once, in full
+
+
+def test_a_picture_that_cannot_be_written_is_a_500_and_the_socket_goes_on():
+    """The first two pictures hold a NaN (a bug): the API answers 500, the socket skips that
+    push and sends the next."""
+    calls = {"n": 0}
+
+    def source(frame):
+        calls["n"] += 1
+        return {"x": math.nan} if calls["n"] in (1, 2) else {"n": calls["n"]}
+
+    async def check(client):
+        assert (await client.get("/api/state")).status == 500
+        async with client.ws_connect("/ws") as ws:
+            first = await ws.receive_json(timeout=5)  # the NaN push was skipped, not fatal
+        assert first == {"n": 3}
+
+    _with_client(make_app(source), check)
+
+
+def test_a_page_of_another_site_is_refused():
+    async def body(client):
+        assert (await client.get("/api/state", headers={"Origin": "http://evil.example"})).status == 403
+        host = f"{client.server.host}:{client.server.port}"
+        assert (await client.get("/api/state", headers={"Origin": f"http://{host}"})).status == 200
+        assert (await client.get("/api/state")).status == 200  # no Origin: a script, not a page
+
+    _with_client(make_app(lambda frame: {"step": 0}), body)

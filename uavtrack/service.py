@@ -22,6 +22,10 @@ from planner.sim.policy import PolicyFileError
 from uavtrack.link.endpoint import Endpoint, LinkError
 from uavtrack.usage import UsageError
 
+#: A companion unheard this long is silent: the ground station counts it gone, and the
+#: operator's picture raises an alarm.
+COMPANION_SILENT_S = 3.0
+
 KNOWN_ERRORS = (ConfigError, LinkError, UsageError, PolicyFileError)
 
 EXIT_USAGE = 2

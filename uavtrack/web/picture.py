@@ -35,9 +35,9 @@ from planner.sim.simulator import build_snapshot
 from planner.sim.snapshot import TrackHistory
 from planner.tactics.strategy_policy import predict_target
 from planner.world.geometry import WorldMap
+from planner.world.sensing import sensed
+from uavtrack.service import COMPANION_SILENT_S
 
-#: A companion unheard this long is silent (the ground-station service's own rule).
-COMPANION_SILENT_S = 3.0
 #: A target outside every sensing disc this long raises an alarm (s of run time).
 LOST_ALARM_S = 5.0
 #: A safety-layer intervention stays an alarm this long (wall s).
@@ -128,14 +128,18 @@ class Picture:
         self.history = TrackHistory(self.target_ids, sc.algorithm.dt_o_s, sc.time.physics_dt_s)
         a = sc.algorithm
         self.planning_map = PlanningMap(self.world, a.d_min_m, a.grid_resolution_m)
-        self._analysis: tuple[int, dict[str, Any]] | None = None
+        self._analysis: tuple[tuple[int, tuple[int, ...]], dict[str, Any]] | None = None
+        self._analysed_wall_s = -math.inf
         self._counted_step = -1
 
     # ------------------------------------------------------------------ what is heard
 
     def track(self, time_s: float, index: int, state: np.ndarray, cov: np.ndarray,
               wall_s: float) -> None:  # fmt: skip
-        """A fused estimate of target ``index`` (state x, y, vx, vy; covariance 4 x 4)."""
+        """A fused estimate of target ``index`` (state x, y, vx, vy; covariance 4 x 4); one with
+        a non-finite value is ignored."""
+        if not (np.all(np.isfinite(state)) and np.all(np.isfinite(cov))):
+            return
         t = self.targets[index]
         t.state, t.cov = np.asarray(state, dtype=float), np.asarray(cov, dtype=float)
         t.time_s, t.wall_s = float(time_s), float(wall_s)
@@ -143,8 +147,9 @@ class Picture:
         self.time_s = max(self.time_s, float(time_s))
 
     def member(self, sysid: int, x_m: float, y_m: float, heading_rad: float, status: int) -> None:
-        """A team member's pose in the arena frame; status bits as UAVTRACK_TEAM_MEMBER's."""
-        if sysid in self.uavs:
+        """A team member's pose in the arena frame; status bits as UAVTRACK_TEAM_MEMBER's (bit
+        2: its companion is heard). A pose with a non-finite value is ignored."""
+        if sysid in self.uavs and all(map(math.isfinite, (x_m, y_m, heading_rad))):
             self.uavs[sysid].pose = (float(x_m), float(y_m), float(heading_rad))
             self.uavs[sysid].status = int(status)
 
@@ -177,10 +182,14 @@ class Picture:
         """A companion's STATUSTEXT: kept as an event; one that tells its state and target
         (``uavtrack N: green, target T1``) stands for its decision where none is heard (a
         recording of the vehicles' links has no UAVTRACK_DECISION)."""
+        if sysid not in self.uavs:
+            return
         self.events.append({"time_s": round(float(time_s), 2), "from": sysid, "text": text})
         said = PLAN_TEXT.fullmatch(text)
-        if said is not None and sysid in self.uavs and said.group(2) in STATES:
-            target = said.group(3)
+        if said is None or said.group(2) not in STATES:
+            return
+        target = said.group(3)
+        if target == "-" or target in self.target_ids:
             self.uavs[sysid].said = (said.group(2), None if target == "-" else target)
 
     def advance(self, step: int, time_s: float, total_steps: int | None = None) -> None:
@@ -190,32 +199,44 @@ class Picture:
             self.total_steps = int(total_steps)
         if step <= self._counted_step:
             return
+        # Steps skipped (a real clock's step comes from the newest track's time) are each judged
+        # by what is known now.
+        steps = int(step) - max(self._counted_step, 0)
         self._counted_step = int(step)
         for t in self.targets:
             if t.state is None:
                 continue
-            if self._in_a_disc(t.state[:2]):
+            if self._sensed(t.state[:2]):
                 t.seen_time_s = float(time_s)
             elif step > 0:
-                t.lost_steps += 1
+                t.lost_steps += steps
 
-    def _in_a_disc(self, position_m: np.ndarray) -> bool:
-        for uid, u in self.uavs.items():
-            if u.pose is None:
-                continue
-            r = self.scenario.uavs[self.uav_index[uid]].sensing_radius_m
-            if math.hypot(u.pose[0] - position_m[0], u.pose[1] - position_m[1]) <= r:
-                return True
-        return False
+    def _sensed(self, position_m: np.ndarray) -> bool:
+        """Whether some UAV senses a point: in its disc, with line of sight (eq. 2)."""
+        heard = [(u.pose, self.scenario.uavs[self.uav_index[uid]].sensing_radius_m)
+                 for uid, u in self.uavs.items() if u.pose is not None]  # fmt: skip
+        if not heard:
+            return False
+        positions = np.array([p[:2] for p, _ in heard])
+        radius = np.array([r for _, r in heard])
+        return bool(sensed(positions, np.asarray(position_m)[None], radius, self.world).any())
 
     # ------------------------------------------------------------------ the document
 
-    def _analyse(self) -> dict[str, Any]:
-        """Intents, predicted paths and the MDA-Voronoi regions, once per decision step."""
-        if self._analysis is not None and self._analysis[0] == self.step:
-            return self._analysis[1]
+    def _analyse(self, wall_s: float) -> dict[str, Any]:
+        """Intents, predicted paths and the MDA-Voronoi regions of the UAVs whose companions
+        are heard (a silent one's teammates partition without it): once per decision step and
+        set of UAVs, and at most once per dt_s of wall time while neither changes (a real clock
+        with no tracks yet has no steps)."""
         sc, a = self.scenario, self.scenario.algorithm
-        heard = [u for u in sc.uavs if self.uavs[u.uav_id].pose is not None]
+        heard = [u for u in sc.uavs
+                 if self.uavs[u.uav_id].pose is not None and self.uavs[u.uav_id].status & 4]
+        key = (self.step, tuple(u.uav_id for u in heard))
+        if self._analysis is not None and self._analysis[0] == key and (
+            wall_s - self._analysed_wall_s < sc.time.dt_s or self.step > 0
+        ):
+            return self._analysis[1]
+        self._analysed_wall_s = wall_s
         out: dict[str, Any] = {"targets": {}, "regions": None}
         if heard:
             poses = [self.uavs[u.uav_id].pose for u in heard]
@@ -249,7 +270,7 @@ class Picture:
                 # -1 inside obstacles.
                 "labels": grid.astype(int).ravel().tolist(),
             }
-        self._analysis = (self.step, out)
+        self._analysis = (key, out)
         return out
 
     def alarms(self, wall_s: float) -> list[dict[str, Any]]:
@@ -279,7 +300,7 @@ class Picture:
     def state(self, wall_s: float) -> dict[str, Any]:
         """The whole picture now (``GET /api/state``; fields in docs/web.md)."""
         sc, pm = self.scenario, self.planning_map
-        analysis = self._analyse()
+        analysis = self._analyse(wall_s)
         uavs = []
         for spec in sc.uavs:
             u = self.uavs[spec.uav_id]

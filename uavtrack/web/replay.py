@@ -17,12 +17,13 @@ from typing import IO, Any
 from tqdm import tqdm
 
 from groundstation.fusing import ObservationFuser
-from groundstation.service import COMPANION_SILENT_S, member_status
+from groundstation.service import member_status
 from planner.config import Scenario
 from planner.wire import decode_pose
 from uavtrack.link import ids
 from uavtrack.link.datum import Datum
 from uavtrack.tlog_dump import messages
+from uavtrack.service import COMPANION_SILENT_S
 from uavtrack.usage import UsageError
 from uavtrack.web.picture import Picture
 

@@ -6,9 +6,11 @@
 - ``GET /ws``: the same document pushed ``PUSH_HZ`` times a second while the page is open
   (live only). What a client sends on it is ignored.
 
-It never accepts a command: there is no other route and no other method. Bound to a loopback
-address it is open to the machine's own users; bound elsewhere it needs a token (read from a
-file), given as ``?token=`` or ``Authorization: Bearer``, on every request.
+It never accepts a command: there is no other route and no other method (but HEAD, which
+aiohttp answers for every GET). Bound to a loopback address it is open to the machine's own
+users; bound elsewhere it needs a token (read from a file), given as ``?token=`` or
+``Authorization: Bearer``, on every request. A browser's request from a page of another site
+(an Origin header naming another host) is refused on every route.
 """
 
 from __future__ import annotations
@@ -99,6 +101,30 @@ def _authorised(request: web.Request, token: str | None) -> bool:
     return hmac.compare_digest(given.encode(), token.encode())
 
 
+def _same_origin(request: web.Request) -> bool:
+    """A browser's request from a page of another site (its Origin names another host) is
+    refused: a page the operator visits elsewhere must not read the map (browsers let any page
+    open a WebSocket). Requests without an Origin (curl, scripts) pass."""
+    origin = request.headers.get("Origin")
+    if origin is None:
+        return True
+    return origin.split("://", 1)[-1].rstrip("/") == request.host
+
+
+def _document(source: StateSource, frame: int | None) -> str:
+    """The picture as strict JSON; a picture that cannot be written (a bug) raises
+    :class:`PictureError`, logged once."""
+    doc = source(frame)
+    try:
+        return json.dumps(doc, allow_nan=False)
+    except (TypeError, ValueError) as exc:
+        raise PictureError(str(exc)) from exc
+
+
+class PictureError(RuntimeError):
+    """The picture could not be written as JSON."""
+
+
 def make_app(source: StateSource, token: str | None = None, live: bool = True) -> web.Application:
     page = resources.files("uavtrack.web").joinpath("page.html").read_text(encoding="utf-8")
 
@@ -106,6 +132,8 @@ def make_app(source: StateSource, token: str | None = None, live: bool = True) -
     async def guard(request: web.Request, handler: Any) -> web.StreamResponse:
         if not _authorised(request, token):
             return web.json_response({"error": "a token is needed (?token=...)"}, status=401)
+        if not _same_origin(request):
+            return web.json_response({"error": "a page of another site"}, status=403)
         response = await handler(request)
         response.headers["Cache-Control"] = "no-store"
         return response
@@ -119,10 +147,17 @@ def make_app(source: StateSource, token: str | None = None, live: bool = True) -
         if live and frame is not None:
             return web.json_response({"error": "a live map has no frames"}, status=404)
         try:
-            doc = source(None if frame is None else int(frame))
-        except (LookupError, ValueError):
+            number = None if frame is None else int(frame)
+        except ValueError:
             return web.json_response({"error": f"no frame {frame!r}"}, status=404)
-        return web.Response(text=json.dumps(doc, allow_nan=False), content_type="application/json")
+        try:
+            text = _document(source, number)
+        except LookupError:
+            return web.json_response({"error": f"no frame {frame!r}"}, status=404)
+        except PictureError as exc:
+            log.error("the picture could not be written as JSON: %s", exc)
+            return web.json_response({"error": "the picture could not be written"}, status=500)
+        return web.Response(text=text, content_type="application/json")
 
     async def socket(request: web.Request) -> web.StreamResponse:
         ws = web.WebSocketResponse(heartbeat=10.0)
@@ -135,8 +170,14 @@ def make_app(source: StateSource, token: str | None = None, live: bool = True) -
 
         reader = asyncio.create_task(drain())
         try:
+            failed = False
             while not ws.closed:
-                await ws.send_str(json.dumps(source(None), allow_nan=False))
+                try:
+                    await ws.send_str(_document(source, None))
+                except PictureError as exc:  # this push is skipped; the next may do
+                    if not failed:
+                        log.error("the picture could not be written as JSON: %s", exc)
+                    failed = True
                 await asyncio.sleep(1.0 / PUSH_HZ)
         except (ConnectionResetError, RuntimeError):
             pass  # the page went away

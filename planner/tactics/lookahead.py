@@ -312,7 +312,8 @@ class LookaheadPolicy:
     #: Count a sample as covered only with a clear line of sight to its branch's mean.
     line_of_sight: bool = False
     #: Also score the steps the team still needs after the horizon to reach each sample
-    #: (:func:`reach_steps`, at most one horizon more).
+    #: (:func:`reach_steps`, at most one horizon more). Off: on development data it lost more
+    #: (3869 against 3760 target-steps, docs/lookahead.md).
     reach_cost: bool = False
     strategy: StrategyPolicy = field(default_factory=StrategyPolicy)
     name: str = "lookahead"

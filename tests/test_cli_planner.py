@@ -48,6 +48,7 @@ def test_bench_json_records(capsys):
         "decision_step",
         "lookahead_decision_step",
         "partition_grid",
+        "live_map_picture",
         "stage_game_solve",
         "train_scenario2",
         "simulator_step",
@@ -60,9 +61,12 @@ def test_bench_json_records(capsys):
     assert look["params"] == {"N": 5, "M": 2} and look["repeats"] == 3
     # The look-ahead runs the strategy's decision and then its own search.
     assert look["p50_ms"] > step["p50_ms"] * 0.5 and look["p50_ms"] <= look["p99_ms"]
-    train = records[4]
+    picture = records[3]
+    assert picture["params"] == {"N": 5, "M": 2} and picture["repeats"] == 3
+    assert 0 < picture["p50_ms"] <= picture["p99_ms"]
+    train = records[5]
     assert train["total_s"] > 0 and train["projected_full_training_s"] > train["total_s"]
-    stack, fifty = records[6], records[7]
+    stack, fifty = records[7], records[8]
     assert stack["params"]["steps"] == 10 and stack["wall_s"] > stack["world_loop_s"] > 0
     assert 0 < fifty["cpu_percent"] < 100 * 2  # at most the machine's two cores
 

@@ -10,7 +10,8 @@ Def. 4; ``stage_game_solve`` the five 13 x 13 stage games of one Nash-Q decision
 ``train_scenario2`` a short Nash-Q training on scenario 2 (``total_s``, ``steps_per_s`` and the
 projection to the full 500 x 80 steps); ``simulator_step`` one decision step of the in-process
 simulator (10 physics sub-steps, four ground-station filters per target) with the passive
-policy on scenario 2.
+policy on scenario 2; ``live_map_picture`` the operator's picture at one new decision step
+(N = 5, M = 2: scenario 2's team).
 Wall-clock times on a shared machine: compare runs on the same machine only.
 """
 
@@ -75,6 +76,30 @@ def _snapshot(scenario, world: WorldMap, n: int, m: int, rng: np.random.Generato
     return Snapshot(60, 6.0, 1.0, tuple(tracks), tuple(uavs), world, scenario.algorithm)
 
 
+def _picture_record(scenario, snaps: list[Snapshot]) -> dict[str, object]:
+    """``live_map_picture``: the operator's picture (uavtrack/web/picture.py) of scenario 2's
+    team at one new decision step: intents and predicted paths of every target, the
+    MDA-Voronoi regions, the JSON document. What ``groundstation --web`` spends per step."""
+    import json
+
+    from uavtrack.web.picture import Picture
+
+    picture = Picture(scenario)
+    times = []
+    for k, snap in enumerate(snaps):
+        for i, track in enumerate(snap.tracks):
+            for t, p, v in zip(track.history_time_s, track.history_position_m,
+                               track.history_velocity_mps, strict=True):  # fmt: skip
+                picture.track(100.0 * k + t, i, np.array([*p, *v]), np.eye(4) * 0.25, 0.0)
+        for u in snap.uavs:
+            picture.member(u.uav_id, *u.position_m, u.heading_rad, 7)
+        picture.advance(k + 1, 100.0 * k + 6.0)
+        t0 = time.perf_counter()
+        json.dumps(picture.state(0.0), allow_nan=False)
+        times.append(time.perf_counter() - t0)
+    return _stats("live_map_picture", {"N": len(scenario.uavs), "M": len(scenario.targets)}, times)
+
+
 def run_bench(repeats: int = 30, quick: bool = False) -> list[dict[str, object]]:
     from planner.sim.baselines import PassivePolicy
     from planner.sim.simulator import Simulator
@@ -114,6 +139,8 @@ def run_bench(repeats: int = 30, quick: bool = False) -> list[dict[str, object]]
                 )
                 times.append(time.perf_counter() - t0)
             records.append(_stats("partition_grid", {"N": n, "resolution_cm": 100}, times))
+        if (n, m) == (len(scenario.uavs), len(scenario.targets)):
+            records.append(_picture_record(scenario, snaps[1:]))
     # Nash-Q: the stage games of one decision step at N = 5 (one 13 x 13 game per UAV), on
     # random payoffs: half general-sum, half zero-sum (which rarely have pure equilibria and so
     # take the Lemke-Howson path).

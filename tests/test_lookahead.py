@@ -4,6 +4,7 @@ worked by hand, and the policy against the strategy it builds on."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -405,6 +406,19 @@ def test_a_uav_that_leaves_the_strategy_flies_its_candidates_first_aim_safely():
         best = policy.last_candidates[j][int(np.argmax(alone[j]))]
         assert (chosen[j].kind, chosen[j].target) == best[:2] and best[2] > 5.0
     assert policy.last_expected_loss == pytest.approx(60.0 - sum(max(a) for a in alone))
+
+
+def test_a_decision_without_tracks_clears_the_last_ones_record():
+    """After a decision with tracks (an expected loss, candidates, choices), one without any
+    leaves no stale record behind: nothing was planned."""
+    snap = _two_targets_snapshot()
+    policy = LookaheadPolicy()
+    policy.reset(None, np.random.default_rng(1))
+    policy.decide(snap)
+    assert policy.last_expected_loss > 0 and policy.last_choice and policy.last_candidates
+    policy.decide(replace(snap, tracks=()))
+    assert policy.last_expected_loss == 0.0
+    assert policy.last_choice == [] and policy.last_candidates == []
 
 
 def test_reset_forgets_the_last_decision():

@@ -163,8 +163,13 @@ def test_the_live_map_follows_the_team_and_raises_an_alarm_when_a_companion_dies
         alarm = _until(lambda: _alarms(browser, "companion-silent"), 15,
                        "the companion-silent alarm", alive)  # fmt: skip
         assert alarm == [alarm[0]] and re.fullmatch(r"companion 2 silent for \d+ s", alarm[0])
-        assert time.monotonic() - killed >= 3.0  # not before the silence limit
-        assert [a["uav"] for a in _api(url)["alarms"] if a["kind"] == "companion-silent"] == [2]
+        # Not before the silence limit: 3 s after the last frame heard from it (which came at
+        # most a second or so before the kill).
+        after = _api(url)
+        assert [a["uav"] for a in after["alarms"] if a["kind"] == "companion-silent"] == [2]
+        assert after["uavs"][1]["companion_age_s"] > 3.0
+        assert time.monotonic() - killed > 1.5
+        assert all(u["companion_age_s"] < 3.0 for u in after["uavs"] if u["id"] != 2)
         shot = tmp_path / "live-map.png"
         assert browser.save_screenshot(str(shot)) and shot.stat().st_size > 20_000
     finally:

@@ -12,8 +12,11 @@ Q table shared by all UAVs (roles are symmetric): Q[s_i, p_ij, a_i, a_j], where 
 partner's place relative to the UAV (distance band x bearing quadrant). The row player's matrix
 is A = Q[s_i, p_ij], the column player's B = Q[s_j, p_ji]^T; :func:`planner.learn.nash.solve_bimatrix`
 gives the equilibrium (x, y), NashQ^i(s') = x^T A y (eq. 24) enters the update of eq. (23), and the
-UAV plays its best response to y among the safe actions (the most probable action of x when it
-is safe). Independent Q-learning (``iql``) uses Q[s_i, a_i] and eq. (22).
+UAV plays its best response to y among the safe actions: the largest entry of A·y. It is not
+the most probable action of x: under a mixed equilibrium every action in x's support ties in
+A·y, and the tie goes to the strategy policy's own action if it is among them, else to whichever
+tied entry rounding makes largest (not necessarily argmax x). Independent Q-learning (``iql``)
+uses Q[s_i, a_i] and eq. (22).
 
 Both take P̃ from the strategy policy (Sect. 3) and keep the safety filter of
 :mod:`planner.tactics.actions`: an unsafe action is never flown, learned or not. Where the learned values

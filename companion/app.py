@@ -67,8 +67,6 @@ REPORT_PERIOD_S = 0.2
 TEAMMATE_SILENT_S = 3.0
 #: How often the stream requests are repeated until position and attitude arrive (wall s).
 STREAM_REQUEST_PERIOD_S = 2.0
-#: UAVTRACK_DECISION's state field (uavtrack/link/uavtrack.xml).
-DECISION_STATES = {"passive": 0, "green": 1, "red": 2, "yellow": 3, "search": 4, "no-track": 5}
 #: A refused engagement step: how long to wait for the vehicle's STATUSTEXT saying why, and the
 #: whole pause before trying again (wall s).
 REFUSAL_TEXT_WAIT_S = 0.2
@@ -964,15 +962,14 @@ class CompanionApp:
         if self.gs_link is None:
             return
         aim = (math.nan, math.nan)
-        info = self._last_info()
-        if info is not None and state not in ("search", "no-track"):
-            for plan in info.plans:
-                if plan.uav_id == self.sysid:
-                    aim = (float(plan.aim_m[0]), float(plan.aim_m[1]))
+        plan = self._own_plan()
+        if plan is not None and state not in ("search", "no-track"):
+            aim = (float(plan.aim_m[0]), float(plan.aim_m[1]))
         index = self.target_ids.index(target) if target in self.target_ids else 255
         flags = (1 if self.state.engaged else 0) | (2 if replaced else 0)
+        code = ids.DECISION_STATES.index(state) if state in ids.DECISION_STATES else 0
         msg = self.gs_link.mav.MAVLink_uavtrack_decision_message(
-            int(round(time_s * 1e6)), step, DECISION_STATES.get(state, 0), index, *aim, dpsi, flags
+            int(round(time_s * 1e6)), step, code, index, *aim, dpsi, flags
         )
         self.gs_link.send(msg, self.sysid, ids.COMPANION_COMPID)
 
@@ -1013,14 +1010,18 @@ class CompanionApp:
         joint[me] = dpsi
         return joint
 
-    def _plan(self) -> tuple[str, str | None]:
+    def _own_plan(self) -> Any:
+        """This UAV's entry in the strategy planner's last decision, or None."""
         info = self._last_info()
         if info is None:
+            return None
+        return next((plan for plan in info.plans if plan.uav_id == self.sysid), None)
+
+    def _plan(self) -> tuple[str, str | None]:
+        if self._last_info() is None:
             return "passive", None
-        for plan in info.plans:
-            if plan.uav_id == self.sysid:
-                return plan.state, plan.target_id
-        return "?", None
+        plan = self._own_plan()
+        return ("?", None) if plan is None else (plan.state, plan.target_id)
 
     async def run(self) -> None:
         """Until the simulated run ends or the process is stopped; the vehicle is handed back

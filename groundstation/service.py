@@ -176,8 +176,7 @@ class GroundStationService:
         if kind == "UAVTRACK_DECISION":
             self.picture.decision(sysid, msg, now)
         elif kind == "STATUSTEXT":
-            text = msg.text if isinstance(msg.text, str) else bytes(msg.text).decode(errors="replace")
-            self.picture.statustext(sysid, text.rstrip("\x00"), self.picture.time_s)
+            self.picture.statustext(sysid, str(msg.text), self.picture.time_s)
 
     def _picture_members(self, picture: list[Any]) -> None:
         """A team picture (UAVTRACK_TEAM_MEMBER frames) into the operator's picture."""
@@ -240,7 +239,7 @@ class GroundStationService:
         self.counts["tracks_sent"] += 1
         self.latest[i] = (np.asarray(state, dtype=float), time.monotonic())
         if self.picture is not None:
-            self._guarded(self.picture.track, usec / 1e6, i, state, cov, time.monotonic())
+            self._guarded(self.picture.track, usec / 1e6, i, state, cov)
 
     async def targets_to_gcs(self) -> None:
         """Every fused target to the GCS link as ADSB_VEHICLE, GCS_TARGETS_HZ times a second

@@ -585,34 +585,3 @@ def test_with_line_of_sight_a_target_behind_an_obstacle_counts_less():
         policy.decide(snap)
         values[los] = np.array([v for _, _, v in policy.last_candidates[0]])
     assert (values[True] <= values[False]).all() and (values[True] < values[False]).any()
-
-
-def test_reach_steps_by_hand_and_capped():
-    from planner.tactics.lookahead import reach_steps
-
-    end = np.array([[0.0, 0.0], [30.0, 40.0]])
-    samples = np.array([[[25.0, 0.0], [0.0, 3.0]], [[30.0, 40.0], [130.0, 40.0]]])  # (M=2, S=2, 2)
-    got = reach_steps(end, 2.0, 5.0, samples, 0.5, 40.0)
-    # 1 m per step (2 m/s, 0.5 s), in reach 5 m short of a sample, at most 40 steps.
-    # From (0, 0): 25 m away, 20 steps; 3 m away, inside (0); 50 m, 45 steps, capped; 136 m.
-    # From (30, 40): 40.3 m, 35.3 steps; 47.6 m, 42.6, capped; on it (0); 100 m, capped.
-    np.testing.assert_allclose(got[0], [[20.0, 0.0], [40.0, 40.0]])
-    np.testing.assert_allclose(got[1], [[math.hypot(5, 40) - 5, 40.0], [0.0, 40.0]])
-    assert got.shape == (2, 2, 2)
-
-
-def test_best_responses_with_the_reach_cost_by_hand():
-    """One target, one sample, nothing covered within the horizon: the loss is 1 step plus the
-    steps the team's nearest UAV still needs. UAV 0's candidates need 5 or 2, UAV 1's 4 or 10.
-    From (0, 0) (loss 1 + 4): UAV 0 takes its second (1 + 2), UAV 1 then gains nothing and
-    keeps its first. A margin of 2.5 keeps both."""
-    covers = [np.zeros((2, 1, 1, 1), dtype=bool), np.zeros((2, 1, 1, 1), dtype=bool)]
-    reach = [np.array([5.0, 2.0]).reshape(2, 1, 1), np.array([4.0, 10.0]).reshape(2, 1, 1)]
-    choice, lost = best_responses(covers, [0, 0], switch_margin=0.0, reach=reach)
-    assert choice == [1, 0] and lost == pytest.approx(3.0)
-    choice, lost = best_responses(covers, [0, 0], switch_margin=2.5, reach=reach)
-    assert choice == [0, 0] and lost == pytest.approx(5.0)
-    # Without the reach cost every candidate ties: nothing moves, 1 step lost.
-    assert best_responses(covers, [0, 0], switch_margin=0.0) == ([0, 0], 1.0)
-    # Alone, a UAV takes its nearer candidate.
-    assert best_responses(covers[:1], [0], 0.0, reach=reach[:1]) == ([1], 3.0)

@@ -30,7 +30,7 @@ def _decision(state=1, target=0, aim=(10.0, 20.0), flags=1, step=0):
 
 
 def _track(pic: Picture, time_s: float, x: float, y: float, var: float = 1.0) -> None:
-    pic.track(time_s, 0, np.array([x, y, 1.0, 0.0]), np.eye(4) * var, wall_s=0.0)
+    pic.track(time_s, 0, np.array([x, y, 1.0, 0.0]), np.eye(4) * var)
 
 
 # ---------------------------------------------------------------------- the ellipse
@@ -266,8 +266,8 @@ def test_a_statustext_cannot_name_an_unknown_target_or_sender(picture):
 def test_non_finite_poses_and_tracks_are_ignored_and_the_document_stays_strict(picture):
     picture.member(1, math.nan, 20.0, 0.0, 7)
     picture.member(2, 20.0, 100.0, math.inf, 7)
-    picture.track(0.0, 0, np.array([math.nan, 1.0, 0.0, 0.0]), np.eye(4), 0.0)
-    picture.track(0.1, 0, np.array([1.0, 1.0, 0.0, 0.0]), np.full((4, 4), math.inf), 0.0)
+    picture.track(0.0, 0, np.array([math.nan, 1.0, 0.0, 0.0]), np.eye(4))
+    picture.track(0.1, 0, np.array([1.0, 1.0, 0.0, 0.0]), np.full((4, 4), math.inf))
     doc = picture.state(0.0)
     assert [u["heard"] for u in doc["uavs"]] == [False, False]
     assert doc["targets"][0]["tracked"] is False

@@ -135,7 +135,8 @@ def test_the_live_map_follows_the_team_and_raises_an_alarm_when_a_companion_dies
             assert abs(m["x"] - u["x_m"]) + abs(m["y"] - u["y_m"]) <= 2 * 2 * 2.0 + 0.5, name
         # Each companion's decision reached the picture: engaged, a tracking state, and the
         # page's table says the same.
-        assert all(u["engaged"] and u["state"] in ("green", "red", "yellow") for u in state["uavs"]), [(u["state"], u["engaged"]) for u in state["uavs"]]
+        assert all(u["engaged"] and u["state"] in ("green", "red", "yellow")
+                   for u in state["uavs"]), [(u["state"], u["engaged"]) for u in state["uavs"]]
         def rows():
             return browser.execute_script(
                 "return [...document.querySelectorAll('#uav-rows tr')].map((r) =>"
@@ -154,7 +155,8 @@ def test_the_live_map_follows_the_team_and_raises_an_alarm_when_a_companion_dies
         time.sleep(3.0)
         later = _markers(browser, "uav")
         for name in first:
-            moved = abs(later[name]["x"] - first[name]["x"]) + abs(later[name]["y"] - first[name]["y"])
+            moved = (abs(later[name]["x"] - first[name]["x"])
+                     + abs(later[name]["y"] - first[name]["y"]))
             assert moved > 1.0, name
         assert _alarms(browser, "companion-silent") == []
         # A companion killed: the page raises the alarm within the silence limit and a margin.

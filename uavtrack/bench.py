@@ -90,7 +90,7 @@ def _picture_record(scenario, snaps: list[Snapshot]) -> dict[str, object]:
         for i, track in enumerate(snap.tracks):
             for t, p, v in zip(track.history_time_s, track.history_position_m,
                                track.history_velocity_mps, strict=True):  # fmt: skip
-                picture.track(100.0 * k + t, i, np.array([*p, *v]), np.eye(4) * 0.25, 0.0)
+                picture.track(100.0 * k + t, i, np.array([*p, *v]), np.eye(4) * 0.25)
         for u in snap.uavs:
             picture.member(u.uav_id, *u.position_m, u.heading_rad, 7)
         picture.advance(k + 1, 100.0 * k + 6.0)

@@ -226,39 +226,17 @@ def in_sight(
     return covered & clear[:, rows, branch_of, :]
 
 
-def reach_steps(
-    end_m: FloatArray, speed_mps: float, radius_m: float, samples_end_m: FloatArray, dt_s: float,
-    cap_steps: float,
-) -> FloatArray:
-    """(C, M, S) decision steps a UAV at each candidate's end position (C, 2), flying straight at
-    ``speed_mps``, needs to bring sample s of target m (``samples_end_m``: (M, S, 2), at the
-    horizon's end) into its disc, at most ``cap_steps``: the loss beyond the horizon that the
-    candidate leaves, as seen from where it ends (the targets held still: a lower bound).
-
-    >>> reach_steps(np.array([[0.0, 0.0]]), 2.0, 5.0, np.array([[[25.0, 0.0], [3.0, 0.0]]]),
-    ...             1.0, 30.0).tolist()
-    [[[10.0, 0.0]]]
-    """
-    d = np.linalg.norm(end_m[:, None, None, :] - samples_end_m[None], axis=-1)
-    return np.minimum(np.maximum(d - radius_m, 0.0) / (speed_mps * dt_s), cap_steps)
-
-
 def best_responses(
     covers: list[NDArray[np.bool_]],
     start: list[int],
     switch_margin: float,
     rounds: int = 3,
-    reach: list[FloatArray] | None = None,
 ) -> tuple[list[int], float]:
     """Coordinate descent on the joint choice: ``covers[j]`` (C_j, M, S, H) is UAV j's candidates'
     coverage; each UAV in turn takes the candidate that covers the most samples that no other UAV
     covers, leaving its ``start`` candidate only for at least ``switch_margin`` more target-steps
     (covered samples / S); a tie keeps the current choice. Each change lowers the expected loss
-    plus the margins paid, so it ends. Returns the choice and its expected lost target-steps.
-
-    With ``reach`` (per UAV, (C_j, M, S): :func:`reach_steps`) the loss also counts, for each
-    sample, the steps the team's nearest UAV at the horizon's end still needs to reach it (the
-    smallest over the team: the first to arrive ends the loss)."""
+    plus the margins paid, so it ends. Returns the choice and its expected lost target-steps."""
     choice = list(start)
     if not covers:
         return choice, 0.0
@@ -267,24 +245,12 @@ def best_responses(
     count = np.zeros(shape, dtype=np.int32)
     for j, c in enumerate(choice):
         count += covers[j][c]
-
-    def others_reach(j: int) -> FloatArray:
-        assert reach is not None
-        rest = [reach[k][choice[k]] for k in range(len(covers)) if k != j]
-        return np.min(rest, axis=0) if rest else np.full(shape[:2], np.inf)
-
     for _ in range(rounds):
         changed = False
         for j, cov in enumerate(covers):
             count -= cov[choice[j]]
             free = count == 0
             gain = (cov & free[None]).sum(axis=(1, 2, 3)) / samples
-            if reach is not None:
-                rest = others_reach(j)
-                finite = np.where(np.isfinite(rest), rest, reach[j].max(initial=0.0))
-                gain = gain + (finite[None] - np.minimum(reach[j], finite[None])).sum(
-                    axis=(1, 2)
-                ) / samples
             gain[np.arange(len(gain)) != start[j]] -= switch_margin
             best = int(np.argmax(gain))
             if gain[best] > gain[choice[j]] + 1e-12:
@@ -293,9 +259,6 @@ def best_responses(
         if not changed:
             break
     lost = float((count == 0).sum()) / samples
-    if reach is not None:
-        team = np.min([reach[k][choice[k]] for k in range(len(covers))], axis=0)
-        lost += float(team.sum()) / samples
     return choice, lost
 
 
@@ -311,10 +274,6 @@ class LookaheadPolicy:
     targets_per_uav: int = 4
     #: Count a sample as covered only with a clear line of sight to its branch's mean.
     line_of_sight: bool = False
-    #: Also score the steps the team still needs after the horizon to reach each sample
-    #: (:func:`reach_steps`, at most one horizon more). Off: on development data it lost more
-    #: (3869 against 3760 target-steps, docs/lookahead.md).
-    reach_cost: bool = False
     strategy: StrategyPolicy = field(default_factory=StrategyPolicy)
     name: str = "lookahead"
     #: Per decision: each UAV's chosen candidate (empty when there was nothing to plan for and
@@ -383,16 +342,7 @@ class LookaheadPolicy:
             [(c.kind, c.target, float(v)) for c, v in zip(cs, vs, strict=True)]
             for cs, vs in zip(cands, alone, strict=True)
         ]
-        reach = None
-        if self.reach_cost:
-            reach, start = [], 0
-            for j, cs in enumerate(cands):
-                u = snapshot.uavs[j]
-                sl = slice(start, start + len(cs))
-                reach.append(reach_steps(paths[sl, -1], u.speed_mps, u.sensing_radius_m,
-                                         futures[:, :, -1], dt, float(h)))  # fmt: skip
-                start += len(cs)
-        choice, lost = best_responses(covers, [0] * n, self.switch_margin, reach=reach)
+        choice, lost = best_responses(covers, [0] * n, self.switch_margin)
         self.last_choice = [cands[j][c] for j, c in enumerate(choice)]
         self.last_expected_loss = lost
         moved = [j for j, c in enumerate(choice) if c != 0]

@@ -21,6 +21,8 @@ GROUNDSTATION_COMPID = 190
 #: The world simulation's sensor feed (the ground stations' sensors, in sitl-mock).
 WORLD_SYSID = 250
 WORLD_COMPID = 1
+#: UAVTRACK_DECISION's state field: a companion's tracking state by number (uavtrack.xml).
+DECISION_STATES = ("passive", "green", "red", "yellow", "search", "no-track")
 
 PX4_MAIN_AUTO = 4
 PX4_MAIN_OFFBOARD = 6

@@ -36,6 +36,7 @@ from planner.sim.snapshot import TrackHistory
 from planner.tactics.strategy_policy import predict_target
 from planner.world.geometry import WorldMap
 from planner.world.sensing import sensed
+from uavtrack.link.ids import DECISION_STATES
 from uavtrack.service import COMPANION_SILENT_S
 
 #: A target outside every sensing disc this long raises an alarm (s of run time).
@@ -48,8 +49,6 @@ LINK_ALARM_S = 10.0
 PREDICTION_HORIZON_S = 30.0
 #: The 95 % ellipse of a 2-D Gaussian: the square root of chi-square(2) at 0.95.
 ELLIPSE_SCALE = math.sqrt(5.991464547107979)
-#: UAVTRACK_DECISION's state field, by number (uavtrack/link/uavtrack.xml).
-STATES = ("passive", "green", "red", "yellow", "search", "no-track")
 #: The regions are sent on a grid of at most this many cells along the arena's longer side
 #: (every k-th cell of the planning grid).
 REGION_CELLS = 100
@@ -87,7 +86,6 @@ class _Uav:
     status: int = 0
     heard_wall_s: float | None = None
     decision: Any = None
-    decision_wall_s: float = -math.inf
     safety_count: int = 0
     safety_wall_s: float = -math.inf
     seq: int | None = None
@@ -102,7 +100,6 @@ class _Target:
     state: np.ndarray | None = None
     cov: np.ndarray | None = None
     time_s: float = 0.0
-    wall_s: float = 0.0
     lost_steps: int = 0
     seen_time_s: float | None = None  # run time a sensing disc last held the estimate
 
@@ -134,15 +131,14 @@ class Picture:
 
     # ------------------------------------------------------------------ what is heard
 
-    def track(self, time_s: float, index: int, state: np.ndarray, cov: np.ndarray,
-              wall_s: float) -> None:  # fmt: skip
+    def track(self, time_s: float, index: int, state: np.ndarray, cov: np.ndarray) -> None:
         """A fused estimate of target ``index`` (state x, y, vx, vy; covariance 4 x 4); one with
         a non-finite value is ignored."""
         if not (np.all(np.isfinite(state)) and np.all(np.isfinite(cov))):
             return
         t = self.targets[index]
         t.state, t.cov = np.asarray(state, dtype=float), np.asarray(cov, dtype=float)
-        t.time_s, t.wall_s = float(time_s), float(wall_s)
+        t.time_s = float(time_s)
         self.history.append(self.target_ids[index], float(time_s), t.state, t.cov)
         self.time_s = max(self.time_s, float(time_s))
 
@@ -173,7 +169,7 @@ class Picture:
         u = self.uavs.get(sysid)
         if u is None:
             return
-        u.decision, u.decision_wall_s = msg, wall_s
+        u.decision = msg
         if int(msg.flags) & 2:
             u.safety_count += 1
             u.safety_wall_s = wall_s
@@ -186,7 +182,7 @@ class Picture:
             return
         self.events.append({"time_s": round(float(time_s), 2), "from": sysid, "text": text})
         said = PLAN_TEXT.fullmatch(text)
-        if said is None or said.group(2) not in STATES:
+        if said is None or said.group(2) not in DECISION_STATES:
             return
         target = said.group(3)
         if target == "-" or target in self.target_ids:
@@ -316,8 +312,8 @@ class Picture:
                 else round(wall_s - u.heard_wall_s, 2),
                 "frames_lost": u.frames_lost,
                 "safety_interventions": u.safety_count,
-                "state": (STATES[d.state] if d.state < len(STATES) else None) if d is not None
-                else (u.said[0] if u.said else None),
+                "state": (DECISION_STATES[d.state] if d.state < len(DECISION_STATES)
+                          else None) if d is not None else (u.said[0] if u.said else None),
                 "target": (self.target_ids[d.target_index]
                            if d.target_index < len(self.target_ids) else None) if d is not None
                 else (u.said[1] if u.said else None),

@@ -3,8 +3,8 @@
 The recording is the mock's (or a vehicle link's) .tlog: every frame the world, the vehicles and
 the companions exchanged. It is read once, in order, into the same :class:`Picture` the ground
 station keeps live: the stations' observations filtered and fused as the ground station does
-(groundstation/fusing.py), each vehicle's telemetry (its global position through the team's datum) for the team, the companions' STATUSTEXTs
-for their states and targets, and their frames for link health. One frame of the picture is kept
+(groundstation/fusing.py), each vehicle's telemetry for the team (its global position through
+the team's datum), the companions' STATUSTEXTs for their states and targets, and their frames for link health. One frame of the picture is kept
 at each of the world's ticks (decision steps), stamped with the recording's wall time.
 """
 
@@ -51,13 +51,12 @@ def replay_frames(tlog: Path, scenario: Scenario, progress: IO[str] | None = sys
         wall = float(msg._timestamp)
         if kind == "UAVTRACK_OBSERVATION":
             for usec, i, state, cov in fuser.add(msg) or []:
-                picture.track(usec / 1e6, i, state, cov, wall)
+                picture.track(usec / 1e6, i, state, cov)
         elif src in uav_ids and comp == ids.COMPANION_COMPID:
             picture.heard(src, msg.get_seq(), wall)
             heard_wall[src] = wall
             if kind == "STATUSTEXT":
-                text = msg.text if isinstance(msg.text, str) else bytes(msg.text).decode()
-                picture.statustext(src, text.rstrip("\x00"), picture.time_s)
+                picture.statustext(src, str(msg.text), picture.time_s)
             elif kind == "UAVTRACK_DECISION":
                 picture.decision(src, msg, wall)
         elif src in uav_ids and kind in ("GLOBAL_POSITION_INT", "ATTITUDE", "HEARTBEAT"):

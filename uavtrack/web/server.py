@@ -113,7 +113,7 @@ def _same_origin(request: web.Request) -> bool:
 
 def _document(source: StateSource, frame: int | None) -> str:
     """The picture as strict JSON; a picture that cannot be written (a bug) raises
-    :class:`PictureError`, logged once."""
+    :class:`PictureError`, which the caller logs."""
     doc = source(frame)
     try:
         return json.dumps(doc, allow_nan=False)

@@ -125,20 +125,39 @@ def _static(pts):
     return min(float(inside), float(np.min(_box_distance(pts) - 5.0)))
 
 
-def _moving(pts, other_paths, bystanders=()):
-    m = math.inf
+def _moving_series(pts, other_paths, bystanders=()):
+    """The margin to the other UAVs and the bystanders at each checked point."""
+    m = np.full(len(pts), math.inf)
     for o in other_paths:  # time-aligned
-        m = min(m, float(np.min(np.hypot(*(pts - o).T))) - 5.0)
+        m = np.minimum(m, np.hypot(*(pts - o).T) - 5.0)
     for b in bystanders:
-        m = min(m, float(np.min(np.hypot(*(pts - np.asarray(b)).T))) - 5.0)
+        m = np.minimum(m, np.hypot(*(pts - np.asarray(b)).T) - 5.0)
     return m
+
+
+def _moving(pts, other_paths, bystanders=()):
+    return float(np.min(_moving_series(pts, other_paths, bystanders)))
+
+
+def _first_breach(pts, other_paths, bystanders=()):
+    """The first checked point closer than d_min to another UAV or a bystander, else 30."""
+    below = np.flatnonzero(_moving_series(pts, other_paths, bystanders) < 0.0)
+    return int(below[0]) if len(below) else len(pts)
+
+
+def _kept_value(st, mv, breach):
+    """Among actions keeping the static margin: no breach beats any breach; without one the
+    larger margin wins, with one the later first breach, then the larger margin."""
+    m = min(st, mv)
+    return (1, m, 0.0) if m >= 0.0 else (0, breach, m)
 
 
 def _expected_action(pose, proposal, other_paths, bystanders=(), limit_deg=90.0):
     """The documented rule, written out: keep a proposal with margin >= 0.25 m; else among the
-    actions within the turn limit, those keeping the static margin by their overall margin, or
-    (none) all by their static margin; near-ties to the action nearest the proposal; replace
-    only when that is better than the proposal."""
+    actions within the turn limit, those keeping the static margin by their overall margin (or,
+    all of them breaking d_min, by their first breach, latest first, then margin), or (none)
+    all by their static margin; near-ties to the action nearest the proposal; replace only when
+    that is better than the proposal."""
     own_path = _sim_path(pose, proposal)
     own = min(_static(own_path), _moving(own_path, other_paths, bystanders))
     if own >= SAFETY_FILTER_MARGIN_M:
@@ -148,13 +167,30 @@ def _expected_action(pose, proposal, other_paths, bystanders=(), limit_deg=90.0)
     st = {a: _static(paths[a]) for a in cands}
     mv = {a: _moving(paths[a], other_paths, bystanders) for a in cands}
     ok = [a for a in cands if st[a] >= SAFETY_FILTER_MARGIN_M]
-    value = {a: min(st[a], mv[a]) for a in ok} if ok else dict(st)
-    best = max(value.values())
-    pick = min((a for a in value if value[a] >= best - 1e-9), key=lambda a: abs(a - proposal))
+    if ok:
+        br = {a: _first_breach(paths[a], other_paths, bystanders) for a in cands}
+        value = {a: _kept_value(st[a], mv[a], br[a]) for a in ok}
+        best = max(value.values())
+
+        def near(a):
+            v = value[a]
+            return v[:2] == best[:2] and v[2] >= best[2] - 1e-9 if v[0] == 0 else v[1] >= best[1] - 1e-9
+    else:
+        value = dict(st)
+        best = max(value.values())
+
+        def near(a):
+            return value[a] >= best - 1e-9
+
+    pick = min((a for a in value if near(a)), key=lambda a: abs(a - proposal))
     own_ok = _static(own_path) >= SAFETY_FILTER_MARGIN_M
     if ok and not own_ok:
         return pick
-    own_value = own if ok else _static(own_path)
+    if ok:
+        own_value = _kept_value(_static(own_path), _moving(own_path, other_paths, bystanders),
+                                _first_breach(own_path, other_paths, bystanders))  # fmt: skip
+    else:
+        own_value = _static(own_path)
     return pick if value[pick] > own_value else proposal
 
 
@@ -292,6 +328,40 @@ def test_an_unsafe_proposal_that_nothing_beats_is_kept(small_mapping):
     assert r.margin_m[0] == pytest.approx(-1.0 + 0.15, abs=1e-9)
     assert r.heading_change_rad[0] == 0.0 and not r.replaced[0]
     _check_flown(snap, r, poses, [0.0, 0.0])
+
+
+def test_inside_a_pack_the_latest_breach_wins_over_the_least_bad_margin(small_mapping):
+    # UAV 1 at (60, 60) flying east with two neighbours holding still ahead of it, (65.7, 61.0)
+    # and (65.2, 54.1), each about 5.8 m away: every action comes within d_min of one of them.
+    # Turning left 90° has the least-bad margin (-0.18 m) but breaks d_min at the 6th point
+    # (0.6 s); turning right 90° is worse at the end (-0.29 m) but holds d_min until the 26th
+    # (2.6 s), which leaves the neighbours two decision steps to move apart. The right turn wins.
+    poses = [(60.0, 60.0, 0.0), (270.0, 60.0, math.pi / 2)]
+    by = [(65.7, 61.0), (65.2, 54.1)]
+    paths = dict(zip(_ACTIONS.tolist(), _sim_paths(poses[0], _ACTIONS), strict=True))
+    left, right = paths[math.radians(90)], paths[math.radians(-90)]
+    assert max(_moving(p, [], by) for p in paths.values()) < 0.0
+    assert _moving(left, [], by) == pytest.approx(-0.178, abs=1e-3)
+    assert _moving(right, [], by) == pytest.approx(-0.290, abs=1e-3)
+    assert max(_moving(p, [], by) for p in paths.values()) == _moving(left, [], by)
+    assert (_first_breach(left, [], by), _first_breach(right, [], by)) == (5, 25)
+    snap, sc = _snapshot(small_mapping, poses)
+    r = enforce_safety(snap, np.zeros(2), sc.time.substeps, np.array(by))
+    assert r.replaced[0]
+    assert r.heading_change_rad[0] == pytest.approx(math.radians(-90), abs=1e-12)
+    assert r.margin_m[0] == pytest.approx(_moving(right, [], by), abs=1e-9)
+    _check_flown(snap, r, poses, [0.0, 0.0], by)
+
+
+def test_a_breaching_proposal_is_kept_when_nothing_breaches_later(small_mapping):
+    # The same pack with the proposal already the right turn: nothing breaks d_min later, so it
+    # is kept (not replaced), although other actions have a larger margin at the end.
+    poses = [(60.0, 60.0, 0.0), (270.0, 60.0, math.pi / 2)]
+    by = np.array([(65.7, 61.0), (65.2, 54.1)])
+    snap, sc = _snapshot(small_mapping, poses)
+    r = enforce_safety(snap, np.radians([-90.0, 0.0]), sc.time.substeps, by)
+    assert not r.replaced[0] and r.heading_change_rad[0] == pytest.approx(math.radians(-90))
+    assert r.margin_m[0] < 0.0
 
 
 def test_replacement_stays_within_the_turn_limit(small_mapping):

@@ -18,6 +18,14 @@ An action whose margin is below ``SAFETY_FILTER_MARGIN_M`` is replaced by the sa
 actions of eq. (26) within the turn limit: first those that keep the static margin (obstacles,
 geofence), among them the largest overall margin; if none does, the largest static margin;
 ties go to the action nearest the proposal.
+
+When every action that keeps the static margin is predicted to come closer than d_min to another
+UAV (a UAV inside a tight pack, its neighbours on every side), the margin over the whole
+look-ahead no longer tells them apart usefully: the action with the least-bad margin three steps
+ahead may be the one that breaks d_min during the very next step. Among such actions the one
+whose first predicted breach comes *latest* wins, then the larger margin: it buys the
+neighbours the most steps to move apart, and each of them runs this same rule (time to
+violation, as in the collision-avoidance literature, e.g. Fiorini & Shiller 1998).
 """
 
 from __future__ import annotations
@@ -82,8 +90,10 @@ def _margins(
     d_min_m: float,
     others: list[FloatArray],
     bystanders_m: FloatArray,
-) -> tuple[FloatArray, FloatArray]:
-    """(static, moving) margins (A,): to obstacles and the geofence; to the other UAVs."""
+) -> tuple[FloatArray, FloatArray, NDArray[np.int64]]:
+    """(static, moving, breach) for the candidate paths (A,): the margins to obstacles and the
+    geofence, and to the other UAVs; and the index of the first checked point whose margin
+    (either) is below zero, the number of points where there is none."""
     a, k, _ = paths.shape
     flat = paths.reshape(-1, 2)
     static = np.minimum.reduce(
@@ -97,14 +107,28 @@ def _margins(
     if len(bystanders_m):
         d = np.linalg.norm(flat[:, None, :] - bystanders_m[None, :, :], axis=2).min(axis=1)
         moving = np.minimum(moving, d.reshape(a, k) - d_min_m)
-    return static.min(axis=1), moving.min(axis=1)
+    broken = np.minimum(static, moving) < 0.0
+    breach = np.where(broken.any(axis=1), broken.argmax(axis=1), k)
+    return static.min(axis=1), moving.min(axis=1), breach
 
 
-def _score(static: FloatArray, moving: FloatArray) -> FloatArray:
+#: Score bands: an action keeping the static margin is above every one that does not; among
+#: those, one with no predicted breach above every one with a breach.
+_STATIC_KEPT, _NO_BREACH = 1e6, 1e4
+
+
+def _score(static: FloatArray, moving: FloatArray, breach: NDArray[np.int64]) -> FloatArray:
     """Obstacles and the geofence first (they are certain and do not move out of the way);
-    then the other UAVs (which run this same check after or before this one)."""
+    then the other UAVs (which run this same check after or before this one): the overall
+    margin when it is not negative, else the latest first breach, then the margin."""
     ok = static >= SAFETY_FILTER_MARGIN_M
-    return np.where(ok, 1e6 + np.minimum(moving, static), static)
+    margin = np.minimum(moving, static)
+    # The breach's index (an integer) first; the negative margin, mapped into (-1, 0) by
+    # m / (1 - m), orders actions whose first breach is at the same point.
+    neg = np.minimum(margin, 0.0)
+    late = breach + neg / (1.0 - neg)
+    among_kept = np.where(margin >= 0.0, _NO_BREACH + margin, late - _NO_BREACH)
+    return np.where(ok, _STATIC_KEPT + among_kept, static)
 
 
 def enforce_safety(
@@ -141,18 +165,18 @@ def enforce_safety(
     for k, j in enumerate(order):
         u = uavs[j]
         others = [planned[i] for i in range(len(uavs)) if i != j]
-        st, mv = _margins(planned[j][None], world, d_min, others, by)
+        st, mv, br = _margins(planned[j][None], world, d_min, others, by)
         m = float(min(st[0], mv[0]))
         if m < SAFETY_FILTER_MARGIN_M:
             allowed = ACTIONS_RAD[np.abs(ACTIONS_RAD) <= u.turn_limit_rad + 1e-9]
             cand = path(j, allowed)
-            cst, cmv = _margins(cand, world, d_min, others, by)
-            score = _score(cst, cmv)
+            cst, cmv, cbr = _margins(cand, world, d_min, others, by)
+            score = _score(cst, cmv, cbr)
             best = float(score.max())
             # The safest; among (nearly) equally safe ones, the nearest to the proposal.
             near = np.flatnonzero(score >= best - 1e-9)
             pick = int(near[np.argmin(np.abs(allowed[near] - chosen[j]))])
-            if score[pick] > _score(st, mv)[0]:
+            if score[pick] > _score(st, mv, br)[0]:
                 chosen[j] = float(allowed[pick])
                 planned[j] = cand[pick]
                 replaced[j] = True
@@ -163,7 +187,7 @@ def enforce_safety(
     # plans (in the usual step nothing changed and this costs nothing).
     for j in np.flatnonzero(checked_at < last_change):
         others = [planned[i] for i in range(len(uavs)) if i != j]
-        st, mv = _margins(planned[j][None], world, d_min, others, by)
+        st, mv, _ = _margins(planned[j][None], world, d_min, others, by)
         margins[j] = float(min(st[0], mv[0]))
     return SafetyResult(proposed, chosen, replaced, margins)
 

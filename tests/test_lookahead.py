@@ -241,9 +241,12 @@ def test_it_leaves_a_target_it_cannot_keep_for_one_it_can():
     # Pursuing T2: closing at 2.5 m/s after the half-turn (two steps of 90°) from 60 m to 20 m
     # takes about 16 steps of the 30: about 14 covered, less the spread of the samples.
     assert 10.0 < max(for_t2) <= 15.0
-    # The strategy saw it too (its relay plan meets T2): it turns round at the turn limit.
-    assert policy.strategy.last_info.plans[0].target_id == "T2"
+    # The strategy alone sends its only UAV after the nearer lost target, T1 (acquisition), which
+    # it can never catch; the look-ahead turns round for T2 at the turn limit instead.
+    plan = policy.strategy.last_info.plans[0]
+    assert (plan.case, plan.target_id) == ("acquire", "T1")
     assert abs(float(action[0])) == pytest.approx(math.radians(90))
+    assert abs(float(plan.action_rad)) < math.radians(90)
     # Expected loss over the horizon: T1 all 30 steps, T2 until it is in range.
     assert 30.0 + 15.0 <= policy.last_expected_loss < 30.0 + 20.0
 

@@ -174,7 +174,9 @@ def _expected_action(pose, proposal, other_paths, bystanders=(), limit_deg=90.0)
 
         def near(a):
             v = value[a]
-            return v[:2] == best[:2] and v[2] >= best[2] - 1e-9 if v[0] == 0 else v[1] >= best[1] - 1e-9
+            if v[0] == 0:  # breaching: the same first breach, then the margin
+                return v[:2] == best[:2] and v[2] >= best[2] - 1e-9
+            return v[0] == best[0] and v[1] >= best[1] - 1e-9
     else:
         value = dict(st)
         best = max(value.values())

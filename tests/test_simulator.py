@@ -196,7 +196,7 @@ def test_the_clairvoyant_reference_rolls_out_lookahead_strategy_with_the_ablatio
     assert type(look) is LookaheadPolicy and look.strategy is not strategy
     for s in (strategy, look.strategy):
         assert (s.use_mda, s.use_intent, s.use_relay) == (False, True, False)
-    assert PolicyOptions() == PolicyOptions(True, True, True, None, None)
+    assert PolicyOptions() == PolicyOptions(True, True, True, True, None, None)
 
 
 def test_the_lookahead_builds_on_a_strategy_with_the_ablations(small_mapping):

@@ -530,16 +530,17 @@ def test_euclidean_partition_splits_the_path_half_way(small_mapping):
 
 
 def test_reachable_region_uses_the_intent_window_or_the_base_one(small_mapping):
+    # Def. 6 alone: no relay plans, no acquisition (test_acquisition.py).
     sc = scenario_from_mapping(small_mapping, "small")
     # U1 43 m below T1's path: inside r + Δt_p V = 40 + 3.0 * 1.5 = 44.5 (η = 2), outside
     # 40 + 1.5 * 1.5 = 42.25 (Δt̄_p); not sensing the target (red); alone on it (single).
     uavs = [_pose(1, [150.0, 57.0]), _pose(2, [20.0, 290.0])]
-    policy = _policy(small_mapping, use_relay=False)
+    policy = _policy(small_mapping, use_relay=False, use_acquisition=False)
     _decide(policy, sc, OPEN, uavs, [_east("T1", [70, 100])])
     p1, p2 = policy.last_info.plans
     assert (p1.state, p1.case, p1.target_id) == (RED, "single", "T1")
     assert (p2.state, p2.case, p2.target_id) == (YELLOW, "a", None)
-    policy = _policy(small_mapping, use_relay=False, use_intent=False)
+    policy = _policy(small_mapping, use_relay=False, use_acquisition=False, use_intent=False)
     _decide(policy, sc, OPEN, uavs, [_east("T1", [70, 100])])
     assert [p.case for p in policy.last_info.plans] == ["a", "a"]
     assert policy.intent_log[0]["h"] == 6  # the log still reports h(η)
@@ -589,7 +590,7 @@ def test_three_targets_each_with_its_own_uav(small_mapping):
 def test_an_obstacle_between_hides_the_target_and_bends_the_route(small_mapping):
     sc = scenario_from_mapping(small_mapping, "small")
     world = WorldMap(300, 300, [[(112, 57), (118, 57), (118, 63), (112, 63)]])
-    policy = _policy(small_mapping, use_relay=False)
+    policy = _policy(small_mapping, use_relay=False, use_acquisition=False)
     # T1 30 m east of U1 (inside r = 40) but behind a box: involved, not sensing (red).
     _decide(policy, sc, world, [_pose(1, [100.0, 60.0])], [_east("T1", [130, 60])])
     (p,) = policy.last_info.plans
@@ -615,7 +616,7 @@ def test_the_trend_window_sets_the_long_line(small_mapping):
     pts = np.where((t < 16)[:, None], 20 + t[:, None] * ne, east)
     vel = np.where((t < 16)[:, None], ne, [5.0, 0.0])
     tr = TrackView.from_history("T1", t, pts, vel)
-    policy = _policy(small_mapping, use_relay=False, trend_window_s=3.0)
+    policy = _policy(small_mapping, use_relay=False, use_acquisition=False, trend_window_s=3.0)
     _decide(policy, sc, OPEN, [_pose(1, [280.0, 20.0])], [tr], time_s=20.0)
     (p,) = policy.last_info.plans
     assert p.case == "a"

@@ -91,6 +91,12 @@ def _build_parser() -> argparse.ArgumentParser:
         "as in the paper",
     )
     ev.add_argument(
+        "--no-acquisition",
+        action="store_true",
+        help="ablation: no pursuer for a target nobody senses (planner/tactics/acquisition.py):"
+        " the paper's strategies alone decide where such a target is sought",
+    )
+    ev.add_argument(
         "--trust-deg",
         type=float,
         metavar="DEG",
@@ -453,6 +459,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         use_mda=args.partition == "mda",
         use_intent=not args.no_intent,
         use_relay=not args.no_relay,
+        use_acquisition=not args.no_acquisition,
         policy_file=args.policy_file,
         trust_deg=args.trust_deg,
     )

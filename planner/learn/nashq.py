@@ -139,6 +139,7 @@ class QPolicy:
     use_mda: bool = True
     use_intent: bool = True
     use_relay: bool = True
+    use_acquisition: bool = True
     #: The learned choice is restricted to actions within this angle of the strategy policy's
     #: own action (180: all 13 actions, the paper's setting); see docs/paper-notes.md.
     trust_deg: float = 180.0
@@ -172,7 +173,10 @@ class QPolicy:
         self.ensure_tables(scenario)
         self._rng = rng
         self._strategy = StrategyPolicy(
-            use_mda=self.use_mda, use_intent=self.use_intent, use_relay=self.use_relay
+            use_mda=self.use_mda,
+            use_intent=self.use_intent,
+            use_relay=self.use_relay,
+            use_acquisition=self.use_acquisition,
         )
         self._strategy.reset(scenario, rng)
         self._last: list[_Step | None] = []

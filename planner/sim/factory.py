@@ -46,6 +46,7 @@ class PolicyOptions:
     use_mda: bool = True
     use_intent: bool = True
     use_relay: bool = True
+    use_acquisition: bool = True
     policy_file: Path | None = None
     #: Fly a learned policy with this trust region instead of the one its file names.
     trust_deg: float | None = None
@@ -66,7 +67,12 @@ def make_policy(
     if name == "passive":
         return PassivePolicy()
     def ablated(cls: type[StrategyPolicy] = StrategyPolicy) -> StrategyPolicy:
-        return cls(use_mda=opt.use_mda, use_intent=opt.use_intent, use_relay=opt.use_relay)
+        return cls(
+            use_mda=opt.use_mda,
+            use_intent=opt.use_intent,
+            use_relay=opt.use_relay,
+            use_acquisition=opt.use_acquisition,
+        )
 
     if name in ("strategy", "route-oracle"):
         return ablated(StrategyPolicy if name == "strategy" else RouteOraclePolicy)
@@ -82,6 +88,7 @@ def make_policy(
             raise PolicyFileError(f"policy {name!r} needs its Q table (a policy file)")
         learned.use_mda, learned.use_intent = opt.use_mda, opt.use_intent
         learned.use_relay = opt.use_relay
+        learned.use_acquisition = opt.use_acquisition
         if opt.trust_deg is not None:
             learned.trust_deg = opt.trust_deg
         return learned

@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from planner.tactics.acquisition import acquisition_pairs
 from planner.tactics.actions import safe_action_toward
 from planner.config import Scenario
 from planner.world.geometry import WorldMap
@@ -59,6 +60,8 @@ FloatArray = NDArray[np.float64]
 GREEN, RED, YELLOW = "green", "red", "yellow"
 #: The case of a UAV that follows its relay plan (planner/tactics/relay.py) rather than Def. 6.
 RELAY = "relay"
+#: The case of a UAV flying at the estimate of a target nobody senses (acquisition.py).
+ACQUIRE = "acquire"
 #: How far ahead along the target's direction a UAV on the target's line steers (m).
 RELAY_LEAD_M = 10.0
 DEFAULT_PLANNING_HORIZON_S = 20.0
@@ -248,6 +251,9 @@ class StrategyPolicy:
     use_mda: bool = True  # False: Euclidean partition (α̃ = 1, β̃ = 0, no obstacles) for ablations
     use_intent: bool = True  # False: h = h̄ always, Δt_p = Δt̄_p
     use_relay: bool = True  # False: Def. 6 only (the paper's strategies without relay planning)
+    #: False: no pursuer for a target nobody senses (planner/tactics/acquisition.py), the paper's
+    #: strategies alone.
+    use_acquisition: bool = True
     relay_discount_s: float = DEFAULT_DISCOUNT_S
     trend_window_s: float = TREND_WINDOW_S
     name: str = "strategy"
@@ -366,11 +372,18 @@ class StrategyPolicy:
         speeds = np.array([u.speed_mps for u in snapshot.uavs])
         relay = self._relay_plans(snapshot, predictions, pos, speeds)
         # Each UAV's aim: its relay plan's or its Def. 6 virtual tracking point.
+        # A target nobody senses: its pursuer flies at the estimate instead (acquisition).
+        pursuing: dict[int, int] = {}
+        if self.use_acquisition and len(track_pos):
+            pursuing = dict(acquisition_pairs(sensing_now, pos, track_pos))
         aims: list[tuple[RelayPlan | None, Choice | None, FloatArray]] = []
         for i, uav in enumerate(snapshot.uavs):
             plan = relay[i] if relay is not None and relay[i].target >= 0 else None
             choice: Choice | None = None
-            if plan is not None:
+            if i in pursuing:
+                self._virtual.pop(i, None)
+                plan, vp = None, track_pos[pursuing[i]].copy()
+            elif plan is not None:
                 self._virtual.pop(i, None)
                 vp = plan_aim_m(plan, pos[i], RELAY_LEAD_M)
             else:
@@ -392,7 +405,9 @@ class StrategyPolicy:
         for i, uav in enumerate(snapshot.uavs):
             plan, choice, vp = aims[i]
             aim, action, safe = steer.aim_m[i], float(actions[i]), bool(steer.safe[i])
-            if plan is not None:
+            if i in pursuing:
+                case, tid, state = ACQUIRE, snapshot.tracks[pursuing[i]].target_id, RED
+            elif plan is not None:
                 case, tid = RELAY, snapshot.tracks[plan.target].target_id
                 state = GREEN if sensing_now[i, plan.target] else RED
             elif choice is None:
@@ -403,7 +418,7 @@ class StrategyPolicy:
                 state = GREEN if j >= 0 and sensing_now[i, j] else RED
             plans.append(UavPlan(uav.uav_id, state, case, tid, vp, aim, action, safe))
         # Fig. 6e: several UAVs on one target's trajectory.
-        chosen = [p.target_id for p in plans if p.case not in (NOT_INVOLVED, RELAY)]
+        chosen = [p.target_id for p in plans if p.case not in (NOT_INVOLVED, RELAY, ACQUIRE)]
         plans = [
             UavPlan(
                 p.uav_id,
@@ -415,7 +430,7 @@ class StrategyPolicy:
                 p.action_rad,
                 p.safe,
             )
-            if p.case not in (NOT_INVOLVED, RELAY)
+            if p.case not in (NOT_INVOLVED, RELAY, ACQUIRE)
             else p
             for p in plans
         ]

@@ -1,0 +1,144 @@
+"""Acquisition (planner/tactics/acquisition.py): a pursuer for each target nobody senses, and how
+the strategy policy flies it."""
+
+import math
+
+import numpy as np
+import pytest
+
+from planner.config import scenario_from_mapping
+from planner.sim.factory import PolicyOptions, make_policy
+from planner.sim.snapshot import Snapshot, TrackView, UavPose, frozen_array
+from planner.tactics.acquisition import acquisition_pairs
+from planner.tactics.strategy_policy import ACQUIRE, GREEN, RED, StrategyPolicy
+from planner.world.geometry import WorldMap
+
+
+def _pairs(sensing, uavs, tracks):
+    return acquisition_pairs(
+        np.array(sensing, dtype=bool), np.array(uavs, float), np.array(tracks, float)
+    )
+
+
+def test_nearest_pair_first_over_all_targets_not_in_target_order():
+    # Two lost targets, two free UAVs. U0 is 12 m from T0 and 10 m from T1; U1 is 32.3 m from
+    # T0 and 40 m from T1. In target order T0 would take U0 (12 m) and leave T1 to U1 (40 m);
+    # nearest pair first gives U0 -> T1 (10 m), then U1 -> T0 (32.3 m).
+    uavs = [(0.0, 0.0), (-30.0, 0.0)]
+    tracks = [(0.0, 12.0), (10.0, 0.0)]
+    assert np.hypot(*np.subtract(uavs[1], tracks[0])) == pytest.approx(32.31, abs=0.01)
+    assert _pairs([[False, False], [False, False]], uavs, tracks) == [(0, 1), (1, 0)]
+
+
+def test_a_sensed_target_gets_no_pursuer_and_a_sensing_uav_is_never_taken():
+    # U0 senses T0; T1 is lost. U0 is the nearest to T1 (5 m) but it is busy: U2 (20 m) goes,
+    # not U1 (40 m).
+    uavs = [(0.0, 0.0), (-35.0, 0.0), (20.0, 5.0)]
+    tracks = [(1.0, 1.0), (5.0, 0.0)]
+    sensing = [[True, False], [False, False], [False, False]]
+    assert _pairs(sensing, uavs, tracks) == [(2, 1)]
+    # A UAV sensing one target while the other is lost is still busy.
+    sensing = [[False, True], [False, False], [False, False]]
+    assert _pairs(sensing, uavs, tracks) == [(2, 0)]
+
+
+def test_at_most_one_pursuer_per_target_and_one_target_per_uav():
+    # Three free UAVs, one lost target: only the nearest goes.
+    uavs = [(0.0, 0.0), (3.0, 0.0), (100.0, 0.0)]
+    assert _pairs([[False]] * 3, uavs, [(4.0, 0.0)]) == [(1, 0)]
+    # One free UAV, three lost targets: it takes the nearest.
+    tracks = [(50.0, 0.0), (0.0, 7.0), (-9.0, 0.0)]
+    assert _pairs([[False] * 3], [(0.0, 0.0)], tracks) == [(0, 1)]
+
+
+def test_equal_distances_go_to_the_lower_indices():
+    uavs = [(-5.0, 0.0), (5.0, 0.0)]
+    assert _pairs([[False], [False]], uavs, [(0.0, 0.0)]) == [(0, 0)]
+    assert _pairs([[False, False]], [(0.0, 0.0)], [(0.0, 3.0), (3.0, 0.0)]) == [(0, 0)]
+
+
+@pytest.mark.parametrize(
+    ("sensing", "uavs", "tracks"),
+    [
+        (np.zeros((0, 2), bool), np.zeros((0, 2)), [(0.0, 0.0), (1.0, 1.0)]),  # no UAVs
+        (np.zeros((2, 0), bool), [(0.0, 0.0), (1.0, 1.0)], np.zeros((0, 2))),  # no targets
+        ([[True, False], [False, True]], [(0.0, 0.0), (9.0, 9.0)], [(0.0, 1.0), (9.0, 8.0)]),
+        ([[True, True], [False, False]], [(0.0, 0.0), (9.0, 9.0)], [(0.0, 1.0), (1.0, 0.0)]),
+    ],
+)
+def test_nothing_to_do(sensing, uavs, tracks):
+    assert _pairs(sensing, uavs, tracks) == []
+
+
+def test_pairs_against_brute_force_greedy():
+    """On random cases, the pairs are those of the plain greedy: repeatedly take the closest
+    remaining (free UAV, lost target) pair."""
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        n, m = int(rng.integers(1, 7)), int(rng.integers(1, 5))
+        uavs = rng.uniform(0, 100, (n, 2))
+        tracks = rng.uniform(0, 100, (m, 2))
+        sensing = rng.random((n, m)) < 0.2
+        free = [i for i in range(n) if not sensing[i].any()]
+        lost = [k for k in range(m) if not sensing[:, k].any()]
+        want = []
+        while free and lost:
+            i, k = min(((i, k) for i in free for k in lost),
+                       key=lambda p: np.hypot(*(uavs[p[0]] - tracks[p[1]])))  # fmt: skip
+            want.append((i, k))
+            free.remove(i)
+            lost.remove(k)
+        assert acquisition_pairs(sensing, uavs, tracks) == want
+
+
+# ------------------------------------------------------------------ in the strategy policy
+
+
+def _snapshot(uavs, tracks, world, algorithm):
+    return Snapshot(30, 6.0, 1.0, tuple(tracks), tuple(uavs), world, algorithm)
+
+
+def _track(tid, start, vel):
+    t = np.arange(0.0, 6.01, 0.1)
+    pts = np.asarray(start) + t[:, None] * np.asarray(vel) - 6.0 * np.asarray(vel)
+    return TrackView.from_history(tid, t, pts, np.repeat([vel], len(t), 0))
+
+
+def _pose(i, p, heading=0.0):
+    return UavPose(i, frozen_array(p), heading, 1.5, 40.0, math.radians(90))
+
+
+def test_the_pursuer_flies_at_the_estimate_and_is_marked(small_mapping):
+    sc = scenario_from_mapping(small_mapping, "small")
+    world = WorldMap(300, 300, [])
+    # T1 at (250, 250) going west at 2 m/s, far from everyone; U1 senses T2; U2 (at (200, 100),
+    # heading east) is the nearest free UAV to T1, U3 at (20, 20) the farthest.
+    uavs = [_pose(1, [100.0, 100.0]), _pose(2, [200.0, 100.0]), _pose(3, [20.0, 20.0])]
+    tracks = [_track("T1", [250.0, 250.0], [-2.0, 0.0]), _track("T2", [110.0, 100.0], [1.0, 0.0])]
+    snap = _snapshot(uavs, tracks, world, sc.algorithm)
+    policy = StrategyPolicy()
+    policy.reset(sc, np.random.default_rng(0))
+    actions = policy.decide(snap)
+    plans = policy.last_info.plans
+    assert plans[1].case == ACQUIRE and plans[1].target_id == "T1" and plans[1].state == RED
+    assert plans[1].virtual_point_m.tolist() == [250.0, 250.0]
+    assert plans[0].state == GREEN and plans[0].case != ACQUIRE
+    assert plans[2].case != ACQUIRE
+    # The bearing to T1 is atan2(150, 50) = 71.6°: the best of the 13 actions within 90° is 75°.
+    assert math.degrees(actions[1]) == pytest.approx(75.0)
+    # The ablation leaves U2 to the paper's strategies.
+    off = make_policy("strategy", sc, PolicyOptions(use_acquisition=False))
+    off.reset(sc, np.random.default_rng(0))
+    off.decide(snap)
+    assert all(p.case != ACQUIRE for p in off.last_info.plans)
+
+
+def test_the_switch_reaches_every_policy_built_on_the_strategy(small_mapping):
+    sc = scenario_from_mapping(small_mapping, "small")
+    opt = PolicyOptions(use_acquisition=False)
+    assert make_policy("strategy", sc, opt).use_acquisition is False
+    assert make_policy("route-oracle", sc, opt).use_acquisition is False
+    assert make_policy("lookahead", sc, opt).strategy.use_acquisition is False
+    look, strategy, _passive = make_policy("clairvoyant", sc, opt).bases
+    assert look.strategy.use_acquisition is False and strategy.use_acquisition is False
+    assert make_policy("strategy", sc).use_acquisition is True

@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+import planner.learn.nashq as nashq
 from planner.config import scenario_from_mapping
 from planner.sim.metrics import run_metrics
 from planner.learn.nashq import PolicyFileError, QPolicy, StateSpace, scenario_hash
@@ -216,12 +217,16 @@ def test_one_q_update_by_hand(small_mapping, kind):
     assert idx[1:] == ((3,) if kind == "iql" else (0, 3, 3))
     assert q.q[idx] == pytest.approx(34.0, abs=1e-12)
     assert math.hypot(80, 20) - math.hypot(78, 20) == pytest.approx(1.94, abs=0.005)
-    # End of cycle (eq. 29-30): the last step gets the Φ-band term, +100 for Φ in [190, 210]
-    # (threshold 200, ξ 10), all of it to the one UAV, with no bootstrap: Q += 0.5 (100 - Q).
-    for phi, value in ((190.0, 100.0), (0.0, -100.0)):
+    # End of cycle (eq. 29-30): the last step gets its own reward and the Φ-band term, with
+    # no bootstrap. The UAV last decided at (x, 30) aiming at (x + 10, 30) and ends at
+    # (x + 2, 30): d_ut 10 -> 8, d_uo falls by about 1.93 (μ < 1), alone: +50 of eq. (29).
+    # The band: +100 for Φ in [190, 210] (threshold 200, ξ 10), -100 outside, all of it to
+    # the one UAV. So Q += 0.5 (50 ± 100 - Q).
+    for x, phi, value in ((62.0, 190.0, 150.0), (64.0, 0.0, -50.0)):
         before = q.q.copy()
         last = q._last[0]
-        q.finish_cycle(phi)
+        assert last.aim_m.tolist() == [x + 10.0, 30.0] and last.d_ut == pytest.approx(10.0)
+        q.finish_cycle(phi, np.array([[x + 2.0, 30.0]]))
         changed = np.argwhere(q.q != before)
         assert len(changed) == 1
         idx = tuple(changed[0])
@@ -230,7 +235,7 @@ def test_one_q_update_by_hand(small_mapping, kind):
         assert q.q[idx] == pytest.approx(before[idx] + 0.5 * (value - before[idx]), abs=1e-12)
         assert q._last == []
         after = q.q.copy()
-        q.finish_cycle(phi)  # nothing left to close
+        q.finish_cycle(phi, np.array([[x + 2.0, 30.0]]))  # nothing left to close
         assert np.array_equal(q.q, after)
         q.decide(snap(2, (64.0, 30.0, 0.0)))  # a new cycle: no update from the closed one
         assert np.array_equal(q.q, after)
@@ -244,7 +249,7 @@ def test_no_update_when_not_learning(small_mapping):
     before = q.q.copy()
     q.decide(snap(0, (60.0, 30.0, 0.0)))
     q.decide(snap(1, (62.0, 30.0, 0.0)))
-    q.finish_cycle(200.0)
+    q.finish_cycle(200.0, np.array([[64.0, 30.0]]))
     assert np.array_equal(q.q, before)
 
 
@@ -259,10 +264,11 @@ def test_training_loop_schedule_seeds_and_curves(small_mapping, monkeypatch):
     seen = []
 
     class Recording(QPolicy):
-        def finish_cycle(self, sensing_total):
+        def finish_cycle(self, sensing_total, final_position_m):
             seen.append((self.kind, self.learning, self.epsilon, self.sigma, self.gamma,
-                         self.trust_deg, list(self.taken_q), sensing_total))  # fmt: skip
-            super().finish_cycle(sensing_total)
+                         self.trust_deg, list(self.taken_q), sensing_total,
+                         np.array(final_position_m), self._prev_pos.copy()))  # fmt: skip
+            super().finish_cycle(sensing_total, final_position_m)
 
     monkeypatch.setattr(training, "QPolicy", Recording)
     calls = []
@@ -274,6 +280,11 @@ def test_training_loop_schedule_seeds_and_curves(small_mapping, monkeypatch):
     assert [len(s[6]) for s in seen] == [2, 2]  # taken_q restarts each cycle: 2 steps x 1 UAV
     assert result.average_q == pytest.approx([float(np.mean(s[6])) for s in seen], abs=1e-12)
     assert result.mean_reward_phi == tuple(s[7] for s in seen)
+    # The cycle closes from where the UAV ended: one step (at most 1.5 m) past its last decision.
+    for s in seen:
+        assert s[8].shape == (1, 2)
+        # (the policy sees positions as telemetry gives them, to the millimetre)
+        assert 1.0 < float(np.linalg.norm(s[8][0] - s[9][0])) <= 1.5 + 1e-3
     assert calls == [(c + 1, 2, result.average_q[c]) for c in range(2)]
     assert result.policy.learning is False and result.policy.epsilon == 0.0
     assert isinstance(result.policy, Recording) and np.count_nonzero(result.policy.q) > 0
@@ -711,21 +722,67 @@ def test_a_q_value_that_is_not_a_number_is_damage(small_mapping, bad):
         QPolicy.from_json(data, sc, "p.json")
 
 
-def test_finish_cycle_shares_by_contribution(small_mapping):
-    """Eq. (29)-(30) at the end of a cycle, three UAVs, σ = 0.5, Φ = 200 in the band: nothing
-    sensed or flown yet -> equal shares of +100 (Q 0 -> 0.5 * 100/3); with sensing 3, 1, 0 over
-    1 m each, ς = (3, 1, 0) -> shares 75, 25, 0."""
+@pytest.mark.parametrize(
+    ("phi", "sensing", "want"),
+    [
+        # In the band (Φ = 200, ξ = 10): +100 shared by ς_i / Σ ς.
+        (200.0, None, [100 / 3] * 3),  # nothing sensed or flown yet: equal shares
+        (200.0, [3.0, 1.0, 0.0], [75.0, 25.0, 0.0]),  # ς = (3, 1, 0) over 1 m each
+        (210.0, [3.0, 1.0, 0.0], [75.0, 25.0, 0.0]),  # the band's edge is in it
+        # Outside (Φ = 0, and Φ = 210.5 just above): -100 shared by (1 - ς_i / Σ ς) / (N - 1),
+        # so the UAV that sensed nothing takes half and the best tracker an eighth.
+        (0.0, [3.0, 1.0, 0.0], [-12.5, -37.5, -50.0]),
+        (210.5, [3.0, 1.0, 0.0], [-12.5, -37.5, -50.0]),
+        (0.0, None, [-100 / 3] * 3),
+    ],
+)
+def test_finish_cycle_assigns_the_band_term_by_contribution(small_mapping, monkeypatch, phi,
+                                                             sensing, want):  # fmt: skip
+    """Eq. (29)-(30) at the end of a cycle, three UAVs, σ = 0.5, from Q = 0. The last step's
+    own reward of eq. (29) (tested in test_one_q_update_by_hand) is held at 0 here, so the
+    entries show the band term alone."""
+    monkeypatch.setattr(nashq, "step_reward", lambda *a: 0.0)
     sc, snap = _three_uavs(small_mapping)
-    for sensing, want in ((None, [100 / 3] * 3), ([3.0, 1.0, 0.0], [75.0, 25.0, 0.0])):
-        q = QPolicy(kind="nashq", learning=True, sigma=0.5)
-        q.reset(sc, np.random.default_rng(0))
-        q.decide(snap(0, _POSES0))
-        assert q._sensing == [] and q._flight == []
-        if sensing is not None:
-            q._sensing = [np.array(sensing)]
-            q._flight = [np.ones(3)]
-        entries = [(s.state, s.partner_state, s.action, s.partner_action) for s in q._last]
-        assert len(set(entries)) == 3
-        q.finish_cycle(200.0)
-        assert [q.q[e] for e in entries] == pytest.approx([0.5 * w for w in want], abs=1e-12)
-        assert np.count_nonzero(q.q) == sum(w != 0 for w in want)
+    q = QPolicy(kind="nashq", learning=True, sigma=0.5)
+    q.reset(sc, np.random.default_rng(0))
+    q.decide(snap(0, _POSES0))
+    assert q._sensing == [] and q._flight == []
+    if sensing is not None:
+        q._sensing = [np.array(sensing)]
+        q._flight = [np.ones(3)]
+    entries = [(s.state, s.partner_state, s.action, s.partner_action) for s in q._last]
+    assert len(set(entries)) == 3
+    q.finish_cycle(phi, np.array([p[:2] for p in _POSES0]))
+    assert [q.q[e] for e in entries] == pytest.approx([0.5 * w for w in want], abs=1e-12)
+    assert np.count_nonzero(q.q) == sum(w != 0 for w in want)
+
+
+def test_the_partner_game_uses_each_uav_place_as_the_partner_sees_it(small_mapping):
+    """Eq. (23)-(24) with the factored game: UAV i's matrices are A = Q[s_i, p_ij] and
+    B = Q[s_j, p_ji]^T, p_ji being i's place as seen from its partner j. Three UAVs on a line,
+    all heading east: U0 at x 20, U1 at x 30, U2 at x 45. U2's nearest is U1 (15 m), but U1's
+    nearest is U0 (10 m): "nearest" is not mutual. U2 sits 15 m dead ahead of U1 (band < 20 m,
+    quadrant 0: index 0), while U1's place relative to its own partner U0 is 10 m behind
+    (quadrant 2: index 2), the index an earlier version used. U1 as seen from U2 is 15 m
+    behind: index 2."""
+    sc, snap = _three_uavs(small_mapping)
+    calls = []
+
+    class Spy(QPolicy):
+        def _stage(self, s_i, p_ij, s_j, p_ji):
+            calls.append((p_ij, p_ji))
+            return super()._stage(s_i, p_ij, s_j, p_ji)
+
+    q = Spy(kind="nashq")
+    q.reset(sc, np.random.default_rng(0))
+    poses = [(20.0, 100.0, 0.0), (30.0, 100.0, 0.0), (45.0, 100.0, 0.0)]
+    q.decide(snap(0, poses))
+    assert [last.partner for last in q._last] == [1, 0, 1]
+    # U0: U1 10 m ahead (0), U0 seen from U1 10 m behind (2); U1: U0 behind (2), U1 seen from
+    # U0 ahead (0); U2: U1 behind (2), U2 seen from U1 ahead (0).
+    assert calls == [(0, 2), (2, 0), (2, 0)]
+    # The learning step bootstraps from the same game in the new state.
+    calls.clear()
+    q.learning = True
+    q.decide(snap(1, poses))
+    assert calls[:3] == [(0, 2), (2, 0), (2, 0)]  # NashQ(s') of each UAV

@@ -249,21 +249,25 @@ def test_sensing_and_flight_are_recorded_per_uav_and_step(small_mapping):
     np.testing.assert_allclose(q._flight[1], [0.0, 0.0], atol=0)
 
 
-def test_cycle_shares_from_sensing_alone_when_nothing_was_flown(small_mapping):
+def test_cycle_shares_from_sensing_alone_when_nothing_was_flown(small_mapping, monkeypatch):
     """One step: no flight recorded, so ς_i = Σ_k D_i(k) (a flight of 1 m each) and the
-    +100 of Φ = 200 is shared e^(-1/4) : e^(-3/4); σ = 0.5 from Q = 0."""
+    +100 of Φ = 200 is shared e^(-1/4) : e^(-3/4); σ = 0.5 from Q = 0. The last step's own
+    reward (test_nashq.py) is held at 0 to show the band term alone."""
+    monkeypatch.setattr(nashq, "step_reward", lambda *a: 0.0)
     sc, snap = _scene(small_mapping, 2, targets=3)
     q = _policy(sc, kind="nashq", learning=True, sigma=0.5)
     q.decide(snap(0, _POSES0, _TRACKS))
     entries = _last_entries(q)
-    q.finish_cycle(200.0)
+    q.finish_cycle(200.0, np.array([p[:2] for p in _POSES0]))
     share = 100 * np.array(_SENS0) / sum(_SENS0)
     assert [q.q[e] for e in entries] == pytest.approx(0.5 * share, abs=1e-12)
 
 
-def test_cycle_shares_divide_sensing_by_distance_flown(small_mapping):
+def test_cycle_shares_divide_sensing_by_distance_flown(small_mapping, monkeypatch):
     """Two steps: ς = (Σ D) / (Σ dis) = ((D00 + D01) / 5, (D10 + D11) / 10) (eq. 30); the last
-    step's entries move halfway from their value to their share of -100 (Φ = 0, out of band)."""
+    step's entries move halfway from their value to their share of -100 (Φ = 0, out of band).
+    The last step's own reward is held at 0."""
+    monkeypatch.setattr(nashq, "step_reward", lambda *a: 0.0)
     sc, snap = _scene(small_mapping, 2, targets=3)
     q = _policy(sc, kind="nashq", learning=True, sigma=0.5)
     q.decide(snap(0, _POSES0, _TRACKS))
@@ -272,8 +276,10 @@ def test_cycle_shares_divide_sensing_by_distance_flown(small_mapping):
     assert len(set(entries)) == 2
     before = [q.q[e] for e in entries]
     contrib = np.array([(_SENS0[0] + _SENS1[0]) / 5.0, (_SENS0[1] + _SENS1[1]) / 10.0])
-    share = -100 * contrib / contrib.sum()
-    q.finish_cycle(0.0)
+    # Out of the band the -100 falls by the complement: with two UAVs, each takes the other's
+    # share of the contribution.
+    share = -100 * contrib[::-1] / contrib.sum()
+    q.finish_cycle(0.0, np.array([p[:2] for p in _POSES1]))
     want = [b + 0.5 * (s - b) for b, s in zip(before, share, strict=True)]
     assert [q.q[e] for e in entries] == pytest.approx(want, abs=1e-12)
 

@@ -146,3 +146,17 @@ def test_eq30_inputs_may_be_any_float_convertible_array():
     assert tracking_contribution([[1.0], [1.0]], [["2"], ["2"]]).tolist() == [0.5]
     assert tracking_contribution([["1"], ["1"]], [[2.0], [2.0]]).tolist() == [0.5]
     assert cycle_rewards(200.0, 200.0, 10.0, ["3", "1"]).tolist() == [75.0, 25.0]
+
+
+def test_a_missed_band_falls_on_the_small_contributors():
+    """Outside the band the -100 is shared by (1 - ς_i / Σ ς) / (N - 1): contributions
+    (3, 1, 0, 0) give shares (0.75, 0.25, 0, 0), so the blame is (0.25, 0.75, 1, 1) / 3."""
+    c = np.array([3.0, 1.0, 0.0, 0.0])
+    for phi in (0.0, 189.9, 210.1, 1e6):  # below, just below, just above, far above
+        got = cycle_rewards(phi, 200.0, 10.0, c)
+        assert got.tolist() == pytest.approx([-25 / 3, -25.0, -100 / 3, -100 / 3], abs=1e-12)
+    # In the band the best tracker gets most; outside it, least.
+    assert cycle_rewards(200.0, 200.0, 10.0, c).tolist() == pytest.approx([75, 25, 0, 0])
+    # A lone UAV takes the whole term either way.
+    assert cycle_rewards(0.0, 200.0, 10.0, np.array([2.0])).tolist() == [-100.0]
+    assert cycle_rewards(200.0, 200.0, 10.0, np.array([2.0])).tolist() == [100.0]

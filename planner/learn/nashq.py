@@ -10,8 +10,11 @@ Factoring (eq. 23-24): a joint table over 13^N actions cannot be learned at N = 
 plays a two-player stage game with its *partner*, the nearest other UAV. The game's payoffs are a
 Q table shared by all UAVs (roles are symmetric): Q[s_i, p_ij, a_i, a_j], where p_ij is the
 partner's place relative to the UAV (distance band x bearing quadrant). The row player's matrix
-is A = Q[s_i, p_ij], the column player's B = Q[s_j, p_ji]^T; :func:`planner.learn.nash.solve_bimatrix`
-gives the equilibrium (x, y), NashQ^i(s') = x^T A y (eq. 24) enters the update of eq. (23), and the
+is A = Q[s_i, p_ij], the column player's B = Q[s_j, p_ji]^T, with p_ji UAV i's place as seen
+from j (not j's place relative to j's own nearest UAV, which may be a third one);
+:func:`planner.learn.nash.solve_bimatrix` gives the equilibrium (x, y), NashQ^i(s') = x^T A y
+(eq. 24) of the game UAV i plays in the new state, with its partner there, enters the update of
+eq. (23), and the
 UAV plays its best response to y among the safe actions: the largest entry of A·y. It is not
 the most probable action of x: under a mixed equilibrium every action in x's support ties in
 A·y, and the tie goes to the strategy policy's own action if it is among them, else to whichever
@@ -41,6 +44,7 @@ from planner.world.sensing import sensing_performance
 from planner.sim.policy import PolicyFileError
 from planner.sim.snapshot import Snapshot
 from planner.tactics.strategy_policy import StrategyPolicy
+from planner.world.geometry import WorldMap
 
 FloatArray = NDArray[np.float64]
 
@@ -202,6 +206,20 @@ class QPolicy:
 
     # ------------------------------------------------------------------ decision
 
+    @staticmethod
+    def _distances(
+        pos: FloatArray, world: WorldMap
+    ) -> tuple[FloatArray, FloatArray, FloatArray, NDArray[np.int64]]:
+        """Per UAV: d_uo (to the nearest obstacle surface or other UAV), d_s (eq. 28, the sum
+        of distances to the others), the distance matrix, and the nearest other UAV."""
+        n = len(pos)
+        sep = np.linalg.norm(pos[:, None] - pos[None], axis=2)
+        np.fill_diagonal(sep, np.inf)
+        d_uo = np.minimum(world.obstacle_distance_m(pos), sep.min(axis=1))
+        d_s = np.where(np.isfinite(sep), sep, 0.0).sum(axis=1)
+        partner = np.argmin(sep, axis=1) if n > 1 else np.zeros(n, dtype=np.int64)
+        return d_uo, d_s, sep, partner
+
     def decide(self, snapshot: Snapshot) -> NDArray[np.float64]:
         assert self.q is not None and self.space is not None
         prior = self._strategy.decide(snapshot)
@@ -214,12 +232,8 @@ class QPolicy:
         speeds = np.array([u.speed_mps for u in snapshot.uavs])
         n = len(pos)
         aims = np.array([p.virtual_point_m for p in info.plans])
-        sep = np.linalg.norm(pos[:, None] - pos[None], axis=2)
-        np.fill_diagonal(sep, np.inf)
-        d_obs = world.obstacle_distance_m(pos)
-        d_uo = np.minimum(d_obs, sep.min(axis=1))
-        d_s = np.where(np.isfinite(sep), sep, 0.0).sum(axis=1)
-        partner = np.argmin(sep, axis=1) if n > 1 else np.zeros(n, dtype=np.int64)
+        self._world = world
+        d_uo, d_s, _, partner = self._distances(pos, world)
         margins = []
         states = np.zeros(n, dtype=np.int64)
         pstates = np.zeros(n, dtype=np.int64)
@@ -242,6 +256,20 @@ class QPolicy:
             near = bool(d_uo[i] - a.d_min_m < NEAR_MARGIN_M)
             states[i] = self.space.own(pos[i], float(head[i]), aims[i], near)
             pstates[i] = self.space.partner(pos[i], float(head[i]), pos[partner[i]]) if n > 1 else 0
+        # p_ji: each UAV's place as its partner sees it (the partner's own nearest UAV may be
+        # another one, so this is not pstates[partner]).
+        seen = np.array(
+            [
+                self.space.partner(pos[partner[i]], float(head[partner[i]]), pos[i]) if n > 1 else 0
+                for i in range(n)
+            ],
+            dtype=np.int64,
+        )
+
+        def game(i: int) -> tuple[int, int, int, int]:
+            """(s_i, p_ij, s_j, p_ji) of UAV i's stage game with its partner j now."""
+            j = int(partner[i])
+            return int(states[i]), int(pstates[i]), int(states[j]), int(seen[i])
 
         # Eq. (22)/(23): learn from the step that has just ended.
         if self.learning and self._last:
@@ -252,9 +280,9 @@ class QPolicy:
                 r = step_reward(
                     last.d_uo, float(d_uo[i]), last.d_ut, d_ut_now, last.d_s, float(d_s[i])
                 )
-                j = last.partner
-                nxt = self._value(int(states[i]), int(pstates[i]), int(states[j]), int(pstates[j]))
-                self._update(last, r + self.gamma * nxt)
+                # NashQ^i(s') (eq. 23-24): the value of the game UAV i plays in the new state,
+                # with its partner there.
+                self._update(last, r + self.gamma * self._value(*game(i)))
 
         chosen = np.zeros(n, dtype=np.int64)
         predicted_partner = np.zeros(n, dtype=np.int64)
@@ -267,16 +295,13 @@ class QPolicy:
             safe = margins[i] >= SAFETY_MARGIN_M
             if (safe & trusted[i]).any():
                 safe = safe & trusted[i]
-            j = int(partner[i])
             # Ties (and untrained states, all zero) go to the strategy policy's own action.
             prior_k = int(prior_ks[i])
             if self.kind == "iql":
                 prefs = self.q[states[i]].copy()
                 y = None
             else:
-                am, bm = self._stage(
-                    int(states[i]), int(pstates[i]), int(states[j]), int(pstates[j])
-                )
+                am, bm = self._stage(*game(i))
                 x, y = solve_bimatrix(am, bm)
                 prefs = am @ y  # the row player's payoff against the partner's equilibrium mix
                 predicted_partner[i] = int(np.argmax(y))
@@ -328,9 +353,11 @@ class QPolicy:
             idx = (last.state, last.partner_state, last.action, last.partner_action)
         self.q[idx] += self.sigma * (target - self.q[idx])
 
-    def finish_cycle(self, sensing_total: float) -> None:
-        """End of a learning cycle: the final step's reward gets each UAV's share of the Φ-band
-        term (eq. 29), split by tracking contribution (eq. 30); no bootstrap after the end."""
+    def finish_cycle(self, sensing_total: float, final_position_m: FloatArray) -> None:
+        """End of a learning cycle. The last step's action gets its own reward of eq. (29),
+        from where the UAVs are at the cycle's end (``final_position_m`` (N, 2)), plus each
+        UAV's share of the Φ-band term split by tracking contribution (eq. 30,
+        :func:`planner.learn.reward.cycle_rewards`); no bootstrap after the end."""
         if not (self.learning and self._last):
             return
         a = self._scenario.algorithm
@@ -340,9 +367,14 @@ class QPolicy:
         shares = cycle_rewards(
             sensing_total, a.sensing_threshold, a.xi, tracking_contribution(sens, flight)
         )
+        pos = np.asarray(final_position_m, dtype=float).reshape(n, 2)
+        d_uo, d_s, _, _ = self._distances(pos, self._world)
         for i, last in enumerate(self._last):
-            if last is not None:
-                self._update(last, float(shares[i]))
+            if last is None:
+                continue
+            d_ut = float(np.linalg.norm(last.aim_m - pos[i]))
+            r = step_reward(last.d_uo, float(d_uo[i]), last.d_ut, d_ut, last.d_s, float(d_s[i]))
+            self._update(last, r + float(shares[i]))
         self._last = []
 
     # ------------------------------------------------------------------ files

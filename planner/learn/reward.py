@@ -11,8 +11,8 @@ Per UAV and step k -> k+1:
 How the terms combine (the paper lists them as cases of one function; we add them,
 docs/paper-notes.md, eq. 29): r = (the sign-case value of eq. 29 for Δ1..Δ4)
 + (-500 if d_uo(k+1) < 5 m) + (+500 if d_ut(k+1) < 5 m); and at the end of a learning cycle each
-UAV also gets its share of the cycle term (+100 if Φ ∈ [D̄ - ξ, D̄ + ξ], else -100), split in
-proportion to its tracking contribution ς_i of eq. (30). A zero difference counts with the
+UAV also gets its share of the cycle term (+100 if Φ ∈ [D̄ - ξ, D̄ + ξ], else -100), assigned
+by its tracking contribution ς_i of eq. (30) (:func:`cycle_rewards`). A zero difference counts with the
 "> 0" cases (it is neither approaching an obstacle nor closing on the tracking point), and
 Δ3 = 1 (or Δ2 = 0) with the "> 1" cases.
 
@@ -88,14 +88,21 @@ def tracking_contribution(sensing: FloatArray, flight_m: FloatArray) -> FloatArr
 
 
 def cycle_rewards(phi: float, d_bar: float, xi: float, contribution: FloatArray) -> FloatArray:
-    """The Φ-band term of eq. (29) for a cycle, shared by tracking contribution (eq. 30).
+    """The Φ-band term of eq. (29) for a cycle, assigned by tracking contribution (eq. 30).
 
-    Φ = Σ_k Σ_i D_it(k). In the band every UAV shares +100, outside it -100; the shares are
-    ς_i / Σ ς (equal shares when no UAV sensed anything)."""
+    Φ = Σ_k Σ_i D_it(k). In the band the team earns +100, shared as ς_i / Σ ς: the UAVs that
+    sensed most per metre flown get most. Outside it the team gets -100, and that is shared by
+    the complement, (1 - ς_i / Σ ς) / (N - 1): the paper asks for "a larger reward for the
+    actions that give up participation" from the UAVs of small contribution, so the penalty of
+    a missed band falls on them, not on the best trackers (docs/paper-notes.md, "Φ band").
+    Equal shares when no UAV sensed anything; a lone UAV takes the whole term."""
     c = np.asarray(contribution, dtype=float)
-    share = c / c.sum() if c.sum() > 0 else np.full(len(c), 1.0 / max(len(c), 1))
-    value = BAND_REWARD if d_bar - xi <= phi <= d_bar + xi else -BAND_REWARD
-    return value * share
+    n = len(c)
+    share = c / c.sum() if c.sum() > 0 else np.full(n, 1.0 / max(n, 1))
+    if d_bar - xi <= phi <= d_bar + xi:
+        return BAND_REWARD * share
+    blame = (1.0 - share) / (n - 1) if n > 1 else np.ones(n)
+    return -BAND_REWARD * blame
 
 
 def distance_section(d_m: float, d_bar_m: float, sections: int) -> int:

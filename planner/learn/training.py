@@ -2,7 +2,8 @@
 
 Cycle c flies the scenario for ``steps`` decision steps from its start with world seed
 ``seeds[c]`` (seeds disjoint from every evaluation range: see :data:`TRAINING_SEED_BASE`),
-learning as it flies, then closes the cycle with the Φ-band reward (eq. 29-30). The exploration
+learning as it flies, then closes the cycle: the last step's own reward of eq. (29) from where
+the UAVs ended, plus the Φ-band term (eq. 29-30). The exploration
 rate starts at the paper's 1/8 ("probability of the initial action selection") and falls
 linearly to 0 over the cycles. Same arguments, same tables.
 """
@@ -57,7 +58,7 @@ def train(
         policy.taken_q = []
         record = sim.run(policy, world_seed, steps=steps)
         phi = float(record.sensing.sum())
-        policy.finish_cycle(phi)
+        policy.finish_cycle(phi, record.uav_position_m[-1])
         avg_q.append(float(np.mean(policy.taken_q)) if policy.taken_q else 0.0)
         phis.append(phi)
         if progress is not None:

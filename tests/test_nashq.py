@@ -139,7 +139,7 @@ def test_train_free_fly_in_a_region_and_evaluate_overrides_it(
     assert run("--policy", "nashq", "--policy-file", str(free)) != strategy  # 180: the table's
     capsys.readouterr()
     assert main(["evaluate", str(cfg), "--policy", "passive", "--trust-deg", "30"]) == 2
-    assert "--trust-deg: only for --policy nashq or iql" in capsys.readouterr().err
+    assert "--trust-deg: only for --policy nashq, iql or their -random controls" in capsys.readouterr().err
     argv = ["evaluate", str(cfg), "--policy", "iql", "--policy-file", str(free)]
     assert main([*argv, "--trust-deg", "-5"]) == 2
     assert "--trust-deg -5: must be in [0, 180]" in capsys.readouterr().err

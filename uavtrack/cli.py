@@ -191,7 +191,8 @@ def _build_parser() -> argparse.ArgumentParser:
         "report",
         help="re-run the paper's comparison over many seeds and write a Markdown report",
         description=(
-            "Runs passive, strategy, lookahead, iql and nashq (the shipped policies) and the"
+            "Runs passive, strategy, lookahead, iql and nashq (the shipped policies, each beside"
+            " its random-table control, iql-random / nashq-random) and the"
             " route-oracle and clairvoyant references on both paper scenarios over --seeds (the"
             " clairvoyant reference, much costlier, on the first --reference-seeds) and"
             " writes OUT (Markdown: per target mean ± 95 % interval of the tracking loss, escape"
@@ -445,7 +446,7 @@ def _check_trust(flag: str, value: float) -> None:
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
     from uavtrack.config_io import load_scenario
-    from planner.sim.factory import PolicyOptions
+    from planner.sim.factory import PolicyOptions, learned_kind
     from uavtrack.evaluate import evaluate, format_table, parse_seeds
 
     seeds = parse_seeds(args.seeds)
@@ -463,11 +464,11 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         policy_file=args.policy_file,
         trust_deg=args.trust_deg,
     )
-    if args.policy_file is not None and args.policy not in ("nashq", "iql"):
-        raise ConfigError("--policy-file: only for --policy nashq or iql")
+    if args.policy_file is not None and learned_kind(args.policy) is None:
+        raise ConfigError("--policy-file: only for --policy nashq, iql or their -random controls")
     if args.trust_deg is not None:
-        if args.policy not in ("nashq", "iql"):
-            raise ConfigError("--trust-deg: only for --policy nashq or iql")
+        if learned_kind(args.policy) is None:
+            raise ConfigError("--trust-deg: only for --policy nashq, iql or their -random controls")
         _check_trust("--trust-deg", args.trust_deg)
     result = evaluate(
         scenario, args.policy, seeds, progress=None if args.quiet else sys.stderr, options=options

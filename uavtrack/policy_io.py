@@ -7,7 +7,7 @@ from pathlib import Path
 
 from planner.config import Scenario
 from planner.learn.nashq import PolicyFileError, QPolicy
-from planner.sim.factory import LEARNED, PolicyOptions, make_policy
+from planner.sim.factory import PolicyOptions, learned_kind, make_policy
 from planner.sim.policy import Policy
 
 POLICY_DIR = Path(__file__).resolve().parents[1] / "configs" / "policies"
@@ -32,11 +32,13 @@ def load_policy(path: Path, scenario: Scenario, kind: str) -> QPolicy:
 
 def open_policy(name: str, scenario: Scenario, options: PolicyOptions | None = None) -> Policy:
     """:func:`planner.sim.factory.make_policy`, with a learned policy's file read first:
-    ``options.policy_file``, or the scenario's shipped file."""
+    ``options.policy_file``, or the scenario's shipped file (for a control, the file of the
+    kind it controls)."""
     opt = options or PolicyOptions()
     learned = None
-    if name in LEARNED:
-        learned = load_policy(opt.policy_file or shipped_policy_path(scenario, name), scenario, name)
+    kind = learned_kind(name)
+    if kind is not None:
+        learned = load_policy(opt.policy_file or shipped_policy_path(scenario, kind), scenario, kind)
     return make_policy(name, scenario, opt, learned=learned)
 
 

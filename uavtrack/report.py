@@ -1,7 +1,7 @@
 """`uavtrack report`: the paper's comparison, re-run as seeded Monte Carlo, written as Markdown.
 
-Runs passive, strategy, iql, nashq and the route-oracle and clairvoyant references on both paper
-scenarios over the given seeds (default 1000-1049, disjoint from every training seed), and writes
+Runs passive, strategy, lookahead, iql and nashq (each learned policy beside its random-table
+control) and the route-oracle and clairvoyant references on both paper scenarios over the given seeds (default 1000-1049, disjoint from every training seed), and writes
 a table per target (mean ± 95 % interval of the tracking loss, escape probability, smallest
 separation and clearance) beside the paper's single-run figures, plus Fig. 7 / Fig. 8 style
 pictures of the first seed next to it.
@@ -31,7 +31,8 @@ from uavtrack.policy_io import POLICY_DIR
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ("scenario1", "scenario2")
 REPORT_POLICIES = (
-    "passive", "strategy", "lookahead", "iql", "nashq", "route-oracle", "clairvoyant"
+    "passive", "strategy", "lookahead", "iql", "iql-random", "nashq", "nashq-random",
+    "route-oracle", "clairvoyant",
 )  # fmt: skip
 #: The clairvoyant reference costs about 10 runs of the others: it runs on the first
 #: ``reference_seeds`` seeds only, and is compared with the others on those seeds.
@@ -185,6 +186,10 @@ def build_report(
         f" {_seed_range(ref_seeds)} only ({len(ref_seeds)} runs per cell), and each policy is"
         " compared with it on those seeds.",
         *_learned_lines(),
+        "iql-random / nashq-random are the learned policies' controls: the same file's state"
+        " space and trust region round the strategy's action, with a uniform-random table (seed"
+        " 0) in place of the learned one (`planner.learn.nashq.random_table_control`). Learning"
+        " has earned its place only where the learned policy beats its control.",
         "",
         "| scenario | target | policy | tracking loss | escape probability | min UAV-UAV (m) |"
         " min UAV-obstacle (m) | paper (single run) |",
@@ -217,6 +222,13 @@ def build_report(
                     + ("." if name == "strategy" else
                        f", vs strategy {st:.1f} ({'no worse' if value <= st else 'worse'}).")
                 )  # fmt: skip
+            for kind in ("iql", "nashq"):
+                got = summaries[kind]["tracking_loss_mean"][t]  # type: ignore[index]
+                ctl = summaries[f"{kind}-random"]["tracking_loss_mean"][t]  # type: ignore[index]
+                verdict.append(
+                    f"- {s} {t}: {kind} {got:.1f} vs its random-table control {ctl:.1f}"
+                    f" ({'better' if got < ctl else 'no better'})."
+                )
             on_ref = {
                 p: summarise([r for r in results[(s, p)] if r.seed in ref_seeds], targets)
                 for p in ("strategy", "lookahead")

@@ -114,7 +114,7 @@ def plan_cells(
     """Every (scenario, policy, seed), scenario-major, for ``steps`` decision steps (None: each
     scenario's own); each learned policy checked to have its file for each scenario before
     anything runs."""
-    from planner.sim.factory import LEARNED
+    from planner.sim.factory import learned_kind
     from uavtrack.policy_io import open_policy, shipped_policy_path
 
     cells = []
@@ -123,9 +123,10 @@ def plan_cells(
         prints = {}
         for policy in policies:
             open_policy(policy, scenario)  # a missing policy file is refused now, in one line
+            kind = learned_kind(policy)
             prints[policy] = (
-                hashlib.sha256(shipped_policy_path(scenario, policy).read_bytes()).hexdigest()
-                if policy in LEARNED else ""
+                hashlib.sha256(shipped_policy_path(scenario, kind).read_bytes()).hexdigest()
+                if kind is not None else ""
             )  # fmt: skip
         length = scenario.time.steps if steps is None else steps
         cells += [Cell(f, p, s, length, prints[p]) for p in policies for s in seeds]

@@ -445,3 +445,18 @@ class QPolicy:
         if expected.q.shape != q.shape:
             raise PolicyFileError(f"{source}: table shape {shape} does not fit this version")
         return policy
+
+
+def random_table_control(policy: QPolicy, rng: np.random.Generator, name: str) -> QPolicy:
+    """The control of a learned policy: a fresh, non-learning policy of the same kind, state
+    space and trust region whose table is uniform-random in [0, 1) (drawn from ``rng``) in
+    place of the learned one. Flown beside the learned policy, it shows what the trust region
+    round the strategy's action does by itself."""
+    assert policy.q is not None
+    return QPolicy(
+        kind=policy.kind,
+        q=rng.random(policy.q.shape),
+        space=policy.space,
+        trust_deg=policy.trust_deg,
+        name=name,
+    )

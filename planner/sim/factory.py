@@ -5,12 +5,18 @@
 expected coverage: planner/tactics/lookahead.py),
 ``route-oracle`` (the strategy told the targets' routes: a reference, not a controller),
 ``clairvoyant`` (parallel rollout of lookahead, strategy and passive on exact copies of the run:
-the limit beside every result, in-process only), and the learned ``nashq`` / ``iql`` (Sect. 4), whose Q table the caller reads from a policy file (the
-file I/O lives at the edge, in ``uavtrack.policy_io``) and passes in as ``learned``.
+the limit beside every result, in-process only), and the learned ``nashq`` / ``iql`` (Sect. 4),
+whose Q table the caller reads from a policy file (the file I/O lives at the edge, in
+``uavtrack.policy_io``) and passes in as ``learned``. ``nashq-random`` / ``iql-random`` are their
+controls: the same file's state space and trust region with a uniform-random table in place of
+the learned one (:func:`planner.learn.nashq.random_table_control`), so that what learning adds
+can be told from what the trust region alone does.
 
 >>> from planner.sim.factory import POLICIES
 >>> POLICIES
-('passive', 'strategy', 'lookahead', 'nashq', 'iql', 'route-oracle', 'clairvoyant')
+('passive', 'strategy', 'lookahead', 'nashq', 'iql', 'route-oracle', 'clairvoyant', 'nashq-random', 'iql-random')
+>>> learned_kind("iql-random"), learned_kind("nashq"), learned_kind("strategy")
+('iql', 'nashq', None)
 """
 
 from __future__ import annotations
@@ -18,8 +24,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from planner.config import Scenario
-from planner.learn.nashq import PolicyFileError, QPolicy
+from planner.learn.nashq import PolicyFileError, QPolicy, random_table_control
 from planner.sim.baselines import PassivePolicy
 from planner.sim.clairvoyant import ClairvoyantPolicy
 from planner.sim.policy import Policy
@@ -27,12 +35,24 @@ from planner.sim.route_oracle import RouteOraclePolicy
 from planner.tactics.lookahead import LookaheadPolicy
 from planner.tactics.strategy_policy import StrategyPolicy
 
-POLICIES = ("passive", "strategy", "lookahead", "nashq", "iql", "route-oracle", "clairvoyant")
+POLICIES = (
+    "passive", "strategy", "lookahead", "nashq", "iql", "route-oracle", "clairvoyant",
+    "nashq-random", "iql-random",
+)  # fmt: skip
 #: The clairvoyant reference rolls its bases out every this many steps (k times cheaper than at
 #: every step; planner/sim/clairvoyant.py).
 REFERENCE_REPLAN_STEPS = 20
 #: The policies that fly a learned Q table.
 LEARNED = ("nashq", "iql")
+#: Each learned policy's control: its file's shape and trust region, a random table.
+CONTROLS = {"nashq-random": "nashq", "iql-random": "iql"}
+#: The random tables of the controls are drawn from this seed (one table per file).
+CONTROL_SEED = 0
+
+
+def learned_kind(name: str) -> str | None:
+    """The kind of policy file a policy name flies (``nashq`` / ``iql``), or None."""
+    return name if name in LEARNED else CONTROLS.get(name)
 
 
 class UnknownPolicyError(ValueError):
@@ -83,9 +103,11 @@ def make_policy(
             bases=(LookaheadPolicy(strategy=ablated()), ablated(), PassivePolicy()),
             replan_steps=REFERENCE_REPLAN_STEPS,
         )
-    if name in LEARNED:
+    if name in LEARNED or name in CONTROLS:
         if learned is None:
             raise PolicyFileError(f"policy {name!r} needs its Q table (a policy file)")
+        if name in CONTROLS:
+            learned = random_table_control(learned, np.random.default_rng(CONTROL_SEED), name)
         learned.use_mda, learned.use_intent = opt.use_mda, opt.use_intent
         learned.use_relay = opt.use_relay
         learned.use_acquisition = opt.use_acquisition

@@ -729,11 +729,13 @@ def test_a_q_value_that_is_not_a_number_is_damage(small_mapping, bad):
         (200.0, None, [100 / 3] * 3),  # nothing sensed or flown yet: equal shares
         (200.0, [3.0, 1.0, 0.0], [75.0, 25.0, 0.0]),  # ς = (3, 1, 0) over 1 m each
         (210.0, [3.0, 1.0, 0.0], [75.0, 25.0, 0.0]),  # the band's edge is in it
-        # Outside (Φ = 0, and Φ = 210.5 just above): -100 shared by (1 - ς_i / Σ ς) / (N - 1),
-        # so the UAV that sensed nothing takes half and the best tracker an eighth.
+        # Below (Φ = 0): -100 shared by (1 - ς_i / Σ ς) / (N - 1), so the UAV that sensed
+        # nothing takes half and the best tracker an eighth.
         (0.0, [3.0, 1.0, 0.0], [-12.5, -37.5, -50.0]),
-        (210.5, [3.0, 1.0, 0.0], [-12.5, -37.5, -50.0]),
         (0.0, None, [-100 / 3] * 3),
+        # Above (Φ = 210.5): the UAV that sensed nothing gave up participation and gets none;
+        # the two others share by the complement among themselves.
+        (210.5, [3.0, 1.0, 0.0], [-25.0, -75.0, 0.0]),
     ],
 )
 def test_finish_cycle_assigns_the_band_term_by_contribution(small_mapping, monkeypatch, phi,

@@ -47,3 +47,25 @@ def test_report_refuses_families_that_are_not_sweeps(tmp_path, capsys):
     code = main(["report", "--out", str(tmp_path / "r.md"), "--families", str(tmp_path)])
     assert code == 2
     assert "--families" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("got", "ci_got", "ctl", "ci_ctl", "word"),
+    [
+        (5.0, 1.0, 9.0, 2.0, "better, beyond the intervals"),  # 6 < 7
+        (5.0, 1.0, 8.0, 2.0, "within the intervals"),  # 6 == 6: they touch
+        (9.0, 2.0, 5.0, 1.0, "worse, beyond the intervals"),
+        (5.0, 0.0, 5.0, 0.0, "within the intervals"),
+    ],
+)
+def test_a_learned_policy_beats_its_control_only_beyond_the_intervals(got, ci_got, ctl, ci_ctl,
+                                                                       word):  # fmt: skip
+    from uavtrack.report import _against_control
+
+    line = _against_control(
+        "nashq",
+        {"tracking_loss_mean": {"T1": got}, "tracking_loss_ci95": {"T1": ci_got}},
+        {"tracking_loss_mean": {"T1": ctl}, "tracking_loss_ci95": {"T1": ci_ctl}},
+        "T1",
+    )
+    assert line == f"nashq {got:.1f} vs its random-table control {ctl:.1f} ({word})."

@@ -149,14 +149,29 @@ def test_eq30_inputs_may_be_any_float_convertible_array():
 
 
 def test_a_missed_band_falls_on_the_small_contributors():
-    """Outside the band the -100 is shared by (1 - ς_i / Σ ς) / (N - 1): contributions
+    """Below the band the -100 is shared by (1 - ς_i / Σ ς) / (N - 1): contributions
     (3, 1, 0, 0) give shares (0.75, 0.25, 0, 0), so the blame is (0.25, 0.75, 1, 1) / 3."""
     c = np.array([3.0, 1.0, 0.0, 0.0])
-    for phi in (0.0, 189.9, 210.1, 1e6):  # below, just below, just above, far above
+    for phi in (0.0, 189.9):  # below, just below
         got = cycle_rewards(phi, 200.0, 10.0, c)
         assert got.tolist() == pytest.approx([-25 / 3, -25.0, -100 / 3, -100 / 3], abs=1e-12)
-    # In the band the best tracker gets most; outside it, least.
+    # In the band the best tracker gets most; below it, least.
     assert cycle_rewards(200.0, 200.0, 10.0, c).tolist() == pytest.approx([75, 25, 0, 0])
     # A lone UAV takes the whole term either way.
     assert cycle_rewards(0.0, 200.0, 10.0, np.array([2.0])).tolist() == [-100.0]
     assert cycle_rewards(200.0, 200.0, 10.0, np.array([2.0])).tolist() == [100.0]
+    assert cycle_rewards(300.0, 200.0, 10.0, np.array([2.0])).tolist() == [-100.0]
+
+
+def test_too_much_sensing_falls_on_the_small_contributors_that_took_part():
+    """Above the band the UAVs that sensed nothing (they gave up participation) get none of the
+    -100; the others share it by the complement among themselves: (3, 1) -> (0.25, 0.75)."""
+    c = np.array([3.0, 1.0, 0.0, 0.0])
+    for phi in (210.1, 1e6):  # just above, far above
+        got = cycle_rewards(phi, 200.0, 10.0, c)
+        assert got.tolist() == pytest.approx([-25.0, -75.0, 0.0, 0.0], abs=1e-12)
+    # One UAV did all the sensing: it takes the whole penalty, the others none.
+    assert cycle_rewards(300.0, 200.0, 10.0, np.array([5.0, 0.0, 0.0])).tolist() == [-100, 0, 0]
+    # Three taking part: (2, 1, 1) -> shares (0.5, 0.25, 0.25) -> blame (0.25, 0.375, 0.375).
+    got = cycle_rewards(300.0, 200.0, 10.0, np.array([2.0, 1.0, 1.0, 0.0]))
+    assert got.tolist() == pytest.approx([-25.0, -37.5, -37.5, 0.0], abs=1e-12)

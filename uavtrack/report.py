@@ -1,10 +1,11 @@
 """`uavtrack report`: the paper's comparison, re-run as seeded Monte Carlo, written as Markdown.
 
 Runs passive, strategy, lookahead, iql and nashq (each learned policy beside its random-table
-control) and the route-oracle and clairvoyant references on both paper scenarios over the given seeds (default 1000-1049, disjoint from every training seed), and writes
-a table per target (mean ± 95 % interval of the tracking loss, escape probability, smallest
-separation and clearance) beside the paper's single-run figures, plus Fig. 7 / Fig. 8 style
-pictures of the first seed next to it.
+control) and the route-oracle and clairvoyant references on both paper scenarios over the given
+seeds (default 1000-1049, disjoint from every training seed), and writes a table per target
+(mean ± 95 % interval of the tracking loss, escape probability, smallest separation and
+clearance) beside the paper's single-run figures, plus Fig. 7 / Fig. 8 style pictures of the
+first seed next to it.
 
 The runs go through the sweep engine (uavtrack/sweep.py): their records are kept in
 ``OUT-stem_runs/records.jsonl``, so a stopped report run again does only the runs it lacks, and
@@ -92,6 +93,23 @@ def _learned_lines() -> list[str]:
     if not parts:
         return []
     return ["iql / nashq use the shipped policies: " + "; ".join(parts) + "."]
+
+
+def _against_control(
+    kind: str, learned: dict[str, Any], control: dict[str, Any], t: str
+) -> str:
+    """The learned policy against its random-table control on target ``t``: better or worse
+    only where the two 95 % intervals do not overlap."""
+    got, ctl = learned["tracking_loss_mean"][t], control["tracking_loss_mean"][t]
+    lo_got, hi_got = got - learned["tracking_loss_ci95"][t], got + learned["tracking_loss_ci95"][t]
+    lo_ctl, hi_ctl = ctl - control["tracking_loss_ci95"][t], ctl + control["tracking_loss_ci95"][t]
+    if hi_got < lo_ctl:
+        word = "better, beyond the intervals"
+    elif hi_ctl < lo_got:
+        word = "worse, beyond the intervals"
+    else:
+        word = "within the intervals"
+    return f"{kind} {got:.1f} vs its random-table control {ctl:.1f} ({word})."
 
 
 def family_section(records: list[dict[str, Any]]) -> list[str]:
@@ -223,12 +241,8 @@ def build_report(
                        f", vs strategy {st:.1f} ({'no worse' if value <= st else 'worse'}).")
                 )  # fmt: skip
             for kind in ("iql", "nashq"):
-                got = summaries[kind]["tracking_loss_mean"][t]  # type: ignore[index]
-                ctl = summaries[f"{kind}-random"]["tracking_loss_mean"][t]  # type: ignore[index]
-                verdict.append(
-                    f"- {s} {t}: {kind} {got:.1f} vs its random-table control {ctl:.1f}"
-                    f" ({'better' if got < ctl else 'no better'})."
-                )
+                verdict.append(f"- {s} {t}: " + _against_control(
+                    kind, summaries[kind], summaries[f"{kind}-random"], t))  # fmt: skip
             on_ref = {
                 p: summarise([r for r in results[(s, p)] if r.seed in ref_seeds], targets)
                 for p in ("strategy", "lookahead")

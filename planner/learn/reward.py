@@ -12,8 +12,8 @@ How the terms combine (the paper lists them as cases of one function; we add the
 docs/paper-notes.md, eq. 29): r = (the sign-case value of eq. 29 for Δ1..Δ4)
 + (-500 if d_uo(k+1) < 5 m) + (+500 if d_ut(k+1) < 5 m); and at the end of a learning cycle each
 UAV also gets its share of the cycle term (+100 if Φ ∈ [D̄ - ξ, D̄ + ξ], else -100), assigned
-by its tracking contribution ς_i of eq. (30) (:func:`cycle_rewards`). A zero difference counts with the
-"> 0" cases (it is neither approaching an obstacle nor closing on the tracking point), and
+by its tracking contribution ς_i of eq. (30) (:func:`cycle_rewards`). A zero difference counts
+with the "> 0" cases (it is neither approaching an obstacle nor closing on the tracking point), and
 Δ3 = 1 (or Δ2 = 0) with the "> 1" cases.
 
 >>> sign_case_reward(1.0, -2.0, 0.5, 1.0)  # away from obstacles, closing, slowly, dispersing
@@ -87,21 +87,39 @@ def tracking_contribution(sensing: FloatArray, flight_m: FloatArray) -> FloatArr
     return np.where(den > 0, num / np.maximum(den, 1e-12), 0.0)
 
 
+def _complement(share: FloatArray) -> FloatArray:
+    """(1 - share_i) / (K - 1) over the K entries (the whole to a lone one); sums to 1."""
+    k = len(share)
+    return (1.0 - share) / (k - 1) if k > 1 else np.ones(k)
+
+
 def cycle_rewards(phi: float, d_bar: float, xi: float, contribution: FloatArray) -> FloatArray:
     """The Φ-band term of eq. (29) for a cycle, assigned by tracking contribution (eq. 30).
 
     Φ = Σ_k Σ_i D_it(k). In the band the team earns +100, shared as ς_i / Σ ς: the UAVs that
-    sensed most per metre flown get most. Outside it the team gets -100, and that is shared by
-    the complement, (1 - ς_i / Σ ς) / (N - 1): the paper asks for "a larger reward for the
-    actions that give up participation" from the UAVs of small contribution, so the penalty of
-    a missed band falls on them, not on the best trackers (docs/paper-notes.md, "Φ band").
-    Equal shares when no UAV sensed anything; a lone UAV takes the whole term."""
+    sensed most per metre flown get most. Outside it the team gets -100 (our assignment; the
+    paper says only that the total "needs to be assigned to each individual"):
+
+    * below the band (too little sensing), shared over all UAVs by the complement,
+      (1 - ς_i / Σ ς) / (N - 1): it falls on those that contributed least, not on the best
+      trackers;
+    * above it (more sensing than needed), shared by the same complement among the UAVs that
+      took part (ς_i > 0) only: the paper wants the small contributors to "give up
+      participation" and rewards the actions that do, so a UAV that sensed nothing gets none
+      of it.
+
+    Equal shares when no UAV sensed anything; a lone UAV takes the whole term
+    (docs/paper-notes.md, "Φ band")."""
     c = np.asarray(contribution, dtype=float)
     n = len(c)
     share = c / c.sum() if c.sum() > 0 else np.full(n, 1.0 / max(n, 1))
     if d_bar - xi <= phi <= d_bar + xi:
         return BAND_REWARD * share
-    blame = (1.0 - share) / (n - 1) if n > 1 else np.ones(n)
+    if phi < d_bar - xi or not (c > 0).any():
+        return -BAND_REWARD * _complement(share)
+    blame = np.zeros(n)
+    took_part = c > 0
+    blame[took_part] = _complement(c[took_part] / c[took_part].sum())
     return -BAND_REWARD * blame
 
 

@@ -46,7 +46,8 @@ REFERENCE_REPLAN_STEPS = 20
 LEARNED = ("nashq", "iql")
 #: Each learned policy's control: its file's shape and trust region, a random table.
 CONTROLS = {"nashq-random": "nashq", "iql-random": "iql"}
-#: The random tables of the controls are drawn from this seed (one table per file).
+#: The random tables of the controls are drawn from a fresh generator of this seed: the table
+#: depends only on the learned table's shape.
 CONTROL_SEED = 0
 
 

@@ -13,6 +13,10 @@ horizon, the team picks which UAV meets which target where on its extended trunk
 flies along it. A UAV whose relay plan adds coverage follows that plan (case ``relay``: aim at
 the meeting point, then ahead along the target's direction); the others keep Def. 6.
 
+Acquisition (:mod:`planner.tactics.acquisition`, beyond the paper; on by default): a target that
+no UAV senses gets one pursuer, the nearest UAV that senses nothing, which flies at the target's
+estimate (case ``acquire``) whatever its relay plan or Def. 6 choice was.
+
 Planning horizon (docs/paper-notes.md, "prediction horizon"): with the paper's Δt_p = η Δt̄_p
 (1.5-3 s) a predicted trajectory is only a few metres long, far shorter than r, so Fig. 6 could not
 arise; the eq. (13) window sets the reachable region S̃ (eq. 18) as the paper says, while the
@@ -417,7 +421,8 @@ class StrategyPolicy:
                 j = [t.target_id for t in snapshot.tracks].index(tid) if tid is not None else -1
                 state = GREEN if j >= 0 and sensing_now[i, j] else RED
             plans.append(UavPlan(uav.uav_id, state, case, tid, vp, aim, action, safe))
-        # Fig. 6e: several UAVs on one target's trajectory.
+        # Fig. 6e: several UAVs on one target's trajectory (by Def. 6; relay plans and
+        # pursuers are not counted).
         chosen = [p.target_id for p in plans if p.case not in (NOT_INVOLVED, RELAY, ACQUIRE)]
         plans = [
             UavPlan(

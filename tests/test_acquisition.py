@@ -142,3 +142,19 @@ def test_the_switch_reaches_every_policy_built_on_the_strategy(small_mapping):
     look, strategy, _passive = make_policy("clairvoyant", sc, opt).bases
     assert look.strategy.use_acquisition is False and strategy.use_acquisition is False
     assert make_policy("strategy", sc).use_acquisition is True
+
+
+def test_a_pursuer_forgets_its_def6_point(small_mapping):
+    # A UAV taken for acquisition drops its Def. 6 virtual point: when it is handed back to
+    # Def. 6 it starts again at the head of its chosen curve, not where an old plan had got to.
+    sc = scenario_from_mapping(small_mapping, "small")
+    world = WorldMap(300, 300, [])
+    uavs = [_pose(1, [100.0, 100.0]), _pose(2, [200.0, 100.0]), _pose(3, [20.0, 20.0])]
+    tracks = [_track("T1", [250.0, 250.0], [-2.0, 0.0]), _track("T2", [110.0, 100.0], [1.0, 0.0])]
+    snap = _snapshot(uavs, tracks, world, sc.algorithm)
+    policy = StrategyPolicy()
+    policy.reset(sc, np.random.default_rng(0))
+    policy._virtual[1] = ("T1", "trunk", np.array([5.0, 5.0]))
+    policy.decide(snap)
+    assert policy.last_info.plans[1].case == ACQUIRE
+    assert 1 not in policy._virtual

@@ -23,7 +23,7 @@ def test_report_on_one_seed(tmp_path, capsys):
     assert f"report: {out}" in capsys.readouterr().out
     text = out.read_text()
     rows = [line for line in text.splitlines() if line.startswith(("| scenario1", "| scenario2"))]
-    assert len(rows) == 21  # (scenario 1: T1; scenario 2: T1, T2) x 7 policies
+    assert len(rows) == 27  # (scenario 1: T1; scenario 2: T1, T2) x 9 policies
     assert "decision steps (of 12)" in text
     # Each row's numbers are the run's own: the same seed and steps in-process give them.
     for name, policy in (("scenario1", "passive"), ("scenario2", "strategy")):
@@ -42,12 +42,13 @@ def test_report_on_one_seed(tmp_path, capsys):
     assert "## Against the goal" in text and text.count("| route-oracle |") == 3
     assert text.count("| clairvoyant |") == 3 and "the clairvoyant limit" in text
     assert text.count("| lookahead |") == 3 and "on seeds 7 only (1 runs per cell)" in text
+    assert text.count("| nashq-random |") == 3 and text.count("| iql-random |") == 3
     # The runs went through the sweep engine: their records are kept, and a second report
     # does none of them again.
     runs = tmp_path / "results_runs" / "records.jsonl"
-    assert len(runs.read_text().splitlines()) == 14  # 2 scenarios x 7 policies x 1 seed
+    assert len(runs.read_text().splitlines()) == 18  # 2 scenarios x 9 policies x 1 seed
     assert main(["report", "--out", str(out), "--seeds", "7", "--steps", "12", "--jobs", "2"]) == 0
-    assert "14 of 14 runs already recorded" in capsys.readouterr().err
+    assert "18 of 18 runs already recorded" in capsys.readouterr().err
     assert out.read_text() == text
     figures = tmp_path / "results_figures"
     pngs = {p.name for p in figures.glob("*.png")}

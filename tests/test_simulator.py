@@ -179,7 +179,10 @@ def test_build_snapshot_takes_fixed_parameters_from_the_scenario(small_mapping):
 
 
 def test_catalogue_names():
-    assert POLICIES == ("passive", "strategy", "lookahead", "nashq", "iql", "route-oracle", "clairvoyant")
+    assert POLICIES == (
+        "passive", "strategy", "lookahead", "nashq", "iql", "route-oracle", "clairvoyant",
+        "nashq-random", "iql-random",
+    )  # fmt: skip
     assert LEARNED == ("nashq", "iql")
 
 
@@ -229,7 +232,8 @@ def test_make_passive_and_unknown(small_mapping):
     with pytest.raises(UnknownPolicyError) as exc:
         make_policy("magic", sc)
     assert str(exc.value) == (
-        "unknown policy 'magic'; available: passive, strategy, lookahead, nashq, iql, route-oracle, clairvoyant"
+        "unknown policy 'magic'; available: passive, strategy, lookahead, nashq, iql, route-oracle,"
+        " clairvoyant, nashq-random, iql-random"
     )
 
 

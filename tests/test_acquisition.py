@@ -57,6 +57,22 @@ def test_equal_distances_go_to_the_lower_indices():
     assert _pairs([[False, False]], [(0.0, 0.0)], [(0.0, 3.0), (3.0, 0.0)]) == [(0, 0)]
 
 
+def test_ties_go_to_the_lower_indices_in_a_large_case():
+    # Seven free UAVs at one point, three lost targets 10, 20 and 30 m away: every UAV is as near
+    # to each target as the others. 21 distances with ties: more than the 16 below which numpy's
+    # default sort happens to keep ties in order, so only a stable sort passes. The nearest
+    # target takes U0, the next U1, the farthest U2.
+    uavs = [(0.0, 0.0)] * 7
+    tracks = [(0.0, 30.0), (10.0, 0.0), (0.0, -20.0)]
+    sensing = np.zeros((7, 3), bool)
+    assert _pairs(sensing, uavs, tracks) == [(0, 1), (1, 2), (2, 0)]
+    # Seven UAVs exactly 25 m round one target (3-4-5 triangles): the lowest index goes.
+    ring = [(15.0, 20.0), (-25.0, 0.0), (0.0, 25.0), (20.0, -15.0), (-15.0, -20.0),
+            (0.0, -25.0), (25.0, 0.0)]  # fmt: skip
+    far = [(300.0, 0.0)] * 3
+    assert _pairs(np.zeros((7, 4), bool), ring, [(0.0, 0.0)] + far)[0] == (0, 0)
+
+
 @pytest.mark.parametrize(
     ("sensing", "uavs", "tracks"),
     [

@@ -175,3 +175,21 @@ def test_too_much_sensing_falls_on_the_small_contributors_that_took_part():
     # Three taking part: (2, 1, 1) -> shares (0.5, 0.25, 0.25) -> blame (0.25, 0.375, 0.375).
     got = cycle_rewards(300.0, 200.0, 10.0, np.array([2.0, 1.0, 1.0, 0.0]))
     assert got.tolist() == pytest.approx([-25.0, -37.5, -37.5, 0.0], abs=1e-12)
+
+
+def test_the_split_depends_on_the_shares_only_and_a_team_that_sensed_nothing_shares_equally():
+    """Real contributions are small (sensed steps per metre flown, ~0.01): (0.03, 0.01, 0, 0)
+    splits as (3, 1, 0, 0) does, in every branch. With no contribution at all the -100 falls
+    equally, 25 each: shares 1/4, complement (1 - 1/4) / 3 = 1/4, above the band as below."""
+    small = np.array([0.03, 0.01, 0.0, 0.0])
+    assert cycle_rewards(300.0, 200.0, 10.0, small).tolist() == pytest.approx(
+        [-25.0, -75.0, 0.0, 0.0], abs=1e-12
+    )
+    assert cycle_rewards(0.0, 200.0, 10.0, small).tolist() == pytest.approx(
+        [-25 / 3, -25.0, -100 / 3, -100 / 3], abs=1e-12
+    )
+    assert cycle_rewards(200.0, 200.0, 10.0, small).tolist() == pytest.approx([75, 25, 0, 0])
+    none = np.zeros(4)
+    for phi in (0.0, 300.0):
+        assert cycle_rewards(phi, 200.0, 10.0, none).tolist() == pytest.approx([-25.0] * 4)
+    assert cycle_rewards(200.0, 200.0, 10.0, none).tolist() == pytest.approx([25.0] * 4)

@@ -5,6 +5,7 @@ import json
 
 import numpy as np
 import pytest
+import yaml
 
 from planner.config import scenario_from_mapping
 from planner.learn.nashq import QPolicy, random_table_control
@@ -83,3 +84,35 @@ def test_open_policy_reads_the_controlled_kinds_file(small_mapping, tmp_path):
     with pytest.raises(PolicyFileError, match="holds a iql policy, not nashq"):
         open_policy("nashq-random", sc, PolicyOptions(policy_file=path))
     assert json.loads(path.read_text())["kind"] == "iql"
+
+
+def test_nashq_free_is_the_nashq_table_flown_without_a_trust_region(
+    small_mapping, tmp_path, capsys
+):
+    """The paper's setting as an ablation: the file's own table (not a copy, not random), its
+    trust region of 15° replaced by the free choice among the 13 actions."""
+    from planner.sim.factory import FREE_CHOICE, FREE_CHOICE_DEG
+
+    sc = scenario_from_mapping(small_mapping, "small")
+    assert FREE_CHOICE == {"nashq-free": "nashq"} and FREE_CHOICE_DEG == 180.0
+    assert learned_kind("nashq-free") == "nashq" and "nashq-free" in POLICIES
+    with pytest.raises(PolicyFileError, match="needs its Q table"):
+        make_policy("nashq-free", sc)
+    learned = _learned(sc, "nashq", trust_deg=15.0)
+    p = make_policy("nashq-free", sc, PolicyOptions(use_relay=False), learned=learned)
+    assert p.name == "nashq-free" and p.kind == "nashq" and p.trust_deg == 180.0
+    assert (p.q == -7.0).all() and p.use_relay is False
+    # A trust region other than the free choice contradicts the name.
+    with pytest.raises(ValueError, match="takes no trust_deg"):
+        make_policy("nashq-free", sc, PolicyOptions(trust_deg=15.0), learned=_learned(sc, "nashq"))
+    # The CLI says so in one line.
+    from uavtrack.cli import main
+    from uavtrack.policy_io import save_policy
+
+    path = tmp_path / "p.json"
+    save_policy(path, learned.to_json(sc, {"cycles": 0}))
+    cfg = tmp_path / "small.yaml"
+    cfg.write_text(yaml.safe_dump(small_mapping))
+    args = ["evaluate", str(cfg), "--policy", "nashq-free", "--policy-file", str(path)]
+    assert main([*args, "--trust-deg", "30", "--seeds", "0"]) == 2
+    assert "nashq-free flies the free choice (180°); use nashq" in capsys.readouterr().err

@@ -4,6 +4,7 @@ from pathlib import Path
 
 import pytest
 
+from planner.sim.factory import PolicyOptions
 from planner.sim.metrics import run_metrics
 from planner.sim.simulator import Simulator
 from uavtrack.cli import main
@@ -23,12 +24,19 @@ def test_report_on_one_seed(tmp_path, capsys):
     assert f"report: {out}" in capsys.readouterr().out
     text = out.read_text()
     rows = [line for line in text.splitlines() if line.startswith(("| scenario1", "| scenario2"))]
-    assert len(rows) == 27  # (scenario 1: T1; scenario 2: T1, T2) x 9 policies
+    assert len(rows) == 30  # (scenario 1: T1; scenario 2: T1, T2) x 10 policies
     assert "decision steps (of 12)" in text
     # Each row's numbers are the run's own: the same seed and steps in-process give them.
-    for name, policy in (("scenario1", "passive"), ("scenario2", "strategy")):
+    # nashq-free is the nashq table flown with the free choice: nashq at trust_deg 180.
+    free = PolicyOptions(trust_deg=180.0)
+    for name, policy, options in (
+        ("scenario1", "passive", None),
+        ("scenario2", "strategy", None),
+        ("scenario2", "nashq-free", free),
+    ):
         scenario = load_scenario(ROOT / "configs" / f"{name}.yaml")
-        metrics = run_metrics(Simulator(scenario).run(open_policy(policy, scenario), 7, 12))
+        flown = open_policy("nashq" if options else policy, scenario, options)
+        metrics = run_metrics(Simulator(scenario).run(flown, 7, 12))
         for t, loss in metrics.tracking_loss.items():
             escape = metrics.escape_probability[t]
             sep = metrics.min_uav_separation_m
@@ -43,12 +51,13 @@ def test_report_on_one_seed(tmp_path, capsys):
     assert text.count("| clairvoyant |") == 3 and "the clairvoyant limit" in text
     assert text.count("| lookahead |") == 3 and "on seeds 7 only (1 runs per cell)" in text
     assert text.count("| nashq-random |") == 3 and text.count("| iql-random |") == 3
+    assert text.count("| nashq-free |") == 3 and "nashq-free (the paper's free choice)" in text
     # The runs went through the sweep engine: their records are kept, and a second report
     # does none of them again.
     runs = tmp_path / "results_runs" / "records.jsonl"
-    assert len(runs.read_text().splitlines()) == 18  # 2 scenarios x 9 policies x 1 seed
+    assert len(runs.read_text().splitlines()) == 20  # 2 scenarios x 10 policies x 1 seed
     assert main(["report", "--out", str(out), "--seeds", "7", "--steps", "12", "--jobs", "2"]) == 0
-    assert "18 of 18 runs already recorded" in capsys.readouterr().err
+    assert "20 of 20 runs already recorded" in capsys.readouterr().err
     assert out.read_text() == text
     figures = tmp_path / "results_figures"
     pngs = {p.name for p in figures.glob("*.png")}

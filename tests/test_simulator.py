@@ -181,7 +181,7 @@ def test_build_snapshot_takes_fixed_parameters_from_the_scenario(small_mapping):
 def test_catalogue_names():
     assert POLICIES == (
         "passive", "strategy", "lookahead", "nashq", "iql", "route-oracle", "clairvoyant",
-        "nashq-random", "iql-random",
+        "nashq-random", "iql-random", "nashq-free",
     )  # fmt: skip
     assert LEARNED == ("nashq", "iql")
 
@@ -233,7 +233,7 @@ def test_make_passive_and_unknown(small_mapping):
         make_policy("magic", sc)
     assert str(exc.value) == (
         "unknown policy 'magic'; available: passive, strategy, lookahead, nashq, iql, route-oracle,"
-        " clairvoyant, nashq-random, iql-random"
+        " clairvoyant, nashq-random, iql-random, nashq-free"
     )
 
 

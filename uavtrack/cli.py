@@ -64,7 +64,9 @@ def _build_parser() -> argparse.ArgumentParser:
         " beside the others: lookahead, strategy and passive flown to the run's end on exact"
         " copies of it, the targets' reactions included, the best copy's actions flown and"
         " another base taken every 20th step only if its copy then loses less (about 10 times"
-        " strategy's time)",
+        " strategy's time); nashq-random / iql-random are the learned policies' controls (the"
+        " file's trust region, a random table); nashq-free is the paper's setting, the nashq"
+        " table flown with the free choice among the 13 actions (no trust region)",
     )
     ev.add_argument(
         "--policy-file",
@@ -469,6 +471,8 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     if args.trust_deg is not None:
         if learned_kind(args.policy) is None:
             raise ConfigError("--trust-deg: only for --policy nashq, iql or their -random controls")
+        if args.policy == "nashq-free":
+            raise ConfigError("--trust-deg: nashq-free flies the free choice (180°); use nashq")
         _check_trust("--trust-deg", args.trust_deg)
     result = evaluate(
         scenario, args.policy, seeds, progress=None if args.quiet else sys.stderr, options=options

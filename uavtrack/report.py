@@ -33,7 +33,7 @@ ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ("scenario1", "scenario2")
 REPORT_POLICIES = (
     "passive", "strategy", "lookahead", "iql", "iql-random", "nashq", "nashq-random",
-    "route-oracle", "clairvoyant",
+    "nashq-free", "route-oracle", "clairvoyant",
 )  # fmt: skip
 #: The clairvoyant reference costs about 10 runs of the others: it runs on the first
 #: ``reference_seeds`` seeds only, and is compared with the others on those seeds.
@@ -208,6 +208,9 @@ def build_report(
         " space and trust region round the strategy's action, with a uniform-random table (seed"
         " 0) in place of the learned one (`planner.learn.nashq.random_table_control`). Learning"
         " has earned its place only where the learned policy beats its control.",
+        "nashq-free is the paper's own setting of Sect. 4, as an ablation: the same nashq table"
+        " flown with the free choice among the 13 actions of eq. (26), without the trust region"
+        " round the strategy's action (`planner.sim.factory.FREE_CHOICE`).",
         "",
         "| scenario | target | policy | tracking loss | escape probability | min UAV-UAV (m) |"
         " min UAV-obstacle (m) | paper (single run) |",
@@ -243,6 +246,11 @@ def build_report(
             for kind in ("iql", "nashq"):
                 verdict.append(f"- {s} {t}: " + _against_control(
                     kind, summaries[kind], summaries[f"{kind}-random"], t))  # fmt: skip
+            free = summaries["nashq-free"]["tracking_loss_mean"][t]  # type: ignore[index]
+            verdict.append(
+                f"- {s} {t}: nashq-free (the paper's free choice) {free:.1f} vs nashq in its"
+                f" trust region {nq:.1f} and strategy {st:.1f}."
+            )
             on_ref = {
                 p: summarise([r for r in results[(s, p)] if r.seed in ref_seeds], targets)
                 for p in ("strategy", "lookahead")

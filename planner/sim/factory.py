@@ -10,13 +10,16 @@ whose Q table the caller reads from a policy file (the file I/O lives at the edg
 ``uavtrack.policy_io``) and passes in as ``learned``. ``nashq-random`` / ``iql-random`` are their
 controls: the same file's state space and trust region with a uniform-random table in place of
 the learned one (:func:`planner.learn.nashq.random_table_control`), so that what learning adds
-can be told from what the trust region alone does.
+can be told from what the trust region alone does. ``nashq-free`` is the paper's own setting of
+Sect. 4 as an ablation: the shipped nashq table flown with the free choice among the 13 actions
+of eq. (26) (no trust region round the strategy's action; the same as ``nashq`` with
+``trust_deg=180``).
 
 >>> from planner.sim.factory import POLICIES
 >>> POLICIES
-('passive', 'strategy', 'lookahead', 'nashq', 'iql', 'route-oracle', 'clairvoyant', 'nashq-random', 'iql-random')
->>> learned_kind("iql-random"), learned_kind("nashq"), learned_kind("strategy")
-('iql', 'nashq', None)
+('passive', 'strategy', 'lookahead', 'nashq', 'iql', 'route-oracle', 'clairvoyant', 'nashq-random', 'iql-random', 'nashq-free')
+>>> learned_kind("iql-random"), learned_kind("nashq"), learned_kind("nashq-free"), learned_kind("strategy")
+('iql', 'nashq', 'nashq', None)
 """
 
 from __future__ import annotations
@@ -37,7 +40,7 @@ from planner.tactics.strategy_policy import StrategyPolicy
 
 POLICIES = (
     "passive", "strategy", "lookahead", "nashq", "iql", "route-oracle", "clairvoyant",
-    "nashq-random", "iql-random",
+    "nashq-random", "iql-random", "nashq-free",
 )  # fmt: skip
 #: The clairvoyant reference rolls its bases out every this many steps (k times cheaper than at
 #: every step; planner/sim/clairvoyant.py).
@@ -49,11 +52,15 @@ CONTROLS = {"nashq-random": "nashq", "iql-random": "iql"}
 #: The random tables of the controls are drawn from a fresh generator of this seed: the table
 #: depends only on the learned table's shape.
 CONTROL_SEED = 0
+#: The paper's setting as an ablation: a learned table flown with the free choice (no trust
+#: region), the trust region of 180° that every shipped file is trained with.
+FREE_CHOICE = {"nashq-free": "nashq"}
+FREE_CHOICE_DEG = 180.0
 
 
 def learned_kind(name: str) -> str | None:
     """The kind of policy file a policy name flies (``nashq`` / ``iql``), or None."""
-    return name if name in LEARNED else CONTROLS.get(name)
+    return name if name in LEARNED else CONTROLS.get(name, FREE_CHOICE.get(name))
 
 
 class UnknownPolicyError(ValueError):
@@ -104,7 +111,7 @@ def make_policy(
             bases=(LookaheadPolicy(strategy=ablated()), ablated(), PassivePolicy()),
             replan_steps=REFERENCE_REPLAN_STEPS,
         )
-    if name in LEARNED or name in CONTROLS:
+    if learned_kind(name) is not None:
         if learned is None:
             raise PolicyFileError(f"policy {name!r} needs its Q table (a policy file)")
         if name in CONTROLS:
@@ -114,5 +121,9 @@ def make_policy(
         learned.use_acquisition = opt.use_acquisition
         if opt.trust_deg is not None:
             learned.trust_deg = opt.trust_deg
+        if name in FREE_CHOICE:
+            if opt.trust_deg is not None and opt.trust_deg != FREE_CHOICE_DEG:
+                raise ValueError(f"policy {name!r} flies the free choice; it takes no trust_deg")
+            learned.trust_deg, learned.name = FREE_CHOICE_DEG, name
         return learned
     raise UnknownPolicyError(f"unknown policy {name!r}; available: {', '.join(POLICIES)}")

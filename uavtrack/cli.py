@@ -194,7 +194,8 @@ def _build_parser() -> argparse.ArgumentParser:
         help="re-run the paper's comparison over many seeds and write a Markdown report",
         description=(
             "Runs passive, strategy, lookahead, iql and nashq (the shipped policies, each beside"
-            " its random-table control, iql-random / nashq-random) and the"
+            " its random-table control, iql-random / nashq-random, and nashq-free, the nashq"
+            " table flown with the paper's free choice among the 13 actions) and the"
             " route-oracle and clairvoyant references on both paper scenarios over --seeds (the"
             " clairvoyant reference, much costlier, on the first --reference-seeds) and"
             " writes OUT (Markdown: per target mean ± 95 % interval of the tracking loss, escape"

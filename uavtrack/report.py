@@ -1,7 +1,8 @@
 """`uavtrack report`: the paper's comparison, re-run as seeded Monte Carlo, written as Markdown.
 
 Runs passive, strategy, lookahead, iql and nashq (each learned policy beside its random-table
-control) and the route-oracle and clairvoyant references on both paper scenarios over the given
+control, and nashq also flown with the paper's free choice, nashq-free) and the route-oracle and
+clairvoyant references on both paper scenarios over the given
 seeds (default 1000-1049, disjoint from every training seed), and writes a table per target
 (mean ± 95 % interval of the tracking loss, escape probability, smallest separation and
 clearance) beside the paper's single-run figures, plus Fig. 7 / Fig. 8 style pictures of the

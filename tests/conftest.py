@@ -1,5 +1,6 @@
 """Shared fixtures: a small valid scenario that each test can alter, loopback port blocks, log
-polling, a sitl-mock process, the one-line refusal check, and a stub policy."""
+polling, a sitl-mock process, the one-line refusal check, a stub policy, and planner snapshots
+built by hand."""
 
 from __future__ import annotations
 
@@ -289,3 +290,28 @@ def _tangent_plane_deg(
 def tangent_plane_deg():
     """``(lat0, lon0, alt0_m, east_m, north_m) -> (lat, lon)``, independent of pymap3d."""
     return _tangent_plane_deg
+
+
+@pytest.fixture
+def planner_snapshot():
+    """A factory of planner snapshots at step 30, t = 6 s (Δt = 1 s). UAVs are given as
+    ``(id, (x, y))``: heading east at 1.5 m/s, a 40 m sensor, a 90° turn limit. Targets are
+    given as ``(id, position now, velocity)``: each a fused track that has flown straight at that
+    velocity for the last 6 s, sampled at 10 Hz."""
+    import math
+
+    from planner.sim.snapshot import Snapshot, TrackView, UavPose, frozen_array
+
+    def track(tid: str, now_m, vel_m_s) -> TrackView:
+        t = np.arange(0.0, 6.01, 0.1)
+        vel = np.asarray(vel_m_s, dtype=float)
+        pts = np.asarray(now_m, dtype=float) + (t[:, None] - 6.0) * vel
+        return TrackView.from_history(tid, t, pts, np.repeat([vel], len(t), 0))
+
+    def make(uavs, tracks, world, algorithm) -> Snapshot:
+        turn_rad = math.radians(90)
+        poses = tuple(UavPose(i, frozen_array(p), 0.0, 1.5, 40.0, turn_rad) for i, p in uavs)
+        views = tuple(track(*tr) for tr in tracks)
+        return Snapshot(30, 6.0, 1.0, views, poses, world, algorithm)
+
+    return make

@@ -8,7 +8,6 @@ import pytest
 
 from planner.config import scenario_from_mapping
 from planner.sim.factory import PolicyOptions, make_policy
-from planner.sim.snapshot import Snapshot, TrackView, UavPose, frozen_array
 from planner.tactics.acquisition import acquisition_pairs
 from planner.tactics.strategy_policy import ACQUIRE, GREEN, RED, StrategyPolicy
 from planner.world.geometry import WorldMap
@@ -110,28 +109,17 @@ def test_pairs_against_brute_force_greedy():
 # ------------------------------------------------------------------ in the strategy policy
 
 
-def _snapshot(uavs, tracks, world, algorithm):
-    return Snapshot(30, 6.0, 1.0, tuple(tracks), tuple(uavs), world, algorithm)
+def _two_targets(sc, planner_snapshot):
+    """T1 at (250, 250) going west at 2 m/s, far from everyone; U1 senses T2; U2 (at (200, 100))
+    is the nearest free UAV to T1, U3 at (20, 20) the farthest."""
+    uavs = [(1, [100.0, 100.0]), (2, [200.0, 100.0]), (3, [20.0, 20.0])]
+    tracks = [("T1", [250.0, 250.0], [-2.0, 0.0]), ("T2", [110.0, 100.0], [1.0, 0.0])]
+    return planner_snapshot(uavs, tracks, WorldMap(300, 300, []), sc.algorithm)
 
 
-def _track(tid, start, vel):
-    t = np.arange(0.0, 6.01, 0.1)
-    pts = np.asarray(start) + t[:, None] * np.asarray(vel) - 6.0 * np.asarray(vel)
-    return TrackView.from_history(tid, t, pts, np.repeat([vel], len(t), 0))
-
-
-def _pose(i, p, heading=0.0):
-    return UavPose(i, frozen_array(p), heading, 1.5, 40.0, math.radians(90))
-
-
-def test_the_pursuer_flies_at_the_estimate_and_is_marked(small_mapping):
+def test_the_pursuer_flies_at_the_estimate_and_is_marked(small_mapping, planner_snapshot):
     sc = scenario_from_mapping(small_mapping, "small")
-    world = WorldMap(300, 300, [])
-    # T1 at (250, 250) going west at 2 m/s, far from everyone; U1 senses T2; U2 (at (200, 100),
-    # heading east) is the nearest free UAV to T1, U3 at (20, 20) the farthest.
-    uavs = [_pose(1, [100.0, 100.0]), _pose(2, [200.0, 100.0]), _pose(3, [20.0, 20.0])]
-    tracks = [_track("T1", [250.0, 250.0], [-2.0, 0.0]), _track("T2", [110.0, 100.0], [1.0, 0.0])]
-    snap = _snapshot(uavs, tracks, world, sc.algorithm)
+    snap = _two_targets(sc, planner_snapshot)  # U2, heading east, is T1's pursuer
     policy = StrategyPolicy()
     policy.reset(sc, np.random.default_rng(0))
     actions = policy.decide(snap)
@@ -160,14 +148,11 @@ def test_the_switch_reaches_every_policy_built_on_the_strategy(small_mapping):
     assert make_policy("strategy", sc).use_acquisition is True
 
 
-def test_a_pursuer_forgets_its_def6_point(small_mapping):
+def test_a_pursuer_forgets_its_def6_point(small_mapping, planner_snapshot):
     # A UAV taken for acquisition drops its Def. 6 virtual point: when it is handed back to
     # Def. 6 it starts again at the head of its chosen curve, not where an old plan had got to.
     sc = scenario_from_mapping(small_mapping, "small")
-    world = WorldMap(300, 300, [])
-    uavs = [_pose(1, [100.0, 100.0]), _pose(2, [200.0, 100.0]), _pose(3, [20.0, 20.0])]
-    tracks = [_track("T1", [250.0, 250.0], [-2.0, 0.0]), _track("T2", [110.0, 100.0], [1.0, 0.0])]
-    snap = _snapshot(uavs, tracks, world, sc.algorithm)
+    snap = _two_targets(sc, planner_snapshot)
     policy = StrategyPolicy()
     policy.reset(sc, np.random.default_rng(0))
     policy._virtual[1] = ("T1", "trunk", np.array([5.0, 5.0]))

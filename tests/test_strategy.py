@@ -16,7 +16,6 @@ from planner.partition.regions import (
     reachable_radius_m,
 )
 from planner.sim.simulator import Simulator
-from planner.sim.snapshot import Snapshot, TrackView, UavPose, frozen_array
 from planner.tactics.strategy import (
     FAR_APART,
     LONGEST,
@@ -157,24 +156,13 @@ def test_safe_action_keeps_d_min_from_an_obstacle_in_the_way():
     assert abs(action) > 0  # it may not fly straight on
 
 
-def _snapshot(uavs, tracks, world, algorithm):
-    return Snapshot(30, 6.0, 1.0, tuple(tracks), tuple(uavs), world, algorithm)
-
-
-def _track(tid, start, vel):
-    t = np.arange(0.0, 6.01, 0.1)
-    pts = np.asarray(start) + t[:, None] * np.asarray(vel) - 6.0 * np.asarray(vel)
-    return TrackView.from_history(tid, t, pts, np.repeat([vel], len(t), 0))
-
-
-def test_policy_states_and_fig6e(small_mapping):
+def test_policy_states_and_fig6e(small_mapping, planner_snapshot):
     sc = scenario_from_mapping(small_mapping, "small")
     world = WorldMap(300, 300, [])
-    pose = lambda i, p: UavPose(i, frozen_array(p), 0.0, 1.5, 40.0, math.radians(90))  # noqa: E731
     # One fast target running east along y = 100; U1 and U2 below its path share it (Fig. 6e);
     # U3 far away is not involved (yellow).
-    uavs = [pose(1, [80.0, 80.0]), pose(2, [150.0, 80.0]), pose(3, [280.0, 290.0])]
-    snap = _snapshot(uavs, [_track("T1", [70.0, 100.0], [5.0, 0.0])], world, sc.algorithm)
+    uavs = [(1, [80.0, 80.0]), (2, [150.0, 80.0]), (3, [280.0, 290.0])]
+    snap = planner_snapshot(uavs, [("T1", [70.0, 100.0], [5.0, 0.0])], world, sc.algorithm)
     policy = StrategyPolicy(use_relay=False)  # Def. 6 alone (relay planning: test_relay.py)
     policy.reset(sc, np.random.default_rng(0))
     actions = policy.decide(snap)

@@ -18,8 +18,8 @@ of eq. (26) (no trust region round the strategy's action; the same as ``nashq`` 
 >>> from planner.sim.factory import POLICIES
 >>> POLICIES
 ('passive', 'strategy', 'lookahead', 'nashq', 'iql', 'route-oracle', 'clairvoyant', 'nashq-random', 'iql-random', 'nashq-free')
->>> learned_kind("iql-random"), learned_kind("nashq"), learned_kind("nashq-free"), learned_kind("strategy")
-('iql', 'nashq', 'nashq', None)
+>>> [learned_kind(name) for name in ("iql-random", "nashq", "nashq-free", "strategy")]
+['iql', 'nashq', 'nashq', None]
 """
 
 from __future__ import annotations

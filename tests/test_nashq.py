@@ -788,3 +788,22 @@ def test_the_partner_game_uses_each_uav_place_as_the_partner_sees_it(small_mappi
     q.learning = True
     q.decide(snap(1, poses))
     assert calls[:3] == [(0, 2), (2, 0), (2, 0)]  # NashQ(s') of each UAV
+
+
+def test_a_reset_keeps_the_strategy_and_its_maps_unless_a_switch_moved(small_mapping):
+    """Training resets the Q policy every cycle: the strategy under it is kept, and with it the
+    planning maps of the world, so a map is built once per training, not once per cycle; a
+    switch that moved gives a new strategy policy with the new switch."""
+    small_mapping["time"]["steps"] = 3
+    sc = scenario_from_mapping(small_mapping, "small")
+    q = QPolicy(kind="nashq")
+    q.ensure_tables(sc)
+    sim = Simulator(sc)
+    sim.run(q, 0)
+    strategy, maps = q._strategy, dict(q._strategy._maps)
+    assert len(maps) == 1
+    sim.run(q, 1)
+    assert q._strategy is strategy and q._strategy._maps == maps
+    q.use_relay = False
+    sim.run(q, 1)
+    assert q._strategy is not strategy and q._strategy.use_relay is False

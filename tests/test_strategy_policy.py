@@ -731,3 +731,31 @@ def test_decide_predicts_over_h_eta_samples_or_h_bar(small_mapping, use_intent, 
     ((path,),) = policy.last_info.paths.values()
     (ref,) = _by_hand_paths(tr, OPEN, sc.algorithm, count, 40.0, 20.0)
     np.testing.assert_allclose(path.points_m, ref.points_m, atol=1e-9)
+
+
+def test_planning_maps_are_kept_over_resets_of_one_scenario_only(small_mapping):
+    """A planning map depends on the world alone: kept when the policy is reset for another run
+    of the same scenario (every training cycle), dropped for another scenario; the run's own
+    state (virtual points, branch memory) is cleared either way."""
+    from planner.tactics.strategy_policy import MAPS_KEPT
+
+    sc = scenario_from_mapping(small_mapping, "small")
+    world = WorldMap.from_scenario(sc)
+    policy = StrategyPolicy()
+    policy.reset(sc, np.random.default_rng(0))
+    first = policy.planning_map(world, sc.algorithm.d_min_m, 1.0)
+    policy._virtual[1] = ("T1", "trunk", np.zeros(2))
+    memory = policy._memory
+    policy.reset(sc, np.random.default_rng(1))
+    assert policy.planning_map(world, sc.algorithm.d_min_m, 1.0) is first
+    assert policy._virtual == {} and policy._memory is not memory
+    # Another scenario object: a new map, even for an equal world.
+    other = scenario_from_mapping(small_mapping, "small")
+    policy.reset(other, np.random.default_rng(0))
+    assert policy.planning_map(world, sc.algorithm.d_min_m, 1.0) is not first
+    # The kept maps are bounded: more worlds than MAPS_KEPT and a reset starts again.
+    worlds = [WorldMap.from_scenario(other) for _ in range(MAPS_KEPT + 1)]
+    for w in worlds:
+        policy.planning_map(w, other.algorithm.d_min_m, 1.0)
+    policy.reset(other, np.random.default_rng(0))
+    assert policy._maps == {}

@@ -176,12 +176,17 @@ class QPolicy:
     def reset(self, scenario: Scenario, rng: np.random.Generator) -> None:
         self.ensure_tables(scenario)
         self._rng = rng
-        self._strategy = StrategyPolicy(
-            use_mda=self.use_mda,
-            use_intent=self.use_intent,
-            use_relay=self.use_relay,
-            use_acquisition=self.use_acquisition,
-        )
+        switches = {
+            "use_mda": self.use_mda,
+            "use_intent": self.use_intent,
+            "use_relay": self.use_relay,
+            "use_acquisition": self.use_acquisition,
+        }
+        # The same strategy policy over the cycles of a training (its reset clears every run's
+        # state but keeps the planning maps of the scenario's world); a new one if a switch moved.
+        kept = getattr(self, "_strategy", None)
+        if kept is None or any(getattr(kept, k) != v for k, v in switches.items()):
+            self._strategy = StrategyPolicy(**switches)
         self._strategy.reset(scenario, rng)
         self._last: list[_Step | None] = []
         self._scenario = scenario

@@ -246,6 +246,11 @@ def steer_toward(
     return Steering(steered, actions, safe)
 
 
+#: At most this many worlds' planning maps are kept over resets (each holds its world alive, so a
+#: key, the world's id, cannot be reused while its map is kept).
+MAPS_KEPT = 4
+
+
 @dataclass
 class StrategyPolicy:
     """Def. 6 strategies on the MDA-Voronoi partition, steering by the safe action of eq. (26)."""
@@ -268,8 +273,14 @@ class StrategyPolicy:
 
     def reset(self, scenario: Scenario, rng: np.random.Generator) -> None:
         del rng  # deterministic
+        # A planning map depends on the world alone, so the maps are kept over the runs of one
+        # scenario (training resets the policy every cycle; one map of scenario 2 costs ~0.4 s).
+        maps: dict[int, PlanningMap] | None = getattr(self, "_maps", None)
+        same = getattr(self, "_scenario", None) is scenario
+        if maps is None or not same or len(maps) > MAPS_KEPT:
+            maps = {}
+        self._maps = maps
         self._scenario = scenario
-        self._maps: dict[int, PlanningMap] = {}
         self._memory = BranchMemory()
         self._pending: dict[str, _Pending] = {}
         self._virtual: dict[int, tuple[str | None, str, FloatArray]] = {}

@@ -807,3 +807,33 @@ def test_a_reset_keeps_the_strategy_and_its_maps_unless_a_switch_moved(small_map
     q.use_relay = False
     sim.run(q, 1)
     assert q._strategy is not strategy and q._strategy.use_relay is False
+
+
+def test_a_reset_for_another_scenario_drops_the_kept_maps(small_mapping):
+    """The strategy under the Q policy is reset with the Q policy's own scenario: a map built
+    for one scenario (its d_min, its resolution) is not reused for another."""
+    from planner.world.geometry import WorldMap
+
+    sc = scenario_from_mapping(small_mapping, "small")
+    other = scenario_from_mapping(small_mapping, "small")
+    q = QPolicy(kind="nashq")
+    q.reset(sc, np.random.default_rng(0))
+    world = WorldMap.from_scenario(sc)
+    first = q._strategy.planning_map(world, sc.algorithm.d_min_m, 1.0)
+    q.reset(sc, np.random.default_rng(1))
+    assert q._strategy._maps == {id(world): first}
+    q.reset(other, np.random.default_rng(0))
+    assert q._strategy._maps == {}
+
+
+@pytest.mark.parametrize("kind", ["nashq", "iql"])
+def test_the_acquisition_switch_reaches_the_learned_policies(small_mapping, kind):
+    from planner.sim.factory import PolicyOptions, make_policy
+
+    sc = scenario_from_mapping(small_mapping, "small")
+    off = make_policy(kind, sc, PolicyOptions(use_acquisition=False), learned=QPolicy(kind=kind))
+    off.reset(sc, np.random.default_rng(0))
+    assert off.use_acquisition is False and off._strategy.use_acquisition is False
+    on = make_policy(kind, sc, learned=QPolicy(kind=kind))
+    on.reset(sc, np.random.default_rng(0))
+    assert on.use_acquisition is True and on._strategy.use_acquisition is True

@@ -759,3 +759,17 @@ def test_planning_maps_are_kept_over_resets_of_one_scenario_only(small_mapping):
         policy.planning_map(w, other.algorithm.d_min_m, 1.0)
     policy.reset(other, np.random.default_rng(0))
     assert policy._maps == {}
+
+
+def test_up_to_maps_kept_worlds_survive_a_reset(small_mapping):
+    """The bound is on more than MAPS_KEPT worlds: exactly MAPS_KEPT are still kept."""
+    from planner.tactics.strategy_policy import MAPS_KEPT
+
+    sc = scenario_from_mapping(small_mapping, "small")
+    policy = StrategyPolicy()
+    policy.reset(sc, np.random.default_rng(0))
+    worlds = [WorldMap.from_scenario(sc) for _ in range(MAPS_KEPT)]
+    maps = [policy.planning_map(w, sc.algorithm.d_min_m, 1.0) for w in worlds]
+    policy.reset(sc, np.random.default_rng(0))
+    assert len(policy._maps) == MAPS_KEPT
+    assert all(policy.planning_map(w, sc.algorithm.d_min_m, 1.0) is m for w, m in zip(worlds, maps))

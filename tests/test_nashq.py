@@ -809,9 +809,9 @@ def test_a_reset_keeps_the_strategy_and_its_maps_unless_a_switch_moved(small_map
     assert q._strategy is not strategy and q._strategy.use_relay is False
 
 
-def test_a_reset_for_another_scenario_drops_the_kept_maps(small_mapping):
-    """The strategy under the Q policy is reset with the Q policy's own scenario: a map built
-    for one scenario (its d_min, its resolution) is not reused for another."""
+def test_a_reset_for_another_scenario_keeps_each_world_map(small_mapping):
+    """Training on several scenarios in turn resets the Q policy with each: the strategy under
+    it keeps every world's planning map (a map is keyed by its world, d_min and resolution)."""
     from planner.world.geometry import WorldMap
 
     sc = scenario_from_mapping(small_mapping, "small")
@@ -820,10 +820,12 @@ def test_a_reset_for_another_scenario_drops_the_kept_maps(small_mapping):
     q.reset(sc, np.random.default_rng(0))
     world = WorldMap.from_scenario(sc)
     first = q._strategy.planning_map(world, sc.algorithm.d_min_m, 1.0)
-    q.reset(sc, np.random.default_rng(1))
-    assert q._strategy._maps == {id(world): first}
     q.reset(other, np.random.default_rng(0))
-    assert q._strategy._maps == {}
+    second_world = WorldMap.from_scenario(other)
+    second = q._strategy.planning_map(second_world, other.algorithm.d_min_m, 1.0)
+    q.reset(sc, np.random.default_rng(1))
+    assert list(q._strategy._maps.values()) == [first, second]
+    assert q._strategy.planning_map(world, sc.algorithm.d_min_m, 1.0) is first
 
 
 @pytest.mark.parametrize("kind", ["nashq", "iql"])

@@ -733,10 +733,11 @@ def test_decide_predicts_over_h_eta_samples_or_h_bar(small_mapping, use_intent, 
     np.testing.assert_allclose(path.points_m, ref.points_m, atol=1e-9)
 
 
-def test_planning_maps_are_kept_over_resets_of_one_scenario_only(small_mapping):
-    """A planning map depends on the world alone: kept when the policy is reset for another run
-    of the same scenario (every training cycle), dropped for another scenario; the run's own
-    state (virtual points, branch memory) is cleared either way."""
+def test_planning_maps_are_kept_over_resets_by_world_d_min_and_resolution(small_mapping):
+    """A planning map depends on the world, d_min and the resolution alone: kept when the policy
+    is reset for another run (every training cycle, also of another scenario), a new one for
+    another d_min or resolution; the run's own state (virtual points, branch memory) is
+    cleared at every reset."""
     from planner.tactics.strategy_policy import MAPS_KEPT
 
     sc = scenario_from_mapping(small_mapping, "small")
@@ -749,16 +750,22 @@ def test_planning_maps_are_kept_over_resets_of_one_scenario_only(small_mapping):
     policy.reset(sc, np.random.default_rng(1))
     assert policy.planning_map(world, sc.algorithm.d_min_m, 1.0) is first
     assert policy._virtual == {} and policy._memory is not memory
-    # Another scenario object: a new map, even for an equal world.
+    # Another scenario object: the same world's map is still the same map.
     other = scenario_from_mapping(small_mapping, "small")
     policy.reset(other, np.random.default_rng(0))
-    assert policy.planning_map(world, sc.algorithm.d_min_m, 1.0) is not first
-    # The kept maps are bounded: more worlds than MAPS_KEPT and a reset starts again.
-    worlds = [WorldMap.from_scenario(other) for _ in range(MAPS_KEPT + 1)]
-    for w in worlds:
-        policy.planning_map(w, other.algorithm.d_min_m, 1.0)
+    assert policy.planning_map(world, sc.algorithm.d_min_m, 1.0) is first
+    # Another d_min or another resolution: another map.
+    wider = policy.planning_map(world, sc.algorithm.d_min_m + 2.0, 1.0)
+    finer = policy.planning_map(world, sc.algorithm.d_min_m, 0.5)
+    assert wider is not first and finer is not first and wider.d_min_m == sc.algorithm.d_min_m + 2
+    assert finer.resolution_m == 0.5
+    # The kept maps are bounded: beyond MAPS_KEPT a reset drops the oldest first.
+    worlds = [WorldMap.from_scenario(other) for _ in range(MAPS_KEPT)]
+    made = [policy.planning_map(w, other.algorithm.d_min_m, 1.0) for w in worlds]
+    assert len(policy._maps) == MAPS_KEPT + 3
     policy.reset(other, np.random.default_rng(0))
-    assert policy._maps == {}
+    assert list(policy._maps.values()) == made
+    assert policy.planning_map(world, sc.algorithm.d_min_m, 1.0) is not first
 
 
 def test_up_to_maps_kept_worlds_survive_a_reset(small_mapping):

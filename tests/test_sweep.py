@@ -434,3 +434,55 @@ def test_a_record_names_its_file_relative_to_the_working_folder_when_it_lies_the
     assert shown_path("scen/a.yaml") == "scen/a.yaml"  # as given
     outside = str(tmp_path.parent / "elsewhere.yaml")
     assert shown_path(outside) == outside  # no relative path can name it: kept whole
+
+
+def test_a_given_policy_file_flies_every_scenario_and_is_named_in_each_record(tmp_path):
+    """``--policy-file``: the learned policies and their controls fly it on every scenario (a
+    policy for any map); the cell keys it by its SHA-256 and each record names it."""
+    import hashlib
+
+    from planner.config import scenario_from_mapping
+    from planner.learn.training import train
+
+    data = yaml.safe_load((ROOT / "configs" / "scenario1.yaml").read_text())
+    trained = train(scenario_from_mapping(data, "s1"), "nashq", cycles=1, steps=3, seed=0,
+                    sigma=0.6, gamma=0.9, epsilon0=0.1, general=True)  # fmt: skip
+    given = tmp_path / "any.json"
+    given.write_text(json.dumps(trained.policy.to_json(None, {})), encoding="utf-8")
+    sha = hashlib.sha256(given.read_bytes()).hexdigest()
+    files = sweep.scenario_files([_short(tmp_path, "a", steps=3), _short(tmp_path, "b", steps=3,
+                                  source="scenario2")])  # fmt: skip
+    cells = sweep.plan_cells(files, ["nashq", "nashq-random", "passive"], [0], policy_file=given)
+    by = {(c.scenario.name, c.policy): c for c in cells}
+    for name in ("a", "b"):
+        for policy in ("nashq", "nashq-random"):
+            assert by[name, policy].policy_file == str(given)
+            assert by[name, policy].policy_sha256 == sha
+        assert by[name, "passive"].policy_file == "" == by[name, "passive"].policy_sha256
+    record = sweep.run_cell(by["b", "nashq"])
+    assert record["policy_file"] == str(given) and record["policy_sha256"] == sha
+    assert "policy_file" not in sweep.run_cell(by["b", "passive"])
+    # Without the flag a shipped scenario flies its own file, named in the record.
+    own = sweep.plan_cells(sweep.scenario_files([ROOT / "configs" / "scenario1.yaml"]),
+                           ["iql"], [0], steps=2)  # fmt: skip
+    assert sweep.run_cell(own[0])["policy_file"] == "configs/policies/scenario1_iql.json"
+    # A map's file on another scenario is refused before anything runs.
+    with pytest.raises(Exception, match="trained for scenario 'scenario1'"):
+        sweep.plan_cells(files[1:], ["iql"], [0],
+                         policy_file=ROOT / "configs" / "policies" / "scenario1_iql.json")
+
+
+def test_a_policy_file_for_no_or_two_kinds_of_learned_policy_is_refused(tmp_path):
+    a = _short(tmp_path, "a")
+    pf = str(ROOT / "configs" / "policies" / "scenario1_nashq.json")
+    for policies, message in [
+        ("passive,strategy", "--policy-file: no learned policy"),
+        ("passive,nashq,iql", "--policy-file: one file cannot fly iql and nashq"),
+    ]:
+        out = subprocess.run(
+            [sys.executable, "-m", "uavtrack.cli", "sweep", str(a), "--policies", policies,
+             "--policy-file", pf, "--out", str(tmp_path / "o")],
+            capture_output=True, text=True, cwd=ROOT, timeout=120,
+        )  # fmt: skip
+        assert out.returncode == 2, out.stderr
+        assert len(out.stderr.strip().splitlines()) == 1 and message in out.stderr, out.stderr

@@ -148,12 +148,27 @@ def _build_parser() -> argparse.ArgumentParser:
         description=(
             "Train a Q policy on CONFIG: CYCLES learning cycles of STEPS decision steps, each"
             " from the scenario's start with its own training seed (disjoint from every"
-            " evaluation seed). Writes the policy file, the average-Q curve per cycle as"
-            " FILE-stem_q.csv and FILE-stem_q.png (the paper's Fig. 7c / 8c). The same"
-            " arguments give the same file."
+            " evaluation seed). With several scenarios (files, or folders of *.yaml), cycle c"
+            " flies scenario c mod K in the order given, and the policy is learned in the"
+            " state space for any map (distances in each UAV's sensing radius and step): its"
+            " file flies every scenario (configs/policies/general_nashq.json is one). Writes"
+            " the policy file, the average-Q curve per cycle as FILE-stem_q.csv and"
+            " FILE-stem_q.png (the paper's Fig. 7c / 8c). The same arguments give the same"
+            " file."
         ),
     )
-    tr.add_argument("config", metavar="CONFIG", help="scenario YAML")
+    tr.add_argument(
+        "config", metavar="CONFIG", nargs="+", type=Path,
+        help="scenario YAML, or a folder of them; several: a policy for any map",
+    )  # fmt: skip
+    tr.add_argument(
+        "--state",
+        choices=("map", "any"),
+        default=None,
+        help="map: the paper's sections of width d̄ over this one map; any: distances in"
+        " sensing radii, for any map (default: map for one scenario file, any for several"
+        " or a folder)",
+    )
     tr.add_argument("--out", type=Path, required=True, metavar="FILE", help="policy file (.json)")
     tr.add_argument(
         "--kind",
@@ -365,6 +380,10 @@ def _build_parser() -> argparse.ArgumentParser:
                     " (HOST:PORT) or auto")  # fmt: skip
     sw.add_argument("--baseline", default="passive", metavar="POLICY",
                     help="the policy ratios are taken to (default passive)")
+    sw.add_argument("--policy-file", type=Path, default=None, metavar="FILE",
+                    help="the file the learned policies (nashq, iql and their controls) fly on"
+                    " every scenario, e.g. a policy for any map (default: each scenario's"
+                    " shipped file, else configs/policies/general_<kind>.json)")  # fmt: skip
     sm = sub.add_parser(
         "summary",
         help="summarise the records of one or more sweeps together, running nothing",
@@ -525,8 +544,33 @@ def _cmd_train(args: argparse.Namespace) -> int:
     from uavtrack.plots import plot_q_curve
     from uavtrack.policy_io import save_policy
 
-    scenario = load_scenario(args.config)
+    from uavtrack.sweep import scenario_files, shown_path
+
+    files = scenario_files(args.config)
+    scenarios = [load_scenario(f.path) for f in files]
+    several = len(scenarios) > 1 or any(p.is_dir() for p in args.config)
+    state = args.state or ("any" if several else "map")
+    if state == "map" and len(scenarios) > 1:
+        raise ConfigError(
+            f"--state map: {len(scenarios)} scenarios have as many maps; train them with"
+            " --state any (the state space for any map), or one at a time"
+        )
+    scenario = scenarios[0]
     a = scenario.algorithm
+    for other in scenarios[1:]:
+        b = other.algorithm
+        for field, mine, theirs in (
+            ("learning_cycles", a.learning_cycles, b.learning_cycles),
+            ("learning_steps", a.learning_steps, b.learning_steps),
+            ("sigma", a.sigma, b.sigma),
+            ("gamma", a.gamma, b.gamma),
+            ("initial_exploration", a.initial_exploration, b.initial_exploration),
+        ):
+            if mine != theirs:
+                raise ConfigError(
+                    f"{other.source}: algorithm.{field} {theirs:g} differs from"
+                    f" {scenario.source}'s {mine:g}; give the training flags explicitly"
+                )
     cycles = a.learning_cycles if args.cycles is None else args.cycles
     steps = a.learning_steps if args.steps is None else args.steps
     sigma = a.sigma if args.sigma is None else args.sigma
@@ -565,10 +609,10 @@ def _cmd_train(args: argparse.Namespace) -> int:
             )
 
     result = train(
-        scenario, args.kind, cycles, steps, args.seed, sigma, gamma, epsilon,
-        progress=progress, trust_deg=args.trust_deg,
+        scenarios, args.kind, cycles, steps, args.seed, sigma, gamma, epsilon,
+        progress=progress, trust_deg=args.trust_deg, general=state == "any",
     )  # fmt: skip
-    training = {
+    training: dict[str, object] = {
         "cycles": cycles,
         "steps": steps,
         "seed": args.seed,
@@ -578,8 +622,15 @@ def _cmd_train(args: argparse.Namespace) -> int:
         "world_seeds": [result.seeds[0], result.seeds[-1]],
         "trust_deg": args.trust_deg,  # while training; the top-level trust_deg is for flying
     }
+    if state == "any":
+        from planner.learn.nashq import scenario_hash
+
+        training["scenarios"] = [
+            {"name": s.name, "hash": scenario_hash(s), "file": shown_path(f.path)}
+            for s, f in zip(scenarios, files, strict=True)
+        ]
     result.policy.trust_deg = fly_trust
-    save_policy(args.out, result.policy.to_json(scenario, training))
+    save_policy(args.out, result.policy.to_json(scenario if state == "map" else None, training))
     stem = args.out.with_suffix("")
     csv_path = stem.with_name(stem.name + "_q.csv")
     _write_csv(
@@ -590,7 +641,8 @@ def _cmd_train(args: argparse.Namespace) -> int:
         ],
     )
     png_path = stem.with_name(stem.name + "_q.png")
-    plot_q_curve(result.average_q, f"{scenario.name}: {args.kind} average Q", png_path)
+    title = scenario.name if state == "map" else f"any map ({len(scenarios)} scenarios)"
+    plot_q_curve(result.average_q, f"{title}: {args.kind} average Q", png_path)
     print(f"policy: {args.out} ({args.out.stat().st_size} bytes)")
     print(f"average-Q curve: {csv_path}, {png_path}")
     return 0
@@ -844,7 +896,15 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     if args.jobs is not None and args.jobs < 1:
         raise ConfigError("--jobs: must be >= 1")
     files = sweep.scenario_files(args.scenarios)
-    cells = sweep.plan_cells(files, policies, seeds)
+    if args.policy_file is not None:
+        from planner.sim.factory import learned_kind
+
+        kinds = {learned_kind(p) for p in policies} - {None}
+        if not kinds:
+            raise ConfigError("--policy-file: no learned policy (nashq, iql, ...) among --policies")
+        if len(kinds) > 1:
+            raise ConfigError(f"--policy-file: one file cannot fly {' and '.join(sorted(kinds))}")
+    cells = sweep.plan_cells(files, policies, seeds, policy_file=args.policy_file)
     _stop_on_sigterm()
     records = sweep.run_sweep(cells, args.out, jobs=args.jobs, ray_address=args.ray)
     summary = summarise(records, baseline=args.baseline)

@@ -1,4 +1,8 @@
-"""Policy files on disk: JSON, small, versioned, tied to one scenario by its hash."""
+"""Policy files on disk: JSON, small, versioned, tied to one scenario by its hash, or for any map.
+
+A learned policy flies the file it is given; without one, the scenario's own shipped file
+(configs/policies/<scenario>_<kind>.json) if there is one, else the shipped policy for any map
+(configs/policies/general_<kind>.json)."""
 
 from __future__ import annotations
 
@@ -10,12 +14,26 @@ from planner.learn.nashq import PolicyFileError, QPolicy
 from planner.sim.factory import PolicyOptions, learned_kind, make_policy
 from planner.sim.policy import Policy
 
-POLICY_DIR = Path(__file__).resolve().parents[1] / "configs" / "policies"
+ROOT = Path(__file__).resolve().parents[1]
+POLICY_DIR = ROOT / "configs" / "policies"
 
 
 def shipped_policy_path(scenario: Scenario, kind: str) -> Path:
     """configs/policies/<scenario name>_<kind>.json"""
     return POLICY_DIR / f"{scenario.name}_{kind}.json"
+
+
+def general_policy_path(kind: str) -> Path:
+    """configs/policies/general_<kind>.json: the shipped policy for any map."""
+    return POLICY_DIR / f"general_{kind}.json"
+
+
+def policy_path(scenario: Scenario, kind: str, policy_file: Path | None = None) -> Path:
+    """The file a learned policy of ``kind`` flies on ``scenario`` (see the module's text)."""
+    if policy_file is not None:
+        return Path(policy_file)
+    own = shipped_policy_path(scenario, kind)
+    return own if own.is_file() else general_policy_path(kind)
 
 
 def load_policy(path: Path, scenario: Scenario, kind: str) -> QPolicy:
@@ -32,13 +50,13 @@ def load_policy(path: Path, scenario: Scenario, kind: str) -> QPolicy:
 
 def open_policy(name: str, scenario: Scenario, options: PolicyOptions | None = None) -> Policy:
     """:func:`planner.sim.factory.make_policy`, with a learned policy's file read first:
-    ``options.policy_file``, or the scenario's shipped file (for a control, the file of the
-    kind it controls)."""
+    ``options.policy_file``, or the shipped file for the scenario (:func:`policy_path`; for a
+    control, the file of the kind it controls)."""
     opt = options or PolicyOptions()
     learned = None
     kind = learned_kind(name)
     if kind is not None:
-        learned = load_policy(opt.policy_file or shipped_policy_path(scenario, kind), scenario, kind)
+        learned = load_policy(policy_path(scenario, kind, opt.policy_file), scenario, kind)
     return make_policy(name, scenario, opt, learned=learned)
 
 

@@ -73,6 +73,9 @@ class Cell:
     seed: int
     steps: int
     policy_sha256: str = ""
+    #: The learned policy's file when not the shipped one (``--policy-file``); workers read it,
+    #: so on a Ray cluster it must be where they can read it.
+    policy_file: str = ""
 
     @property
     def key(self) -> tuple[str, str, str, int, int]:
@@ -110,26 +113,33 @@ def plan_cells(
     policies: Sequence[str],
     seeds: Sequence[int],
     steps: int | None = None,
+    policy_file: Path | None = None,
 ) -> list[Cell]:
     """Every (scenario, policy, seed), scenario-major, for ``steps`` decision steps (None: each
     scenario's own); each learned policy checked to have its file for each scenario before
-    anything runs."""
-    from planner.sim.factory import learned_kind
-    from uavtrack.policy_io import open_policy, shipped_policy_path
+    anything runs (``policy_file``, or the shipped one: uavtrack.policy_io.policy_path)."""
+    from planner.sim.factory import PolicyOptions, learned_kind
+    from uavtrack.policy_io import open_policy, policy_path
 
     cells = []
     for f in files:
         scenario = _scenario(f)
         prints = {}
         for policy in policies:
-            open_policy(policy, scenario)  # a missing policy file is refused now, in one line
+            # A missing or unfit policy file is refused now, in one line.
+            open_policy(policy, scenario, PolicyOptions(policy_file=policy_file))
             kind = learned_kind(policy)
             prints[policy] = (
-                hashlib.sha256(shipped_policy_path(scenario, kind).read_bytes()).hexdigest()
+                hashlib.sha256(policy_path(scenario, kind, policy_file).read_bytes()).hexdigest()
                 if kind is not None else ""
             )  # fmt: skip
         length = scenario.time.steps if steps is None else steps
-        cells += [Cell(f, p, s, length, prints[p]) for p in policies for s in seeds]
+        given = "" if policy_file is None else str(policy_file)
+        cells += [
+            Cell(f, p, s, length, prints[p], given if prints[p] else "")
+            for p in policies
+            for s in seeds
+        ]
     return list(dict.fromkeys(cells))  # each cell once, in order
 
 
@@ -142,11 +152,21 @@ def run_cell(cell: Cell) -> dict[str, Any]:
     from planner.sim.metrics import run_metrics
     from planner.sim.simulator import Simulator
     from uavtrack.families import features
-    from uavtrack.policy_io import open_policy
+    from planner.sim.factory import PolicyOptions, learned_kind
+    from uavtrack.policy_io import ROOT, open_policy, policy_path
 
     started = time.perf_counter()
     scenario = _scenario(cell.scenario)
-    record = Simulator(scenario).run(open_policy(cell.policy, scenario), cell.seed, cell.steps)
+    options = PolicyOptions(policy_file=Path(cell.policy_file) if cell.policy_file else None)
+    policy = open_policy(cell.policy, scenario, options)
+    kind = learned_kind(cell.policy)
+    # The learned policy's file as the record names it (configs/policies/... for a shipped one).
+    flown = ""
+    if kind is not None and options.policy_file is None:
+        flown = str(policy_path(scenario, kind).relative_to(ROOT))
+    elif kind is not None:
+        flown = shown_path(cell.policy_file)
+    record = Simulator(scenario).run(policy, cell.seed, cell.steps)
     metrics = run_metrics(record).to_json()
     loss = metrics["tracking_loss"]
     return {
@@ -158,6 +178,7 @@ def run_cell(cell: Cell) -> dict[str, Any]:
         "d_min_m": scenario.algorithm.d_min_m,
         "policy": cell.policy,
         "policy_sha256": cell.policy_sha256,
+        **({"policy_file": flown} if flown else {}),
         **metrics,
         "total_loss": int(sum(loss.values())),  # type: ignore[union-attr]
         "wall_s": round(time.perf_counter() - started, 3),

@@ -55,6 +55,8 @@ NEAR_MARGIN_M = 10.0
 PARTNER_BANDS_M = (20.0, 60.0)  # partner distance bands: < 20, < 60, beyond
 PARTNER_QUADRANTS = 4
 N_ACTIONS = len(ACTIONS_RAD)
+#: The scenario name and hash of a policy file for any map.
+ANY_MAP = "any"
 
 
 def scenario_hash(scenario: Scenario) -> str:
@@ -84,10 +86,39 @@ def _sector(angle_rad: float, sectors: int) -> int:
     return int(a // (2 * math.pi / sectors)) % sectors
 
 
+#: The state space of a policy for any map (docs/paper-notes.md, "One policy for any map"):
+#: distances in units of each UAV's own sensing radius r and of its step V·Δt, so that a state
+#: means the same on every map. The distance to P̃ falls in sections of width r (the last one
+#: "beyond 5 r"); the partner bands are r/3 (close: the UAVs' sensing disks overlap most) and r;
+#: the near flag is a margin to d_min below 6 steps of flight (10 m is 6.7 steps in scenario 1).
+GENERAL_SECTIONS = 6
+GENERAL_PARTNER_BANDS_R = (1.0 / 3.0, 1.0)
+GENERAL_NEAR_STEPS = 6.0
+#: The ``units`` of a policy file's state space: metres (the paper's eq. 25, sections of width
+#: d̄ that span one map) or each UAV's sensing radius (any map).
+UNITS_MAP = "m"
+UNITS_GENERAL = "sensing-radius"
+
+
 @dataclass(frozen=True)
 class StateSpace:
+    """Eq. (25), extended. With ``general`` off, distances are in metres: sections of width
+    ``d_bar_m``, partner bands :data:`PARTNER_BANDS_M`, the near margin :data:`NEAR_MARGIN_M`.
+    With it on, the unit of every distance is the deciding UAV's sensing radius r (sections of
+    width ``d_bar_m`` r, partner bands :data:`GENERAL_PARTNER_BANDS_R` r) and the near margin
+    is :data:`GENERAL_NEAR_STEPS` steps V·Δt: the same table then flies any map."""
+
     sections: int
     d_bar_m: float
+    general: bool = False
+
+    @classmethod
+    def for_any_map(cls) -> StateSpace:
+        return cls(GENERAL_SECTIONS, 1.0, general=True)
+
+    @property
+    def units(self) -> str:
+        return UNITS_GENERAL if self.general else UNITS_MAP
 
     @property
     def size(self) -> int:
@@ -97,19 +128,45 @@ class StateSpace:
     def partner_size(self) -> int:
         return (len(PARTNER_BANDS_M) + 1) * PARTNER_QUADRANTS
 
+    def section_width_m(self, radius_m: float) -> float:
+        return self.d_bar_m * radius_m if self.general else self.d_bar_m
+
+    def partner_bands_m(self, radius_m: float) -> tuple[float, ...]:
+        if self.general:
+            return tuple(b * radius_m for b in GENERAL_PARTNER_BANDS_R)
+        return PARTNER_BANDS_M
+
+    def near_margin_m(self, step_m: float) -> float:
+        """The margin to d_min under which a UAV is "near" (``step_m``: its V·Δt)."""
+        return GENERAL_NEAR_STEPS * step_m if self.general else NEAR_MARGIN_M
+
     def own(
-        self, position_m: FloatArray, heading_rad: float, target_m: FloatArray, near: bool
+        self,
+        position_m: FloatArray,
+        heading_rad: float,
+        target_m: FloatArray,
+        near: bool,
+        radius_m: float = 1.0,
     ) -> int:
+        """The UAV's own state: section of its distance to P̃ (``target_m``), bearing sector of
+        P̃ from its heading, near flag. ``radius_m``: its sensing radius (general space only)."""
         d = target_m - position_m
         dist = float(np.hypot(d[0], d[1]))
-        sec = distance_section(dist, self.d_bar_m, self.sections)
+        sec = distance_section(dist, self.section_width_m(radius_m), self.sections)
         bearing = math.atan2(d[1], d[0]) - heading_rad if dist > 1e-9 else 0.0
         return (sec * BEARING_SECTORS + _sector(bearing, BEARING_SECTORS)) * 2 + int(near)
 
-    def partner(self, position_m: FloatArray, heading_rad: float, other_m: FloatArray) -> int:
+    def partner(
+        self,
+        position_m: FloatArray,
+        heading_rad: float,
+        other_m: FloatArray,
+        radius_m: float = 1.0,
+    ) -> int:
+        """The partner's place as the UAV sees it: distance band x bearing quadrant."""
         d = other_m - position_m
         dist = float(np.hypot(d[0], d[1]))
-        band = int(np.searchsorted(PARTNER_BANDS_M, dist))
+        band = int(np.searchsorted(self.partner_bands_m(radius_m), dist))
         quad = _sector(math.atan2(d[1], d[0]) - heading_rad, PARTNER_QUADRANTS)
         return band * PARTNER_QUADRANTS + quad
 
@@ -147,6 +204,9 @@ class QPolicy:
     #: The learned choice is restricted to actions within this angle of the strategy policy's
     #: own action (180: all 13 actions, the paper's setting); see docs/paper-notes.md.
     trust_deg: float = 180.0
+    #: A fresh table in the state space for any map (:meth:`StateSpace.for_any_map`), not
+    #: the sections of one map's d̄ (ignored when ``space`` is given).
+    general: bool = False
     q: FloatArray | None = None
     space: StateSpace | None = None
     name: str = ""
@@ -163,7 +223,11 @@ class QPolicy:
 
     def ensure_tables(self, scenario: Scenario) -> None:
         if self.space is None:
-            self.space = StateSpace(sections_for(scenario), scenario.algorithm.d_bar_m)
+            self.space = (
+                StateSpace.for_any_map()
+                if self.general
+                else StateSpace(sections_for(scenario), scenario.algorithm.d_bar_m)
+            )
         if self.q is None:
             s = self.space
             shape = (
@@ -235,6 +299,7 @@ class QPolicy:
         pos = snapshot.uav_positions_m()
         head = snapshot.uav_headings_rad()
         speeds = np.array([u.speed_mps for u in snapshot.uavs])
+        radius = np.array([u.sensing_radius_m for u in snapshot.uavs])
         n = len(pos)
         aims = np.array([p.virtual_point_m for p in info.plans])
         self._world = world
@@ -258,14 +323,22 @@ class QPolicy:
             limit = snapshot.uavs[i].turn_limit_rad
             m = np.where(np.abs(ACTIONS_RAD) <= limit + 1e-9, m, -np.inf)
             margins.append(m)
-            near = bool(d_uo[i] - a.d_min_m < NEAR_MARGIN_M)
-            states[i] = self.space.own(pos[i], float(head[i]), aims[i], near)
-            pstates[i] = self.space.partner(pos[i], float(head[i]), pos[partner[i]]) if n > 1 else 0
+            near_m = self.space.near_margin_m(float(speeds[i]) * snapshot.dt_s)
+            near = bool(d_uo[i] - a.d_min_m < near_m)
+            r_i = float(radius[i])
+            states[i] = self.space.own(pos[i], float(head[i]), aims[i], near, r_i)
+            pstates[i] = (
+                self.space.partner(pos[i], float(head[i]), pos[partner[i]], r_i) if n > 1 else 0
+            )
         # p_ji: each UAV's place as its partner sees it (the partner's own nearest UAV may be
         # another one, so this is not pstates[partner]).
         seen = np.array(
             [
-                self.space.partner(pos[partner[i]], float(head[partner[i]]), pos[i]) if n > 1 else 0
+                self.space.partner(
+                    pos[partner[i]], float(head[partner[i]]), pos[i], float(radius[partner[i]])
+                )
+                if n > 1
+                else 0
                 for i in range(n)
             ],
             dtype=np.int64,
@@ -341,7 +414,6 @@ class QPolicy:
             for i in range(n)
         ]
         # Bookkeeping for eq. (30).
-        radius = np.array([u.sensing_radius_m for u in snapshot.uavs])
         tracks = snapshot.track_positions_m()
         if len(tracks):
             self._sensing.append(sensing_performance(pos, tracks, radius, world).sum(axis=1))
@@ -384,26 +456,47 @@ class QPolicy:
 
     # ------------------------------------------------------------------ files
 
-    def to_json(self, scenario: Scenario, training: dict[str, object]) -> dict[str, object]:
+    def to_json(
+        self, scenario: Scenario | None, training: dict[str, object]
+    ) -> dict[str, object]:
+        """The policy file's content. ``scenario``: the one it was trained for (None for a
+        policy in the state space for any map, which flies every scenario)."""
         assert self.q is not None and self.space is not None
+        if (scenario is None) != self.space.general:
+            raise ValueError("a policy for any map has no scenario; a map's policy needs one")
         flat = self.q.ravel()
         nz = np.nonzero(np.abs(flat) > 1e-9)[0]
-        return {
-            "format": POLICY_FORMAT,
-            "version": POLICY_VERSION,
-            "kind": self.kind,
-            "scenario": scenario.name,
-            "scenario_hash": scenario_hash(scenario),
-            "training": training,
-            "trust_deg": self.trust_deg,
-            "state_space": {
+        # A map's file has no "units" (metres: the format of every file before the state
+        # space for any map existed, so that retraining one gives the same bytes).
+        space: dict[str, object] = (
+            {
+                "units": UNITS_GENERAL,
+                "sections": self.space.sections,
+                "d_bar_r": self.space.d_bar_m,
+                "bearing_sectors": BEARING_SECTORS,
+                "near_steps": GENERAL_NEAR_STEPS,
+                "partner_bands_r": [round(b, 6) for b in GENERAL_PARTNER_BANDS_R],
+                "partner_quadrants": PARTNER_QUADRANTS,
+            }
+            if self.space.general
+            else {
                 "sections": self.space.sections,
                 "d_bar_m": self.space.d_bar_m,
                 "bearing_sectors": BEARING_SECTORS,
                 "near_margin_m": NEAR_MARGIN_M,
                 "partner_bands_m": list(PARTNER_BANDS_M),
                 "partner_quadrants": PARTNER_QUADRANTS,
-            },
+            }
+        )
+        return {
+            "format": POLICY_FORMAT,
+            "version": POLICY_VERSION,
+            "kind": self.kind,
+            "scenario": scenario.name if scenario is not None else ANY_MAP,
+            "scenario_hash": scenario_hash(scenario) if scenario is not None else ANY_MAP,
+            "training": training,
+            "trust_deg": self.trust_deg,
+            "state_space": space,
             "shape": list(self.q.shape),
             "q_index": nz.tolist(),
             "q_value": [round(float(v), 4) for v in flat[nz]],
@@ -422,7 +515,19 @@ class QPolicy:
             )
         if kind is not None and data.get("kind") != kind:
             raise PolicyFileError(f"{source}: holds a {data.get('kind')} policy, not {kind}")
-        if data.get("scenario_hash") != scenario_hash(scenario):
+        try:
+            units = data["state_space"].get("units", UNITS_MAP)
+        except (KeyError, AttributeError):
+            raise PolicyFileError(f"{source}: damaged policy file (no state_space)") from None
+        if units not in (UNITS_MAP, UNITS_GENERAL):
+            raise PolicyFileError(f"{source}: state space in unknown units {units!r}")
+        general = units == UNITS_GENERAL
+        if general != (data.get("scenario_hash") == ANY_MAP):
+            raise PolicyFileError(
+                f"{source}: damaged policy file (units {units!r} with scenario hash"
+                f" {data.get('scenario_hash')!r})"
+            )
+        if not general and data.get("scenario_hash") != scenario_hash(scenario):
             raise PolicyFileError(
                 f"{source}: trained for scenario {data.get('scenario')!r} (hash"
                 f" {data.get('scenario_hash')}), not for {scenario.source} (hash"
@@ -433,8 +538,12 @@ class QPolicy:
             q = np.zeros(int(np.prod(shape)))
             q[np.asarray(data["q_index"], dtype=np.int64)] = np.asarray(data["q_value"], float)
             q = q.reshape(shape)
-            space = StateSpace(
-                int(data["state_space"]["sections"]), float(data["state_space"]["d_bar_m"])
+            space = (
+                StateSpace.for_any_map()
+                if general
+                else StateSpace(
+                    int(data["state_space"]["sections"]), float(data["state_space"]["d_bar_m"])
+                )
             )
             trust = float(data.get("trust_deg", 180.0))
         except (KeyError, TypeError, ValueError, IndexError) as exc:
@@ -443,8 +552,8 @@ class QPolicy:
             raise PolicyFileError(f"{source}: damaged policy file (a Q value is not a number)")
         if not 0.0 <= trust <= 180.0:
             raise PolicyFileError(f"{source}: trust_deg {trust:g} is not in [0, 180]")
-        policy = cls(kind=str(data["kind"]), q=q, space=space, trust_deg=trust)
-        expected = cls(kind=policy.kind)
+        policy = cls(kind=str(data["kind"]), q=q, space=space, trust_deg=trust, general=general)
+        expected = cls(kind=policy.kind, general=general)
         expected.ensure_tables(scenario)
         assert expected.q is not None
         if expected.q.shape != q.shape:
@@ -463,5 +572,6 @@ def random_table_control(policy: QPolicy, rng: np.random.Generator, name: str) -
         q=rng.random(policy.q.shape),
         space=policy.space,
         trust_deg=policy.trust_deg,
+        general=policy.general,
         name=name,
     )

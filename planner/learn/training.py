@@ -1,6 +1,7 @@
 """Training a Q policy in the in-process simulator (Sect. 4 and 5: 500 cycles of 80 steps).
 
-Cycle c flies the scenario for ``steps`` decision steps from its start with world seed
+Cycle c flies the scenario (of several, scenario c mod K, in the order given: a policy for any
+map learns on all of them in turn) for ``steps`` decision steps from its start with world seed
 ``seeds[c]`` (seeds disjoint from every evaluation range: see :data:`TRAINING_SEED_BASE`),
 learning as it flies, then closes the cycle: the last step's own reward of eq. (29) from where
 the UAVs ended, plus the Φ-band term (eq. 29-30). The exploration
@@ -10,7 +11,7 @@ linearly to 0 over the cycles. Same arguments, same tables.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,7 +38,7 @@ def training_seeds(seed: int, cycles: int) -> list[int]:
 
 
 def train(
-    scenario: Scenario,
+    scenario: Scenario | Sequence[Scenario],
     kind: str,
     cycles: int,
     steps: int,
@@ -47,16 +48,26 @@ def train(
     epsilon0: float,
     progress: Callable[[int, int, float], None] | None = None,
     trust_deg: float = 180.0,
+    general: bool = False,
 ) -> TrainingResult:
-    sim = Simulator(scenario)
-    policy = QPolicy(kind=kind, learning=True, sigma=sigma, gamma=gamma, trust_deg=trust_deg)
+    """``general``: learn in the state space for any map (planner.learn.nashq.StateSpace);
+    required when there is more than one scenario (their maps' sections differ)."""
+    scenarios = [scenario] if isinstance(scenario, Scenario) else list(scenario)
+    if not scenarios:
+        raise ValueError("training needs at least one scenario")
+    if len(scenarios) > 1 and not general:
+        raise ValueError("training on several scenarios needs the state space for any map")
+    sims = [Simulator(s) for s in scenarios]
+    policy = QPolicy(
+        kind=kind, learning=True, sigma=sigma, gamma=gamma, trust_deg=trust_deg, general=general
+    )
     seeds = training_seeds(seed, cycles)
     avg_q: list[float] = []
     phis: list[float] = []
     for c, world_seed in enumerate(seeds):
         policy.epsilon = epsilon0 * (1.0 - c / max(cycles, 1))
         policy.taken_q = []
-        record = sim.run(policy, world_seed, steps=steps)
+        record = sims[c % len(sims)].run(policy, world_seed, steps=steps)
         phi = float(record.sensing.sum())
         policy.finish_cycle(phi, record.uav_position_m[-1])
         avg_q.append(float(np.mean(policy.taken_q)) if policy.taken_q else 0.0)

@@ -246,9 +246,10 @@ def steer_toward(
     return Steering(steered, actions, safe)
 
 
-#: At most this many worlds' planning maps are kept over resets (each holds its world alive, so a
-#: key, the world's id, cannot be reused while its map is kept).
-MAPS_KEPT = 4
+#: At most this many planning maps are kept over resets, the oldest dropped first (each holds its
+#: world alive, so a key, the world's id with the map's d_min and resolution, cannot be reused
+#: while its map is kept). Training on a family of scenarios visits each in turn.
+MAPS_KEPT = 16
 
 
 @dataclass
@@ -273,12 +274,14 @@ class StrategyPolicy:
 
     def reset(self, scenario: Scenario, rng: np.random.Generator) -> None:
         del rng  # deterministic
-        # A planning map depends on the world alone, so the maps are kept over the runs of one
-        # scenario (training resets the policy every cycle; one map of scenario 2 costs ~0.4 s).
-        maps: dict[int, PlanningMap] | None = getattr(self, "_maps", None)
-        same = getattr(self, "_scenario", None) is scenario
-        if maps is None or not same or len(maps) > MAPS_KEPT:
+        # A planning map depends on the world, d_min and the resolution alone, so the maps are
+        # kept over runs (training resets the policy every cycle, on one scenario or on several
+        # in turn; one map of scenario 2 costs ~0.4 s).
+        maps: dict[tuple[int, float, float], PlanningMap] | None = getattr(self, "_maps", None)
+        if maps is None:
             maps = {}
+        while len(maps) > MAPS_KEPT:
+            del maps[next(iter(maps))]
         self._maps = maps
         self._scenario = scenario
         self._memory = BranchMemory()
@@ -289,7 +292,7 @@ class StrategyPolicy:
         self.last_predictions = {}
 
     def planning_map(self, world: WorldMap, d_min_m: float, resolution_m: float) -> PlanningMap:
-        key = id(world)
+        key = (id(world), float(d_min_m), float(resolution_m))
         if key not in self._maps:
             self._maps[key] = PlanningMap(world, d_min_m, resolution_m)
         return self._maps[key]

@@ -234,3 +234,32 @@ def test_open_policy_flies_the_given_general_file_on_any_scenario(small_mapping,
     control = open_policy("iql-random", unseen, PolicyOptions(policy_file=path))
     assert control.general and control.space == StateSpace.for_any_map()
     assert not np.array_equal(control.q, r.policy.q)  # the control's random table
+
+
+def test_no_policy_file_for_a_scenario_names_both_places(small_mapping, monkeypatch, tmp_path):
+    from uavtrack import policy_io
+
+    monkeypatch.setattr(policy_io, "POLICY_DIR", policy_io.ROOT / "configs" / "nowhere")
+    unseen = scenario_from_mapping(_other_map(small_mapping), "b.yaml")
+    with pytest.raises(PolicyFileError) as err:
+        open_policy("iql", unseen)
+    assert str(err.value) == (
+        "no policy file for elsewhere: neither configs/nowhere/elsewhere_iql.json nor"
+        " configs/nowhere/general_iql.json (train one with `uavtrack train`, or `make policies`)"
+    )
+
+
+@pytest.mark.parametrize(
+    ("key", "value"),
+    [("near_steps", 5.0), ("partner_bands_r", [0.25, 1.0]), ("d_bar_r", 2.0),
+     ("bearing_sectors", 4), ("partner_quadrants", 8), ("sections", 7)],
+)  # fmt: skip
+def test_a_general_file_whose_states_mean_something_else_is_refused(small_mapping, key, value):
+    a = scenario_from_mapping(small_mapping, "a.yaml")
+    policy = QPolicy(kind="nashq", general=True)
+    policy.ensure_tables(a)
+    data = json.loads(json.dumps(policy.to_json(None, {})))
+    assert QPolicy.from_json(data, a, "g.json", "nashq").general
+    data["state_space"][key] = value
+    with pytest.raises(PolicyFileError, match=f"state space {key} .* is not this version's"):
+        QPolicy.from_json(data, a, "g.json", "nashq")

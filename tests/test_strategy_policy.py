@@ -780,3 +780,17 @@ def test_up_to_maps_kept_worlds_survive_a_reset(small_mapping):
     policy.reset(sc, np.random.default_rng(0))
     assert len(policy._maps) == MAPS_KEPT
     assert all(policy.planning_map(w, sc.algorithm.d_min_m, 1.0) is m for w, m in zip(worlds, maps))
+
+
+def test_the_kept_maps_drop_the_least_recently_used_first(small_mapping):
+    from planner.tactics.strategy_policy import MAPS_KEPT
+
+    sc = scenario_from_mapping(small_mapping, "small")
+    policy = StrategyPolicy()
+    policy.reset(sc, np.random.default_rng(0))
+    worlds = [WorldMap.from_scenario(sc) for _ in range(MAPS_KEPT + 1)]
+    maps = [policy.planning_map(w, sc.algorithm.d_min_m, 1.0) for w in worlds]
+    assert policy.planning_map(worlds[0], sc.algorithm.d_min_m, 1.0) is maps[0]  # used again
+    policy.reset(sc, np.random.default_rng(0))
+    kept = list(policy._maps.values())
+    assert len(kept) == MAPS_KEPT and maps[1] not in kept and kept[-1] is maps[0]

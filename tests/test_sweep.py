@@ -486,3 +486,18 @@ def test_a_policy_file_for_no_or_two_kinds_of_learned_policy_is_refused(tmp_path
         )  # fmt: skip
         assert out.returncode == 2, out.stderr
         assert len(out.stderr.strip().splitlines()) == 1 and message in out.stderr, out.stderr
+
+
+def test_a_policy_file_changed_after_planning_is_not_flown_under_the_old_hash(tmp_path):
+    import shutil
+
+    given = tmp_path / "mine.json"
+    shutil.copy(ROOT / "configs" / "policies" / "scenario1_iql.json", given)
+    files = sweep.scenario_files([ROOT / "configs" / "scenario1.yaml"])
+    (cell,) = sweep.plan_cells(files, ["iql"], [0], steps=2, policy_file=given)
+    assert cell.policy_file == str(given.resolve())
+    data = json.loads(given.read_text())
+    data["training"]["note"] = "retrained"
+    given.write_text(json.dumps(data))
+    with pytest.raises(ConfigError, match="changed since the sweep was planned"):
+        sweep.run_cell(cell)

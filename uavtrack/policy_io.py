@@ -23,6 +23,15 @@ def shipped_policy_path(scenario: Scenario, kind: str) -> Path:
     return POLICY_DIR / f"{scenario.name}_{kind}.json"
 
 
+def policy_label(path: Path) -> str:
+    """A policy file as messages and records name it: relative to the project when it lies in
+    it (configs/policies/...), else as given."""
+    try:
+        return str(Path(path).resolve().relative_to(ROOT))
+    except ValueError:
+        return str(path)
+
+
 def general_policy_path(kind: str) -> Path:
     """configs/policies/general_<kind>.json: the shipped policy for any map."""
     return POLICY_DIR / f"general_{kind}.json"
@@ -56,7 +65,14 @@ def open_policy(name: str, scenario: Scenario, options: PolicyOptions | None = N
     learned = None
     kind = learned_kind(name)
     if kind is not None:
-        learned = load_policy(policy_path(scenario, kind, opt.policy_file), scenario, kind)
+        path = policy_path(scenario, kind, opt.policy_file)
+        if opt.policy_file is None and not path.is_file():
+            raise PolicyFileError(
+                f"no policy file for {scenario.name}: neither"
+                f" {policy_label(shipped_policy_path(scenario, kind))} nor"
+                f" {policy_label(path)} (train one with `uavtrack train`, or `make policies`)"
+            )
+        learned = load_policy(path, scenario, kind)
     return make_policy(name, scenario, opt, learned=learned)
 
 

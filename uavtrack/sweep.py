@@ -73,9 +73,11 @@ class Cell:
     seed: int
     steps: int
     policy_sha256: str = ""
-    #: The learned policy's file when not the shipped one (``--policy-file``); workers read it,
-    #: so on a Ray cluster it must be where they can read it.
+    #: The learned policy's file when not the shipped one (``--policy-file``), as an absolute
+    #: path: workers read it there (on a Ray cluster, every node must see it at that path).
     policy_file: str = ""
+    #: The learned policy's file as the records name it.
+    policy_label: str = ""
 
     @property
     def key(self) -> tuple[str, str, str, int, int]:
@@ -119,27 +121,26 @@ def plan_cells(
     scenario's own); each learned policy checked to have its file for each scenario before
     anything runs (``policy_file``, or the shipped one: uavtrack.policy_io.policy_path)."""
     from planner.sim.factory import PolicyOptions, learned_kind
-    from uavtrack.policy_io import open_policy, policy_path
+    from uavtrack.policy_io import open_policy, policy_label, policy_path
 
+    given = "" if policy_file is None else str(Path(policy_file).resolve())
     cells = []
     for f in files:
         scenario = _scenario(f)
-        prints = {}
+        learned: dict[str, tuple[str, str, str]] = {}  # policy -> (SHA-256, file, label)
         for policy in policies:
             # A missing or unfit policy file is refused now, in one line.
             open_policy(policy, scenario, PolicyOptions(policy_file=policy_file))
             kind = learned_kind(policy)
-            prints[policy] = (
-                hashlib.sha256(policy_path(scenario, kind, policy_file).read_bytes()).hexdigest()
-                if kind is not None else ""
-            )  # fmt: skip
+            if kind is None:
+                learned[policy] = ("", "", "")
+                continue
+            path = policy_path(scenario, kind, policy_file)
+            sha = hashlib.sha256(path.read_bytes()).hexdigest()
+            label = shown_path(str(path)) if given else policy_label(path)
+            learned[policy] = (sha, given, label)
         length = scenario.time.steps if steps is None else steps
-        given = "" if policy_file is None else str(policy_file)
-        cells += [
-            Cell(f, p, s, length, prints[p], given if prints[p] else "")
-            for p in policies
-            for s in seeds
-        ]
+        cells += [Cell(f, p, s, length, *learned[p]) for p in policies for s in seeds]
     return list(dict.fromkeys(cells))  # each cell once, in order
 
 
@@ -153,19 +154,20 @@ def run_cell(cell: Cell) -> dict[str, Any]:
     from planner.sim.simulator import Simulator
     from uavtrack.families import features
     from planner.sim.factory import PolicyOptions, learned_kind
-    from uavtrack.policy_io import ROOT, open_policy, policy_path
+    from uavtrack.policy_io import open_policy, policy_path
 
     started = time.perf_counter()
     scenario = _scenario(cell.scenario)
     options = PolicyOptions(policy_file=Path(cell.policy_file) if cell.policy_file else None)
-    policy = open_policy(cell.policy, scenario, options)
     kind = learned_kind(cell.policy)
-    # The learned policy's file as the record names it (configs/policies/... for a shipped one).
-    flown = ""
-    if kind is not None and options.policy_file is None:
-        flown = str(policy_path(scenario, kind).relative_to(ROOT))
-    elif kind is not None:
-        flown = shown_path(cell.policy_file)
+    if kind is not None:
+        # The file flown must be the one the cell was planned with (its key holds the hash).
+        path = policy_path(scenario, kind, options.policy_file)
+        if hashlib.sha256(path.read_bytes()).hexdigest() != cell.policy_sha256:
+            raise ConfigError(
+                f"{path}: changed since the sweep was planned; start the sweep again"
+            )
+    policy = open_policy(cell.policy, scenario, options)
     record = Simulator(scenario).run(policy, cell.seed, cell.steps)
     metrics = run_metrics(record).to_json()
     loss = metrics["tracking_loss"]
@@ -178,7 +180,7 @@ def run_cell(cell: Cell) -> dict[str, Any]:
         "d_min_m": scenario.algorithm.d_min_m,
         "policy": cell.policy,
         "policy_sha256": cell.policy_sha256,
-        **({"policy_file": flown} if flown else {}),
+        **({"policy_file": cell.policy_label} if cell.policy_label else {}),
         **metrics,
         "total_loss": int(sum(loss.values())),  # type: ignore[union-attr]
         "wall_s": round(time.perf_counter() - started, 3),

@@ -126,7 +126,7 @@ class StateSpace:
 
     @property
     def partner_size(self) -> int:
-        return (len(PARTNER_BANDS_M) + 1) * PARTNER_QUADRANTS
+        return (len(self.partner_bands_m(1.0)) + 1) * PARTNER_QUADRANTS
 
     def section_width_m(self, radius_m: float) -> float:
         return self.d_bar_m * radius_m if self.general else self.d_bar_m
@@ -548,6 +548,8 @@ class QPolicy:
             trust = float(data.get("trust_deg", 180.0))
         except (KeyError, TypeError, ValueError, IndexError) as exc:
             raise PolicyFileError(f"{source}: damaged policy file ({exc})") from None
+        if general:
+            _check_general_space(data["state_space"], source)
         if not np.isfinite(q).all():  # JSON null (or NaN) would load as NaN, and win no argmax
             raise PolicyFileError(f"{source}: damaged policy file (a Q value is not a number)")
         if not 0.0 <= trust <= 180.0:
@@ -559,6 +561,24 @@ class QPolicy:
         if expected.q.shape != q.shape:
             raise PolicyFileError(f"{source}: table shape {shape} does not fit this version")
         return policy
+
+
+def _check_general_space(written: dict[str, object], source: str) -> None:
+    """A file for any map holds the meaning of its states: refused if it is not this code's."""
+    ours = {
+        "sections": GENERAL_SECTIONS,
+        "d_bar_r": 1.0,
+        "bearing_sectors": BEARING_SECTORS,
+        "near_steps": GENERAL_NEAR_STEPS,
+        "partner_bands_r": [round(b, 6) for b in GENERAL_PARTNER_BANDS_R],
+        "partner_quadrants": PARTNER_QUADRANTS,
+    }
+    for key, value in ours.items():
+        if written.get(key) != value:
+            raise PolicyFileError(
+                f"{source}: state space {key} {written.get(key)!r} is not this version's"
+                f" {value!r}; retrain it with `uavtrack train`"
+            )
 
 
 def random_table_control(policy: QPolicy, rng: np.random.Generator, name: str) -> QPolicy:

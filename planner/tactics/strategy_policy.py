@@ -295,6 +295,8 @@ class StrategyPolicy:
         key = (id(world), float(d_min_m), float(resolution_m))
         if key not in self._maps:
             self._maps[key] = PlanningMap(world, d_min_m, resolution_m)
+        else:  # the least recently used map goes first
+            self._maps[key] = self._maps.pop(key)
         return self._maps[key]
 
     # ------------------------------------------------------------------ eq. (6) memory

@@ -72,10 +72,24 @@ FLY_TRUST_scenario1_iql ?= 15
 FLY_TRUST_scenario2_nashq ?= 15
 FLY_TRUST_scenario2_iql ?= 15
 POLICIES := $(foreach s,scenario1 scenario2,$(foreach k,nashq iql,configs/policies/$(s)_$(k).json))
+# The policies for any map (configs/policies/general_<kind>.json, flown on every scenario without
+# a file of its own): the same training over the development scenarios of configs/training
+# (drawn from the families with family seed 3) and the paper's two, in turn, in the state space
+# for any map; one flying region for all maps, chosen once on other development scenarios
+# (docs/paper-notes.md, "One policy for any map").
+TRAINING_SCENARIOS := configs/training configs/scenario1.yaml configs/scenario2.yaml
+FLY_TRUST_general_nashq ?= 15
+FLY_TRUST_general_iql ?= 15
+GENERAL := configs/policies/general_nashq.json configs/policies/general_iql.json
+POLICIES += $(GENERAL)
 
 policies: $(STAMP)
 	rm -f $(POLICIES)
 	$(MAKE) $(POLICIES)
+
+$(GENERAL): configs/policies/general_%.json: | $(STAMP)
+	$(BIN)/uavtrack train $(TRAINING_SCENARIOS) --kind $* --seed 0 --trust-deg $(TRUST_DEG) \
+		--fly-trust-deg $(FLY_TRUST_general_$*) --out $@
 
 configs/policies/%.json: | $(STAMP)
 	$(BIN)/uavtrack train configs/$(firstword $(subst _, ,$*)).yaml \

@@ -263,3 +263,28 @@ def test_a_general_file_whose_states_mean_something_else_is_refused(small_mappin
     data["state_space"][key] = value
     with pytest.raises(PolicyFileError, match=f"state space {key} .* is not this version's"):
         QPolicy.from_json(data, a, "g.json", "nashq")
+
+
+@pytest.mark.parametrize("kind", ["nashq", "iql"])
+def test_the_shipped_policy_for_any_map_flies_a_generated_scenario_it_never_saw(tmp_path, kind):
+    """configs/policies/general_<kind>.json, found by itself for a scenario without a file of its
+    own, flies a freshly drawn scenario of a family (a development seed no training used): its
+    table is the shipped one, learning changes some actions, no run breaks d_min."""
+    from planner.sim.metrics import run_metrics
+    from uavtrack.config_io import load_scenario
+
+    assert main(["scenarios", "generate", "--family", "cluttered", "--seed", "11", "--count", "1",
+                 "--out", str(tmp_path)]) == 0  # fmt: skip
+    (path,) = tmp_path.glob("*.yaml")
+    scenario = load_scenario(path)
+    shipped = json.loads(general_policy_path(kind).read_text())
+    trained_on = {s["hash"] for s in shipped["training"]["scenarios"]}
+    assert scenario_hash(scenario) not in trained_on and len(trained_on) == 10
+    assert shipped["trust_deg"] == 15.0 and shipped["training"]["cycles"] == 500
+    policy = open_policy(kind, scenario)
+    assert policy.general and policy.trust_deg == 15.0
+    assert np.count_nonzero(policy.q) == len(shipped["q_index"]) > 1000
+    record = Simulator(scenario).run(policy, 5, steps=40)
+    assert 0 < policy.overrides < policy.decisions == 40 * len(scenario.uavs)
+    metrics = run_metrics(record)
+    assert metrics.min_uav_separation_m >= scenario.algorithm.d_min_m

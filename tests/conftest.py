@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import copy
 import fcntl
+import signal
 import socket
 import subprocess
 import sys
@@ -106,6 +107,18 @@ def straight_recording(tmp_path: Path) -> Path:
     path = tmp_path / "straight.csv"
     path.write_text("\n".join(rows) + "\n", encoding="utf-8")
     return path
+
+
+def _default_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+@pytest.fixture
+def terminal_sigint():
+    """A ``preexec_fn`` for a child that must see Ctrl-C as a terminal delivers it: a test run
+    started in the background (`make test &`) inherits SIGINT ignored, and Python then never
+    raises KeyboardInterrupt."""
+    return _default_sigint
 
 
 @pytest.fixture

@@ -151,23 +151,19 @@ def test_tlog_reads_back_with_pymavlink(tmp_path, port_offset):
         assert kinds.get(kind, 0) > 0, kinds
 
 
-def _default_sigint() -> None:
-    # A test run started in the background (`make test &`) inherits SIGINT ignored, and Python
-    # then never raises KeyboardInterrupt; the demo must see Ctrl-C as a terminal delivers it.
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
-
-
-def _start_demo(tmp_path: Path, port_offset: int) -> subprocess.Popen[str]:
+def _start_demo(tmp_path: Path, port_offset: int, preexec) -> subprocess.Popen[str]:
     return subprocess.Popen(
         [PY, "-m", "uavtrack.cli", "demo", str(ROOT / "configs" / "scenario1.yaml"),
          "--port-offset", str(port_offset), "--out", str(tmp_path)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT,
-        preexec_fn=_default_sigint,
+        preexec_fn=preexec,
     )  # fmt: skip
 
 
-def test_demo_reports_a_dead_companion_and_stops_the_rest(tmp_path, port_offset, wait_for_text):
-    demo = _start_demo(tmp_path, port_offset)
+def test_demo_reports_a_dead_companion_and_stops_the_rest(
+    tmp_path, port_offset, wait_for_text, terminal_sigint
+):
+    demo = _start_demo(tmp_path, port_offset, terminal_sigint)
     try:
         wait_for_text(tmp_path / "stack" / "companion2.log", " step 3:", 120.0)
         victim = next(
@@ -183,8 +179,8 @@ def test_demo_reports_a_dead_companion_and_stops_the_rest(tmp_path, port_offset,
     assert _children_of_offset(port_offset) == []
 
 
-def test_demo_ctrl_c_stops_every_process(tmp_path, port_offset, wait_for_text):
-    demo = _start_demo(tmp_path, port_offset)
+def test_demo_ctrl_c_stops_every_process(tmp_path, port_offset, wait_for_text, terminal_sigint):
+    demo = _start_demo(tmp_path, port_offset, terminal_sigint)
     try:
         wait_for_text(tmp_path / "stack" / "companion2.log", " step 3:", 120.0)
         assert len(_children_of_offset(port_offset)) == 6  # mock, ground station, 4 companions

@@ -197,7 +197,9 @@ def _children(pid: int) -> list[int]:
 
 @pytest.mark.integration
 @pytest.mark.parametrize("signame, code", [("SIGINT", 130), ("SIGTERM", 143)])
-def test_a_signal_stops_the_sweep_and_the_same_command_runs_the_rest(tmp_path, signame, code):
+def test_a_signal_stops_the_sweep_and_the_same_command_runs_the_rest(
+    tmp_path, signame, code, terminal_sigint
+):
     """Ctrl-C (SIGINT) or SIGTERM, to the sweep's process alone, in the middle of a sweep with
     two workers: it exits (130 / 143) and its workers with it, the records of the runs that
     ended are kept; the same command again runs only the others, and every cell is recorded
@@ -210,7 +212,7 @@ def test_a_signal_stops_the_sweep_and_the_same_command_runs_the_rest(tmp_path, s
     cmd = [sys.executable, "-m", "uavtrack.cli", "sweep", str(a), str(b), "--seeds", "0-3",
            "--jobs", "2", "--out", str(out)]  # fmt: skip
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)  # fmt: skip
+                            text=True, preexec_fn=terminal_sigint)  # fmt: skip
     records = out / sweep.RECORDS
     deadline = time.monotonic() + 120
     while not (records.exists() and records.read_text().count("\n") >= 2):

@@ -122,10 +122,12 @@ def test_training_on_several_scenarios_visits_them_in_turn(small_mapping, monkey
     assert [s for _, s in flown] == list(result.seeds)
     assert result.policy.space == StateSpace.for_any_map()
     assert result.policy.q.shape == (96, 12, 13, 13) and np.count_nonzero(result.policy.q) > 0
-    with pytest.raises(ValueError, match="state space for any map"):
+    with pytest.raises(ValueError) as err:
         train([a, b], "nashq", cycles=1, steps=2, seed=0, sigma=0.6, gamma=0.9, epsilon0=0.1)
-    with pytest.raises(ValueError, match="at least one scenario"):
+    assert str(err.value) == "training on several scenarios needs the state space for any map"
+    with pytest.raises(ValueError) as err:
         train([], "nashq", cycles=1, steps=2, seed=0, sigma=0.6, gamma=0.9, epsilon0=0.1)
+    assert str(err.value) == "training needs at least one scenario"
 
 
 def test_training_for_any_map_is_reproducible_and_depends_on_the_order(small_mapping):
@@ -162,18 +164,23 @@ def test_a_general_file_flies_a_scenario_it_never_saw_and_a_map_file_does_not(sm
         QPolicy.from_json(m.policy.to_json(a, {}), unseen, "m.json", "nashq")
     # Files whose units and scenario disagree, or in units nobody knows, are refused.
     bad = dict(data, scenario_hash=scenario_hash(unseen))
-    with pytest.raises(PolicyFileError, match="units 'sensing-radius' with scenario hash"):
+    with pytest.raises(PolicyFileError) as err:
         QPolicy.from_json(bad, unseen, "g.json", "nashq")
+    assert str(err.value) == (
+        f"g.json: damaged policy file (units 'sensing-radius' with scenario hash"
+        f" '{scenario_hash(unseen)}')"
+    )
     bad = dict(data, state_space=dict(data["state_space"], units="furlongs"))
     with pytest.raises(PolicyFileError, match="unknown units 'furlongs'"):
         QPolicy.from_json(bad, unseen, "g.json", "nashq")
     bad = dict(data, shape=[5, 12, 13, 13])
     with pytest.raises(PolicyFileError):
         QPolicy.from_json(bad, unseen, "g.json", "nashq")
-    with pytest.raises(ValueError, match="no scenario"):
-        r.policy.to_json(a, {})
-    with pytest.raises(ValueError, match="needs one"):
-        m.policy.to_json(None, {})
+    message = "a policy for any map has no scenario; a map's policy needs one"
+    for policy, scenario in ((r.policy, a), (m.policy, None)):
+        with pytest.raises(ValueError) as err:
+            policy.to_json(scenario, {})
+        assert str(err.value) == message
 
 
 def test_where_a_learned_policy_file_is_looked_for(small_mapping, tmp_path):
@@ -260,9 +267,14 @@ def test_a_general_file_whose_states_mean_something_else_is_refused(small_mappin
     policy.ensure_tables(a)
     data = json.loads(json.dumps(policy.to_json(None, {})))
     assert QPolicy.from_json(data, a, "g.json", "nashq").general
+    ours = data["state_space"][key]
     data["state_space"][key] = value
-    with pytest.raises(PolicyFileError, match=f"state space {key} .* is not this version's"):
+    with pytest.raises(PolicyFileError) as err:
         QPolicy.from_json(data, a, "g.json", "nashq")
+    assert str(err.value) == (
+        f"g.json: state space {key} {value!r} is not this version's {ours!r}; retrain it with"
+        " `uavtrack train`"
+    )
 
 
 @pytest.mark.parametrize("kind", ["nashq", "iql"])

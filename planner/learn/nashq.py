@@ -117,10 +117,6 @@ class StateSpace:
         return cls(GENERAL_SECTIONS, 1.0, general=True)
 
     @property
-    def units(self) -> str:
-        return UNITS_GENERAL if self.general else UNITS_MAP
-
-    @property
     def size(self) -> int:
         return self.sections * BEARING_SECTORS * 2
 
@@ -469,15 +465,7 @@ class QPolicy:
         # A map's file has no "units" (metres: the format of every file before the state
         # space for any map existed, so that retraining one gives the same bytes).
         space: dict[str, object] = (
-            {
-                "units": UNITS_GENERAL,
-                "sections": self.space.sections,
-                "d_bar_r": self.space.d_bar_m,
-                "bearing_sectors": BEARING_SECTORS,
-                "near_steps": GENERAL_NEAR_STEPS,
-                "partner_bands_r": [round(b, 6) for b in GENERAL_PARTNER_BANDS_R],
-                "partner_quadrants": PARTNER_QUADRANTS,
-            }
+            _general_space_json()
             if self.space.general
             else {
                 "sections": self.space.sections,
@@ -563,17 +551,23 @@ class QPolicy:
         return policy
 
 
-def _check_general_space(written: dict[str, object], source: str) -> None:
-    """A file for any map holds the meaning of its states: refused if it is not this code's."""
-    ours = {
-        "sections": GENERAL_SECTIONS,
-        "d_bar_r": 1.0,
+def _general_space_json() -> dict[str, object]:
+    """The ``state_space`` of a policy file for any map: what its states mean."""
+    space = StateSpace.for_any_map()
+    return {
+        "units": UNITS_GENERAL,
+        "sections": space.sections,
+        "d_bar_r": space.d_bar_m,
         "bearing_sectors": BEARING_SECTORS,
         "near_steps": GENERAL_NEAR_STEPS,
         "partner_bands_r": [round(b, 6) for b in GENERAL_PARTNER_BANDS_R],
         "partner_quadrants": PARTNER_QUADRANTS,
     }
-    for key, value in ours.items():
+
+
+def _check_general_space(written: dict[str, object], source: str) -> None:
+    """A file for any map holds the meaning of its states: refused if it is not this code's."""
+    for key, value in _general_space_json().items():
         if written.get(key) != value:
             raise PolicyFileError(
                 f"{source}: state space {key} {written.get(key)!r} is not this version's"

@@ -13,14 +13,17 @@ from planner.config import scenario_from_mapping
 from planner.sim.simulator import Simulator
 from planner.sim.snapshot import Snapshot, TrackView, UavPose, frozen_array
 from planner.tactics.lookahead import (
+    Candidate,
     LookaheadPolicy,
     best_responses,
     blocked_from,
     coverage,
     fly_toward,
+    follow_routes,
     future_samples,
     in_sight,
     mode_positions,
+    padded_routes,
     sample_branches,
     spread_m,
 )
@@ -111,6 +114,70 @@ def test_fly_toward_rolls_out_every_candidate_with_its_own_state():
     # The second flies south (its aim is south-west of it, 45° off, more than its 0.1 rad limit).
     h1 = -math.pi / 2 - 0.1
     np.testing.assert_allclose(got[1, 0], [5 + math.cos(h1), 5 + math.sin(h1)], atol=1e-12)
+
+
+def test_follow_routes_goes_waypoint_to_waypoint_and_holds_on_the_last():
+    wps = np.array([[[0.0, 0.0], [10.0, 0.0], [10.0, 10.0]]])
+    got = follow_routes(
+        np.array([[0.0, 0.0]]), np.array([0.0]), np.array([2.0]), np.array([math.pi / 2]),
+        wps, np.array([2]), 1.0, 11,
+    )  # fmt: skip
+    # East in steps of 2 m; at (8, 0) the corner is one step away: put on it. Then north (a 90°
+    # turn, within the limit), and on the last waypoint it holds.
+    want = [[2, 0], [4, 0], [6, 0], [8, 0], [10, 0], [10, 2], [10, 4], [10, 6], [10, 8],
+            [10, 10], [10, 10]]  # fmt: skip
+    np.testing.assert_allclose(got[0], want, atol=1e-12)
+
+
+def test_follow_routes_on_a_direct_route_is_fly_toward_a_fixed_aim():
+    rng = np.random.default_rng(4)
+    pos = rng.uniform(0, 50, (6, 2))
+    head = rng.uniform(-math.pi, math.pi, 6)
+    speed = rng.uniform(1.0, 3.0, 6)
+    limit = rng.uniform(0.2, 1.6, 6)
+    aim = rng.uniform(0, 50, (6, 2))
+    routes = [np.stack([p, a]) for p, a in zip(pos, aim, strict=True)]
+    wps, last = padded_routes(routes)
+    got = follow_routes(pos, head, speed, limit, wps, last, 1.0, 25)
+    want = fly_toward(pos, head, speed, limit, np.repeat(aim[:, None], 25, axis=1), 1.0)
+    np.testing.assert_allclose(got, want, atol=1e-12)
+
+
+def test_follow_routes_rolls_each_candidate_along_its_own_route():
+    """Routes of 2 and 3 waypoints in one batch: the shorter repeats its last point, which it
+    holds on; the padding never becomes an aim."""
+    routes = [np.array([[0.0, 0.0], [3.0, 0.0]]), np.array([[0.0, 0.0], [0.0, 2.0], [2.0, 2.0]])]
+    wps, last = padded_routes(routes)
+    got = follow_routes(
+        np.zeros((2, 2)), np.array([0.0, math.pi / 2]), np.array([2.0, 1.0]),
+        np.array([math.pi, math.pi]), wps, last, 1.0, 5,
+    )  # fmt: skip
+    np.testing.assert_allclose(got[0], [[2, 0], [3, 0], [3, 0], [3, 0], [3, 0]], atol=1e-12)
+    np.testing.assert_allclose(got[1], [[0, 1], [0, 2], [1, 2], [2, 2], [2, 2]], atol=1e-12)
+
+
+def test_a_fixed_aim_candidate_goes_round_the_obstacle_in_the_rollout():
+    """A UAV west of the box with its strategy aim east of it: the straight rollout comes within
+    d_min of the box and counts nothing from there on; the routed one (``route_rollouts``, off
+    by default) keeps d_min all along and gets to the aim."""
+    snap = _snapshot(
+        BOX, [_uav(1, 20.0, 50.0, 0.0)], [_track("T1", (75.0, 50.0), (0.0, 0.0))]
+    )
+    policy = LookaheadPolicy(horizon_steps=60, route_rollouts=True)
+    policy.reset(None, np.random.default_rng(0))
+    aim = np.array([80.0, 50.0])
+    flat = [Candidate("strategy", None, 0, 0.0, np.repeat(aim[None], 60, 0)),
+            Candidate("pursue", 0, 0, 0.0, np.repeat(aim[None], 60, 0))]  # fmt: skip
+    args = (snap, flat, np.array([0, 0]), snap.uav_positions_m(), snap.uav_headings_rad(),
+            np.array([1.5]), np.array([math.radians(90)]))  # fmt: skip
+    paths = policy._rollouts(*args)
+    blocked = blocked_from(paths, BOX, 5.0)
+    assert not blocked[0].any() and blocked[1].any()  # routed round; straight into the box
+    assert np.linalg.norm(paths[0, -1] - aim) == 0.0
+    assert BOX.obstacle_distance_m(paths[0]).min() >= 5.0
+    policy.route_rollouts = False
+    straight = policy._rollouts(*args)
+    np.testing.assert_array_equal(straight[0], straight[1])  # both fly at the aim
 
 
 def test_blocked_from_the_first_step_near_an_obstacle_on():

@@ -17,6 +17,7 @@ from planner.partition.mda import (
     mda_to_points,
     nearest_uav_by_mda,
     route_polyline,
+    route_polylines,
 )
 from planner.partition.planning_map import PlanningMap
 from uavtrack.config_io import load_scenario
@@ -533,3 +534,22 @@ def test_uav_in_two_overlapping_hulls_leaves_both_at_once():
     assert np.array_equal(unreachable & ~pm.cell_in_obstacle, unreachable & gap)
     assert pm.cell_in_obstacle[~np.isfinite(grid.length_m)].sum() == pm.cell_in_obstacle.sum()
     assert (unreachable & ~pm.cell_in_obstacle).sum() == 14
+
+
+def test_routes_to_many_points_are_the_routes_to_each_point():
+    """One source and one visibility pass for all the points: each polyline is the one-point
+    route, round the square, direct, and the straight line into the obstacle (no route)."""
+    pm = PlanningMap(WorldMap(250, 250, SQUARE), 5.0, 1.0, hull_tolerance_m=0.0)
+    start = np.array([50.0, 100.0])
+    points = np.array([[150.0, 150.0], [60.0, 20.0], [100.0, 100.0], [150.0, 60.0]])
+    got = route_polylines(pm, start, 0.0, points)
+    assert len(got) == 4
+    for q, route in enumerate(got):
+        np.testing.assert_array_equal(route, route_polyline(pm, start, 0.0, points[q]))
+    assert got[0].tolist() == [[50.0, 100.0], [75.0, 125.0], [150.0, 150.0]]
+    assert got[1].tolist() == [[50.0, 100.0], [60.0, 20.0]]  # in view: direct
+    assert got[2].tolist() == [[50.0, 100.0], [100.0, 100.0]]  # the square's centre: no route
+    # (150, 60) is hidden by the square; from its hull's corner (75, 75) the line to it runs
+    # below the hull's lower side (y falls from 75 to 60): one vertex.
+    assert got[3].tolist() == [[50.0, 100.0], [75.0, 75.0], [150.0, 60.0]]
+    assert route_polylines(pm, start, 0.0, np.zeros((0, 2))) == []

@@ -257,25 +257,39 @@ def mda_each_to_point(
     )
 
 
+def route_polylines(
+    pm: PlanningMap, position_m: FloatArray, heading_rad: float, points_m: FloatArray
+) -> list[FloatArray]:
+    """The whole shortest route from one UAV to each of the points (Q, 2), as polylines (P, 2):
+    the UAV, any way out of an inflated hull, the hull vertices in order, the point. One source
+    and one visibility pass serve all the points. A point no route reaches (inside an obstacle)
+    gets the straight line to it."""
+    pts_q = np.asarray(points_m, dtype=float).reshape(-1, 2)
+    src = _source(pm, position_m, heading_rad)
+    field = _route(pm, src, *_point_view(pm, pts_q))
+    head = [np.asarray(position_m, dtype=float)]
+    if src.prefix_m > 0:
+        head.append(src.start_m)
+    out = []
+    for q, v in enumerate(field.last_vertex.tolist()):
+        pts = list(head)
+        if v >= 0:
+            u = int(src.vertex_first_index[v])
+            chain = [v]
+            while chain[-1] != u:
+                chain.append(int(pm.vertex_pred[u, chain[-1]]))
+            pts.extend(pm.vertices_m[c] for c in reversed(chain))
+        pts.append(pts_q[q])
+        out.append(np.array(pts))
+    return out
+
+
 def route_polyline(
     pm: PlanningMap, position_m: FloatArray, heading_rad: float, point_m: FloatArray
 ) -> FloatArray:
-    """The whole shortest route from a UAV to one point, as its polyline (P, 2): the UAV, any
-    way out of an inflated hull, the hull vertices in order, the point."""
-    src = _source(pm, position_m, heading_rad)
-    field = mda_to_points(pm, position_m, heading_rad, np.asarray(point_m, dtype=float)[None])
-    pts = [np.asarray(position_m, dtype=float)]
-    if src.prefix_m > 0:
-        pts.append(src.start_m)
-    v = int(field.last_vertex[0])
-    if v >= 0:
-        u = int(src.vertex_first_index[v])
-        chain = [v]
-        while chain[-1] != u:
-            chain.append(int(pm.vertex_pred[u, chain[-1]]))
-        pts.extend(pm.vertices_m[c] for c in reversed(chain))
-    pts.append(np.asarray(point_m, dtype=float))
-    return np.array(pts)
+    """The whole shortest route from a UAV to one point, as its polyline (P, 2)
+    (:func:`route_polylines` for one point)."""
+    return route_polylines(pm, position_m, heading_rad, np.asarray(point_m, dtype=float)[None])[0]
 
 
 def mda_to_grid(pm: PlanningMap, position_m: FloatArray, heading_rad: float) -> MdaField:

@@ -29,7 +29,9 @@ starting from the strategy's plan); a UAV leaves the strategy's plan only for a 
 target that no one can keep are not special cases: they are the candidates that score best.
 
 A rolled-out position within d_min of an obstacle ends that candidate's coverage from there on
-(the flown path will detour); line of sight is not modelled in the score. The chosen candidate's
+(the flown path will detour); line of sight is not modelled in the score. ``route_rollouts``
+rolls the candidates with one fixed aim out along their MDA route (eq. 15) instead; it was
+worse on development maps (docs/lookahead.md, fourth round) and is off. The chosen candidate's
 first aim is flown through the MDA route's first hop and the safe action of eq. (26), and the
 safety layer (planner/tactics/safety.py) checks it as every command.
 """
@@ -43,6 +45,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.config import Scenario
+from planner.partition.mda import route_polylines
 from planner.sim.snapshot import Snapshot
 from planner.tactics.strategy_policy import (
     StrategyInfo,
@@ -59,6 +62,8 @@ FloatArray = NDArray[np.float64]
 PURSUE_LEADS_S = (0.0, 10.0)
 #: Seconds ahead of the place a ``meet`` candidate flies to and waits at.
 MEET_LEADS_S = (5.0, 10.0, 20.0, 30.0, 45.0)
+#: The candidates that fly to one fixed point (rolled out along their MDA route).
+FIXED_AIM = ("strategy", "meet")
 #: Branches of a prediction below this probability get no candidates of their own (they are
 #: still in the samples that score every candidate).
 MIN_BRANCH_PROBABILITY = 0.25
@@ -176,6 +181,59 @@ def fly_toward(
     return out
 
 
+def follow_routes(
+    position_m: FloatArray,
+    heading_rad: FloatArray,
+    speed_mps: FloatArray,
+    turn_limit_rad: FloatArray,
+    waypoints_m: FloatArray,
+    last: NDArray[np.int64],
+    dt_s: float,
+    steps: int,
+) -> FloatArray:
+    """Roll out C candidates over ``steps`` steps of eq. (1), each following its route's
+    waypoints (C, W, 2), ``waypoints_m[c, 1 : last[c] + 1]`` (index 0 is the UAV itself): turn
+    toward the current waypoint under the turn limit and fly one step; a UAV within one step of
+    its waypoint is put on it, aiming at the next from then on, and on its last one it holds
+    (as :func:`fly_toward`). This is how the flown controller goes round obstacles: it steers
+    at the first hop of its MDA route (eq. 15), the next hull vertex. Positions at each step's
+    end (C, steps, 2)."""
+    pos = np.array(position_m, dtype=float).reshape(-1, 2)
+    head = np.array(heading_rad, dtype=float).reshape(-1)
+    speed = np.asarray(speed_mps, dtype=float).reshape(-1)
+    limit = np.asarray(turn_limit_rad, dtype=float).reshape(-1)
+    wps = np.asarray(waypoints_m, dtype=float)
+    last = np.asarray(last, dtype=np.int64).reshape(-1)
+    rows = np.arange(len(pos))
+    idx = np.minimum(1, last)
+    out = np.empty((len(pos), steps, 2))
+    for k in range(steps):
+        aim = wps[rows, idx]
+        gap = aim - pos
+        bearing = np.arctan2(gap[:, 1], gap[:, 0])
+        new_pos, new_head = uav_step(pos, head, speed, wrap_angle_rad(bearing - head), dt_s, limit)
+        arrived = np.linalg.norm(gap, axis=1) <= speed * dt_s
+        final = idx >= last
+        pos = np.where(arrived[:, None], aim, new_pos)
+        head = np.where(arrived & final, head, new_head)
+        idx = np.where(arrived & ~final, idx + 1, idx)
+        out[:, k] = pos
+    return out
+
+
+def padded_routes(routes: list[FloatArray]) -> tuple[FloatArray, NDArray[np.int64]]:
+    """Polylines of different lengths as one array (C, W, 2), each repeating its last point,
+    and the index of each one's last point (C,).
+
+    >>> w, last = padded_routes([np.zeros((2, 2)), np.ones((3, 2))])
+    >>> w.shape, last.tolist(), w[0, 2].tolist()
+    ((2, 3, 2), [1, 2], [0.0, 0.0])
+    """
+    most = max(len(r) for r in routes)
+    wps = np.stack([np.concatenate([r, np.repeat(r[-1:], most - len(r), 0)]) for r in routes])
+    return wps, np.array([len(r) - 1 for r in routes], dtype=np.int64)
+
+
 def blocked_from(path_m: FloatArray, world: WorldMap, d_min_m: float) -> NDArray[np.bool_]:
     """(C, H) True from the first step at which a rolled-out path (C, H, 2) comes within d_min
     of an obstacle on: the straight rollout is not what will be flown there."""
@@ -274,6 +332,9 @@ class LookaheadPolicy:
     targets_per_uav: int = 4
     #: Count a sample as covered only with a clear line of sight to its branch's mean.
     line_of_sight: bool = False
+    #: Roll a candidate with one fixed aim out along its MDA route round the obstacles (False:
+    #: straight at the aim, its coverage ended where it meets an obstacle).
+    route_rollouts: bool = False
     strategy: StrategyPolicy = field(default_factory=StrategyPolicy)
     name: str = "lookahead"
     #: Per decision: each UAV's chosen candidate (empty when there was nothing to plan for and
@@ -318,14 +379,7 @@ class LookaheadPolicy:
         limits = np.array(
             [min(u.turn_limit_rad, u.turn_rate_rad_s * dt) for u in snapshot.uavs]
         )
-        paths = fly_toward(
-            pos[owners],
-            head[owners],
-            speeds[owners],
-            limits[owners],
-            np.stack([c.aims_m for c in flat]),
-            dt,
-        )
+        paths = self._rollouts(snapshot, flat, owners, pos, head, speeds, limits)
         blocked = blocked_from(paths, world, a.d_min_m)
         covers = []
         start = 0
@@ -353,6 +407,51 @@ class LookaheadPolicy:
         out = base.copy()
         out[moved] = steer.action_rad
         return out
+
+    def _rollouts(
+        self,
+        snapshot: Snapshot,
+        flat: list[Candidate],
+        owners: NDArray[np.int64],
+        pos: FloatArray,
+        head: FloatArray,
+        speeds: FloatArray,
+        limits: FloatArray,
+    ) -> FloatArray:
+        """Every candidate's rolled-out positions (C, H, 2): a candidate with one fixed aim
+        (``strategy``, ``meet``) follows its MDA route there (:func:`follow_routes`, when
+        ``route_rollouts`` and the map has obstacles), the others fly at their aims."""
+        dt = snapshot.dt_s
+        paths = np.empty((len(flat), self.horizon_steps, 2))
+        routed = np.array(
+            [self.route_rollouts and bool(snapshot.world.polygons) and c.kind in FIXED_AIM
+             for c in flat]
+        )  # fmt: skip
+        rest = np.flatnonzero(~routed)
+        if len(rest):
+            paths[rest] = fly_toward(
+                pos[owners[rest]],
+                head[owners[rest]],
+                speeds[owners[rest]],
+                limits[owners[rest]],
+                np.stack([flat[k].aims_m for k in rest]),
+                dt,
+            )
+        fixed = np.flatnonzero(routed)
+        if len(fixed):
+            a = snapshot.algorithm
+            pm = self.strategy.planning_map(snapshot.world, a.d_min_m, a.grid_resolution_m)
+            routes: list[FloatArray] = []
+            for j in np.unique(owners[fixed]):
+                mine = fixed[owners[fixed] == j]
+                aims = np.stack([flat[k].aims_m[0] for k in mine])
+                routes += route_polylines(pm, pos[j], float(head[j]), aims)
+            wps, last = padded_routes(routes)
+            o = owners[fixed]
+            paths[fixed] = follow_routes(
+                pos[o], head[o], speeds[o], limits[o], wps, last, dt, self.horizon_steps
+            )
+        return paths
 
     def _futures(
         self,

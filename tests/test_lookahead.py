@@ -129,6 +129,26 @@ def test_follow_routes_goes_waypoint_to_waypoint_and_holds_on_the_last():
     np.testing.assert_allclose(got[0], want, atol=1e-12)
 
 
+def test_follow_routes_arrival_is_within_one_step_at_any_step_length():
+    """Half-second steps at 2 m/s: 1 m per step. 0.5 m short of the corner it is put on it (one
+    step away), then the last waypoint is 1 m north: one step, and there it holds."""
+    wps = np.array([[[0.0, 0.0], [2.5, 0.0], [2.5, 1.0]]])
+    got = follow_routes(
+        np.array([[0.0, 0.0]]), np.array([0.0]), np.array([2.0]), np.array([math.pi / 2]),
+        wps, np.array([2]), 0.5, 5,
+    )  # fmt: skip
+    np.testing.assert_allclose(got[0], [[1, 0], [2, 0], [2.5, 0], [2.5, 1], [2.5, 1]], atol=1e-12)
+
+
+def test_padded_routes_repeat_each_routes_own_last_point():
+    a = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 5.0]])
+    b = np.arange(10.0).reshape(5, 2)
+    wps, last = padded_routes([a, b])
+    assert wps.shape == (2, 5, 2) and last.tolist() == [2, 4]
+    np.testing.assert_array_equal(wps[0], [[0, 0], [1, 0], [2, 5], [2, 5], [2, 5]])
+    np.testing.assert_array_equal(wps[1], b)
+
+
 def test_follow_routes_on_a_direct_route_is_fly_toward_a_fixed_aim():
     rng = np.random.default_rng(4)
     pos = rng.uniform(0, 50, (6, 2))
@@ -178,6 +198,35 @@ def test_a_fixed_aim_candidate_goes_round_the_obstacle_in_the_rollout():
     policy.route_rollouts = False
     straight = policy._rollouts(*args)
     np.testing.assert_array_equal(straight[0], straight[1])  # both fly at the aim
+
+
+def test_routed_rollouts_of_a_team_each_follow_their_own_uavs_route():
+    """Two UAVs, west and east of the box, each with a strategy candidate across it and a
+    pursuit: each routed rollout starts from its own UAV and ends on its own aim."""
+    snap = _snapshot(
+        BOX, [_uav(1, 20.0, 50.0, 0.0), _uav(2, 80.0, 45.0, math.pi)],
+        [_track("T1", (50.0, 90.0), (0.0, 0.0))],
+    )  # fmt: skip
+    policy = LookaheadPolicy(horizon_steps=70, route_rollouts=True)
+    policy.reset(None, np.random.default_rng(0))
+    west, east = np.array([80.0, 50.0]), np.array([20.0, 45.0])
+    north = np.array([20.0, 80.0])
+    flat = [Candidate("strategy", None, 0, 0.0, np.repeat(west[None], 70, 0)),
+            Candidate("hold", None, 0, 0.0, np.repeat(west[None], 70, 0)),
+            Candidate("meet", 0, 0, 5.0, np.repeat(east[None], 70, 0)),
+            Candidate("meet", 0, 0, 10.0, np.repeat(north[None], 70, 0))]  # fmt: skip
+    # The candidates' owners in any order: UAV 1's meet comes between two of UAV 0's.
+    paths = policy._rollouts(
+        snap, flat, np.array([0, 0, 1, 0]), snap.uav_positions_m(), snap.uav_headings_rad(),
+        np.array([1.5, 1.5]), np.array([math.radians(90)] * 2),
+    )  # fmt: skip
+    for c, start in ((0, [20.0, 50.0]), (2, [80.0, 45.0]), (3, [20.0, 50.0])):
+        assert np.linalg.norm(paths[c, 0] - start) == pytest.approx(1.5)
+    np.testing.assert_array_equal(paths[0, -1], west)
+    np.testing.assert_array_equal(paths[2, -1], east)
+    np.testing.assert_array_equal(paths[3, -1], north)
+    assert BOX.obstacle_distance_m(paths[[0, 2, 3]].reshape(-1, 2)).min() >= 5.0
+    assert blocked_from(paths[1:2], BOX, 5.0).any()  # the hold candidate flies straight
 
 
 def test_blocked_from_the_first_step_near_an_obstacle_on():

@@ -213,10 +213,10 @@ def follow_routes(
         bearing = np.arctan2(gap[:, 1], gap[:, 0])
         new_pos, new_head = uav_step(pos, head, speed, wrap_angle_rad(bearing - head), dt_s, limit)
         arrived = np.linalg.norm(gap, axis=1) <= speed * dt_s
-        final = idx >= last
         pos = np.where(arrived[:, None], aim, new_pos)
-        head = np.where(arrived & final, head, new_head)
-        idx = np.where(arrived & ~final, idx + 1, idx)
+        # A UAV held on its last waypoint stays there whatever its heading (the aim is fixed).
+        head = new_head
+        idx = np.where(arrived & (idx < last), idx + 1, idx)
         out[:, k] = pos
     return out
 
@@ -441,11 +441,13 @@ class LookaheadPolicy:
         if len(fixed):
             a = snapshot.algorithm
             pm = self.strategy.planning_map(snapshot.world, a.d_min_m, a.grid_resolution_m)
-            routes: list[FloatArray] = []
+            routes: list[FloatArray] = [np.zeros((0, 2))] * len(fixed)
             for j in np.unique(owners[fixed]):
-                mine = fixed[owners[fixed] == j]
-                aims = np.stack([flat[k].aims_m[0] for k in mine])
-                routes += route_polylines(pm, pos[j], float(head[j]), aims)
+                mine = np.flatnonzero(owners[fixed] == j)  # where in ``fixed``
+                aims = np.stack([flat[fixed[q]].aims_m[0] for q in mine])
+                for q, route in zip(mine, route_polylines(pm, pos[j], float(head[j]), aims),
+                                    strict=True):  # fmt: skip
+                    routes[q] = route
             wps, last = padded_routes(routes)
             o = owners[fixed]
             paths[fixed] = follow_routes(

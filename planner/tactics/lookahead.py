@@ -425,7 +425,8 @@ class LookaheadPolicy:
         paths = np.empty((len(flat), self.horizon_steps, 2))
         routed = np.array(
             [self.route_rollouts and bool(snapshot.world.polygons) and c.kind in FIXED_AIM
-             for c in flat]
+             for c in flat],
+            dtype=bool,
         )  # fmt: skip
         rest = np.flatnonzero(~routed)
         if len(rest):

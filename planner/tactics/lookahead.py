@@ -423,11 +423,9 @@ class LookaheadPolicy:
         ``route_rollouts`` and the map has obstacles), the others fly at their aims."""
         dt = snapshot.dt_s
         paths = np.empty((len(flat), self.horizon_steps, 2))
-        routed = np.array(
-            [self.route_rollouts and bool(snapshot.world.polygons) and c.kind in FIXED_AIM
-             for c in flat],
-            dtype=bool,
-        )  # fmt: skip
+        routed = np.zeros(len(flat), dtype=bool)
+        if self.route_rollouts and snapshot.world.polygons:
+            routed[:] = [c.kind in FIXED_AIM for c in flat]
         rest = np.flatnonzero(~routed)
         if len(rest):
             paths[rest] = fly_toward(

@@ -17,6 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from planner.config import Scenario
+from planner.learn.joint_choice import KIND as JOINT_KIND
+from planner.learn.joint_choice import JointChoicePolicy
 from planner.learn.nashq import QPolicy
 from planner.sim.simulator import Simulator
 
@@ -27,7 +29,7 @@ TRAINING_SEED_BASE = 1_000_000
 
 @dataclass(frozen=True)
 class TrainingResult:
-    policy: QPolicy
+    policy: QPolicy | JointChoicePolicy
     seeds: tuple[int, ...]
     average_q: tuple[float, ...]  # per cycle: mean Q of the (state, action) entries taken
     mean_reward_phi: tuple[float, ...]  # per cycle: Φ, the total sensing performance
@@ -51,16 +53,24 @@ def train(
     general: bool = False,
 ) -> TrainingResult:
     """``general``: learn in the state space for any map (planner.learn.nashq.StateSpace);
-    required when there is more than one scenario (their maps' sections differ)."""
+    required when there is more than one scenario (their maps' sections differ). ``kind``
+    ``nashq-joint`` learns the choices of planner/learn/joint_choice.py (its state space is
+    for any map; ``trust_deg`` does not apply)."""
     scenarios = [scenario] if isinstance(scenario, Scenario) else list(scenario)
     if not scenarios:
         raise ValueError("training needs at least one scenario")
-    if len(scenarios) > 1 and not general:
+    joint = kind == JOINT_KIND
+    if len(scenarios) > 1 and not (general or joint):
         raise ValueError("training on several scenarios needs the state space for any map")
     sims = [Simulator(s) for s in scenarios]
-    policy = QPolicy(
-        kind=kind, learning=True, sigma=sigma, gamma=gamma, trust_deg=trust_deg, general=general
-    )
+    policy: QPolicy | JointChoicePolicy = (
+        JointChoicePolicy(learning=True, sigma=sigma, gamma=gamma)
+        if joint
+        else QPolicy(
+            kind=kind, learning=True, sigma=sigma, gamma=gamma, trust_deg=trust_deg,
+            general=general,
+        )
+    )  # fmt: skip
     seeds = training_seeds(seed, cycles)
     avg_q: list[float] = []
     phis: list[float] = []

@@ -1,0 +1,274 @@
+"""Nash-Q over the team's choices (planner/learn/joint_choice.py): states, rewards, one update
+by hand, the aims of each choice, training and policy files."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import planner.learn.joint_choice as jc
+from planner.config import scenario_from_mapping
+from planner.learn.joint_choice import (
+    OPTIONS,
+    JointChoicePolicy,
+    band_of,
+    coverage_rewards,
+    own_state,
+    partner_state,
+)
+from planner.learn.training import train
+from planner.sim.policy import PolicyFileError
+from planner.sim.simulator import Simulator, build_snapshot
+from planner.sim.snapshot import TrackView
+from planner.tactics.strategy_policy import StrategyPolicy
+from planner.world.geometry import WorldMap
+
+
+def _track(tid, x, y, vx, vy, t_s=0.0):
+    """A track seen straight for 5 s up to ``t_s``, at (x, y) then."""
+    times = np.arange(t_s - 5.0, t_s + 0.01, 0.5)
+    pos = np.array([[x + vx * (t - t_s), y + vy * (t - t_s)] for t in times])
+    vel = np.tile([vx, vy], (len(times), 1)).astype(float)
+    return TrackView.from_history(tid, times, pos, vel)
+
+
+def _snap(small_mapping, poses, tracks, n_uavs=None, step=0):
+    if n_uavs is not None:
+        small_mapping["uavs"] = small_mapping["uavs"][:n_uavs]
+    sc = scenario_from_mapping(small_mapping, "small")
+    return sc, build_snapshot(sc, WorldMap.from_scenario(sc), step, float(step), poses, tracks)
+
+
+@pytest.mark.parametrize(
+    "sensing, want",
+    [
+        # Nobody senses anything: G = 0, D = 0.
+        (np.zeros((2, 2)), [0.0, 0.0]),
+        # Both sense the only target: G = 1, neither alone.
+        (np.array([[0.3], [0.9]]), [1.0, 1.0]),
+        # UAV 0 alone on target 0, UAV 1 alone on target 1, target 2 unseen: G = 2 of 3.
+        (np.array([[0.1, 0.0, 0.0], [0.0, 0.4, 0.0]]), [1.0, 1.0]),
+        # UAV 1 with UAV 0 on target 0 and alone on target 1: (2 + 0) / 2 and (2 + 1) / 2.
+        (np.array([[0.2, 0.0], [0.5, 0.5]]), [1.0, 1.5]),
+    ],
+)
+def test_coverage_rewards_by_hand(sensing, want):
+    assert coverage_rewards(sensing).tolist() == pytest.approx(want)
+
+
+def test_coverage_rewards_without_targets():
+    assert coverage_rewards(np.zeros((3, 0))).tolist() == [0.0, 0.0, 0.0]
+
+
+@pytest.mark.parametrize(
+    "d, band", [(0.0, 0), (40.0, 0), (40.001, 1), (120.0, 1), (120.5, 2), (320.0, 2), (321.0, 3)]
+)
+def test_target_bands_are_in_sensing_radii(d, band):
+    assert band_of(d, 40.0, jc.TARGET_BANDS_R) == band
+
+
+def test_state_indices_cover_the_table_once():
+    own = {
+        own_state(b, n, s, f)
+        for b in range(4)
+        for n in (False, True)
+        for s in (False, True)
+        for f in (False, True)
+    }
+    assert own == set(range(jc.OWN_STATES))
+    partner = {partner_state(b, s) for b in range(3) for s in (False, True)}
+    assert partner == set(range(jc.PARTNER_STATES))
+
+
+def test_states_by_hand(small_mapping):
+    """Two UAVs (r = 40 m, 1.5 m/s), two tracks. UAV 1 at (60, 30) is 30 m from T1 at (90, 30)
+    (band 0, the nearest of the team to T1, no one else senses T1, T1 at 2 m/s is faster).
+    UAV 2 at (60, 100) is sqrt(30² + 70²) = 76 m from T1 and sqrt(100² + 20²) = 102 m from T2 at (160, 120): its
+    nearest is T1 (band 1, not the nearest of the team, UAV 1 senses T1, faster).
+    The UAVs are 70 m apart: partner band 1 (40-120 m) for both, same nearest target."""
+    tracks = (_track("T1", 90.0, 30.0, 2.0, 0.0), _track("T2", 160.0, 120.0, 0.5, 0.0))
+    _, snap = _snap(small_mapping, [(60.0, 30.0, 0.0), (60.0, 100.0, 0.0)], tracks)
+    pol = JointChoicePolicy()
+    own, partner, p_ij, p_ji, nearest = pol._states(snap)
+    assert nearest.tolist() == [0, 0]
+    assert partner.tolist() == [1, 0]
+    assert own.tolist() == [own_state(0, True, False, True), own_state(1, False, True, True)]
+    assert own.tolist() == [5, 11]
+    assert p_ij.tolist() == p_ji.tolist() == [partner_state(1, True)] * 2 == [3, 3]
+
+
+def test_states_with_a_slow_target_and_partners_apart(small_mapping):
+    """UAV 1 near slow T2 (0.5 m/s < 1.5 m/s), UAV 2 near T1: different nearest targets."""
+    tracks = (_track("T1", 30.0, 100.0, 2.0, 0.0), _track("T2", 250.0, 20.0, 0.5, 0.0))
+    _, snap = _snap(small_mapping, [(240.0, 20.0, 0.0), (20.0, 100.0, 0.0)], tracks)
+    own, partner, p_ij, p_ji, nearest = JointChoicePolicy()._states(snap)
+    assert nearest.tolist() == [1, 0]
+    assert own.tolist() == [own_state(0, True, False, False), own_state(0, True, False, True)]
+    # 220 m + apart: band 2 (beyond 3 r = 120 m), not the same target.
+    assert p_ij.tolist() == p_ji.tolist() == [partner_state(2, False)] * 2
+
+
+def test_one_q_update_by_hand(small_mapping):
+    """One UAV (its own partner), T1 40 m ahead moving with it. Every Q entry is 0 but the joint
+    choice (pursue, pursue), worth 20: the stage game's pure equilibrium with the largest sum
+    is (pursue, pursue), so the UAV pursues, and NashQ(s') = 20.
+    After the step the UAV at (62, 30) senses T1 at (102, 30) (40 m = r, clear line of sight):
+    G = 1, D = 1, M = 1, reward 2. With σ = 0.5, γ = 0.8: Q = 20 + 0.5 (2 + 0.8 * 20 - 20) = 19.
+    The state: band 0, nearest of the team, no one else senses, T1 faster: own_state 5."""
+    pursue = OPTIONS.index("pursue")
+    sc, snap0 = _snap(small_mapping, [(60.0, 30.0, 0.0)], (_track("T1", 100.0, 30.0, 2.0, 0.0),), 1)
+    pol = JointChoicePolicy(learning=True, sigma=0.5, gamma=0.8)
+    pol.reset(sc, np.random.default_rng(0))
+    pol.q[:, :, pursue, pursue] = 20.0
+    before = pol.q.copy()
+    action = pol.decide(snap0)
+    assert pol.last_options == ["pursue"]
+    assert action[0] == pytest.approx(0.0)  # T1 straight ahead
+    assert np.array_equal(pol.q, before)
+    world = WorldMap.from_scenario(sc)
+    snap1 = build_snapshot(sc, world, 1, 1.0, [(62.0, 30.0, 0.0)],
+                           (_track("T1", 102.0, 30.0, 2.0, 0.0, 1.0),))  # fmt: skip
+    pol.decide(snap1)
+    changed = np.argwhere(pol.q != before)
+    assert [tuple(c) for c in changed] == [(5, 0, pursue, pursue)]
+    assert pol.q[5, 0, pursue, pursue] == pytest.approx(19.0, abs=1e-12)
+    # The cycle ends on a time limit: no update, nothing left to learn from.
+    after = pol.q.copy()
+    pol.finish_cycle(0.0, np.array([[64.0, 30.0]]))
+    assert np.array_equal(pol.q, after) and pol._last == []
+
+
+def test_a_held_choice_learns_its_discounted_return(small_mapping):
+    """Semi-Markov choice held for 3 steps, σ = 0.5, γ = 0.8. The UAV senses T1 (40 m ahead,
+    moving with it) after each step: rewards 2, 2, 2, so the return is 2 + 0.8 * 2 + 0.64 * 2
+    = 4.88. The table is changed after the choice to prefer ``hold`` (30 in every state): the
+    choice stays during the hold, and NashQ(s') = 30, the game's equilibrium now being (hold,
+    hold). So Q = 20 + 0.5 (4.88 + 0.8³ * 30 - 20) = 20.12."""
+    pursue, hold = OPTIONS.index("pursue"), OPTIONS.index("hold")
+    sc, snap0 = _snap(small_mapping, [(60.0, 30.0, 0.0)], (_track("T1", 100.0, 30.0, 2.0, 0.0),), 1)
+    world = WorldMap.from_scenario(sc)
+    pol = JointChoicePolicy(learning=True, sigma=0.5, gamma=0.8, commit_steps=3)
+    pol.reset(sc, np.random.default_rng(0))
+    pol.q[:, :, pursue, pursue] = 20.0
+    pol.decide(snap0)
+    assert pol.last_options == ["pursue"] and pol.decisions == 1
+    pol.q[:, :, hold, :] = 30.0
+    before = pol.q.copy()
+    for k in (1, 2):
+        snap = build_snapshot(sc, world, k, float(k), [(60.0 + 2 * k, 30.0, 0.0)],
+                              (_track("T1", 100.0 + 2 * k, 30.0, 2.0, 0.0, float(k)),))  # fmt: skip
+        assert pol.decide(snap)[0] == pytest.approx(0.0)
+        assert np.array_equal(pol.q, before) and pol.decisions == 1
+    snap3 = build_snapshot(sc, world, 3, 3.0, [(66.0, 30.0, 0.0)],
+                           (_track("T1", 106.0, 30.0, 2.0, 0.0, 3.0),))  # fmt: skip
+    pol.decide(snap3)
+    changed = np.argwhere(pol.q != before)
+    assert [tuple(c) for c in changed] == [(5, 0, pursue, pursue)]
+    assert pol.q[5, 0, pursue, pursue] == pytest.approx(20.12, abs=1e-12)
+    assert pol.decisions == 2 and pol.last_options == ["hold"]
+
+
+def test_no_update_when_not_learning(small_mapping):
+    sc, snap0 = _snap(small_mapping, [(60.0, 30.0, 0.0)], (_track("T1", 100.0, 30.0, 2.0, 0.0),), 1)
+    pol = JointChoicePolicy(learning=False)
+    pol.reset(sc, np.random.default_rng(0))
+    pol.q[:] = 3.0
+    pol.decide(snap0)
+    pol.decide(snap0)
+    assert (pol.q == 3.0).all()
+
+
+def test_aims_of_each_choice(small_mapping):
+    tracks = (_track("T1", 90.0, 30.0, 2.0, 0.0), _track("T2", 160.0, 110.0, 0.0, -1.0))
+    sc, snap = _snap(small_mapping, [(60.0, 30.0, math.pi / 2), (60.0, 100.0, 0.0)], tracks)
+    pol = JointChoicePolicy()
+    pol.reset(sc, np.random.default_rng(0))
+    pol.decide(snap)  # the strategy's predictions of this step
+    nearest = np.array([0, 0])
+    aim = {k: pol._aim(snap, 0, OPTIONS.index(k), nearest) for k in OPTIONS[1:]}
+    assert aim["hold"].tolist() == pytest.approx([60.0, 30.0 + jc.HOLD_AHEAD_M])
+    assert aim["pursue"].tolist() == pytest.approx([90.0, 30.0])
+    assert aim["switch"].tolist() == pytest.approx([160.0, 110.0])
+    # Intercept and meet: along T1's straight line, about 2 m/s x 10 s and x 30 s ahead (the
+    # predicted path's speed may differ a little from the fused one).
+    for kind, lead in (("intercept", jc.INTERCEPT_LEAD_S), ("meet", jc.MEET_LEAD_S)):
+        ahead = aim[kind] - np.array([90.0, 30.0])
+        assert abs(ahead[1]) < 0.05 * lead * 2.0, kind
+        assert ahead[0] == pytest.approx(2.0 * lead, rel=0.2), kind
+    # With one target, switch is pursue.
+    _, one = _snap(small_mapping, [(60.0, 30.0, 0.0), (60.0, 100.0, 0.0)], tracks[:1])
+    assert pol._aim(one, 0, OPTIONS.index("switch"), nearest).tolist() == [90.0, 30.0]
+
+
+@pytest.mark.parametrize("commit", [1, 4])
+def test_untrained_policy_flies_the_strategy(small_mapping, commit):
+    """Every state unvisited (all zero): every tie goes to ``strategy``, so the run is the
+    strategy policy's, step for step."""
+    sc = scenario_from_mapping(small_mapping, "small")
+    pol = JointChoicePolicy(commit_steps=commit)
+    rec = Simulator(sc).run(pol, 3, steps=15)
+    ref = Simulator(sc).run(StrategyPolicy(), 3, steps=15)
+    np.testing.assert_array_equal(rec.heading_change_rad, ref.heading_change_rad)
+    assert pol.decisions > 0 and pol.overrides == 0
+
+
+def test_a_table_that_prefers_hold_flies_straight(small_mapping):
+    """A table where ``hold`` is worth most in every game: once a target is known, no UAV turns
+    (the strategy's first decision, with no track yet, may turn)."""
+    hold = OPTIONS.index("hold")
+    sc = scenario_from_mapping(small_mapping, "small")
+    pol = JointChoicePolicy()
+    pol.ensure_tables()
+    pol.q[:, :, hold, :] = 5.0
+    rec = Simulator(sc).run(pol, 3, steps=12)
+    assert pol.decisions > 0 and pol.overrides == pol.decisions
+    known = rec.heading_change_rad[1:]
+    assert np.abs(known).max() < 1e-9
+
+
+def _sensing_start(small_mapping):
+    """The small scenario with UAV 1 starting 18 m from T1: the team senses from the start."""
+    small_mapping["uavs"][0]["position_m"] = [50, 45]
+    return scenario_from_mapping(small_mapping, "small")
+
+
+def test_training_is_deterministic_and_learns(small_mapping):
+    sc = _sensing_start(small_mapping)
+    kw = dict(cycles=2, steps=30, sigma=0.6, gamma=0.9, epsilon0=0.5)
+    a = train(sc, "nashq-joint", seed=1, **kw)
+    b = train(sc, "nashq-joint", seed=1, **kw)
+    c = train(sc, "nashq-joint", seed=2, **kw)
+    ja = json.dumps(a.policy.to_json({}), sort_keys=True)
+    assert ja == json.dumps(b.policy.to_json({}), sort_keys=True)
+    assert np.count_nonzero(a.policy.q) > 0
+    assert json.dumps(c.policy.to_json({}), sort_keys=True) != ja
+    assert not a.policy.learning and a.policy.epsilon == 0.0
+
+
+def test_policy_file_round_trip_and_refusals(small_mapping):
+    sc = _sensing_start(small_mapping)
+    trained = train(sc, "nashq-joint", cycles=1, steps=30, seed=0, sigma=0.6, gamma=0.9,
+                    epsilon0=0.5).policy  # fmt: skip
+    data = json.loads(json.dumps(trained.to_json({"cycles": 1})))
+    assert data["q_value"]
+    loaded = JointChoicePolicy.from_json(data, "p.json")
+    np.testing.assert_allclose(loaded.q, np.round(trained.q, 6))
+    assert loaded.commit_steps == trained.commit_steps == 1
+    held = JointChoicePolicy.from_json(dict(data, commit_steps=5), "p.json")
+    assert held.commit_steps == 5
+    bad = {
+        "not a uavtrack joint-choice policy": dict(data, format="x"),
+        "version 7 is not supported": dict(data, version=7),
+        "options or state space are not this version's": dict(data, options=["strategy"]),
+        "table shape": dict(data, shape=[1, 2]),
+        "damaged policy file": dict(data, q_index="x"),
+        "not a number": dict(data, q_value=[None] * len(data["q_value"])),
+        "commit_steps 0 is not": dict(data, commit_steps=0),
+        "commit_steps True is not": dict(data, commit_steps=True),
+    }
+    for message, content in bad.items():
+        with pytest.raises(PolicyFileError, match=message):
+            JointChoicePolicy.from_json(content, "p.json")
+    with pytest.raises(PolicyFileError, match="not a uavtrack"):
+        JointChoicePolicy.from_json([1, 2], "p.json")

@@ -169,6 +169,35 @@ def test_a_held_choice_learns_its_discounted_return(small_mapping):
     assert pol.decisions == 2 and pol.last_options == ["hold"]
 
 
+@pytest.mark.parametrize("visits, want", [(0, "strategy"), (19, "strategy"), (20, "pursue")])
+def test_a_choice_seen_too_rarely_falls_back_to_the_strategy(small_mapping, visits, want):
+    """With ``min_visits`` 20, ``pursue`` (worth most in the table) is flown only where its
+    entries in the UAV's state have been updated 20 times or more in all (own_state 5, spread
+    over two partner choices)."""
+    pursue = OPTIONS.index("pursue")
+    sc, snap0 = _snap(small_mapping, [(60.0, 30.0, 0.0)], (_track("T1", 100.0, 30.0, 2.0, 0.0),), 1)
+    pol = JointChoicePolicy(min_visits=20)
+    pol.reset(sc, np.random.default_rng(0))
+    pol.q[:, :, pursue, :] = 20.0
+    pol.visits[5, 0, pursue, 0] = visits // 2
+    pol.visits[5, 0, pursue, 3] = visits - visits // 2
+    pol.visits[5, 1, pursue, 0] = 50  # another partner state: does not count
+    pol.decide(snap0)
+    assert pol.last_options == [want]
+
+
+def test_visit_counts_follow_the_updates(small_mapping):
+    sc = _sensing_start(small_mapping)
+    pol = train(sc, "nashq-joint", cycles=2, steps=30, seed=0, sigma=0.6, gamma=0.9,
+                epsilon0=0.5).policy  # fmt: skip
+    # Every update counts once; an entry with a value has been updated.
+    assert pol.visits.sum() > 0
+    assert not (np.abs(pol.q) > 1e-12)[pol.visits == 0].any()
+    # 2 UAVs, 30 steps, choices held for 1 step: 29 updates each per cycle (the last choice
+    # of a cycle gets none), less those of steps with no target known.
+    assert pol.visits.sum() <= 2 * 2 * 29
+
+
 def test_no_update_when_not_learning(small_mapping):
     sc, snap0 = _snap(small_mapping, [(60.0, 30.0, 0.0)], (_track("T1", 100.0, 30.0, 2.0, 0.0),), 1)
     pol = JointChoicePolicy(learning=False)
@@ -255,6 +284,8 @@ def test_policy_file_round_trip_and_refusals(small_mapping):
     loaded = JointChoicePolicy.from_json(data, "p.json")
     np.testing.assert_allclose(loaded.q, np.round(trained.q, 6))
     assert loaded.commit_steps == trained.commit_steps == 1
+    np.testing.assert_array_equal(loaded.visits, trained.visits)
+    assert loaded.min_visits == 0
     held = JointChoicePolicy.from_json(dict(data, commit_steps=5), "p.json")
     assert held.commit_steps == 5
     bad = {
@@ -266,6 +297,9 @@ def test_policy_file_round_trip_and_refusals(small_mapping):
         "not a number": dict(data, q_value=[None] * len(data["q_value"])),
         "commit_steps 0 is not": dict(data, commit_steps=0),
         "commit_steps True is not": dict(data, commit_steps=True),
+        "min_visits -1 is not": dict(data, min_visits=-1),
+        "a negative visit count": dict(data, visit_count=[-1] * len(data["visit_count"])),
+        "damaged policy file .'visit_index'": {k: v for k, v in data.items() if k != "visit_index"},
     }
     for message, content in bad.items():
         with pytest.raises(PolicyFileError, match=message):

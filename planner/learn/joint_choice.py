@@ -131,7 +131,13 @@ class JointChoicePolicy:
     #: Each choice is held for this many decision steps (the aims follow the targets) before
     #: the UAVs choose again: a semi-Markov decision (module text).
     commit_steps: int = 1
+    #: Fly a choice other than ``strategy`` only where the table has seen it at least this many
+    #: times in the UAV's state (over all partner choices); elsewhere the strategy's choice
+    #: stands (the baseline bootstrapping of SPIBB, Laroche et al. 2019). 0: no such rule.
+    min_visits: int = 0
     q: FloatArray | None = None
+    #: How many updates each entry of ``q`` has had.
+    visits: NDArray[np.int64] | None = None
     strategy: StrategyPolicy = field(default_factory=StrategyPolicy)
     name: str = KIND
     kind: str = KIND
@@ -142,8 +148,11 @@ class JointChoicePolicy:
     last_options: list[str] = field(default_factory=list)
 
     def ensure_tables(self, scenario: Scenario | None = None) -> None:
+        shape = (OWN_STATES, PARTNER_STATES, N_OPTIONS, N_OPTIONS)
         if self.q is None:
-            self.q = np.zeros((OWN_STATES, PARTNER_STATES, N_OPTIONS, N_OPTIONS))
+            self.q = np.zeros(shape)
+        if self.visits is None:
+            self.visits = np.zeros(shape, dtype=np.int64)
 
     def reset(self, scenario: Scenario, rng: np.random.Generator) -> None:
         self.ensure_tables(scenario)
@@ -233,6 +242,7 @@ class JointChoicePolicy:
                     target = float(self._return[i]) + self.gamma**self._elapsed * float(x @ a @ y)
                     idx = (last.state, last.partner_state, last.option, last.partner_option)
                     self.q[idx] += self.sigma * (target - self.q[idx])
+                    self.visits[idx] += 1
         chosen = np.zeros(n, dtype=np.int64)
         predicted = np.zeros(n, dtype=np.int64)
         for i in range(n):
@@ -240,6 +250,10 @@ class JointChoicePolicy:
             a, b = self._game(int(own[i]), int(p_ij[i]), int(own[j]), int(p_ji[i]))
             x, y = solve_bimatrix(a, b)
             prefs = a @ y
+            if self.min_visits > 0:
+                seen = self.visits[int(own[i]), int(p_ij[i])].sum(axis=1) >= self.min_visits
+                seen[0] = True
+                prefs = np.where(seen, prefs, -np.inf)
             prefs[0] += 1e-6  # ties (every state never visited) go to the strategy's choice
             if self.learning and self._rng.random() < self.epsilon:
                 chosen[i] = int(self._rng.integers(N_OPTIONS))
@@ -322,6 +336,9 @@ class JointChoicePolicy:
             "shape": list(self.q.shape),
             "q_index": nz.tolist(),
             "q_value": [round(float(v), 6) for v in flat[nz]],
+            "min_visits": self.min_visits,
+            "visit_index": np.flatnonzero(self.visits).tolist(),
+            "visit_count": self.visits.ravel()[np.flatnonzero(self.visits)].tolist(),
         }
 
     @classmethod
@@ -343,6 +360,11 @@ class JointChoicePolicy:
                 raise PolicyFileError(f"{source}: table shape {data['shape']} is not {list(shape)}")
             q = np.zeros(int(np.prod(shape)))
             q[np.asarray(data["q_index"], dtype=np.int64)] = np.asarray(data["q_value"], float)
+            visits = np.zeros(int(np.prod(shape)), dtype=np.int64)
+            visits[np.asarray(data["visit_index"], dtype=np.int64)] = np.asarray(
+                data["visit_count"], dtype=np.int64
+            )
+            min_visits = data["min_visits"]
         except (KeyError, TypeError, ValueError, IndexError) as exc:
             raise PolicyFileError(f"{source}: damaged policy file ({exc})") from None
         if not np.isfinite(q).all():
@@ -350,7 +372,14 @@ class JointChoicePolicy:
         commit = data.get("commit_steps")
         if not isinstance(commit, int) or isinstance(commit, bool) or commit < 1:
             raise PolicyFileError(f"{source}: commit_steps {commit!r} is not a whole number ≥ 1")
-        return cls(q=q.reshape(shape), commit_steps=commit)
+        if not isinstance(min_visits, int) or isinstance(min_visits, bool) or min_visits < 0:
+            raise PolicyFileError(f"{source}: min_visits {min_visits!r} is not a whole number ≥ 0")
+        if (visits < 0).any():
+            raise PolicyFileError(f"{source}: damaged policy file (a negative visit count)")
+        return cls(
+            q=q.reshape(shape), visits=visits.reshape(shape), commit_steps=commit,
+            min_visits=min_visits,
+        )  # fmt: skip
 
 
 def _space_json() -> dict[str, object]:

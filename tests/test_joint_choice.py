@@ -306,3 +306,72 @@ def test_policy_file_round_trip_and_refusals(small_mapping):
             JointChoicePolicy.from_json(content, "p.json")
     with pytest.raises(PolicyFileError, match="not a uavtrack"):
         JointChoicePolicy.from_json([1, 2], "p.json")
+
+
+def test_train_cli_then_sweep_with_the_learned_file_and_its_control(
+    tmp_path, small_mapping, write_config, capsys
+):
+    """`uavtrack train --kind nashq-joint` writes a file for any map; the sweep flies it and
+    its random control on a scenario it was not trained on; bad flags are refused in one line."""
+    from uavtrack.cli import main
+
+    small_mapping["uavs"][0]["position_m"] = [50, 45]
+    cfg = write_config(small_mapping)
+    out = tmp_path / "joint.json"
+    argv = ["train", str(cfg), "--kind", "nashq-joint", "--out", str(out), "--cycles", "2",
+            "--steps", "20", "--commit-steps", "3", "--min-visits", "0"]  # fmt: skip
+    assert main(argv) == 0
+    assert "training nashq-joint: cycle 2/2" in capsys.readouterr().err
+    data = json.loads(out.read_text())
+    assert data["format"] == jc.POLICY_FORMAT and data["commit_steps"] == 3
+    assert data["training"]["commit_steps"] == 3 and data["training"]["min_visits"] == 0
+    assert "trust_deg" not in data["training"] and data["min_visits"] == 0
+    other = dict(small_mapping, name="other")
+    other["uavs"] = [dict(u, speed_mps=1.2) for u in small_mapping["uavs"]]
+    other["time"] = dict(small_mapping["time"], steps=10)
+    cfg2 = write_config(other)
+    sweep_out = tmp_path / "sweep"
+    assert main(["sweep", str(cfg2), "--policies", "strategy,nashq-joint,nashq-joint-random",
+                 "--baseline", "strategy", "--seeds", "0", "--jobs", "1",
+                 "--policy-file", str(out), "--out", str(sweep_out)]) == 0  # fmt: skip
+    records = [json.loads(line) for line in (sweep_out / "records.jsonl").read_text().splitlines()]
+    assert sorted(r["policy"] for r in records) == ["nashq-joint", "nashq-joint-random", "strategy"]
+    capsys.readouterr()
+    for flags, message in (
+        (["--commit-steps", "0"], "--commit-steps must be >= 1"),
+        (["--state", "map"], "its states are for any map"),
+    ):
+        bad = ["train", str(cfg), "--kind", "nashq-joint", "--out", str(tmp_path / "x.json")]
+        assert main(bad + flags) == 2
+        assert message in capsys.readouterr().err
+    # A file of the other kind is refused for nashq-joint, and the other way round.
+    nashq_file = tmp_path / "n.json"
+    assert main(["train", str(cfg), "--out", str(nashq_file), "--cycles", "1", "--steps", "5"]) == 0
+    capsys.readouterr()
+    ev = ["evaluate", str(cfg), "--seeds", "0", "--quiet", "--policy"]
+    assert main([*ev, "nashq-joint", "--policy-file", str(nashq_file)]) == 2
+    assert "not a uavtrack joint-choice policy file" in capsys.readouterr().err
+    assert main([*ev, "nashq", "--policy-file", str(out)]) == 2
+    assert "not a uavtrack policy file" in capsys.readouterr().err
+
+
+def test_the_factory_builds_the_joint_policy_and_its_control(small_mapping):
+    from planner.sim.factory import PolicyOptions, learned_kind, make_policy
+
+    sc = scenario_from_mapping(small_mapping, "small")
+    learned = JointChoicePolicy(commit_steps=4, min_visits=7)
+    learned.ensure_tables()
+    learned.q[:] = -3.0
+    learned.visits[:] = 9
+    assert learned_kind("nashq-joint") == learned_kind("nashq-joint-random") == "nashq-joint"
+    with pytest.raises(PolicyFileError, match="needs its joint-choice table"):
+        make_policy("nashq-joint", sc)
+    p = make_policy("nashq-joint", sc, PolicyOptions(use_relay=False), learned=learned)
+    assert p.name == "nashq-joint" and (p.q == -3.0).all() and p.commit_steps == 4
+    assert p.min_visits == 7 and (p.visits == 9).all() and p.strategy.use_relay is False
+    c = make_policy("nashq-joint-random", sc, learned=learned)
+    np.testing.assert_array_equal(c.q, np.random.default_rng(0).random(learned.q.shape))
+    assert c.name == "nashq-joint-random" and (c.visits == 9).all() and c.min_visits == 7
+    assert (learned.q == -3.0).all()
+    with pytest.raises(ValueError, match="takes no trust_deg"):
+        make_policy("nashq-joint", sc, PolicyOptions(trust_deg=15.0), learned=learned)

@@ -181,7 +181,7 @@ def test_build_snapshot_takes_fixed_parameters_from_the_scenario(small_mapping):
 def test_catalogue_names():
     assert POLICIES == (
         "passive", "strategy", "lookahead", "nashq", "iql", "route-oracle", "clairvoyant",
-        "nashq-random", "iql-random", "nashq-free",
+        "nashq-random", "iql-random", "nashq-free", "nashq-joint", "nashq-joint-random",
     )  # fmt: skip
     assert LEARNED == ("nashq", "iql")
 

@@ -172,9 +172,26 @@ def _build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--out", type=Path, required=True, metavar="FILE", help="policy file (.json)")
     tr.add_argument(
         "--kind",
-        choices=("nashq", "iql"),
+        choices=("nashq", "iql", "nashq-joint"),
         default="nashq",
-        help="Nash-Q over pairwise stage games (default) or independent Q-learning",
+        help="Nash-Q over pairwise stage games of the 13 heading changes (default),"
+        " independent Q-learning, or Nash-Q over the team's choices (nashq-joint: which point"
+        " each UAV flies at; its file is for any map)",
+    )
+    tr.add_argument(
+        "--commit-steps",
+        type=int,
+        default=5,
+        metavar="K",
+        help="nashq-joint: hold each choice for K decision steps (default 5)",
+    )
+    tr.add_argument(
+        "--min-visits",
+        type=int,
+        default=20,
+        metavar="N",
+        help="nashq-joint: fly a choice other than the strategy's only where it was learned from"
+        " N times or more in the UAV's state (default 20; 0: always)",
     )
     tr.add_argument("--cycles", type=int, default=None, help="learning cycles (default: config)")
     tr.add_argument("--steps", type=int, default=None, help="steps per cycle (default: config)")
@@ -555,6 +572,13 @@ def _cmd_train(args: argparse.Namespace) -> int:
             f"--state map: {len(scenarios)} scenarios have as many maps; train them with"
             " --state any (the state space for any map), or one at a time"
         )
+    joint = args.kind == "nashq-joint"
+    if joint and args.state == "map":
+        raise ConfigError("--kind nashq-joint: its states are for any map; leave out --state map")
+    if joint and (args.commit_steps < 1 or args.min_visits < 0):
+        raise ConfigError("--commit-steps must be >= 1 and --min-visits >= 0")
+    if joint:
+        state = "any"
     scenario = scenarios[0]
     a = scenario.algorithm
     for other in scenarios[1:]:
@@ -611,6 +635,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
     result = train(
         scenarios, args.kind, cycles, steps, args.seed, sigma, gamma, epsilon,
         progress=progress, trust_deg=args.trust_deg, general=state == "any",
+        commit_steps=args.commit_steps, min_visits=args.min_visits,
     )  # fmt: skip
     training: dict[str, object] = {
         "cycles": cycles,
@@ -629,8 +654,13 @@ def _cmd_train(args: argparse.Namespace) -> int:
             {"name": s.name, "hash": scenario_hash(s), "file": shown_path(f.path)}
             for s, f in zip(scenarios, files, strict=True)
         ]
-    result.policy.trust_deg = fly_trust
-    save_policy(args.out, result.policy.to_json(scenario if state == "map" else None, training))
+    if joint:
+        del training["trust_deg"]
+        training.update(commit_steps=args.commit_steps, min_visits=args.min_visits)
+        save_policy(args.out, result.policy.to_json(training))
+    else:
+        result.policy.trust_deg = fly_trust
+        save_policy(args.out, result.policy.to_json(scenario if state == "map" else None, training))
     stem = args.out.with_suffix("")
     csv_path = stem.with_name(stem.name + "_q.csv")
     _write_csv(

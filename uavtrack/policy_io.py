@@ -10,6 +10,8 @@ import json
 from pathlib import Path
 
 from planner.config import Scenario
+from planner.learn.joint_choice import KIND as JOINT_KIND
+from planner.learn.joint_choice import JointChoicePolicy
 from planner.learn.nashq import PolicyFileError, QPolicy
 from planner.sim.factory import PolicyOptions, learned_kind, make_policy
 from planner.sim.policy import Policy
@@ -45,7 +47,7 @@ def policy_path(scenario: Scenario, kind: str, policy_file: Path | None = None) 
     return own if own.is_file() else general_policy_path(kind)
 
 
-def load_policy(path: Path, scenario: Scenario, kind: str) -> QPolicy:
+def load_policy(path: Path, scenario: Scenario, kind: str) -> QPolicy | JointChoicePolicy:
     try:
         data = json.loads(Path(path).read_text(encoding="utf-8"))
     except FileNotFoundError:
@@ -54,6 +56,8 @@ def load_policy(path: Path, scenario: Scenario, kind: str) -> QPolicy:
         ) from None
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise PolicyFileError(f"{path}: not a policy file ({exc})") from None
+    if kind == JOINT_KIND:
+        return JointChoicePolicy.from_json(data, str(path))
     return QPolicy.from_json(data, scenario, str(path), kind)
 
 

@@ -51,11 +51,14 @@ def train(
     progress: Callable[[int, int, float], None] | None = None,
     trust_deg: float = 180.0,
     general: bool = False,
+    commit_steps: int = 1,
+    min_visits: int = 0,
 ) -> TrainingResult:
     """``general``: learn in the state space for any map (planner.learn.nashq.StateSpace);
     required when there is more than one scenario (their maps' sections differ). ``kind``
     ``nashq-joint`` learns the choices of planner/learn/joint_choice.py (its state space is
-    for any map; ``trust_deg`` does not apply)."""
+    for any map; ``trust_deg`` does not apply; ``commit_steps`` and ``min_visits`` are its
+    own)."""
     scenarios = [scenario] if isinstance(scenario, Scenario) else list(scenario)
     if not scenarios:
         raise ValueError("training needs at least one scenario")
@@ -64,7 +67,10 @@ def train(
         raise ValueError("training on several scenarios needs the state space for any map")
     sims = [Simulator(s) for s in scenarios]
     policy: QPolicy | JointChoicePolicy = (
-        JointChoicePolicy(learning=True, sigma=sigma, gamma=gamma)
+        JointChoicePolicy(
+            learning=True, sigma=sigma, gamma=gamma, commit_steps=commit_steps,
+            min_visits=min_visits,
+        )
         if joint
         else QPolicy(
             kind=kind, learning=True, sigma=sigma, gamma=gamma, trust_deg=trust_deg,

@@ -13,13 +13,19 @@ the learned one (:func:`planner.learn.nashq.random_table_control`), so that what
 can be told from what the trust region alone does. ``nashq-free`` is the paper's own setting of
 Sect. 4 as an ablation: the shipped nashq table flown with the free choice among the 13 actions
 of eq. (26) (no trust region round the strategy's action; the same as ``nashq`` with
-``trust_deg=180``).
+``trust_deg=180``). ``nashq-joint`` is Nash-Q over the team's choices (the options of
+planner/learn/joint_choice.py as the stage game's actions, issue "learning that earns its
+place", part 3), read from its own kind of file; ``nashq-joint-random`` is its control, the
+same file with a uniform-random table (its visit counts kept).
 
 >>> from planner.sim.factory import POLICIES
 >>> POLICIES
-('passive', 'strategy', 'lookahead', 'nashq', 'iql', 'route-oracle', 'clairvoyant', 'nashq-random', 'iql-random', 'nashq-free')
+('passive', 'strategy', 'lookahead', 'nashq', 'iql', 'route-oracle', 'clairvoyant', 'nashq-random', 'iql-random', 'nashq-free', 'nashq-joint', 'nashq-joint-random')
 >>> [learned_kind(name) for name in ("iql-random", "nashq", "nashq-free", "strategy")]
 ['iql', 'nashq', 'nashq', None]
+>>> learned_kind("nashq-joint-random")
+'nashq-joint'
+
 """
 
 from __future__ import annotations
@@ -30,6 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from planner.config import Scenario
+from planner.learn.joint_choice import JointChoicePolicy
 from planner.learn.nashq import PolicyFileError, QPolicy, random_table_control
 from planner.sim.baselines import PassivePolicy
 from planner.sim.clairvoyant import ClairvoyantPolicy
@@ -40,7 +47,7 @@ from planner.tactics.strategy_policy import StrategyPolicy
 
 POLICIES = (
     "passive", "strategy", "lookahead", "nashq", "iql", "route-oracle", "clairvoyant",
-    "nashq-random", "iql-random", "nashq-free",
+    "nashq-random", "iql-random", "nashq-free", "nashq-joint", "nashq-joint-random",
 )  # fmt: skip
 #: The clairvoyant reference rolls its bases out every this many steps (k times cheaper than at
 #: every step; planner/sim/clairvoyant.py).
@@ -56,10 +63,14 @@ CONTROL_SEED = 0
 #: region), the trust region of 180° that every shipped file is trained with.
 FREE_CHOICE = {"nashq-free": "nashq"}
 FREE_CHOICE_DEG = 180.0
+#: Nash-Q over the team's choices and its control: each name -> the kind of file it flies.
+JOINT = {"nashq-joint": "nashq-joint", "nashq-joint-random": "nashq-joint"}
 
 
 def learned_kind(name: str) -> str | None:
     """The kind of policy file a policy name flies (``nashq`` / ``iql``), or None."""
+    if name in JOINT:
+        return JOINT[name]
     return name if name in LEARNED else CONTROLS.get(name, FREE_CHOICE.get(name))
 
 
@@ -85,7 +96,7 @@ def make_policy(
     scenario: Scenario,
     options: PolicyOptions | None = None,
     *,
-    learned: QPolicy | None = None,
+    learned: QPolicy | JointChoicePolicy | None = None,
 ) -> Policy:
     """A fresh policy named ``name``, with the ablation switches of ``options``.
 
@@ -111,8 +122,21 @@ def make_policy(
             bases=(LookaheadPolicy(strategy=ablated()), ablated(), PassivePolicy()),
             replan_steps=REFERENCE_REPLAN_STEPS,
         )
+    if name in JOINT:
+        if not isinstance(learned, JointChoicePolicy):
+            raise PolicyFileError(f"policy {name!r} needs its joint-choice table (a policy file)")
+        if opt.trust_deg is not None:
+            raise ValueError(f"policy {name!r} chooses among options; it takes no trust_deg")
+        q = learned.q
+        if name == "nashq-joint-random":
+            assert q is not None
+            q = np.random.default_rng(CONTROL_SEED).random(q.shape)
+        return JointChoicePolicy(
+            q=q, visits=learned.visits, commit_steps=learned.commit_steps,
+            min_visits=learned.min_visits, strategy=ablated(), name=name,
+        )  # fmt: skip
     if learned_kind(name) is not None:
-        if learned is None:
+        if not isinstance(learned, QPolicy):
             raise PolicyFileError(f"policy {name!r} needs its Q table (a policy file)")
         if name in CONTROLS:
             learned = random_table_control(learned, np.random.default_rng(CONTROL_SEED), name)

@@ -17,6 +17,7 @@ from planner.learn.joint_choice import (
     own_state,
     partner_state,
 )
+from planner.learn.nashq import QPolicy
 from planner.learn.training import train
 from planner.sim.policy import PolicyFileError
 from planner.sim.simulator import Simulator, build_snapshot
@@ -375,3 +376,8 @@ def test_the_factory_builds_the_joint_policy_and_its_control(small_mapping):
     assert (learned.q == -3.0).all()
     with pytest.raises(ValueError, match="takes no trust_deg"):
         make_policy("nashq-joint", sc, PolicyOptions(trust_deg=15.0), learned=learned)
+    # Each kind of policy refuses the other's table.
+    with pytest.raises(PolicyFileError, match="'nashq' needs its Q table"):
+        make_policy("nashq", sc, learned=learned)
+    with pytest.raises(PolicyFileError, match="needs its joint-choice table"):
+        make_policy("nashq-joint", sc, learned=QPolicy(kind="nashq"))

@@ -233,7 +233,7 @@ def test_make_passive_and_unknown(small_mapping):
         make_policy("magic", sc)
     assert str(exc.value) == (
         "unknown policy 'magic'; available: passive, strategy, lookahead, nashq, iql, route-oracle,"
-        " clairvoyant, nashq-random, iql-random, nashq-free"
+        " clairvoyant, nashq-random, iql-random, nashq-free, nashq-joint, nashq-joint-random"
     )
 
 

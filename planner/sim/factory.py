@@ -136,7 +136,7 @@ def make_policy(
             min_visits=learned.min_visits, strategy=ablated(), name=name,
         )  # fmt: skip
     if learned_kind(name) is not None:
-        if not isinstance(learned, QPolicy):
+        if learned is None or isinstance(learned, JointChoicePolicy):
             raise PolicyFileError(f"policy {name!r} needs its Q table (a policy file)")
         if name in CONTROLS:
             learned = random_table_control(learned, np.random.default_rng(CONTROL_SEED), name)

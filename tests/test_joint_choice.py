@@ -85,8 +85,8 @@ def test_state_indices_cover_the_table_once():
 def test_states_by_hand(small_mapping):
     """Two UAVs (r = 40 m, 1.5 m/s), two tracks. UAV 1 at (60, 30) is 30 m from T1 at (90, 30)
     (band 0, the nearest of the team to T1, no one else senses T1, T1 at 2 m/s is faster).
-    UAV 2 at (60, 100) is sqrt(30² + 70²) = 76 m from T1 and sqrt(100² + 20²) = 102 m from T2 at (160, 120): its
-    nearest is T1 (band 1, not the nearest of the team, UAV 1 senses T1, faster).
+    UAV 2 at (60, 100) is sqrt(30² + 70²) = 76 m from T1 and sqrt(100² + 20²) = 102 m from T2
+    at (160, 120): its nearest is T1 (band 1, not the nearest of the team, UAV 1 senses T1, faster).
     The UAVs are 70 m apart: partner band 1 (40-120 m) for both, same nearest target."""
     tracks = (_track("T1", 90.0, 30.0, 2.0, 0.0), _track("T2", 160.0, 120.0, 0.5, 0.0))
     _, snap = _snap(small_mapping, [(60.0, 30.0, 0.0), (60.0, 100.0, 0.0)], tracks)
@@ -327,6 +327,8 @@ def test_train_cli_then_sweep_with_the_learned_file_and_its_control(
     assert data["format"] == jc.POLICY_FORMAT and data["commit_steps"] == 3
     assert data["training"]["commit_steps"] == 3 and data["training"]["min_visits"] == 0
     assert "trust_deg" not in data["training"] and data["min_visits"] == 0
+    # This game's own defaults, not the paper's σ 0.6 and ε 1/8 of the config.
+    assert (data["training"]["sigma"], data["training"]["initial_exploration"]) == (0.1, 0.5)
     other = dict(small_mapping, name="other")
     other["uavs"] = [dict(u, speed_mps=1.2) for u in small_mapping["uavs"]]
     other["time"] = dict(small_mapping["time"], steps=10)
@@ -345,6 +347,8 @@ def test_train_cli_then_sweep_with_the_learned_file_and_its_control(
         bad = ["train", str(cfg), "--kind", "nashq-joint", "--out", str(tmp_path / "x.json")]
         assert main(bad + flags) == 2
         assert message in capsys.readouterr().err
+    assert main(["train", str(cfg), "--out", str(tmp_path / "x.json"), "--min-visits", "3"]) == 2
+    assert "--commit-steps and --min-visits are for --kind nashq-joint" in capsys.readouterr().err
     # A file of the other kind is refused for nashq-joint, and the other way round.
     nashq_file = tmp_path / "n.json"
     assert main(["train", str(cfg), "--out", str(nashq_file), "--cycles", "1", "--steps", "5"]) == 0

@@ -181,14 +181,14 @@ def _build_parser() -> argparse.ArgumentParser:
     tr.add_argument(
         "--commit-steps",
         type=int,
-        default=5,
+        default=None,
         metavar="K",
         help="nashq-joint: hold each choice for K decision steps (default 5)",
     )
     tr.add_argument(
         "--min-visits",
         type=int,
-        default=20,
+        default=None,
         metavar="N",
         help="nashq-joint: fly a choice other than the strategy's only where it was learned from"
         " N times or more in the UAV's state (default 20; 0: always)",
@@ -196,13 +196,16 @@ def _build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--cycles", type=int, default=None, help="learning cycles (default: config)")
     tr.add_argument("--steps", type=int, default=None, help="steps per cycle (default: config)")
     tr.add_argument("--seed", type=int, default=0, help="training seed (default 0)")
-    tr.add_argument("--sigma", type=float, default=None, help="learning rate (default: config)")
+    tr.add_argument(
+        "--sigma", type=float, default=None,
+        help="learning rate (default: config; nashq-joint: 0.1)",
+    )  # fmt: skip
     tr.add_argument("--gamma", type=float, default=None, help="discount (default: config)")
     tr.add_argument(
         "--epsilon",
         type=float,
         default=None,
-        help="initial exploration rate (default: config, the paper's 1/8)",
+        help="initial exploration rate (default: config, the paper's 1/8; nashq-joint: 0.5)",
     )
     tr.add_argument(
         "--trust-deg",
@@ -573,6 +576,20 @@ def _cmd_train(args: argparse.Namespace) -> int:
             " --state any (the state space for any map), or one at a time"
         )
     joint = args.kind == "nashq-joint"
+    if not joint and (args.commit_steps is not None or args.min_visits is not None):
+        raise ConfigError("--commit-steps and --min-visits are for --kind nashq-joint")
+    if joint:
+        from planner.learn import joint_choice as jc
+
+        # This game's own defaults (the paper's σ and ε were chosen for its game of headings).
+        for name, default in (
+            ("commit_steps", jc.DEFAULT_COMMIT_STEPS),
+            ("min_visits", jc.DEFAULT_MIN_VISITS),
+            ("sigma", jc.DEFAULT_SIGMA),
+            ("epsilon", jc.DEFAULT_EPSILON0),
+        ):
+            if getattr(args, name) is None:
+                setattr(args, name, default)
     if joint and args.state == "map":
         raise ConfigError("--kind nashq-joint: its states are for any map; leave out --state map")
     if joint and (args.commit_steps < 1 or args.min_visits < 0):

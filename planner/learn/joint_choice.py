@@ -65,6 +65,12 @@ PARTNER_STATES = (len(PARTNER_BANDS_R) + 1) * 2
 POLICY_FORMAT = "uavtrack-joint-q-policy"
 POLICY_VERSION = 1
 KIND = "nashq-joint"
+#: Training defaults of this game, chosen on development data (docs/paper-notes.md, "Joint
+#: choices as stage-game actions"): the paper's σ and ε were chosen for its own game.
+DEFAULT_SIGMA = 0.1
+DEFAULT_EPSILON0 = 0.5
+DEFAULT_COMMIT_STEPS = 5
+DEFAULT_MIN_VISITS = 20
 #: A point "ahead" for ``hold``: far enough that the heading does not change on the way.
 HOLD_AHEAD_M = 1e3
 
@@ -90,8 +96,8 @@ def partner_state(band: int, same_target: bool) -> int:
 def band_of(distance_m: float, radius_m: float, bands_r: tuple[float, ...]) -> int:
     """The band of a distance in units of ``radius_m``: 0 up to and including the first bound.
 
-    >>> band_of(10.0, 10.0, (1.0, 3.0)), band_of(10.01, 10.0, (1.0, 3.0)), band_of(99, 10, (1.0, 3.0))
-    (0, 1, 2)
+    >>> [band_of(d, 10.0, (1.0, 3.0)) for d in (10.0, 10.01, 99.0)]
+    [0, 1, 2]
     """
     return int(np.searchsorted(np.asarray(bands_r) * radius_m, distance_m, side="left"))
 
@@ -288,7 +294,9 @@ class JointChoicePolicy:
         out[moved] = steer_toward(snapshot, pm, aims, moved).action_rad
         return out
 
-    def _aim(self, snapshot: Snapshot, i: int, option: int, nearest: NDArray[np.int64]) -> FloatArray:
+    def _aim(
+        self, snapshot: Snapshot, i: int, option: int, nearest: NDArray[np.int64]
+    ) -> FloatArray:
         """The point UAV i flies at under ``option`` (not ``strategy``)."""
         pos = snapshot.uav_positions_m()[i]
         kind = OPTIONS[option]

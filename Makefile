@@ -82,6 +82,12 @@ FLY_TRUST_general_nashq ?= 15
 FLY_TRUST_general_iql ?= 15
 GENERAL := configs/policies/general_nashq.json configs/policies/general_iql.json
 POLICIES += $(GENERAL)
+# Nash-Q over the team's choices (planner/learn/joint_choice.py) for any map: the same training
+# scenarios, this game's own defaults (σ 0.1, ε 0.5, choices held 5 steps, min_visits 20) and
+# 200 cycles, chosen on development data (docs/paper-notes.md, "Joint choices as stage-game
+# actions").
+JOINT := configs/policies/general_nashq-joint.json
+POLICIES += $(JOINT)
 
 policies: $(STAMP)
 	rm -f $(POLICIES)
@@ -90,6 +96,9 @@ policies: $(STAMP)
 $(GENERAL): configs/policies/general_%.json: | $(STAMP)
 	$(BIN)/uavtrack train $(TRAINING_SCENARIOS) --kind $* --seed 0 --trust-deg $(TRUST_DEG) \
 		--fly-trust-deg $(FLY_TRUST_general_$*) --out $@
+
+$(JOINT): | $(STAMP)
+	$(BIN)/uavtrack train $(TRAINING_SCENARIOS) --kind nashq-joint --seed 0 --cycles 200 --out $@
 
 configs/policies/%.json: | $(STAMP)
 	$(BIN)/uavtrack train configs/$(firstword $(subst _, ,$*)).yaml \

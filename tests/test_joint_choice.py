@@ -385,3 +385,30 @@ def test_the_factory_builds_the_joint_policy_and_its_control(small_mapping):
         make_policy("nashq", sc, learned=learned)
     with pytest.raises(PolicyFileError, match="needs its joint-choice table"):
         make_policy("nashq-joint", sc, learned=QPolicy(kind="nashq"))
+
+
+def test_the_shipped_joint_policy_flies_a_generated_scenario_it_never_saw(tmp_path):
+    """configs/policies/general_nashq-joint.json, found by itself for a scenario without a file
+    of its own, flies a freshly drawn scenario (a development seed no training used) with the
+    shipped table, its choices held 5 steps and the fallback of 20 visits; no run breaks d_min."""
+    from planner.learn.nashq import scenario_hash
+    from planner.sim.metrics import run_metrics
+    from uavtrack.cli import main
+    from uavtrack.config_io import load_scenario
+    from uavtrack.policy_io import general_policy_path, open_policy
+
+    assert main(["scenarios", "generate", "--family", "open", "--seed", "12", "--count", "1",
+                 "--out", str(tmp_path)]) == 0  # fmt: skip
+    (path,) = tmp_path.glob("*.yaml")
+    scenario = load_scenario(path)
+    shipped = json.loads(general_policy_path("nashq-joint").read_text())
+    trained_on = {s["hash"] for s in shipped["training"]["scenarios"]}
+    assert scenario_hash(scenario) not in trained_on and len(trained_on) == 10
+    policy = open_policy("nashq-joint", scenario)
+    assert (policy.commit_steps, policy.min_visits) == (5, 20)
+    assert np.count_nonzero(policy.q) == len(shipped["q_index"]) > 100
+    assert policy.visits.sum() == sum(shipped["visit_count"]) > 10_000
+    record = Simulator(scenario).run(policy, 5, steps=40)
+    # One choice per UAV every 5 steps once a target is known.
+    assert 0 < policy.decisions <= 8 * len(scenario.uavs)
+    assert run_metrics(record).min_uav_separation_m >= scenario.algorithm.d_min_m

@@ -34,6 +34,13 @@ def _track(tid, x, y, vx, vy, t_s=0.0):
     return TrackView.from_history(tid, times, pos, vel)
 
 
+def _alongside(sc, world, k):
+    """Step k of one UAV at (60 + 2k, 30) heading east and T1 40 m ahead of it, going east at
+    2 m/s."""
+    return build_snapshot(sc, world, k, float(k), [(60.0 + 2 * k, 30.0, 0.0)],
+                          (_track("T1", 100.0 + 2 * k, 30.0, 2.0, 0.0, float(k)),))  # fmt: skip
+
+
 def _snap(small_mapping, poses, tracks, n_uavs=None, step=0):
     if n_uavs is not None:
         small_mapping["uavs"] = small_mapping["uavs"][:n_uavs]
@@ -127,10 +134,7 @@ def test_one_q_update_by_hand(small_mapping):
     assert pol.last_options == ["pursue"]
     assert action[0] == pytest.approx(0.0)  # T1 straight ahead
     assert np.array_equal(pol.q, before)
-    world = WorldMap.from_scenario(sc)
-    snap1 = build_snapshot(sc, world, 1, 1.0, [(62.0, 30.0, 0.0)],
-                           (_track("T1", 102.0, 30.0, 2.0, 0.0, 1.0),))  # fmt: skip
-    pol.decide(snap1)
+    pol.decide(_alongside(sc, WorldMap.from_scenario(sc), 1))
     changed = np.argwhere(pol.q != before)
     assert [tuple(c) for c in changed] == [(5, 0, pursue, pursue)]
     assert pol.q[5, 0, pursue, pursue] == pytest.approx(19.0, abs=1e-12)
@@ -157,13 +161,9 @@ def test_a_held_choice_learns_its_discounted_return(small_mapping):
     pol.q[:, :, hold, :] = 30.0
     before = pol.q.copy()
     for k in (1, 2):
-        snap = build_snapshot(sc, world, k, float(k), [(60.0 + 2 * k, 30.0, 0.0)],
-                              (_track("T1", 100.0 + 2 * k, 30.0, 2.0, 0.0, float(k)),))  # fmt: skip
-        assert pol.decide(snap)[0] == pytest.approx(0.0)
+        assert pol.decide(_alongside(sc, world, k))[0] == pytest.approx(0.0)
         assert np.array_equal(pol.q, before) and pol.decisions == 1
-    snap3 = build_snapshot(sc, world, 3, 3.0, [(66.0, 30.0, 0.0)],
-                           (_track("T1", 106.0, 30.0, 2.0, 0.0, 3.0),))  # fmt: skip
-    pol.decide(snap3)
+    pol.decide(_alongside(sc, world, 3))
     changed = np.argwhere(pol.q != before)
     assert [tuple(c) for c in changed] == [(5, 0, pursue, pursue)]
     assert pol.q[5, 0, pursue, pursue] == pytest.approx(20.12, abs=1e-12)

@@ -343,6 +343,8 @@ def test_train_cli_then_sweep_with_the_learned_file_and_its_control(
     for flags, message in (
         (["--commit-steps", "0"], "--commit-steps must be >= 1"),
         (["--state", "map"], "its states are for any map"),
+        (["--fly-trust-deg", "15"], "nashq-joint chooses among points"),
+        (["--trust-deg", "30"], "nashq-joint chooses among points"),
     ):
         bad = ["train", str(cfg), "--kind", "nashq-joint", "--out", str(tmp_path / "x.json")]
         assert main(bad + flags) == 2

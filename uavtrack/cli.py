@@ -590,6 +590,11 @@ def _cmd_train(args: argparse.Namespace) -> int:
         ):
             if getattr(args, name) is None:
                 setattr(args, name, default)
+    if joint and (args.trust_deg != 180.0 or args.fly_trust_deg is not None):
+        raise ConfigError(
+            "--trust-deg and --fly-trust-deg restrict the 13 headings of nashq and iql;"
+            " nashq-joint chooses among points"
+        )
     if joint and args.state == "map":
         raise ConfigError("--kind nashq-joint: its states are for any map; leave out --state map")
     if joint and (args.commit_steps < 1 or args.min_visits < 0):

@@ -98,7 +98,7 @@ def test_states_by_hand(small_mapping):
     tracks = (_track("T1", 90.0, 30.0, 2.0, 0.0), _track("T2", 160.0, 120.0, 0.5, 0.0))
     _, snap = _snap(small_mapping, [(60.0, 30.0, 0.0), (60.0, 100.0, 0.0)], tracks)
     pol = JointChoicePolicy()
-    own, partner, p_ij, p_ji, nearest = pol._states(snap)
+    own, partner, p_ij, p_ji, nearest, _ = pol._states(snap)
     assert nearest.tolist() == [0, 0]
     assert partner.tolist() == [1, 0]
     assert own.tolist() == [own_state(0, True, False, True), own_state(1, False, True, True)]
@@ -110,7 +110,7 @@ def test_states_with_a_slow_target_and_partners_apart(small_mapping):
     """UAV 1 near slow T2 (0.5 m/s < 1.5 m/s), UAV 2 near T1: different nearest targets."""
     tracks = (_track("T1", 30.0, 100.0, 2.0, 0.0), _track("T2", 250.0, 20.0, 0.5, 0.0))
     _, snap = _snap(small_mapping, [(240.0, 20.0, 0.0), (20.0, 100.0, 0.0)], tracks)
-    own, partner, p_ij, p_ji, nearest = JointChoicePolicy()._states(snap)
+    own, partner, p_ij, p_ji, nearest, _ = JointChoicePolicy()._states(snap)
     assert nearest.tolist() == [1, 0]
     assert own.tolist() == [own_state(0, True, False, False), own_state(0, True, False, True)]
     # 220 m + apart: band 2 (beyond 3 r = 120 m), not the same target.

@@ -51,6 +51,7 @@ from planner.tactics.strategy_policy import StrategyPolicy, steer_toward
 from planner.world.sensing import sensing_performance
 
 FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
 
 OPTIONS = ("strategy", "hold", "pursue", "intercept", "meet", "switch")
 N_OPTIONS = len(OPTIONS)
@@ -170,10 +171,11 @@ class JointChoicePolicy:
 
     # ------------------------------------------------------------------ state
 
-    def _states(self, snapshot: Snapshot) -> tuple[NDArray[np.int64], NDArray[np.int64],
-                                                   NDArray[np.int64], NDArray[np.int64],
-                                                   NDArray[np.int64]]:  # fmt: skip
-        """Own states, partner indices, partner states p_ij and p_ji, nearest targets (N,)."""
+    def _states(
+        self, snapshot: Snapshot
+    ) -> tuple[IntArray, IntArray, IntArray, IntArray, IntArray, NDArray[np.bool_]]:
+        """Own states, partner indices, partner states p_ij and p_ji, nearest targets (N,), and
+        which UAV senses which target (N, M) by eq. (2)."""
         pos = snapshot.uav_positions_m()
         tracks = snapshot.track_positions_m()
         radius = np.array([u.sensing_radius_m for u in snapshot.uavs])
@@ -208,7 +210,7 @@ class JointChoicePolicy:
             p_ji = np.array([place(int(partner[i]), i) for i in range(n)], dtype=np.int64)
         else:
             p_ij = p_ji = np.zeros(n, dtype=np.int64)
-        return own, partner, p_ij, p_ji, nearest
+        return own, partner, p_ij, p_ji, nearest, senses
 
     def _game(self, s_i: int, p_ij: int, s_j: int, p_ji: int) -> tuple[FloatArray, FloatArray]:
         assert self.q is not None
@@ -223,32 +225,27 @@ class JointChoicePolicy:
         if not snapshot.tracks or n == 0:
             self._last, self.last_options = [], []
             return base
-        own, partner, p_ij, p_ji, nearest = self._states(snapshot)
+        own, partner, p_ij, p_ji, nearest, senses = self._states(snapshot)
         if self._last and len(self._last) == n:
             # Semi-MDP bookkeeping (options held for ``commit_steps``): the discounted reward
             # of the step that has just ended.
             if self.learning:
-                radius = np.array([u.sensing_radius_m for u in snapshot.uavs])
-                rewards = coverage_rewards(
-                    sensing_performance(
-                        snapshot.uav_positions_m(), snapshot.track_positions_m(), radius,
-                        snapshot.world,
-                    )
-                )  # fmt: skip
-                self._return += self.gamma**self._elapsed * rewards
+                self._return += self.gamma**self._elapsed * coverage_rewards(senses)
             self._elapsed += 1
             if self._elapsed < self.commit_steps:
                 return self._fly(snapshot, base, np.array([c.option for c in self._last]),
                                  nearest)  # fmt: skip
-            if self.learning:
-                for i, last in enumerate(self._last):
-                    j = int(partner[i])
-                    a, b = self._game(int(own[i]), int(p_ij[i]), int(own[j]), int(p_ji[i]))
-                    x, y = solve_bimatrix(a, b)
-                    target = float(self._return[i]) + self.gamma**self._elapsed * float(x @ a @ y)
-                    idx = (last.state, last.partner_state, last.option, last.partner_option)
-                    self.q[idx] += self.sigma * (target - self.q[idx])
-                    self.visits[idx] += 1
+        # The held choices close (eq. 23-24) before the next are made: each update, and then
+        # each choice, sees the table as the updates before it left it.
+        if self.learning and self._last and len(self._last) == n:
+            for i, last in enumerate(self._last):
+                j = int(partner[i])
+                a, b = self._game(int(own[i]), int(p_ij[i]), int(own[j]), int(p_ji[i]))
+                x, y = solve_bimatrix(a, b)
+                target = float(self._return[i]) + self.gamma**self._elapsed * float(x @ a @ y)
+                idx = (last.state, last.partner_state, last.option, last.partner_option)
+                self.q[idx] += self.sigma * (target - self.q[idx])
+                self.visits[idx] += 1
         chosen = np.zeros(n, dtype=np.int64)
         predicted = np.zeros(n, dtype=np.int64)
         for i in range(n):

@@ -115,6 +115,11 @@ def test_evaluate_cli_writes_json_and_plots(tmp_path, capsys):
     losses = [r["tracking_loss"]["T1"] for r in data["results"]]
     assert data["summary"]["tracking_loss_mean"]["T1"] == pytest.approx(np.mean(losses))
     assert data["summary"]["tracking_loss_max"]["T1"] == max(losses)
+    # The reach bound beside the loss: per run at most its loss, its mean in the table.
+    bound = [r["unreachable_steps"]["T1"] for r in data["results"]]
+    assert all(0 <= b <= x for b, x in zip(bound, losses, strict=True))
+    assert data["summary"]["unreachable_mean"]["T1"] == pytest.approx(np.mean(bound))
+    assert f"mean per run: T1 {np.mean(bound):.1f}" in captured.out
     pngs = sorted(p.name for p in plots.glob("*.png"))
     assert pngs == [
         f"scenario1_passive_seed0_{k}.png"

@@ -14,8 +14,10 @@ from planner.sim.metrics import (
     run_metrics,
     track_rmse_m,
     tracking_loss,
+    unreachable_steps,
 )
-from planner.sim.simulator import RunRecord
+from planner.config import scenario_from_mapping
+from planner.sim.simulator import RunRecord, Simulator
 from planner.world.separation import min_pairwise_separation_m, obstacle_clearance_m
 
 
@@ -96,6 +98,49 @@ def test_tracking_loss_with_more_uavs_than_targets():
     assert tracking_loss(s).tolist() == [1]
     assert tracking_loss(s).dtype == np.int64
     assert tracking_loss(np.zeros((5, 2, 3))).tolist() == [5, 5, 5]
+
+
+def test_unreachable_steps_by_hand():
+    start = np.array([[0.0, 0.0], [100.0, 0.0]])
+    speed = np.array([2.0, 1.0])
+    radius = np.array([5.0, 5.0])
+    elapsed = np.arange(1.0, 9.0)  # steps ending at 1..8 s
+    # A: stands at (15, 0). UAV 0 needs 15 - 5 = 10 m, 5 s at 2 m/s: reachable from the step
+    # ending at 5 s on (equality reaches), so the steps ending at 1-4 s are lost whatever is done.
+    # UAV 1 is 85 m away and plays no part.
+    a = np.tile([15.0, 0.0], (8, 1))
+    # B: starts at UAV 1 and runs along y at 4 m/s. From UAV 1 the gap is 4t against a reach of
+    # 5 + t: reachable while t <= 5/3 (the step ending at 1 s), lost for sure from 2 s on; UAV 0
+    # (gap >= 100, reach <= 21) never reaches it: 7 steps.
+    b = np.stack([np.full(8, 100.0), 4.0 * elapsed], axis=1)
+    p = np.stack([a, b], axis=1)
+    assert unreachable_steps(start, speed, radius, elapsed, p).tolist() == [4, 7]
+    # No UAV at all can reach anything: every step counts; a UAV on the target: none.
+    assert unreachable_steps(start[:1], speed[:1], radius[:1], elapsed, p[:, 1:]).tolist() == [8]
+    on = np.tile([[0.0, 0.0]], (8, 1, 1))
+    assert unreachable_steps(start, speed, radius, elapsed, on).tolist() == [0]
+
+
+def test_a_runs_unreachable_steps_bound_its_loss(small_mapping, constant_policy):
+    # The small scenario: both UAVs 56.6 m from T1 with r = 40 m at 1.5 m/s, T1 leaving east at
+    # 2 m/s or more: the gap grows faster than the reach, so all 20 steps are unreachable and
+    # lost, whatever the UAVs do.
+    sc = scenario_from_mapping(small_mapping, "small")
+    for turn in (0.0, 0.3):
+        m = run_metrics(Simulator(sc).run(constant_policy(turn), seed=1))
+        assert m.unreachable_steps == {"T1": 20} and m.tracking_loss == {"T1": 20}
+    # UAV 1 starting ahead of T1 at (130, 20), 80.6 m away: T1 comes toward it and is out of
+    # reach only for its first steps. Computed here again from the record's arrays (the end of
+    # step k is physics sample 10 (k + 1)), with the same count.
+    small_mapping["uavs"][0]["position_m"] = [130, 20]
+    ahead = scenario_from_mapping(small_mapping, "ahead")
+    rec = Simulator(ahead).run(constant_policy(0.0), seed=1)
+    m = run_metrics(rec)
+    ends = 10 * np.arange(1, 21)
+    gap = np.linalg.norm(rec.target_position_m[ends, 0][:, None] - rec.uav_position_m[0], axis=2)
+    count = int((gap > 40 + 1.5 * np.arange(1, 21)[:, None]).all(axis=1).sum())
+    assert 0 < count < 20 and m.unreachable_steps == {"T1": count}
+    assert m.unreachable_steps["T1"] <= m.tracking_loss["T1"]
 
 
 def test_flight_distance_per_uav():
@@ -196,6 +241,7 @@ def test_run_metrics_json_rounds_and_writes_null_for_infinite():
         "flight_distance_m": {"3": 5.0, "9": 3.0},
         "mean_sensing": {"3": 0.6, "9": 0.3},
         "safety_replacements": 0,
+        "unreachable_steps": {},  # the hand record has no scenario: no speeds, no radii
     }
     nan = dataclasses.replace(rec, min_uav_separation_m=float("nan"), safety_replaced=None)
     assert run_metrics(nan).to_json()["min_uav_separation_m"] is None

@@ -316,6 +316,33 @@ def test_the_summary_measures_every_policy_against_the_clairvoyant_limit():
     assert "gap to clairvoyant" not in plain
 
 
+def test_the_summary_sets_each_policy_above_the_reach_bound():
+    def rec(policy, seed, loss, unreachable):
+        return {**_rec("s1", policy, seed, loss), "total_unreachable": unreachable}
+
+    records = [rec("passive", 0, 20, 4), rec("strategy", 0, 10, 4),
+               rec("passive", 1, 12, 8), rec("strategy", 1, 9, 7)]  # fmt: skip
+    e = summarise(records)["families"]["all"]["policies"]["strategy"]
+    # Above the bound: (10 - 4) + (9 - 7) = 8 against (20 - 4) + (12 - 8) = 20, while the plain
+    # ratio is 19 / 32.
+    assert e["above_ratio"] == pytest.approx(8 / 20)
+    assert e["ratio"] == pytest.approx(19 / 32)
+    assert e["mean_unreachable"] == pytest.approx(5.5)
+    text = format_summary(summarise(records))
+    assert "| strategy | 2 | 1 | 9.5 | 0.59 [" in text and "| 5.5 | 0.40 [" in text
+    assert "| passive | 2 | 1 | 16.0 | — | 6.0 | — |" in text
+    # One record without the field (written before it existed): that policy's mean is n/a and
+    # its ratio is over the one pair that has the bound on both sides, 6 / 16.
+    old = records[:3] + [_rec("s1", "strategy", 1, 9)]
+    e = summarise(old)["families"]["all"]["policies"]["strategy"]
+    assert e["mean_unreachable"] is None and e["above_ratio"] == pytest.approx(6 / 16)
+    assert "| strategy | 2 | 1 | 9.5 | 0.59 [0.50, 0.75] | n/a | 0.38 [" in format_summary(summarise(old))
+    # No record with it: no bound columns at all.
+    plain = summarise([{k: v for k, v in r.items() if k != "total_unreachable"} for r in records])
+    assert "above_ratio" not in plain["families"]["all"]["policies"]["strategy"]
+    assert "unreachable per run" not in format_summary(plain)
+
+
 def test_a_file_named_twice_is_one_cell_and_is_run_once(tmp_path, monkeypatch):
     a = _short(tmp_path, "a")
     files = sweep.scenario_files([tmp_path, a, Path(str(a.resolve()))])  # the folder holds a.yaml

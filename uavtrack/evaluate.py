@@ -97,6 +97,7 @@ def summarise(metrics: Sequence[RunMetrics], target_ids: Sequence[str]) -> dict[
         "tracking_loss_ci95": {},
         "escape_probability_mean": {},
         "escape_probability_std": {},
+        "unreachable_mean": {},
     }
     for tid in target_ids:
         loss = np.array([m.tracking_loss[tid] for m in metrics], dtype=float)
@@ -108,6 +109,8 @@ def summarise(metrics: Sequence[RunMetrics], target_ids: Sequence[str]) -> dict[
         out["tracking_loss_ci95"][tid] = r(_ci95(loss))
         out["escape_probability_mean"][tid] = r(esc.mean())
         out["escape_probability_std"][tid] = r(esc.std(ddof=1) if len(esc) > 1 else 0.0)
+        if all(tid in m.unreachable_steps for m in metrics):
+            out["unreachable_mean"][tid] = r(np.mean([m.unreachable_steps[tid] for m in metrics]))
     seps = [m.min_uav_separation_m for m in metrics]
     clears = [m.min_obstacle_clearance_m for m in metrics]
     summary: dict[str, object] = dict(out)
@@ -180,11 +183,17 @@ def format_table(ev: Evaluation) -> str:
     ]
     for t in ev.scenario.targets:
         tid = t.target_id
-        row = {key: s[key][tid] for key in s if isinstance(s[key], dict)}  # type: ignore[index]
+        row = {key: s[key].get(tid) for key in s if isinstance(s[key], dict)}  # type: ignore[union-attr]
         lines.append(
             f"{tid:<8}{row['tracking_loss_mean']:>10.1f}{row['tracking_loss_std']:>8.1f}"
             f"{row['tracking_loss_min']:>6.0f}{row['tracking_loss_max']:>6.0f}"
             f"{row['tracking_loss_ci95']:>8.1f}{row['escape_probability_mean']:>10.3f}"
+        )
+    unreachable = s["unreachable_mean"]
+    if unreachable:
+        lines.append(
+            "lost whatever the team does (no UAV could be there in time), mean per run: "
+            + ", ".join(f"{tid} {v:.1f}" for tid, v in unreachable.items())  # type: ignore[union-attr]
         )
     d_min = ev.scenario.algorithm.d_min_m
 

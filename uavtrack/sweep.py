@@ -183,6 +183,7 @@ def run_cell(cell: Cell) -> dict[str, Any]:
         **({"policy_file": cell.policy_label} if cell.policy_label else {}),
         **metrics,
         "total_loss": int(sum(loss.values())),  # type: ignore[union-attr]
+        "total_unreachable": int(sum(metrics["unreachable_steps"].values())),  # type: ignore[union-attr]
         "wall_s": round(time.perf_counter() - started, 3),
         "worker": os.getpid(),
     }

@@ -16,6 +16,13 @@ safety minima.
 - **Limit**: where the clairvoyant reference ran (planner/sim/clairvoyant.py), each policy's
   gap to it (mean over the paired runs of policy's loss − the reference's) and its ratio to it
   (Σ policy / Σ reference, with the same interval).
+- **Reach bound**: the steps of a run at whose end no UAV could have been within its sensing
+  radius of the target, flying from its start at full speed (planner/sim/metrics.py,
+  ``unreachable_steps``): loss that no policy could avoid on the path the target took. The
+  "above the bound" ratio is Σ (policy's loss − its bound) / Σ (the baseline's loss − its
+  bound), with the same interval: the share of the avoidable loss that is left, over the runs
+  of both that carry the bound. Records written before the field existed carry none: a policy
+  with such a run shows "n/a", and a family where no run carries it has no bound columns.
 - **Safety**: the smallest UAV-UAV separation and UAV-obstacle clearance over the runs, and how
   many runs came closer than the scenario's d_min.
 """
@@ -95,8 +102,13 @@ def _family_summary(
     rows: list[dict[str, Any]], policies: list[str], baseline: str, family: str
 ) -> dict[str, Any]:
     loss: dict[tuple[str, int], dict[str, float]] = defaultdict(dict)
+    above: dict[tuple[str, int], dict[str, float]] = defaultdict(dict)
+    bounded = any("total_unreachable" in r for r in rows)
     for r in rows:
-        loss[(str(r["scenario"]), int(r["seed"]))][str(r["policy"])] = float(r["total_loss"])
+        key = (str(r["scenario"]), int(r["seed"]))
+        loss[key][str(r["policy"])] = float(r["total_loss"])
+        if "total_unreachable" in r:
+            above[key][str(r["policy"])] = float(r["total_loss"] - r["total_unreachable"])
     table: dict[str, Any] = {}
     worst: dict[str, list[dict[str, Any]]] = {}
     for policy in policies:
@@ -112,12 +124,21 @@ def _family_summary(
             "min_obstacle_clearance_m": _min(r["min_obstacle_clearance_m"] for r in mine),
             "runs_below_d_min": sum(_below(r) for r in mine),
         }
+        if bounded:
+            known = [r["total_unreachable"] for r in mine if "total_unreachable" in r]
+            entry["mean_unreachable"] = float(np.mean(known)) if len(known) == len(mine) else None
         if policy != baseline:
             pairs = _pairs(loss, policy, baseline)
             ratio, lo, hi = ratio_interval([p for _, p, _ in pairs], [b for _, _, b in pairs],
                                            _rng(family, policy, baseline), [s for s, _, _ in pairs])  # fmt: skip
             entry.update(paired_runs=len(pairs), ratio=ratio, ratio_lo=lo, ratio_hi=hi)
             worst[policy] = _worst(loss, policy, baseline, _rng(family, policy, baseline, "worst"))
+            if bounded:  # over the runs of both that carry the bound
+                pairs = _pairs(above, policy, baseline)
+                ratio, lo, hi = ratio_interval([p for _, p, _ in pairs], [b for _, _, b in pairs],
+                                               _rng(family, policy, baseline, "above"),
+                                               [s for s, _, _ in pairs])  # fmt: skip
+                entry.update(above_ratio=ratio, above_ratio_lo=lo, above_ratio_hi=hi)
         if LIMIT in policies and policy != LIMIT:
             pairs = _pairs(loss, policy, LIMIT)
             ratio, lo, hi = ratio_interval([p for _, p, _ in pairs], [b for _, _, b in pairs],
@@ -125,7 +146,7 @@ def _family_summary(
             gap = float(np.mean([p - b for _, p, b in pairs])) if pairs else None
             entry.update(limit_gap=gap, limit_ratio=ratio, limit_ratio_lo=lo, limit_ratio_hi=hi)
         table[policy] = entry
-    return {"policies": table, "worst": worst}
+    return {"policies": table, "worst": worst, "bounded": bounded}
 
 
 def _pairs(
@@ -185,17 +206,31 @@ def format_summary(summary: dict[str, Any]) -> str:
              f" sensing the target. Ratio: Σ policy / Σ {base} over the runs both made (paired by"
              " seed), with the 95 % bootstrap interval.", ""]  # fmt: skip
     limited = LIMIT in summary["policies"]
+    if any(fs.get("bounded") for fs in summary["families"].values()):
+        lines += ["Unreachable: the steps per run at whose end no UAV could have been within its"
+                  " sensing radius of the target (from its start at full speed), loss no policy"
+                  f" avoids. Above the bound: Σ (policy − its unreachable) / Σ ({base} − its"
+                  " unreachable), the share of the avoidable loss left.", ""]  # fmt: skip
     if limited:
         lines += [f"The limit is the {LIMIT} reference (planner/sim/clairvoyant.py): gap = mean of"
                   f" policy − {LIMIT} over the paired runs; ratio = Σ policy / Σ {LIMIT}.", ""]  # fmt: skip
     for family, fs in summary["families"].items():
+        bounded = bool(fs.get("bounded"))
         extra = f" gap to {LIMIT} | ratio to {LIMIT} [95 %] |" if limited else ""
+        bound_head = f" unreachable per run | above the bound, ratio to {base} [95 %] |"
         lines += [f"## {'All families' if family == 'all' else 'Family ' + family}", "",
                   f"| policy | runs | scenarios | mean loss per run | ratio to {base} [95 %] |"
+                  f"{bound_head if bounded else ''}"
                   f"{extra} min UAV-UAV (m) | min UAV-obstacle (m) | runs below d_min |",
-                  "|---|---|---|---|---|---|---|---|" + ("---|---|" if limited else "")]  # fmt: skip
+                  "|---|---|---|---|---|---|---|---|" + ("---|---|" if limited else "")
+                  + ("---|---|" if bounded else "")]  # fmt: skip
         for policy, e in fs["policies"].items():
             ratio = "—" if policy == base else _ratio(e["ratio"], e["ratio_lo"], e["ratio_hi"])
+            if bounded:
+                over = ("—" if policy == base
+                        else _ratio(e["above_ratio"], e["above_ratio_lo"], e["above_ratio_hi"]))  # fmt: skip
+                mean = e["mean_unreachable"]
+                ratio += f" | {'n/a' if mean is None else f'{mean:.1f}'} | {over}"
             cells = ""
             if limited:
                 if policy == LIMIT:

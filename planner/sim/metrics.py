@@ -5,13 +5,17 @@
 - escape probability (Def. 5): the length of the target's true trajectory outside every UAV's
   sensing range over its total length, from the physics-rate samples;
 - sensing performance D_it per UAV and step (eq. 2), flight distance per UAV (eq. 30's dis_i),
-  minimum UAV-UAV separation and UAV-obstacle clearance (Sect. 2.4), fused-track position RMSE.
+  minimum UAV-UAV separation and UAV-obstacle clearance (Sect. 2.4), fused-track position RMSE;
+- unreachable steps (beyond the paper): the decision steps at whose end no UAV could have been
+  within its sensing radius of the target, flying from its start at its full speed V of eq. (1)
+  by any path. No policy could have sensed the target there, so for the path the target took in
+  this run they bound its tracking loss from below (docs/paper-notes.md, "The reach bound").
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -35,6 +39,35 @@ def tracking_loss(sensing: FloatArray) -> NDArray[np.int64]:
     [2]
     """
     return lost_steps(sensing).sum(axis=0).astype(np.int64)
+
+
+def unreachable_steps(
+    uav_start_m: FloatArray,
+    speed_mps: FloatArray,
+    sensing_radius_m: FloatArray,
+    elapsed_s: FloatArray,
+    target_position_m: FloatArray,
+) -> NDArray[np.int64]:
+    """(M,) per target, the steps k at whose end no UAV could be within its sensing radius.
+
+    ``uav_start_m`` (N, 2), ``speed_mps`` and ``sensing_radius_m`` (N,); ``elapsed_s`` (S,) the
+    time from the start to the end of step k; ``target_position_m`` (S, M, 2) the true target
+    there. In time t a UAV of eq. (1) gets at most V·t from its start (turn limits, obstacles and
+    the safety layer only make it less), and eq. (2) senses only within r, so step k is lost
+    whatever the team does where |p_j − x_i(0)| − r_i > V_i·t_k for every UAV i.
+
+    >>> import numpy as np
+    >>> p = np.array([[[30.0, 0]], [[30.0, 0]], [[30.0, 0]]])   # a target standing 30 m away
+    >>> unreachable_steps(np.zeros((1, 2)), np.array([10.0]), np.array([5.0]),
+    ...                   np.array([1.0, 2.0, 3.0]), p).tolist()   # 25 > 10, 25 > 20, 25 <= 30
+    [2]
+    """
+    start = np.asarray(uav_start_m, dtype=float).reshape(-1, 2)
+    gap = np.linalg.norm(np.asarray(target_position_m)[:, :, None, :] - start, axis=3)  # S, M, N
+    reach = np.asarray(sensing_radius_m)[None, None, :] + np.outer(
+        np.asarray(elapsed_s), np.asarray(speed_mps)
+    )[:, None, :]
+    return (gap > reach).all(axis=2).sum(axis=0).astype(np.int64)
 
 
 def escape_probability(target_position_m: FloatArray, sensed: NDArray[np.bool_]) -> FloatArray:
@@ -86,6 +119,9 @@ class RunMetrics:
     mean_sensing: dict[str, float]
     #: Decisions (UAV x step) whose action the safety layer replaced.
     safety_replacements: int = 0
+    #: Per target, the steps no UAV could have reached in time (:func:`unreachable_steps`); empty
+    #: where the record carries no scenario (or the sweep record predates the field).
+    unreachable_steps: dict[str, int] = field(default_factory=dict)
 
     def to_json(self) -> dict[str, object]:
         def num(x: float) -> float | None:
@@ -102,6 +138,7 @@ class RunMetrics:
             "flight_distance_m": {k: num(v) for k, v in self.flight_distance_m.items()},
             "mean_sensing": {k: num(v) for k, v in self.mean_sensing.items()},
             "safety_replacements": self.safety_replacements,
+            "unreachable_steps": dict(self.unreachable_steps),
         }
 
     @classmethod
@@ -123,6 +160,9 @@ class RunMetrics:
             flight_distance_m={str(k): num(v) for k, v in data["flight_distance_m"].items()},
             mean_sensing={str(k): num(v) for k, v in data["mean_sensing"].items()},
             safety_replacements=int(data.get("safety_replacements", 0)),
+            unreachable_steps={
+                str(k): int(v) for k, v in data.get("unreachable_steps", {}).items()
+            },
         )
 
 
@@ -146,4 +186,23 @@ def run_metrics(record: RunRecord) -> RunMetrics:
         safety_replacements=(
             0 if record.safety_replaced is None else int(record.safety_replaced.sum())
         ),
+        unreachable_steps=_unreachable(record),
     )
+
+
+def _unreachable(record: RunRecord) -> dict[str, int]:
+    """:func:`unreachable_steps` of a simulator's record (physics sample (k + 1)·substeps is the
+    end of step k); empty without the scenario, which holds the speeds and radii."""
+    sc = record.scenario
+    if sc is None:
+        return {}
+    steps = int(record.sensing.shape[0])
+    ends = sc.time.substeps * np.arange(1, steps + 1)
+    counts = unreachable_steps(
+        record.uav_position_m[0],
+        np.array([u.speed_mps for u in sc.uavs]),
+        np.array([u.sensing_radius_m for u in sc.uavs]),
+        record.physics_time_s[ends] - record.physics_time_s[0],
+        record.target_position_m[ends],
+    )
+    return {t: int(v) for t, v in zip(record.target_ids, counts, strict=True)}

@@ -299,6 +299,16 @@ def test_policy_file_round_trip_and_refusals(small_mapping):
         "commit_steps 0 is not": dict(data, commit_steps=0),
         "commit_steps True is not": dict(data, commit_steps=True),
         "min_visits -1 is not": dict(data, min_visits=-1),
+        "min_visits True is not": dict(data, min_visits=True),
+        "min_visits 2.0 is not": dict(data, min_visits=2.0),
+        "commit_steps 5.0 is not": dict(data, commit_steps=5.0),
+        "options or state space are not this version's.": dict(
+            data, state_space=dict(data["state_space"], meet_lead_s=99.0)),
+        # Each kind of damage the loader meets: an index past the table (IndexError), a shape
+        # that is not a list (TypeError), a count that is not a number (ValueError).
+        "damaged policy file .index": dict(data, q_index=[10**9] * len(data["q_index"])),
+        "damaged policy file .'NoneType'": dict(data, shape=None),
+        "damaged policy file .invalid literal": dict(data, visit_count=["x"] * len(data["visit_count"])),
         "a negative visit count": dict(data, visit_count=[-1] * len(data["visit_count"])),
         "damaged policy file .'visit_index'": {k: v for k, v in data.items() if k != "visit_index"},
     }

@@ -24,7 +24,7 @@ def test_report_on_one_seed(tmp_path, capsys):
     assert f"report: {out}" in capsys.readouterr().out
     text = out.read_text()
     rows = [line for line in text.splitlines() if line.startswith(("| scenario1", "| scenario2"))]
-    assert len(rows) == 30  # (scenario 1: T1; scenario 2: T1, T2) x 10 policies
+    assert len(rows) == 36  # (scenario 1: T1; scenario 2: T1, T2) x 12 policies
     assert "decision steps (of 12)" in text
     # Each row's numbers are the run's own: the same seed and steps in-process give them.
     # nashq-free is the nashq table flown with the free choice: nashq at trust_deg 180.
@@ -52,12 +52,15 @@ def test_report_on_one_seed(tmp_path, capsys):
     assert text.count("| lookahead |") == 3 and "on seeds 7 only (1 runs per cell)" in text
     assert text.count("| nashq-random |") == 3 and text.count("| iql-random |") == 3
     assert text.count("| nashq-free |") == 3 and "nashq-free (the paper's free choice)" in text
+    assert text.count("| nashq-joint |") == 3 and text.count("| nashq-joint-random |") == 3
+    joint = [x for x in text.splitlines() if x.startswith("- scenario2 T2: nashq-joint ")]
+    assert len(joint) == 1 and "vs its random-table control" in joint[0]
     # The runs went through the sweep engine: their records are kept, and a second report
     # does none of them again.
     runs = tmp_path / "results_runs" / "records.jsonl"
-    assert len(runs.read_text().splitlines()) == 20  # 2 scenarios x 10 policies x 1 seed
+    assert len(runs.read_text().splitlines()) == 24  # 2 scenarios x 12 policies x 1 seed
     assert main(["report", "--out", str(out), "--seeds", "7", "--steps", "12", "--jobs", "2"]) == 0
-    assert "20 of 20 runs already recorded" in capsys.readouterr().err
+    assert "24 of 24 runs already recorded" in capsys.readouterr().err
     assert out.read_text() == text
     figures = tmp_path / "results_figures"
     pngs = {p.name for p in figures.glob("*.png")}

@@ -1,7 +1,8 @@
 """`uavtrack report`: the paper's comparison, re-run as seeded Monte Carlo, written as Markdown.
 
 Runs passive, strategy, lookahead, iql and nashq (each learned policy beside its random-table
-control, and nashq also flown with the paper's free choice, nashq-free) and the route-oracle and
+control, and nashq also flown with the paper's free choice, nashq-free), nashq-joint (Nash-Q
+over the team's choices, the shipped general file, beside its control) and the route-oracle and
 clairvoyant references on both paper scenarios over the given
 seeds (default 1000-1049, disjoint from every training seed), and writes a table per target
 (mean ± 95 % interval of the tracking loss, escape probability, smallest separation and
@@ -34,7 +35,7 @@ ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ("scenario1", "scenario2")
 REPORT_POLICIES = (
     "passive", "strategy", "lookahead", "iql", "iql-random", "nashq", "nashq-random",
-    "nashq-free", "route-oracle", "clairvoyant",
+    "nashq-free", "nashq-joint", "nashq-joint-random", "route-oracle", "clairvoyant",
 )  # fmt: skip
 #: The clairvoyant reference costs about 10 runs of the others: it runs on the first
 #: ``reference_seeds`` seeds only, and is compared with the others on those seeds.
@@ -212,6 +213,11 @@ def build_report(
         "nashq-free is the paper's own setting of Sect. 4, as an ablation: the same nashq table"
         " flown with the free choice among the 13 actions of eq. (26), without the trust region"
         " round the strategy's action (`planner.sim.factory.FREE_CHOICE`).",
+        "nashq-joint is Nash-Q over the team's choices (`planner/learn/joint_choice.py`,"
+        " docs/paper-notes.md, \"Joint choices as stage-game actions\"): the stage game's actions"
+        " are which point each UAV flies at (the strategy's, hold, pursue, intercept, meet, switch),"
+        " from the shipped general file `general_nashq-joint.json`, trained on other maps;"
+        " nashq-joint-random is its control, a random table with the same visit counts.",
         "",
         "| scenario | target | policy | tracking loss | escape probability | min UAV-UAV (m) |"
         " min UAV-obstacle (m) | paper (single run) |",
@@ -244,7 +250,7 @@ def build_report(
                     + ("." if name == "strategy" else
                        f", vs strategy {st:.1f} ({'no worse' if value <= st else 'worse'}).")
                 )  # fmt: skip
-            for kind in ("iql", "nashq"):
+            for kind in ("iql", "nashq", "nashq-joint"):
                 verdict.append(f"- {s} {t}: " + _against_control(
                     kind, summaries[kind], summaries[f"{kind}-random"], t))  # fmt: skip
             free = summaries["nashq-free"]["tracking_loss_mean"][t]  # type: ignore[index]

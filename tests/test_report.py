@@ -26,6 +26,7 @@ def test_report_on_one_seed(tmp_path, capsys):
     rows = [line for line in text.splitlines() if line.startswith(("| scenario1", "| scenario2"))]
     assert len(rows) == 36  # (scenario 1: T1; scenario 2: T1, T2) x 12 policies
     assert "decision steps (of 12)" in text
+    assert f"Regenerate with `uavtrack report --out {out} --seeds 7 --steps 12`." in text
     # Each row's numbers are the run's own: the same seed and steps in-process give them.
     # nashq-free is the nashq table flown with the free choice: nashq at trust_deg 180.
     free = PolicyOptions(trust_deg=180.0)

@@ -722,8 +722,16 @@ def _cmd_report(args: argparse.Namespace) -> int:
             load_policy(shipped_policy_path(scenario, kind), scenario, kind)
     families = _sweep_records(args.families, "--families") if args.families else None
     _stop_on_sigterm()
+    command = " ".join([
+        "uavtrack report --out", str(args.out),
+        *([f"--seeds {args.seeds}"] if args.seeds != "1000-1049" else []),
+        *([f"--reference-seeds {args.reference_seeds}"] if args.reference_seeds != 5 else []),
+        *([f"--steps {args.steps}"] if args.steps is not None else []),
+        *(["--families", *map(str, args.families)] if args.families else []),
+    ])  # fmt: skip
     build_report(args.out, seeds, args.jobs, steps=args.steps, ray_address=args.ray,
-                 reference_seeds=args.reference_seeds, families=families)  # fmt: skip
+                 reference_seeds=args.reference_seeds, families=families,
+                 command=command)  # fmt: skip
     print(f"report: {args.out}")
     return 0
 

@@ -151,13 +151,15 @@ def build_report(
     ray_address: str | None = None,
     reference_seeds: int = DEFAULT_REFERENCE_SEEDS,
     families: list[dict[str, Any]] | None = None,
+    command: str = "uavtrack report --out docs/results.md",
 ) -> str:
     """Run every (scenario, policy, seed) through the sweep engine (records kept beside
     ``out``, so a stopped report resumes; the clairvoyant reference on the first
     ``reference_seeds`` seeds only), write the Markdown report to ``out`` and its figures
     beside it; return the text. ``steps`` shortens every run (None: each scenario's own).
     ``families``: records of sweeps over scenario families, summarised in a section of their
-    own (ratios to passive, the limit where it ran)."""
+    own (ratios to passive, the limit where it ran). ``command`` is the one the report says
+    regenerates it."""
     figures = out.parent / (out.stem + "_figures")
     figures.mkdir(parents=True, exist_ok=True)
     files = [sweep.ScenarioFile.read(ROOT / "configs" / f"{s}.yaml") for s in SCENARIOS]
@@ -182,7 +184,7 @@ def build_report(
         "# Results: the paper's comparison as seeded Monte Carlo",
         "",
         f"Seeds {seeds[0]}-{seeds[-1]} ({len(seeds)} runs per cell; training used seeds"
-        " >= 1,000,000). Regenerate with `uavtrack report --out docs/results.md`.",
+        f" >= 1,000,000). Regenerate with `{command}`.",
         "Tracking loss: decision steps"
         f" ({'of 160 in scenario 1, 200 in scenario 2' if steps is None else f'of {steps}'})"
         " at whose end"

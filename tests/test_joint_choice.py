@@ -286,13 +286,15 @@ def test_policy_file_round_trip_and_refusals(small_mapping):
     np.testing.assert_allclose(loaded.q, np.round(trained.q, 6))
     assert loaded.commit_steps == trained.commit_steps == 1
     np.testing.assert_array_equal(loaded.visits, trained.visits)
+    assert loaded.visits.dtype == np.int64  # counts, compared with min_visits
     assert loaded.min_visits == 0
     held = JointChoicePolicy.from_json(dict(data, commit_steps=5), "p.json")
     assert held.commit_steps == 5
     bad = {
         "not a uavtrack joint-choice policy": dict(data, format="x"),
         "version 7 is not supported": dict(data, version=7),
-        "options or state space are not this version's": dict(data, options=["strategy"]),
+        "options or state space are not this version's; retrain it with `uavtrack train --kind"
+        " nashq-joint`": dict(data, options=["strategy"]),
         "table shape": dict(data, shape=[1, 2]),
         "damaged policy file": dict(data, q_index="x"),
         "not a number": dict(data, q_value=[None] * len(data["q_value"])),

@@ -240,8 +240,10 @@ def _build_parser() -> argparse.ArgumentParser:
         ),
     )
     rp.add_argument("--out", type=Path, required=True, metavar="FILE.md")
-    rp.add_argument("--seeds", default="1000-1049", help="evaluation seeds (default 1000-1049)")
-    rp.add_argument("--reference-seeds", type=int, default=5, metavar="K",
+    # None: not given (the report's defaults, uavtrack/report.py; the regenerate line names only
+    # the flags given).
+    rp.add_argument("--seeds", default=None, help="evaluation seeds (default 1000-1049)")
+    rp.add_argument("--reference-seeds", type=int, default=None, metavar="K",
                     help="run the clairvoyant reference on the first K seeds (default 5)")
     rp.add_argument("--families", nargs="+", type=Path, default=None, metavar="SWEEP",
                     help="sweep folders (`uavtrack sweep --out`) over scenario families: their"
@@ -704,14 +706,25 @@ def _cmd_report(args: argparse.Namespace) -> int:
     from uavtrack.config_io import load_scenario
     from uavtrack.evaluate import parse_seeds
     from uavtrack.policy_io import load_policy, shipped_policy_path
-    from uavtrack.report import ROOT, SCENARIOS, build_report
+    from uavtrack.report import (
+        DEFAULT_REFERENCE_SEEDS, DEFAULT_SEEDS, ROOT, SCENARIOS, build_report,
+    )  # fmt: skip
 
-    seeds = parse_seeds(args.seeds)
+    given = [
+        *([f"--seeds {args.seeds}"] if args.seeds is not None else []),
+        *([f"--reference-seeds {args.reference_seeds}"] if args.reference_seeds is not None else []),
+        *([f"--steps {args.steps}"] if args.steps is not None else []),
+        *(["--families", *map(str, args.families)] if args.families else []),
+    ]  # fmt: skip
+    seeds = parse_seeds(DEFAULT_SEEDS if args.seeds is None else args.seeds)
+    reference_seeds = (
+        DEFAULT_REFERENCE_SEEDS if args.reference_seeds is None else args.reference_seeds
+    )
     if args.jobs < 1:
         raise ConfigError("--jobs: must be >= 1")
     if args.steps is not None and args.steps < 1:
         raise ConfigError("--steps: must be >= 1")
-    if args.reference_seeds < 1:
+    if reference_seeds < 1:
         raise ConfigError("--reference-seeds: must be >= 1")
     if args.out.suffix.lower() != ".md":
         raise ConfigError(f"--out {args.out}: the report is Markdown (.md)")
@@ -722,16 +735,9 @@ def _cmd_report(args: argparse.Namespace) -> int:
             load_policy(shipped_policy_path(scenario, kind), scenario, kind)
     families = _sweep_records(args.families, "--families") if args.families else None
     _stop_on_sigterm()
-    command = " ".join([
-        "uavtrack report --out", str(args.out),
-        *([f"--seeds {args.seeds}"] if args.seeds != "1000-1049" else []),
-        *([f"--reference-seeds {args.reference_seeds}"] if args.reference_seeds != 5 else []),
-        *([f"--steps {args.steps}"] if args.steps is not None else []),
-        *(["--families", *map(str, args.families)] if args.families else []),
-    ])  # fmt: skip
     build_report(args.out, seeds, args.jobs, steps=args.steps, ray_address=args.ray,
-                 reference_seeds=args.reference_seeds, families=families,
-                 command=command)  # fmt: skip
+                 reference_seeds=reference_seeds, families=families,
+                 command=" ".join(["uavtrack report --out", str(args.out), *given]))  # fmt: skip
     print(f"report: {args.out}")
     return 0
 

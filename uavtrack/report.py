@@ -41,6 +41,8 @@ REPORT_POLICIES = (
 #: ``reference_seeds`` seeds only, and is compared with the others on those seeds.
 REFERENCE = "clairvoyant"
 DEFAULT_REFERENCE_SEEDS = 5
+#: The evaluation seeds of the report (disjoint from every training seed).
+DEFAULT_SEEDS = "1000-1049"
 #: The figures of the first seed are drawn for these (the clairvoyant reference's run would cost
 #: as much again as all the others).
 FIGURE_POLICIES = ("passive", "strategy", "lookahead", "iql", "nashq", "route-oracle")
@@ -151,7 +153,7 @@ def build_report(
     ray_address: str | None = None,
     reference_seeds: int = DEFAULT_REFERENCE_SEEDS,
     families: list[dict[str, Any]] | None = None,
-    command: str = "uavtrack report --out docs/results.md",
+    command: str | None = None,
 ) -> str:
     """Run every (scenario, policy, seed) through the sweep engine (records kept beside
     ``out``, so a stopped report resumes; the clairvoyant reference on the first
@@ -159,7 +161,7 @@ def build_report(
     beside it; return the text. ``steps`` shortens every run (None: each scenario's own).
     ``families``: records of sweeps over scenario families, summarised in a section of their
     own (ratios to passive, the limit where it ran). ``command`` is the one the report says
-    regenerates it."""
+    regenerates it (None: ``uavtrack report --out OUT``)."""
     figures = out.parent / (out.stem + "_figures")
     figures.mkdir(parents=True, exist_ok=True)
     files = [sweep.ScenarioFile.read(ROOT / "configs" / f"{s}.yaml") for s in SCENARIOS]
@@ -184,7 +186,7 @@ def build_report(
         "# Results: the paper's comparison as seeded Monte Carlo",
         "",
         f"Seeds {seeds[0]}-{seeds[-1]} ({len(seeds)} runs per cell; training used seeds"
-        f" >= 1,000,000). Regenerate with `{command}`.",
+        f" >= 1,000,000). Regenerate with `{command or f'uavtrack report --out {out}'}`.",
         "Tracking loss: decision steps"
         f" ({'of 160 in scenario 1, 200 in scenario 2' if steps is None else f'of {steps}'})"
         " at whose end"

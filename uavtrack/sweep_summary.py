@@ -129,20 +129,16 @@ def _family_summary(
             entry["mean_unreachable"] = float(np.mean(known)) if len(known) == len(mine) else None
         if policy != baseline:
             pairs = _pairs(loss, policy, baseline)
-            ratio, lo, hi = ratio_interval([p for _, p, _ in pairs], [b for _, _, b in pairs],
-                                           _rng(family, policy, baseline), [s for s, _, _ in pairs])  # fmt: skip
+            ratio, lo, hi = _paired_ratio(pairs, _rng(family, policy, baseline))
             entry.update(paired_runs=len(pairs), ratio=ratio, ratio_lo=lo, ratio_hi=hi)
             worst[policy] = _worst(loss, policy, baseline, _rng(family, policy, baseline, "worst"))
             if bounded:  # over the runs of both that carry the bound
-                pairs = _pairs(above, policy, baseline)
-                ratio, lo, hi = ratio_interval([p for _, p, _ in pairs], [b for _, _, b in pairs],
-                                               _rng(family, policy, baseline, "above"),
-                                               [s for s, _, _ in pairs])  # fmt: skip
+                ratio, lo, hi = _paired_ratio(_pairs(above, policy, baseline),
+                                              _rng(family, policy, baseline, "above"))  # fmt: skip
                 entry.update(above_ratio=ratio, above_ratio_lo=lo, above_ratio_hi=hi)
         if LIMIT in policies and policy != LIMIT:
             pairs = _pairs(loss, policy, LIMIT)
-            ratio, lo, hi = ratio_interval([p for _, p, _ in pairs], [b for _, _, b in pairs],
-                                           _rng(family, policy, LIMIT), [s for s, _, _ in pairs])  # fmt: skip
+            ratio, lo, hi = _paired_ratio(pairs, _rng(family, policy, LIMIT))
             gap = float(np.mean([p - b for _, p, b in pairs])) if pairs else None
             entry.update(limit_gap=gap, limit_ratio=ratio, limit_ratio_lo=lo, limit_ratio_hi=hi)
         table[policy] = entry
@@ -155,6 +151,14 @@ def _pairs(
     """(scenario, policy's loss, other's loss) of every run both made."""
     return [(s, v[policy], v[other]) for (s, _), v in sorted(loss.items())
             if policy in v and other in v]  # fmt: skip
+
+
+def _paired_ratio(
+    pairs: list[tuple[str, float, float]], rng: np.random.Generator
+) -> tuple[float | None, float | None, float | None]:
+    """:func:`ratio_interval` over :func:`_pairs`' runs, clustered by their scenarios."""
+    return ratio_interval([p for _, p, _ in pairs], [b for _, _, b in pairs], rng,
+                          [s for s, _, _ in pairs])  # fmt: skip
 
 
 def _worst(

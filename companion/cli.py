@@ -27,10 +27,11 @@ def build_parser() -> service.Parser:
     p.add_argument(
         "--policy",
         default="strategy",
-        choices=("strategy", "lookahead", "nashq", "iql", "passive"),
+        choices=("strategy", "lookahead", "nashq", "iql", "nashq-joint", "passive"),
         help="strategy (default), lookahead (the team planner that looks ahead), nashq / iql"
-        " (the scenario's shipped policy file unless --policy-file), or passive (fly at the"
-        " target)",
+        " (the scenario's shipped policy file unless --policy-file), nashq-joint (Nash-Q over"
+        " the team's choices: configs/policies/general_nashq-joint.json unless --policy-file),"
+        " or passive (fly at the target)",
     )
     p.add_argument("--policy-file", type=Path, metavar="FILE", help="a `uavtrack train` file")
     p.add_argument(

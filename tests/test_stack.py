@@ -108,6 +108,25 @@ def test_stack_scenario2_learned_policy_agrees(tmp_path, port_offset):
     assert sum(" step " in line and "action" in line for line in lines) == AGREEMENT_STEPS
 
 
+def test_stack_scenario2_joint_learned_policy_agrees(tmp_path, port_offset):
+    """The companions fly the shipped Nash-Q over the team's choices (scenario 2 has no file of
+    its own: the general one) and agree with the in-process run. On this seed the learned table
+    leaves the strategy's choice at one step only (the general table mostly keeps it on the
+    paper's maps: docs/results.md), so the check against the strategy's run is tight."""
+    config = ROOT / "configs" / "scenario2.yaml"
+    steps = 20
+    result = run_stack(config, "nashq-joint", 1, tmp_path, steps=steps, port_offset=port_offset,
+                       progress=None)  # fmt: skip
+    loss, positions = _in_process(config, "nashq-joint", 1, steps)
+    assert result["tracking_loss"] == loss
+    gap = np.abs(np.array(result["decision_positions_m"]) - positions).max()
+    _, strategy_positions = _in_process(config, "strategy", 1, steps)
+    apart = np.abs(strategy_positions - positions).max()
+    assert gap <= 0.05 < 0.5 < apart
+    lines = (tmp_path / "companion1.log").read_text().splitlines()
+    assert any("policy nashq-joint" in line for line in lines)
+
+
 def test_stack_scenario2_lookahead_agrees(tmp_path, port_offset):
     """Each companion plans the whole team's look-ahead from what it hears and flies its own
     part: the same joint plan as in-process, where it already differs from the strategy's."""

@@ -293,11 +293,13 @@ def _build_parser() -> argparse.ArgumentParser:
     de.add_argument(
         "--policy",
         default="strategy",
-        choices=("strategy", "lookahead", "nashq", "iql", "passive"),
+        choices=("strategy", "lookahead", "nashq", "iql", "nashq-joint", "passive"),
         help="the companions' policy (default strategy; lookahead: the team planner that looks"
-        " ahead; docs/results.md)",
+        " ahead; nashq-joint: Nash-Q over the team's choices; docs/results.md)",
     )
-    de.add_argument("--policy-file", type=Path, metavar="FILE", help="for nashq / iql")
+    de.add_argument(
+        "--policy-file", type=Path, metavar="FILE", help="for nashq / iql / nashq-joint"
+    )
     de.add_argument("--seed", type=int, default=0, help="world seed (default 0)")
     de.add_argument("--steps", type=int, help="decision steps (default: the config's)")
     de.add_argument("--port-offset", type=int, default=0, metavar="K", help="shift all ports")

@@ -117,6 +117,32 @@ def test_states_with_a_slow_target_and_partners_apart(small_mapping):
     assert p_ij.tolist() == p_ji.tolist() == [partner_state(2, False)] * 2
 
 
+def test_states_the_nearest_of_the_team_is_per_target(small_mapping):
+    """UAV 1 at (40, 10) has T2 (50, 10) 10 m away and T1 (40, 60) 50 m away; UAV 2 at (40, 115)
+    has T1 55 m away and T2 sqrt(10² + 105²) = 105.5 m away. UAV 2's nearest target is T1, but
+    UAV 1 is nearer to T1 (50 < 55): UAV 2 is not the nearest of the team. T2 moves at exactly
+    the UAVs' 1.5 m/s: not faster. Nobody senses the other's target (50 m and 105.5 m > r)."""
+    tracks = (_track("T1", 40.0, 60.0, 1.0, 0.0), _track("T2", 50.0, 10.0, 1.5, 0.0))
+    _, snap = _snap(small_mapping, [(40.0, 10.0, 0.0), (40.0, 115.0, 0.0)], tracks)
+    own, partner, p_ij, p_ji, nearest, _ = JointChoicePolicy()._states(snap)
+    assert nearest.tolist() == [1, 0]
+    assert own.tolist() == [own_state(0, True, False, False), own_state(1, False, False, False)]
+    assert own.tolist() == [4, 8]
+    # 105 m apart: band 1 (40-120 m) for both, different nearest targets.
+    assert p_ij.tolist() == p_ji.tolist() == [partner_state(1, False)] * 2 == [2, 2]
+
+
+def test_states_a_uav_behind_the_box_does_not_sense(small_mapping):
+    """T1 at (150, 80) just above the box (x 140-160, y 50-70). UAV 2 at (150, 45), 35 m away
+    (within r = 40 m) but behind the box; UAV 1 at (150, 100), 20 m away in the clear. So for
+    UAV 1 nobody else senses T1 (eq. 2 with line of sight), and for UAV 2 someone does."""
+    _, snap = _snap(small_mapping, [(150.0, 100.0, 0.0), (150.0, 45.0, 0.0)],
+                    (_track("T1", 150.0, 80.0, 1.0, 0.0),))  # fmt: skip
+    own, _, _, _, nearest, senses = JointChoicePolicy()._states(snap)
+    assert senses.tolist() == [[True], [False]]
+    assert own.tolist() == [own_state(0, True, False, False), own_state(0, False, True, False)]
+
+
 def test_one_q_update_by_hand(small_mapping):
     """One UAV (its own partner), T1 40 m ahead moving with it. Every Q entry is 0 but the joint
     choice (pursue, pursue), worth 20: the stage game's pure equilibrium with the largest sum
@@ -138,6 +164,11 @@ def test_one_q_update_by_hand(small_mapping):
     changed = np.argwhere(pol.q != before)
     assert [tuple(c) for c in changed] == [(5, 0, pursue, pursue)]
     assert pol.q[5, 0, pursue, pursue] == pytest.approx(19.0, abs=1e-12)
+    # The value of each choice taken, against the partner's predicted one: 20, then 19.
+    assert pol.taken_q == pytest.approx([20.0, 19.0])
+    assert pol.visits[5, 0, pursue, pursue] == 1
+    pol.decide(_alongside(sc, WorldMap.from_scenario(sc), 2))
+    assert pol.visits[5, 0, pursue, pursue] == 2 and pol.visits.sum() == 2
     # The cycle ends on a time limit: no update, nothing left to learn from.
     after = pol.q.copy()
     pol.finish_cycle(0.0, np.array([[64.0, 30.0]]))
@@ -187,6 +218,51 @@ def test_a_choice_seen_too_rarely_falls_back_to_the_strategy(small_mapping, visi
     assert pol.last_options == [want]
 
 
+@pytest.mark.parametrize(
+    ("values", "min_visits", "pursue_visits", "want"),
+    [
+        ({"strategy": 30.0, "pursue": 20.0}, 0, 0, "strategy"),  # the strategy's own worth
+        ({"strategy": 30.0, "pursue": 20.0}, 20, 20, "strategy"),  # never masked, if unvisited
+        ({"pursue": 0.5}, 0, 0, "pursue"),  # the tie-break is tiny: 0.5 beats it
+        ({"pursue": 5.0}, 1, 0, "strategy"),  # min_visits 1: an unseen choice is not flown
+        ({"pursue": 5.0}, 1, 1, "pursue"),
+    ],
+)
+def test_which_choice_the_table_prefers(small_mapping, values, min_visits, pursue_visits, want):
+    """Own state 5 (see the one-update test): the choice is the largest A·y of the stage game,
+    the strategy's own value counted like any other, options seen fewer than ``min_visits``
+    times masked (the strategy's never) and ties going to the strategy by 1e-6."""
+    sc, snap0 = _snap(small_mapping, [(60.0, 30.0, 0.0)], (_track("T1", 100.0, 30.0, 2.0, 0.0),), 1)
+    pol = JointChoicePolicy(min_visits=min_visits)
+    pol.reset(sc, np.random.default_rng(0))
+    for name, v in values.items():
+        pol.q[:, :, OPTIONS.index(name), :] = v
+    pol.visits[5, 0, OPTIONS.index("pursue"), 0] = pursue_visits
+    pol.decide(snap0)
+    assert pol.last_options == [want]
+
+
+def test_no_track_flies_the_strategy_and_holds_nothing(small_mapping):
+    """No target known: the strategy's action, no choice made or held."""
+    sc, snap = _snap(small_mapping, [(60.0, 30.0, 0.0)], (), 1)
+    pol = JointChoicePolicy()
+    pol.reset(sc, np.random.default_rng(0))
+    ref = StrategyPolicy()
+    ref.reset(sc, np.random.default_rng(0))
+    np.testing.assert_array_equal(pol.decide(snap), ref.decide(snap))
+    assert pol.last_options == [] and pol._last == [] and pol.decisions == 0
+
+
+def test_reset_forgets_the_last_run(small_mapping):
+    sc, snap0 = _snap(small_mapping, [(60.0, 30.0, 0.0)], (_track("T1", 100.0, 30.0, 2.0, 0.0),), 1)
+    pol = JointChoicePolicy()
+    pol.reset(sc, np.random.default_rng(0))
+    pol.decide(snap0)
+    assert pol.last_options == ["strategy"] and len(pol._last) == 1
+    pol.reset(sc, np.random.default_rng(0))
+    assert pol.last_options == [] and pol._last == []
+
+
 def test_visit_counts_follow_the_updates(small_mapping):
     sc = _sensing_start(small_mapping)
     pol = train(sc, "nashq-joint", cycles=2, steps=30, seed=0, sigma=0.6, gamma=0.9,
@@ -229,6 +305,47 @@ def test_aims_of_each_choice(small_mapping):
     # With one target, switch is pursue.
     _, one = _snap(small_mapping, [(60.0, 30.0, 0.0), (60.0, 100.0, 0.0)], tracks[:1])
     assert pol._aim(one, 0, OPTIONS.index("switch"), nearest).tolist() == [90.0, 30.0]
+
+
+def test_intercept_and_meet_follow_the_most_probable_branch(small_mapping):
+    """T1 at (110, 60) heads east at 2 m/s into the box: the prediction goes round it, two
+    branches of probability 0.5 each, the first (the tie's pick) above the box. Intercept and
+    meet aim at the first branch 10 s and 30 s ahead: 2 m/s x lead along its direction, well
+    off the straight line east that the fused velocity alone would give."""
+    import dataclasses
+
+    sc, snap = _snap(small_mapping, [(60.0, 30.0, 0.0), (60.0, 100.0, 0.0)],
+                     (_track("T1", 110.0, 60.0, 2.0, 0.0),))  # fmt: skip
+    pol = JointChoicePolicy()
+    pol.reset(sc, np.random.default_rng(0))
+    pol.decide(snap)
+    pred = pol.strategy.last_predictions["T1"]
+    assert [p.probability for p in pred.paths] == [0.5, 0.5]
+    first = pred.paths[0].points_m
+    unit = (first[1] - first[0]) / np.linalg.norm(first[1] - first[0])
+    assert unit[1] > 0.3  # above the box
+    nearest = np.array([0, 0])
+    start = np.array([110.0, 60.0])
+    for kind, lead in (("intercept", jc.INTERCEPT_LEAD_S), ("meet", jc.MEET_LEAD_S)):
+        aim = pol._aim(snap, 0, OPTIONS.index(kind), nearest)
+        np.testing.assert_allclose(aim, start + 2.0 * lead * unit, atol=0.05)
+        assert aim[1] - 60.0 > 5.0, kind
+    # Without a prediction (or one with no path): straight on at the fused velocity.
+    for preds in ({}, {"T1": dataclasses.replace(pred, paths=())}):
+        pol.strategy.last_predictions = preds
+        for kind, lead in (("intercept", jc.INTERCEPT_LEAD_S), ("meet", jc.MEET_LEAD_S)):
+            aim = pol._aim(snap, 0, OPTIONS.index(kind), nearest)
+            assert aim.tolist() == pytest.approx([110.0 + 2.0 * lead, 60.0]), kind
+
+
+def test_switch_takes_the_second_nearest_of_three(small_mapping):
+    """UAV at (200, 30): T1 (210, 30) 10 m, T3 (250, 30) 50 m, T2 (20, 30) 180 m away."""
+    tracks = (_track("T1", 210.0, 30.0, 0.0, 1.0), _track("T2", 20.0, 30.0, 0.0, 1.0),
+              _track("T3", 250.0, 30.0, 0.0, 1.0))  # fmt: skip
+    _, snap = _snap(small_mapping, [(200.0, 30.0, 0.0)], tracks, 1)
+    pol = JointChoicePolicy()
+    aim = pol._aim(snap, 0, OPTIONS.index("switch"), np.array([0]))
+    assert aim.tolist() == [250.0, 30.0]
 
 
 @pytest.mark.parametrize("commit", [1, 4])
@@ -282,6 +399,9 @@ def test_policy_file_round_trip_and_refusals(small_mapping):
                     epsilon0=0.5).policy  # fmt: skip
     data = json.loads(json.dumps(trained.to_json({"cycles": 1})))
     assert data["q_value"]
+    # What the file says it is, and counts written as integers.
+    assert (data["kind"], data["scenario"]) == ("nashq-joint", "any")
+    assert data["visit_count"] and all(type(c) is int for c in data["visit_count"])
     loaded = JointChoicePolicy.from_json(data, "p.json")
     np.testing.assert_allclose(loaded.q, np.round(trained.q, 6))
     assert loaded.commit_steps == trained.commit_steps == 1

@@ -159,6 +159,10 @@ def test_one_q_update_by_hand(small_mapping):
     action = pol.decide(snap0)
     assert pol.last_options == ["pursue"]
     assert action[0] == pytest.approx(0.0)  # T1 straight ahead
+    # What it reports: pursuing T1, 40 m ahead, on the edge of its disc (sensed: green).
+    plan = pol.last_info.plans[0]
+    assert (plan.state, plan.case, plan.target_id) == ("green", "pursue", "T1")
+    assert plan.virtual_point_m.tolist() == [100.0, 30.0]
     assert np.array_equal(pol.q, before)
     pol.decide(_alongside(sc, WorldMap.from_scenario(sc), 1))
     changed = np.argwhere(pol.q != before)
@@ -372,6 +376,9 @@ def test_a_table_that_prefers_hold_flies_straight(small_mapping):
     assert pol.decisions > 0 and pol.overrides == pol.decisions
     known = rec.heading_change_rad[1:]
     assert np.abs(known).max() < 1e-9
+    # What it reports: every UAV holds, with no target (yellow).
+    assert {(p.state, p.case, p.target_id) for p in pol.last_info.plans} == {
+        ("yellow", "hold", None)}  # fmt: skip
 
 
 def _sensing_start(small_mapping):

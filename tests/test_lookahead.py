@@ -27,7 +27,7 @@ from planner.tactics.lookahead import (
     sample_branches,
     spread_m,
 )
-from planner.tactics.strategy_policy import StrategyPolicy
+from planner.tactics.strategy_policy import Steering, StrategyPolicy, flown_info
 from planner.world.geometry import WorldMap
 
 OPEN = WorldMap(100.0, 100.0, [])
@@ -365,6 +365,14 @@ def test_it_leaves_a_target_it_cannot_keep_for_one_it_can():
     assert abs(float(plan.action_rad)) < math.radians(90)
     # Expected loss over the horizon: T1 all 30 steps, T2 until it is in range.
     assert 30.0 + 15.0 <= policy.last_expected_loss < 30.0 + 20.0
+    # What it reports (the companion's plan line): the candidate it flies, not the strategy's
+    # plan; T2 is 60 m away, out of the 20 m disc: red.
+    flown = policy.last_info.plans[0]
+    choice = policy.last_choice[0]
+    assert (flown.state, flown.case, flown.target_id) == ("red", "pursue", "T2") == (
+        "red", choice.kind, "T2")  # fmt: skip
+    assert flown.virtual_point_m.tolist() == choice.aims_m[0].tolist()
+    assert flown.action_rad == float(action[0])
 
 
 def test_without_tracks_it_flies_the_strategy():
@@ -525,6 +533,45 @@ def test_a_uav_that_leaves_the_strategy_flies_its_candidates_first_aim_safely():
         best = policy.last_candidates[j][int(np.argmax(alone[j]))]
         assert (chosen[j].kind, chosen[j].target) == best[:2] and best[2] > 5.0
     assert policy.last_expected_loss == pytest.approx(60.0 - sum(max(a) for a in alone))
+    # The record it reports has each UAV's flown choice, the strategy's plan where it kept it.
+    for j, c in enumerate(chosen):
+        plan = policy.last_info.plans[j]
+        if c.kind == "strategy":
+            assert plan == policy.strategy.last_info.plans[j]
+        else:
+            assert (plan.case, plan.target_id) == (c.kind, snap.tracks[c.target].target_id)
+            assert plan.aim_m.tolist() == steer.aim_m[j].tolist()
+
+
+def test_flown_info_replaces_the_plans_of_the_uavs_that_moved_by_hand():
+    """Three UAVs (r = 20 m): UAV 1 at (150, 150) is 10 m from T1 (150, 160), UAV 2 at (50, 50)
+    50 m from T2 (60, 99). UAV 2 meets T2 (red: out of its disc), UAV 1 pursues T1 (green),
+    UAV 3 holds (yellow, no target); given in the order 2, 1, 3."""
+    world = WorldMap(300.0, 400.0, [])
+    snap = _snapshot(world, [_uav(1, 150.0, 150.0, 0.0), _uav(2, 50.0, 50.0, 0.0),
+                             _uav(3, 250.0, 300.0, 0.0)],
+                     [_track("T1", (150.0, 160.0), (0.0, 0.0)),
+                      _track("T2", (60.0, 99.0), (0.0, 0.0))])  # fmt: skip
+    strategy = StrategyPolicy()
+    strategy.reset(None, np.random.default_rng(0))
+    strategy.decide(snap)
+    info = strategy.last_info
+    points = np.array([[1.0, 2.0], [3.0, 4.0], [5.0, 6.0]])
+    steer = Steering(points + 0.5, np.array([0.1, -0.2, 0.3]), np.array([True, False, True]))
+    out = flown_info(info, snap, [1, 0, 2], ["meet", "pursue", "hold"], [1, 0, None], points, steer)
+    got = [(p.uav_id, p.state, p.case, p.target_id, p.virtual_point_m.tolist(), p.aim_m.tolist(),
+            p.action_rad, p.safe) for p in out.plans]  # fmt: skip
+    assert got == [
+        (1, "green", "pursue", "T1", [3.0, 4.0], [3.5, 4.5], -0.2, False),
+        (2, "red", "meet", "T2", [1.0, 2.0], [1.5, 2.5], 0.1, True),
+        (3, "yellow", "hold", None, [5.0, 6.0], [5.5, 6.5], 0.3, True),
+    ]
+    assert (out.step, out.time_s, out.intents, out.paths) == (
+        info.step, info.time_s, info.intents, info.paths)  # fmt: skip
+    assert flown_info(info, snap, [], [], [], np.zeros((0, 2)), steer) is info
+    # Moving one UAV leaves the others' plans as the strategy made them.
+    one = flown_info(info, snap, [2], ["hold"], [None], points[:1], steer)
+    assert one.plans[:2] == info.plans[:2] and one.plans[2].case == "hold"
 
 
 def test_a_decision_without_tracks_clears_the_last_ones_record():

@@ -123,8 +123,12 @@ def test_stack_scenario2_joint_learned_policy_agrees(tmp_path, port_offset):
     _, strategy_positions = _in_process(config, "strategy", 1, steps)
     apart = np.abs(strategy_positions - positions).max()
     assert gap <= 0.05 < 0.5 < apart
-    lines = (tmp_path / "companion1.log").read_text().splitlines()
-    assert any("policy nashq-joint" in line for line in lines)
+    log = (tmp_path / "companion1.log").read_text()
+    assert "policy nashq-joint" in log
+    import re
+
+    states = set(re.findall(r"step \d+: state (\S+),", log))
+    assert states and states <= {"green", "red", "yellow"}, states
 
 
 def test_stack_scenario2_lookahead_agrees(tmp_path, port_offset):
@@ -147,6 +151,8 @@ def test_stack_scenario2_lookahead_agrees(tmp_path, port_offset):
     for sysid in (1, 2, 3, 4):
         steps_seen = re.findall(r"step \d+: state (\S+), action \S+ deg, target (\S+),",
                                 (tmp_path / f"companion{sysid}.log").read_text())  # fmt: skip
+        # The look-ahead's own plan (not "passive": the companion reads the policy's record).
+        assert {state for state, _ in steps_seen} <= {"green", "red", "yellow"}, steps_seen
         changes = [p for k, p in enumerate(steps_seen) if k == 0 or p != steps_seen[k - 1]]
         said = re.findall(rf"companion {sysid} says: uavtrack {sysid}: (\S+), target (\S+)",
                           mock_log)  # fmt: skip

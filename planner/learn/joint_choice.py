@@ -47,7 +47,12 @@ from planner.learn.nash import solve_bimatrix
 from planner.sim.policy import PolicyFileError
 from planner.sim.snapshot import Snapshot
 from planner.tactics.lookahead import mode_positions
-from planner.tactics.strategy_policy import StrategyPolicy, steer_toward
+from planner.tactics.strategy_policy import (
+    StrategyInfo,
+    StrategyPolicy,
+    flown_info,
+    steer_toward,
+)
 from planner.world.sensing import sensing_performance
 
 FloatArray = NDArray[np.float64]
@@ -153,6 +158,9 @@ class JointChoicePolicy:
     overrides: int = 0  # ... of which chose another option than ``strategy``
     #: Per decision: each UAV's chosen option (empty when no target is known).
     last_options: list[str] = field(default_factory=list)
+    #: The strategy's record of the last decision, with the plans of the UAVs that chose
+    #: another option replaced by it (:func:`flown_info`: what the companion reports).
+    last_info: StrategyInfo | None = None
 
     def ensure_tables(self, scenario: Scenario | None = None) -> None:
         shape = (OWN_STATES, PARTNER_STATES, N_OPTIONS, N_OPTIONS)
@@ -168,6 +176,7 @@ class JointChoicePolicy:
         self._rng = own
         self._last: list[_Choice] = []
         self.last_options = []
+        self.last_info = None
 
     # ------------------------------------------------------------------ state
 
@@ -222,6 +231,7 @@ class JointChoicePolicy:
         assert self.q is not None
         base = np.asarray(self.strategy.decide(snapshot), dtype=float)
         n = len(snapshot.uavs)
+        self.last_info = self.strategy.last_info
         if not snapshot.tracks or n == 0:
             self._last, self.last_options = [], []
             return base
@@ -287,9 +297,31 @@ class JointChoicePolicy:
         aims = np.stack([self._aim(snapshot, i, int(chosen[i]), nearest) for i in moved])
         a_ = snapshot.algorithm
         pm = self.strategy.planning_map(snapshot.world, a_.d_min_m, a_.grid_resolution_m)
+        steer = steer_toward(snapshot, pm, aims, moved)
+        if self.last_info is not None:
+            self.last_info = flown_info(
+                self.last_info, snapshot, moved, [OPTIONS[int(chosen[i])] for i in moved],
+                [self._target_of(snapshot, i, int(chosen[i]), nearest) for i in moved], aims,
+                steer,
+            )  # fmt: skip
         out = base.copy()
-        out[moved] = steer_toward(snapshot, pm, aims, moved).action_rad
+        out[moved] = steer.action_rad
         return out
+
+    def _target_of(
+        self, snapshot: Snapshot, i: int, option: int, nearest: NDArray[np.int64]
+    ) -> int | None:
+        """The track UAV i flies for under ``option`` (None for ``hold``): the second nearest
+        for ``switch`` (the nearest with one track), else its nearest."""
+        kind = OPTIONS[option]
+        if kind == "hold":
+            return None
+        tracks = snapshot.track_positions_m()
+        if kind == "switch" and len(tracks) >= 2:
+            pos = snapshot.uav_positions_m()[i]
+            order = np.argsort(np.linalg.norm(tracks - pos, axis=1), kind="stable")
+            return int(order[1])
+        return int(nearest[i])
 
     def _aim(
         self, snapshot: Snapshot, i: int, option: int, nearest: NDArray[np.int64]
@@ -301,13 +333,9 @@ class JointChoicePolicy:
             h = snapshot.uavs[i].heading_rad
             return pos + HOLD_AHEAD_M * np.array([math.cos(h), math.sin(h)])
         tracks = snapshot.track_positions_m()
-        t = int(nearest[i])
-        if kind == "switch":
-            if len(tracks) < 2:
-                return tracks[t].copy()
-            order = np.argsort(np.linalg.norm(tracks - pos, axis=1), kind="stable")
-            return tracks[int(order[1])].copy()
-        if kind == "pursue":
+        t = self._target_of(snapshot, i, option, nearest)
+        assert t is not None
+        if kind in ("switch", "pursue"):
             return tracks[t].copy()
         lead = INTERCEPT_LEAD_S if kind == "intercept" else MEET_LEAD_S
         track = snapshot.tracks[t]

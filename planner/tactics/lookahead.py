@@ -51,6 +51,7 @@ from planner.tactics.strategy_policy import (
     StrategyInfo,
     StrategyPolicy,
     TargetPrediction,
+    flown_info,
     steer_toward,
 )
 from planner.world.geometry import WorldMap
@@ -344,11 +345,15 @@ class LookaheadPolicy:
     #: Per decision and UAV: its candidates (kind, target) and the target-steps each would cover
     #: on its own over the horizon (the expected number of covered samples / S).
     last_candidates: list[list[tuple[str, int | None, float]]] = field(default_factory=list)
+    #: The strategy's record of the last decision, with the plans of the UAVs that left it
+    #: replaced by their candidates (:func:`flown_info`: what the companion reports).
+    last_info: StrategyInfo | None = None
 
     def reset(self, scenario: Scenario, rng: np.random.Generator) -> None:
         strategy_rng, own = rng.spawn(2)
         self.strategy.reset(scenario, strategy_rng)
         self._offsets = own.standard_normal((self.samples, 2))
+        self.last_info = None
         self.last_choice = []
         self.last_expected_loss = 0.0
         self.last_candidates = []
@@ -358,6 +363,7 @@ class LookaheadPolicy:
         info = self.strategy.last_info
         preds = self.strategy.last_predictions
         n = len(snapshot.uavs)
+        self.last_info = info
         if not snapshot.tracks or info is None or n == 0:
             self.last_choice, self.last_candidates, self.last_expected_loss = [], [], 0.0
             return base
@@ -403,7 +409,11 @@ class LookaheadPolicy:
         if not moved:
             return base
         pm = self.strategy.planning_map(world, a.d_min_m, a.grid_resolution_m)
-        steer = steer_toward(snapshot, pm, [cands[j][choice[j]].aims_m[0] for j in moved], moved)
+        flown = [cands[j][choice[j]] for j in moved]
+        points = np.stack([c.aims_m[0] for c in flown])
+        steer = steer_toward(snapshot, pm, points, moved)
+        self.last_info = flown_info(info, snapshot, moved, [c.kind for c in flown],
+                                    [c.target for c in flown], points, steer)  # fmt: skip
         out = base.copy()
         out[moved] = steer.action_rad
         return out

@@ -252,6 +252,44 @@ def steer_toward(
 MAPS_KEPT = 16
 
 
+
+def flown_info(
+    info: StrategyInfo,
+    snapshot: Snapshot,
+    moved: Sequence[int],
+    kinds: Sequence[str],
+    targets: Sequence[int | None],
+    points_m: FloatArray,
+    steer: Steering,
+) -> StrategyInfo:
+    """The strategy's record of a step, with the plans of the UAVs ``moved`` replaced by what a
+    policy built on it flies instead (a look-ahead candidate, a joint choice): the case is the
+    choice's kind, the target its track index in ``targets`` (None: none), the virtual point
+    ``points_m`` (one row per moved UAV) and the aim, action and safety of ``steer`` (as
+    :func:`steer_toward` returned it for ``moved``). The state is the strategy's rule: green
+    when the UAV senses its target now (eq. 2), red when it does not, yellow without a target.
+    It is what the companion tells the operator of each UAV's plan."""
+    if not len(moved):
+        return info
+    pos = snapshot.uav_positions_m()
+    tracks = snapshot.track_positions_m()
+    radii = np.array([u.sensing_radius_m for u in snapshot.uavs])
+    now = sensed(pos, tracks, radii, snapshot.world) if len(tracks) else None
+    plans = list(info.plans)
+    for k, i in enumerate(moved):
+        t = targets[k]
+        if t is None:
+            state, tid = YELLOW, None
+        else:
+            state = GREEN if now is not None and bool(now[i, t]) else RED
+            tid = snapshot.tracks[t].target_id
+        plans[i] = UavPlan(
+            plans[i].uav_id, state, kinds[k], tid, np.asarray(points_m[k], dtype=float),
+            np.asarray(steer.aim_m[k], dtype=float), float(steer.action_rad[k]),
+            bool(steer.safe[k]),
+        )  # fmt: skip
+    return StrategyInfo(info.step, info.time_s, info.intents, info.paths, tuple(plans))
+
 @dataclass
 class StrategyPolicy:
     """Def. 6 strategies on the MDA-Voronoi partition, steering by the safe action of eq. (26)."""

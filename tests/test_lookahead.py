@@ -544,34 +544,42 @@ def test_a_uav_that_leaves_the_strategy_flies_its_candidates_first_aim_safely():
 
 
 def test_flown_info_replaces_the_plans_of_the_uavs_that_moved_by_hand():
-    """Three UAVs (r = 20 m): UAV 1 at (150, 150) is 10 m from T1 (150, 160), UAV 2 at (50, 50)
-    50 m from T2 (60, 99). UAV 2 meets T2 (red: out of its disc), UAV 1 pursues T1 (green),
-    UAV 3 holds (yellow, no target); given in the order 2, 1, 3."""
-    world = WorldMap(300.0, 400.0, [])
+    """Four UAVs (r = 20 m): UAV 1 at (150, 150) is 10 m from T1 (150, 160), UAV 2 at (50, 50)
+    50 m from T2 (60, 99), UAV 4 at (250, 200) 15 m from T3 (250, 215) but behind a wall
+    (y 205-210). UAV 2 meets T2 (red: out of its disc), UAV 1 pursues T1 (green), UAV 3 holds
+    (yellow, no target), UAV 4 pursues T3 (red: no line of sight, eq. 2); given in the order
+    2, 1, 3, 4."""
+    world = WorldMap(300.0, 400.0, [[(240.0, 205.0), (260.0, 205.0), (260.0, 210.0),
+                                      (240.0, 210.0)]])  # fmt: skip
     snap = _snapshot(world, [_uav(1, 150.0, 150.0, 0.0), _uav(2, 50.0, 50.0, 0.0),
-                             _uav(3, 250.0, 300.0, 0.0)],
+                             _uav(3, 250.0, 300.0, 0.0), _uav(4, 250.0, 200.0, 0.0)],
                      [_track("T1", (150.0, 160.0), (0.0, 0.0)),
-                      _track("T2", (60.0, 99.0), (0.0, 0.0))])  # fmt: skip
+                      _track("T2", (60.0, 99.0), (0.0, 0.0)),
+                      _track("T3", (250.0, 215.0), (0.0, 0.0))])  # fmt: skip
     strategy = StrategyPolicy()
     strategy.reset(None, np.random.default_rng(0))
     strategy.decide(snap)
     info = strategy.last_info
-    points = np.array([[1.0, 2.0], [3.0, 4.0], [5.0, 6.0]])
-    steer = Steering(points + 0.5, np.array([0.1, -0.2, 0.3]), np.array([True, False, True]))
-    out = flown_info(info, snap, [1, 0, 2], ["meet", "pursue", "hold"], [1, 0, None], points, steer)
+    points = np.array([[1.0, 2.0], [3.0, 4.0], [5.0, 6.0], [7.0, 8.0]])
+    steer = Steering(points + 0.5, np.array([0.1, -0.2, 0.3, 0.4]),
+                     np.array([True, False, True, True]))  # fmt: skip
+    out = flown_info(info, snap, [1, 0, 2, 3], ["meet", "pursue", "hold", "pursue"],
+                     [1, 0, None, 2], points, steer)  # fmt: skip
     got = [(p.uav_id, p.state, p.case, p.target_id, p.virtual_point_m.tolist(), p.aim_m.tolist(),
             p.action_rad, p.safe) for p in out.plans]  # fmt: skip
     assert got == [
         (1, "green", "pursue", "T1", [3.0, 4.0], [3.5, 4.5], -0.2, False),
         (2, "red", "meet", "T2", [1.0, 2.0], [1.5, 2.5], 0.1, True),
         (3, "yellow", "hold", None, [5.0, 6.0], [5.5, 6.5], 0.3, True),
+        (4, "red", "pursue", "T3", [7.0, 8.0], [7.5, 8.5], 0.4, True),
     ]
     assert (out.step, out.time_s, out.intents, out.paths) == (
         info.step, info.time_s, info.intents, info.paths)  # fmt: skip
     assert flown_info(info, snap, [], [], [], np.zeros((0, 2)), steer) is info
     # Moving one UAV leaves the others' plans as the strategy made them.
     one = flown_info(info, snap, [2], ["hold"], [None], points[:1], steer)
-    assert one.plans[:2] == info.plans[:2] and one.plans[2].case == "hold"
+    assert one.plans[:2] == info.plans[:2] and one.plans[3] == info.plans[3]
+    assert one.plans[2].case == "hold"
 
 
 def test_a_decision_without_tracks_clears_the_last_ones_record():

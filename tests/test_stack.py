@@ -108,20 +108,26 @@ def test_stack_scenario2_learned_policy_agrees(tmp_path, port_offset):
     assert sum(" step " in line and "action" in line for line in lines) == AGREEMENT_STEPS
 
 
+def _scenario2_agreement(policy: str, tmp_path, port_offset, steps: int = 20):
+    """Scenario 2, seed 1, ``steps`` steps through the stack with ``policy``: asserts the same
+    tracking loss per target as in-process, and returns how far the stack's UAV tracks are from
+    the in-process ones and how far those are from the strategy policy's (m)."""
+    config = ROOT / "configs" / "scenario2.yaml"
+    result = run_stack(config, policy, 1, tmp_path, steps=steps, port_offset=port_offset,
+                       progress=None)  # fmt: skip
+    loss, positions = _in_process(config, policy, 1, steps)
+    assert result["tracking_loss"] == loss
+    gap = float(np.abs(np.array(result["decision_positions_m"]) - positions).max())
+    _, strategy_positions = _in_process(config, "strategy", 1, steps)
+    return gap, float(np.abs(strategy_positions - positions).max())
+
+
 def test_stack_scenario2_joint_learned_policy_agrees(tmp_path, port_offset):
     """The companions fly the shipped Nash-Q over the team's choices (scenario 2 has no file of
     its own: the general one) and agree with the in-process run. On this seed the learned table
     leaves the strategy's choice at one step only (the general table mostly keeps it on the
     paper's maps: docs/results.md), so the check against the strategy's run is tight."""
-    config = ROOT / "configs" / "scenario2.yaml"
-    steps = 20
-    result = run_stack(config, "nashq-joint", 1, tmp_path, steps=steps, port_offset=port_offset,
-                       progress=None)  # fmt: skip
-    loss, positions = _in_process(config, "nashq-joint", 1, steps)
-    assert result["tracking_loss"] == loss
-    gap = np.abs(np.array(result["decision_positions_m"]) - positions).max()
-    _, strategy_positions = _in_process(config, "strategy", 1, steps)
-    apart = np.abs(strategy_positions - positions).max()
+    gap, apart = _scenario2_agreement("nashq-joint", tmp_path, port_offset)
     assert gap <= 0.05 < 0.5 < apart
     log = (tmp_path / "companion1.log").read_text()
     assert "policy nashq-joint" in log
@@ -134,15 +140,8 @@ def test_stack_scenario2_joint_learned_policy_agrees(tmp_path, port_offset):
 def test_stack_scenario2_lookahead_agrees(tmp_path, port_offset):
     """Each companion plans the whole team's look-ahead from what it hears and flies its own
     part: the same joint plan as in-process, where it already differs from the strategy's."""
-    config = ROOT / "configs" / "scenario2.yaml"
-    steps = 20
-    result = run_stack(config, "lookahead", 1, tmp_path, steps=steps, port_offset=port_offset,
-                       progress=None)  # fmt: skip
-    loss, positions = _in_process(config, "lookahead", 1, steps)
-    assert result["tracking_loss"] == loss
-    assert np.abs(np.array(result["decision_positions_m"]) - positions).max() <= 1.0
-    _, strategy_positions = _in_process(config, "strategy", 1, steps)
-    assert np.abs(strategy_positions - positions).max() > 5.0
+    gap, apart = _scenario2_agreement("lookahead", tmp_path, port_offset)
+    assert gap <= 1.0 and apart > 5.0
     # Each companion tells the GCS (a STATUSTEXT its autopilot routes there) when its state or
     # target changes, not every step: the changes in its own log, in order, once each.
     import re

@@ -252,7 +252,6 @@ def steer_toward(
 MAPS_KEPT = 16
 
 
-
 def flown_info(
     info: StrategyInfo,
     snapshot: Snapshot,
@@ -289,6 +288,7 @@ def flown_info(
             bool(steer.safe[k]),
         )  # fmt: skip
     return StrategyInfo(info.step, info.time_s, info.intents, info.paths, tuple(plans))
+
 
 @dataclass
 class StrategyPolicy:

@@ -974,12 +974,10 @@ class CompanionApp:
         self.gs_link.send(msg, self.sysid, ids.COMPANION_COMPID)
 
     def _last_info(self) -> Any:
-        """The strategy planner's record of its last decision (the policy's own, or that of the
-        strategy inside a learned policy); None for a policy without one (passive)."""
-        info = getattr(self.policy, "last_info", None)
-        if info is None:
-            info = getattr(getattr(self.policy, "_strategy", None), "last_info", None)
-        return info
+        """The policy's record of its last decision, each UAV's plan as it flies it (the
+        strategy's, or the strategy's with a look-ahead's or learned choice in it); None for a
+        policy without one (passive)."""
+        return getattr(self.policy, "last_info", None)
 
     def _team_plan(self, state: str) -> str:
         """What this companion planned for every UAV, ``1:T1,2:-,...`` (``?`` where the policy

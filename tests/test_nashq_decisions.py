@@ -340,3 +340,15 @@ def test_trust_region_includes_an_action_up_to_1e_9_rad_beyond_it(small_mapping)
         q = _iql_preferring(sc, 1, trust_deg=trust_deg)
         out = q.decide(snap(0, [(60.0, 30.0, 0.0)]))
         assert np.degrees(out).tolist() == pytest.approx([want_deg])
+
+
+def test_the_record_it_reports_is_its_strategys(small_mapping):
+    """The companion reads ``last_info``: a Q policy's is its strategy's (it turns toward the
+    strategy's aim), None before the first decision."""
+    from planner.sim.simulator import Simulator
+
+    sc = scenario_from_mapping(small_mapping, "small")
+    pol = QPolicy(kind="nashq")
+    assert pol.last_info is None
+    Simulator(sc).run(pol, 0, steps=3)
+    assert pol.last_info is pol._strategy.last_info and pol.last_info.step == 2

@@ -43,7 +43,7 @@ from planner.learn.reward import cycle_rewards, distance_section, step_reward, t
 from planner.world.sensing import sensing_performance
 from planner.sim.policy import PolicyFileError
 from planner.sim.snapshot import Snapshot
-from planner.tactics.strategy_policy import StrategyPolicy
+from planner.tactics.strategy_policy import StrategyInfo, StrategyPolicy
 from planner.world.geometry import WorldMap
 
 FloatArray = NDArray[np.float64]
@@ -232,6 +232,13 @@ class QPolicy:
                 else (s.size, N_ACTIONS)
             )
             self.q = np.zeros(shape)
+
+    @property
+    def last_info(self) -> StrategyInfo | None:
+        """The strategy's record of the last decision (this policy turns toward the strategy's
+        aim, so its plans are the UAVs'); None before the first."""
+        kept = getattr(self, "_strategy", None)
+        return None if kept is None else kept.last_info
 
     def reset(self, scenario: Scenario, rng: np.random.Generator) -> None:
         self.ensure_tables(scenario)

@@ -27,7 +27,7 @@ def build_parser() -> service.Parser:
     p.add_argument(
         "--policy",
         default="strategy",
-        choices=("strategy", "lookahead", "nashq", "iql", "nashq-joint", "passive"),
+        choices=service.COMPANION_POLICIES,
         help="strategy (default), lookahead (the team planner that looks ahead), nashq / iql"
         " (the scenario's shipped policy file unless --policy-file), nashq-joint (Nash-Q over"
         " the team's choices: configs/policies/general_nashq-joint.json unless --policy-file),"

@@ -169,3 +169,13 @@ def test_a_serial_link_at_the_wrong_baud_rate_is_named_while_waiting(tmp_path):
     assert re.search(r"waiting for vehicle 1 on serial://.*: no HEARTBEAT in \d+ s; \d+ bytes"
                      r" arrived", line), line  # fmt: skip
     assert "wrong baud rate? this port runs at 115200" in line
+
+
+def test_the_companions_policies_are_controllers_the_factory_builds():
+    """`companion --policy` and `uavtrack demo --policy` offer one list: policies the factory
+    builds, none of its references (they need the run's future or the targets' routes)."""
+    from planner.sim.factory import POLICIES
+    from uavtrack.service import COMPANION_POLICIES
+
+    assert set(COMPANION_POLICIES) <= set(POLICIES)
+    assert not {"route-oracle", "clairvoyant"} & set(COMPANION_POLICIES)

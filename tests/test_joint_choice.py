@@ -41,6 +41,11 @@ def _alongside(sc, world, k):
                           (_track("T1", 100.0 + 2 * k, 30.0, 2.0, 0.0, float(k)),))  # fmt: skip
 
 
+def _aim_of(pol, snap, option, nearest):
+    """Where UAV 0 flies under ``option``, for the track the policy gives it (as it flies)."""
+    return pol._aim(snap, 0, option, pol._target_of(snap, 0, option, nearest))
+
+
 def _snap(small_mapping, poses, tracks, n_uavs=None, step=0):
     if n_uavs is not None:
         small_mapping["uavs"] = small_mapping["uavs"][:n_uavs]
@@ -296,7 +301,7 @@ def test_aims_of_each_choice(small_mapping):
     pol.reset(sc, np.random.default_rng(0))
     pol.decide(snap)  # the strategy's predictions of this step
     nearest = np.array([0, 0])
-    aim = {k: pol._aim(snap, 0, OPTIONS.index(k), nearest) for k in OPTIONS[1:]}
+    aim = {k: _aim_of(pol, snap, OPTIONS.index(k), nearest) for k in OPTIONS[1:]}
     assert aim["hold"].tolist() == pytest.approx([60.0, 30.0 + jc.HOLD_AHEAD_M])
     assert aim["pursue"].tolist() == pytest.approx([90.0, 30.0])
     assert aim["switch"].tolist() == pytest.approx([160.0, 110.0])
@@ -308,7 +313,7 @@ def test_aims_of_each_choice(small_mapping):
         assert ahead[0] == pytest.approx(2.0 * lead, rel=0.2), kind
     # With one target, switch is pursue.
     _, one = _snap(small_mapping, [(60.0, 30.0, 0.0), (60.0, 100.0, 0.0)], tracks[:1])
-    assert pol._aim(one, 0, OPTIONS.index("switch"), nearest).tolist() == [90.0, 30.0]
+    assert _aim_of(pol, one, OPTIONS.index("switch"), nearest).tolist() == [90.0, 30.0]
 
 
 def test_intercept_and_meet_follow_the_most_probable_branch(small_mapping):
@@ -331,14 +336,14 @@ def test_intercept_and_meet_follow_the_most_probable_branch(small_mapping):
     nearest = np.array([0, 0])
     start = np.array([110.0, 60.0])
     for kind, lead in (("intercept", jc.INTERCEPT_LEAD_S), ("meet", jc.MEET_LEAD_S)):
-        aim = pol._aim(snap, 0, OPTIONS.index(kind), nearest)
+        aim = _aim_of(pol, snap, OPTIONS.index(kind), nearest)
         np.testing.assert_allclose(aim, start + 2.0 * lead * unit, atol=0.05)
         assert aim[1] - 60.0 > 5.0, kind
     # Without a prediction (or one with no path): straight on at the fused velocity.
     for preds in ({}, {"T1": dataclasses.replace(pred, paths=())}):
         pol.strategy.last_predictions = preds
         for kind, lead in (("intercept", jc.INTERCEPT_LEAD_S), ("meet", jc.MEET_LEAD_S)):
-            aim = pol._aim(snap, 0, OPTIONS.index(kind), nearest)
+            aim = _aim_of(pol, snap, OPTIONS.index(kind), nearest)
             assert aim.tolist() == pytest.approx([110.0 + 2.0 * lead, 60.0]), kind
 
 
@@ -348,7 +353,7 @@ def test_switch_takes_the_second_nearest_of_three(small_mapping):
               _track("T3", 250.0, 30.0, 0.0, 1.0))  # fmt: skip
     _, snap = _snap(small_mapping, [(200.0, 30.0, 0.0)], tracks, 1)
     pol = JointChoicePolicy()
-    aim = pol._aim(snap, 0, OPTIONS.index("switch"), np.array([0]))
+    aim = _aim_of(pol, snap, OPTIONS.index("switch"), np.array([0]))
     assert aim.tolist() == [250.0, 30.0]
 
 

@@ -28,6 +28,7 @@ class _Parser(argparse.ArgumentParser):
 
 def _build_parser() -> argparse.ArgumentParser:
     from planner.sim.factory import POLICIES
+    from uavtrack.service import COMPANION_POLICIES
 
     parser = _Parser(
         prog="uavtrack",
@@ -293,7 +294,7 @@ def _build_parser() -> argparse.ArgumentParser:
     de.add_argument(
         "--policy",
         default="strategy",
-        choices=("strategy", "lookahead", "nashq", "iql", "nashq-joint", "passive"),
+        choices=COMPANION_POLICIES,
         help="the companions' policy (default strategy; lookahead: the team planner that looks"
         " ahead; nashq-joint: Nash-Q over the team's choices; docs/results.md)",
     )

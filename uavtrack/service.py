@@ -28,6 +28,10 @@ COMPANION_SILENT_S = 3.0
 
 KNOWN_ERRORS = (ConfigError, LinkError, UsageError, PolicyFileError)
 
+#: The policies a companion flies (`companion --policy`, `uavtrack demo --policy`): the
+#: controllers of planner/sim/factory.py's POLICIES, not its references and controls.
+COMPANION_POLICIES = ("strategy", "lookahead", "nashq", "iql", "nashq-joint", "passive")
+
 EXIT_USAGE = 2
 
 

@@ -294,16 +294,16 @@ class JointChoicePolicy:
         moved = [i for i in range(n) if chosen[i] != 0]
         if not moved:
             return base
-        aims = np.stack([self._aim(snapshot, i, int(chosen[i]), nearest) for i in moved])
+        targets = [self._target_of(snapshot, i, int(chosen[i]), nearest) for i in moved]
+        aims = np.stack([self._aim(snapshot, i, int(chosen[i]), t)
+                         for i, t in zip(moved, targets, strict=True)])  # fmt: skip
         a_ = snapshot.algorithm
         pm = self.strategy.planning_map(snapshot.world, a_.d_min_m, a_.grid_resolution_m)
         steer = steer_toward(snapshot, pm, aims, moved)
-        if self.last_info is not None:
-            self.last_info = flown_info(
-                self.last_info, snapshot, moved, [OPTIONS[int(chosen[i])] for i in moved],
-                [self._target_of(snapshot, i, int(chosen[i]), nearest) for i in moved], aims,
-                steer,
-            )  # fmt: skip
+        assert self.last_info is not None  # the strategy's, set by its decision of this step
+        self.last_info = flown_info(self.last_info, snapshot, moved,
+                                    [OPTIONS[int(chosen[i])] for i in moved], targets, aims,
+                                    steer)  # fmt: skip
         out = base.copy()
         out[moved] = steer.action_rad
         return out
@@ -323,17 +323,16 @@ class JointChoicePolicy:
             return int(order[1])
         return int(nearest[i])
 
-    def _aim(
-        self, snapshot: Snapshot, i: int, option: int, nearest: NDArray[np.int64]
-    ) -> FloatArray:
-        """The point UAV i flies at under ``option`` (not ``strategy``)."""
+    def _aim(self, snapshot: Snapshot, i: int, option: int, target: int | None) -> FloatArray:
+        """The point UAV i flies at under ``option`` (not ``strategy``), for the track
+        ``target`` that :meth:`_target_of` gives."""
         pos = snapshot.uav_positions_m()[i]
         kind = OPTIONS[option]
         if kind == "hold":
             h = snapshot.uavs[i].heading_rad
             return pos + HOLD_AHEAD_M * np.array([math.cos(h), math.sin(h)])
         tracks = snapshot.track_positions_m()
-        t = self._target_of(snapshot, i, option, nearest)
+        t = target
         assert t is not None
         if kind in ("switch", "pursue"):
             return tracks[t].copy()

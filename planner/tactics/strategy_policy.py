@@ -270,17 +270,18 @@ def flown_info(
     It is what the companion tells the operator of each UAV's plan."""
     if not len(moved):
         return info
-    pos = snapshot.uav_positions_m()
+    rows = np.asarray(moved, dtype=np.int64)
+    radii = np.array([snapshot.uavs[i].sensing_radius_m for i in rows])
     tracks = snapshot.track_positions_m()
-    radii = np.array([u.sensing_radius_m for u in snapshot.uavs])
-    now = sensed(pos, tracks, radii, snapshot.world) if len(tracks) else None
+    # Only the moved UAVs' rows of eq. (2): the others keep the strategy's plans.
+    now = sensed(snapshot.uav_positions_m()[rows], tracks, radii, snapshot.world)
     plans = list(info.plans)
     for k, i in enumerate(moved):
         t = targets[k]
         if t is None:
             state, tid = YELLOW, None
         else:
-            state = GREEN if now is not None and bool(now[i, t]) else RED
+            state = GREEN if bool(now[k, t]) else RED
             tid = snapshot.tracks[t].target_id
         plans[i] = UavPlan(
             plans[i].uav_id, state, kinds[k], tid, np.asarray(points_m[k], dtype=float),

@@ -7,6 +7,7 @@ eq. (5) and the collision constraint of Sect. 2.4.
 import math
 
 import numpy as np
+import shapely
 import pytest
 
 from planner.config import scenario_from_mapping
@@ -130,3 +131,87 @@ def test_obstacles_and_their_union_are_prepared_for_repeated_queries():
     assert shapely.is_prepared(w._union)
     assert w._union.equals(shapely.union_all([shapely.Polygon(BOX), shapely.Polygon(TRIANGLE)]))
     assert WorldMap(10, 10, [])._union is None
+
+
+# ---------------------------------------------------------------- the visible part of a disc
+
+WALL = [(55.0, 0.0), (60.0, 0.0), (60.0, 100.0), (55.0, 100.0)]  # a wall across the whole arena
+POST = [(55.0, 45.0), (60.0, 45.0), (60.0, 55.0), (55.0, 55.0)]  # 10 m of it only
+
+
+def _distance(world, point, radius, frm):
+    return world.visible_region(np.array(point), radius).distance(shapely.Point(frm))
+
+
+def test_visible_region_behind_a_wall_across_the_disc():
+    # Target at (50, 50), r = 10, the wall from x = 55: all of the disc east of x = 55 is
+    # behind it, so from (80, 50) the nearest place that sees the target is (55, 50), 25 m.
+    w = WorldMap(100.0, 100.0, [WALL])
+    assert _distance(w, (50, 50), 10.0, (80, 50)) == pytest.approx(25.0, abs=1e-9)
+    # From the west nothing is in the way: 30 - 10 = 20 m as without the wall (up to the
+    # polygon round the circle, r / cos(pi / 64) = 10.012 m).
+    assert _distance(w, (50, 50), 10.0, (20, 50)) == pytest.approx(20.0, abs=0.013)
+    assert _distance(w, (50, 50), 10.0, (20, 50)) <= 20.0
+    # Standing in the part that sees it: 0.
+    assert _distance(w, (50, 50), 10.0, (45, 52)) == 0.0
+
+
+def test_visible_region_round_a_post():
+    # The post's near face x = 55, y 45..55 hides the wedge within 45 degrees of east beyond
+    # it. From (80, 50) the nearest place is where the wedge's edge meets the circle, at 45
+    # degrees: |(30, 0) - 10 (cos 45, sin 45)| = sqrt(1000 - 600 cos 45) = 23.995 m. The
+    # polygon round the circle has a vertex there, 10.012 m out: 23.988 m.
+    w = WorldMap(100.0, 100.0, [POST])
+    d = _distance(w, (50, 50), 10.0, (80, 50))
+    exact = math.sqrt(1000.0 - 600.0 * math.cos(math.pi / 4))
+    assert d <= exact and d == pytest.approx(exact, abs=0.01)
+    # The post casts no shadow westward, and a disc that does not reach it is the plain disc.
+    assert _distance(w, (50, 50), 10.0, (20, 50)) == pytest.approx(20.0, abs=0.013)
+    assert _distance(w, (40, 50), 10.0, (80, 50)) == pytest.approx(30.0, abs=0.013)
+
+
+def test_visible_region_of_a_point_on_an_obstacle_is_the_whole_disc():
+    # No segment from a point on an obstacle is clear; the whole disc is returned (it contains
+    # the exact, empty, set, so a distance to it is never too large).
+    w = WorldMap(100.0, 100.0, [WALL])
+    region = w.visible_region(np.array([55.0, 50.0]), 10.0)
+    assert region.area == pytest.approx(math.pi * 100.0, rel=0.01)
+    assert WorldMap(100.0, 100.0, []).visible_region(np.array([5.0, 5.0]), 3.0).area == (
+        pytest.approx(math.pi * 9.0, rel=0.01)
+    )
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_visible_region_agrees_with_line_of_sight_on_a_grid(seed):
+    # An independent computation: a grid over the disc, each point tested with line_of_sight.
+    # Every point that sees the target is in the region; every one that does not is outside it
+    # (or on its edge); and the distance from an outside point to the region is at most its
+    # distance to the nearest seeing grid point, and less by no more than a grid diagonal (the
+    # region's edge lies within one of a seeing grid point) and the circle's polygon (0.03 m).
+    rng = np.random.default_rng(seed)
+    obstacles = []
+    for _ in range(3):
+        c = rng.uniform(25.0, 75.0, 2)
+        ang = np.sort(rng.uniform(0.0, 2.0 * math.pi, 6))
+        rad = rng.uniform(3.0, 12.0, 6)
+        corners = [(c[0] + q * math.cos(a), c[1] + q * math.sin(a)) for a, q in zip(ang, rad)]
+        obstacles.append(corners)
+    w = WorldMap(100.0, 100.0, obstacles)
+    while True:
+        p = rng.uniform(20.0, 80.0, 2)
+        if not w.inside_obstacle(p[None])[0]:
+            break
+    r = 25.0
+    axis = np.linspace(-r, r, 101)
+    grid = np.stack(np.meshgrid(axis, axis), axis=-1).reshape(-1, 2)
+    grid = grid[np.linalg.norm(grid, axis=1) <= r] + p
+    sees = w.line_of_sight(grid, np.tile(p, (len(grid), 1)))
+    assert 0 < sees.sum() < len(grid)  # the obstacles hide part of the disc
+    region = w.visible_region(p, r)
+    to_region = shapely.distance(region, shapely.points(grid))
+    assert (to_region[sees] == 0.0).all()
+    assert (~shapely.contains_xy(region, grid[~sees, 0], grid[~sees, 1])).all()
+    for frm in rng.uniform(-100.0, 200.0, (10, 2)):
+        nearest = np.linalg.norm(grid[sees] - frm, axis=1).min()
+        d = region.distance(shapely.Point(frm))
+        assert nearest - math.sqrt(2) * (axis[1] - axis[0]) - 0.03 <= d <= nearest

@@ -121,6 +121,36 @@ def test_unreachable_steps_by_hand():
     assert unreachable_steps(start, speed, radius, elapsed, on).tolist() == [0]
 
 
+def test_unreachable_steps_behind_a_wall_by_hand():
+    # T stands at (50, 50) with r = 10; UAV A starts at (80, 50) at 1 m/s; steps end at
+    # 0.5, 1.5, ..., 29.5 s. Without the wall A reaches the disc after 30 - 10 = 20 m: 20 steps
+    # lost (0.5-19.5 s). A wall across the arena from x = 55 hides the disc's east part, so A
+    # must get to (55, 50), 25 m: 25 steps. A post (y 45..55 only) hides 45 degrees either
+    # side of east: 23.99 m (tests/test_geometry.py), 24 steps.
+    wall = [(55.0, 0.0), (60.0, 0.0), (60.0, 100.0), (55.0, 100.0)]
+    post = [(55.0, 45.0), (60.0, 45.0), (60.0, 55.0), (55.0, 55.0)]
+    elapsed = np.arange(30) + 0.5
+    p = np.tile([50.0, 50.0], (30, 1, 1))
+    a = (np.array([[80.0, 50.0]]), np.array([1.0]), np.array([10.0]), elapsed, p)
+    assert unreachable_steps(*a).tolist() == [20]
+    assert unreachable_steps(*a, WorldMap(100.0, 100.0, [])).tolist() == [20]
+    assert unreachable_steps(*a, WorldMap(100.0, 100.0, [wall])).tolist() == [25]
+    assert unreachable_steps(*a, WorldMap(100.0, 100.0, [post])).tolist() == [24]
+    # A second UAV west of the wall, 25 m north-west with r = 5 (a radius of its own): it
+    # reaches the disc after 20 m with nothing in the way, so the wall costs nothing.
+    two = (
+        np.array([[80.0, 50.0], [50.0, 75.0]]), np.array([1.0, 1.0]), np.array([10.0, 5.0]),
+        elapsed, p,
+    )  # fmt: skip
+    assert unreachable_steps(*two, WorldMap(100.0, 100.0, [wall])).tolist() == [20]
+    # The same UAV slower (0.5 m/s: 40 s for its 20 m): A's 25 steps again.
+    slow = (two[0], np.array([1.0, 0.5]), *two[2:])
+    assert unreachable_steps(*slow, WorldMap(100.0, 100.0, [wall])).tolist() == [25]
+    # A wall on the far side of the target, west of it, hides nothing from A: 20.
+    west = [(40.0, 0.0), (45.0, 0.0), (45.0, 100.0), (40.0, 100.0)]
+    assert unreachable_steps(*a, WorldMap(100.0, 100.0, [west])).tolist() == [20]
+
+
 def test_a_runs_unreachable_steps_bound_its_loss(small_mapping, constant_policy):
     # The small scenario: both UAVs 56.6 m from T1 with r = 40 m at 1.5 m/s, T1 leaving east at
     # 2 m/s or more: the gap grows faster than the reach, so all 20 steps are unreachable and
@@ -140,6 +170,21 @@ def test_a_runs_unreachable_steps_bound_its_loss(small_mapping, constant_policy)
     gap = np.linalg.norm(rec.target_position_m[ends, 0][:, None] - rec.uav_position_m[0], axis=2)
     count = int((gap > 40 + 1.5 * np.arange(1, 21)[:, None]).all(axis=1).sum())
     assert 0 < count < 20 and m.unreachable_steps == {"T1": count}
+    assert m.unreachable_steps["T1"] <= m.tracking_loss["T1"]
+    # A wall (x 107..113, y 10..60) between UAV 1 and T1's way: the record's count is the one
+    # with line of sight, more than the disc's and still no more than the loss.
+    small_mapping["obstacles"] = [
+        {"id": "wall", "shape": "rectangle", "center_m": [110, 35], "size_m": [6, 50]}
+    ]
+    walled = scenario_from_mapping(small_mapping, "walled")
+    rec = Simulator(walled).run(constant_policy(0.0), seed=1)
+    m = run_metrics(rec)
+    arrays = (
+        rec.uav_position_m[0], np.array([1.5, 1.5]), np.array([40.0, 40.0]),
+        np.arange(1.0, 21.0), rec.target_position_m[ends],
+    )  # fmt: skip
+    seen = unreachable_steps(*arrays, WorldMap.from_scenario(walled))[0]
+    assert unreachable_steps(*arrays)[0] < seen == m.unreachable_steps["T1"]
     assert m.unreachable_steps["T1"] <= m.tracking_loss["T1"]
 
 

@@ -192,7 +192,8 @@ def format_table(ev: Evaluation) -> str:
     unreachable = s["unreachable_mean"]
     if unreachable:
         lines.append(
-            "lost whatever the team does (no UAV could be there in time), mean per run: "
+            "lost whatever the team does (no UAV could be where it sees the target in time),"
+            " mean per run: "
             + ", ".join(f"{tid} {v:.1f}" for tid, v in unreachable.items())  # type: ignore[union-attr]
         )
     d_min = ev.scenario.algorithm.d_min_m

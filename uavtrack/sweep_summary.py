@@ -212,9 +212,9 @@ def format_summary(summary: dict[str, Any]) -> str:
     limited = LIMIT in summary["policies"]
     if any(fs.get("bounded") for fs in summary["families"].values()):
         lines += ["Unreachable: the steps per run at whose end no UAV could have been within its"
-                  " sensing radius of the target (from its start at full speed), loss no policy"
-                  f" avoids. Above the bound: Σ (policy − its unreachable) / Σ ({base} − its"
-                  " unreachable), the share of the avoidable loss left.", ""]  # fmt: skip
+                  " sensing radius of the target with line of sight to it (from its start at full"
+                  " speed), loss no policy avoids. Above the bound: Σ (policy − its unreachable)"
+                  f" / Σ ({base} − its unreachable), the share of the avoidable loss left.", ""]  # fmt: skip
     if limited:
         lines += [f"The limit is the {LIMIT} reference (planner/sim/clairvoyant.py): gap = mean of"
                   f" policy − {LIMIT} over the paired runs; ratio = Σ policy / Σ {LIMIT}.", ""]  # fmt: skip

@@ -7,9 +7,10 @@
 - sensing performance D_it per UAV and step (eq. 2), flight distance per UAV (eq. 30's dis_i),
   minimum UAV-UAV separation and UAV-obstacle clearance (Sect. 2.4), fused-track position RMSE;
 - unreachable steps (beyond the paper): the decision steps at whose end no UAV could have been
-  within its sensing radius of the target, flying from its start at its full speed V of eq. (1)
-  by any path. No policy could have sensed the target there, so for the path the target took in
-  this run they bound its tracking loss from below (docs/paper-notes.md, "The reach bound").
+  within its sensing radius of the target with line of sight to it, flying from its start at
+  its full speed V of eq. (1) by any path. No policy could have sensed the target there, so
+  for the path the target took in this run they bound its tracking loss from below
+  (docs/paper-notes.md, "The reach bound").
 """
 
 from __future__ import annotations
@@ -19,9 +20,11 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+import shapely
 from numpy.typing import NDArray
 
 from planner.sim.simulator import RunRecord
+from planner.world.geometry import WorldMap
 
 FloatArray = NDArray[np.float64]
 
@@ -47,14 +50,18 @@ def unreachable_steps(
     sensing_radius_m: FloatArray,
     elapsed_s: FloatArray,
     target_position_m: FloatArray,
+    world: WorldMap | None = None,
 ) -> NDArray[np.int64]:
-    """(M,) per target, the steps k at whose end no UAV could be within its sensing radius.
+    """(M,) per target, the steps k at whose end no UAV could be where it senses the target.
 
     ``uav_start_m`` (N, 2), ``speed_mps`` and ``sensing_radius_m`` (N,); ``elapsed_s`` (S,) the
     time from the start to the end of step k; ``target_position_m`` (S, M, 2) the true target
-    there. In time t a UAV of eq. (1) gets at most V·t from its start (turn limits, obstacles and
-    the safety layer only make it less), and eq. (2) senses only within r, so step k is lost
-    whatever the team does where |p_j − x_i(0)| − r_i > V_i·t_k for every UAV i.
+    there. In time t a UAV of eq. (1) gets at most V·t from its start by any path (turn limits,
+    obstacles and the safety layer only make it less). Eq. (2) senses only within r and, with a
+    ``world``, with line of sight: from :meth:`WorldMap.visible_region`. So step k is lost
+    whatever the team does where, for every UAV i, the distance from x_i(0) to the part of the
+    disc of radius r_i round p_j that sees p_j is more than V_i·t_k. Without a world (or
+    obstacles) that part is the whole disc: |p_j − x_i(0)| − r_i > V_i·t_k.
 
     >>> import numpy as np
     >>> p = np.array([[[30.0, 0]], [[30.0, 0]], [[30.0, 0]]])   # a target standing 30 m away
@@ -63,11 +70,40 @@ def unreachable_steps(
     [2]
     """
     start = np.asarray(uav_start_m, dtype=float).reshape(-1, 2)
-    gap = np.linalg.norm(np.asarray(target_position_m)[:, :, None, :] - start, axis=3)  # S, M, N
-    reach = np.asarray(sensing_radius_m)[None, None, :] + np.outer(
-        np.asarray(elapsed_s), np.asarray(speed_mps)
-    )[:, None, :]
-    return (gap > reach).all(axis=2).sum(axis=0).astype(np.int64)
+    position = np.asarray(target_position_m, dtype=float)
+    radius = np.asarray(sensing_radius_m, dtype=float).reshape(-1)
+    travel = np.outer(np.asarray(elapsed_s, dtype=float), np.asarray(speed_mps, dtype=float))
+    gap = np.linalg.norm(position[:, :, None, :] - start, axis=3)  # S, M, N
+    beyond_disc = gap > radius[None, None, :] + travel[:, None, :]
+    lost = beyond_disc.all(axis=2)
+    if world is None or not world.polygons:
+        return lost.sum(axis=0).astype(np.int64)
+    # A UAV that can reach every point of the disc reaches the target's own place, which sees
+    # it; only the steps where every UAV's reach ends inside the disc need the visible part.
+    whole_disc = (travel[:, None, :] >= gap + radius[None, None, :]).any(axis=2)
+    for k, j in zip(*np.nonzero(~lost & ~whole_disc), strict=True):
+        lost[k, j] = not _sees_in_time(
+            world, position[k, j], start, radius, travel[k], ~beyond_disc[k, j]
+        )
+    return lost.sum(axis=0).astype(np.int64)
+
+
+def _sees_in_time(
+    world: WorldMap,
+    target_m: FloatArray,
+    start_m: FloatArray,
+    radius_m: FloatArray,
+    travel_m: FloatArray,
+    candidate: NDArray[np.bool_],
+) -> bool:
+    """True when some candidate UAV can get within ``travel_m`` of the target's visible region."""
+    for r in np.unique(radius_m[candidate]):
+        group = np.nonzero(candidate & (radius_m == r))[0]
+        region = world.visible_region(target_m, float(r))
+        to_region_m = shapely.distance(shapely.points(start_m[group]), region)
+        if (np.asarray(to_region_m, dtype=float) <= travel_m[group]).any():
+            return True
+    return False
 
 
 def escape_probability(target_position_m: FloatArray, sensed: NDArray[np.bool_]) -> FloatArray:
@@ -204,5 +240,6 @@ def _unreachable(record: RunRecord) -> dict[str, int]:
         np.array([u.sensing_radius_m for u in sc.uavs]),
         record.physics_time_s[ends] - record.physics_time_s[0],
         record.target_position_m[ends],
+        WorldMap.from_scenario(sc),
     )
     return {t: int(v) for t, v in zip(record.target_ids, counts, strict=True)}

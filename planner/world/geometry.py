@@ -15,6 +15,7 @@ False
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
@@ -101,3 +102,53 @@ class WorldMap:
             return np.ones(len(a), dtype=bool)
         segments = shapely.linestrings(np.stack([a, b], axis=1))
         return ~np.asarray(shapely.intersects(self._union, segments), dtype=bool)
+
+    def visible_region(self, point_m: FloatArray, radius_m: float) -> shapely.Geometry:
+        """The points within ``radius_m`` of ``point_m`` that have line of sight to it.
+
+        Where a UAV must be to sense the point (eq. 2 with Sect. 2.2's "behind the obstacle,
+        there is no sensing"): the disc less every obstacle and the shadow each edge casts from
+        the point, i.e. the wedge between the rays through the edge's ends, beyond the edge.
+
+        The region returned contains the exact one, so a distance to it is never more than the
+        distance to the exact set: the disc is a polygon round the circle (not inside it), each
+        shadow's far side is a set of chords inside its arc, and a point on or inside an
+        obstacle (from which no segment is clear) gets the whole disc.
+
+        >>> w = WorldMap(100.0, 100.0, [[(55, 0), (60, 0), (60, 100), (55, 100)]])
+        >>> seen = w.visible_region(np.array([50.0, 50.0]), 10.0)  # a wall 5 m east
+        >>> round(seen.distance(shapely.Point(80.0, 50.0)), 3)  # it must come round to x = 55
+        25.0
+        """
+        p = np.asarray(point_m, dtype=float).reshape(2)
+        r = float(radius_m)
+        quad_segs = 16
+        centre = shapely.Point(p)
+        disc = centre.buffer(r / math.cos(math.pi / (4 * quad_segs)), quad_segs=quad_segs)
+        if self._union is None or self._union.intersects(centre):
+            return disc
+        near = [poly for poly in self.polygons if poly.distance(centre) <= r]
+        if not near:
+            return disc
+        rings = [np.asarray(poly.exterior.coords, dtype=float) for poly in near]
+        a = np.concatenate([c[:-1] for c in rings]) - p
+        b = np.concatenate([c[1:] for c in rings]) - p
+        ab = b - a
+        along = np.clip(-(a * ab).sum(axis=1) / np.maximum((ab * ab).sum(axis=1), 1e-300), 0, 1)
+        closest = np.linalg.norm(a + along[:, None] * ab, axis=1)
+        cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+        # An edge farther than r hides nothing in the disc; one in line with the point, no area.
+        keep = (closest <= r) & (np.abs(cross) > 1e-9 * max(r, 1.0) ** 2)
+        a, b = a[keep], b[keep]
+        if not len(a):
+            return shapely.difference(disc, shapely.union_all(near))
+        far_m = 2.0 * max(r, float(np.linalg.norm(np.concatenate([a, b]), axis=1).max()))
+        ang_a = np.arctan2(a[:, 1], a[:, 0])
+        ang_b = np.arctan2(b[:, 1], b[:, 0])
+        turn = (ang_a - ang_b + math.pi) % (2.0 * math.pi) - math.pi  # |turn| < pi: from b to a
+        # Six chords of at most 30 degrees each: their nearest point is >= far_m cos 15 deg > r.
+        arc = ang_b[:, None] + turn[:, None] * np.linspace(0.0, 1.0, 7)[None, :]
+        far = far_m * np.stack([np.cos(arc), np.sin(arc)], axis=2)
+        coords = np.concatenate([a[:, None], b[:, None], far], axis=1) + p
+        shadows = shapely.polygons(coords)
+        return shapely.difference(disc, shapely.union_all([*shadows, *near]))

@@ -170,6 +170,34 @@ def test_visible_region_round_a_post():
     assert _distance(w, (40, 50), 10.0, (80, 50)) == pytest.approx(30.0, abs=0.013)
 
 
+def test_visible_region_without_obstacles_holds_the_whole_circle():
+    # From every direction the distance to the region is at most the distance to the circle,
+    # 50 - r, and less by no more than the polygon round it (r / cos(pi / 64) - r = 0.012 m):
+    # no point of the true disc is left out between the polygon's corners.
+    w = WorldMap(200.0, 200.0, [[(180.0, 180.0), (190.0, 180.0), (190.0, 190.0)]])  # far off
+    region = w.visible_region(np.array([100.0, 100.0]), 10.0)
+    for deg in np.arange(0.0, 360.0, 0.7):
+        frm = 100.0 + 50.0 * np.array([math.cos(math.radians(deg)), math.sin(math.radians(deg))])
+        assert 40.0 - 0.013 <= region.distance(shapely.Point(frm)) <= 40.0
+
+
+def test_visible_region_with_an_edge_in_line_with_the_point():
+    # The block's lower edge (y = 50) lies on the line through the target at (50, 50): it
+    # hides no area itself. The block hides what is north-east of the target beyond x = 55.
+    w = WorldMap(100.0, 100.0, [[(55.0, 50.0), (60.0, 50.0), (60.0, 100.0), (55.0, 100.0)]])
+    region = w.visible_region(np.array([50.0, 50.0]), 10.0)
+    assert region.is_valid
+    axis = np.linspace(40.0, 60.0, 81)
+    grid = np.stack(np.meshgrid(axis, axis), axis=-1).reshape(-1, 2)
+    grid = grid[np.linalg.norm(grid - 50.0, axis=1) <= 10.0]
+    sees = w.line_of_sight(grid, np.tile([50.0, 50.0], (len(grid), 1)))
+    assert 0 < sees.sum() < len(grid)
+    assert (shapely.distance(region, shapely.points(grid[sees])) == 0.0).all()
+    assert (~shapely.contains_xy(region, grid[~sees, 0], grid[~sees, 1])).all()
+    # South of the line nothing is hidden: from (50, 20) the disc is 20 m away.
+    assert _distance(w, (50, 50), 10.0, (50, 20)) == pytest.approx(20.0, abs=0.013)
+
+
 def test_visible_region_of_a_point_on_an_obstacle_is_the_whole_disc():
     # No segment from a point on an obstacle is clear; the whole disc is returned (it contains
     # the exact, empty, set, so a distance to it is never too large).

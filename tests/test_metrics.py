@@ -129,12 +129,18 @@ def test_unreachable_steps_behind_a_wall_by_hand():
     # side of east: 23.99 m (tests/test_geometry.py), 24 steps.
     wall = [(55.0, 0.0), (60.0, 0.0), (60.0, 100.0), (55.0, 100.0)]
     post = [(55.0, 45.0), (60.0, 45.0), (60.0, 55.0), (55.0, 55.0)]
-    elapsed = np.arange(30) + 0.5
-    p = np.tile([50.0, 50.0], (30, 1, 1))
+    # From 40 s on A can reach all of the disc (30 + 10 m), the target's own place too.
+    elapsed = np.arange(45) + 0.5
+    p = np.tile([50.0, 50.0], (45, 1, 1))
     a = (np.array([[80.0, 50.0]]), np.array([1.0]), np.array([10.0]), elapsed, p)
     assert unreachable_steps(*a).tolist() == [20]
     assert unreachable_steps(*a, WorldMap(100.0, 100.0, [])).tolist() == [20]
     assert unreachable_steps(*a, WorldMap(100.0, 100.0, [wall])).tolist() == [25]
+    assert unreachable_steps(*a, WorldMap(100.0, 100.0, [wall])).dtype == np.int64
+    # At exactly 25 s A gets there (equality reaches): of the steps ending at 24, 25, 26 s,
+    # one is lost.
+    exact = (a[0], a[1], a[2], np.array([24.0, 25.0, 26.0]), p[:3])
+    assert unreachable_steps(*exact, WorldMap(100.0, 100.0, [wall])).tolist() == [1]
     assert unreachable_steps(*a, WorldMap(100.0, 100.0, [post])).tolist() == [24]
     # A second UAV west of the wall, 25 m north-west with r = 5 (a radius of its own): it
     # reaches the disc after 20 m with nothing in the way, so the wall costs nothing.
@@ -146,6 +152,10 @@ def test_unreachable_steps_behind_a_wall_by_hand():
     # The same UAV slower (0.5 m/s: 40 s for its 20 m): A's 25 steps again.
     slow = (two[0], np.array([1.0, 0.5]), *two[2:])
     assert unreachable_steps(*slow, WorldMap(100.0, 100.0, [wall])).tolist() == [25]
+    # Each UAV is held to its own radius: B with r = 2 m at (50, 75) needs 25 - 2 = 23 m (it
+    # would need 15 m with A's 10 m), so 23 steps, not 15.
+    radii = (two[0], two[1], np.array([10.0, 2.0]), *two[3:])
+    assert unreachable_steps(*radii, WorldMap(100.0, 100.0, [wall])).tolist() == [23]
     # A wall on the far side of the target, west of it, hides nothing from A: 20.
     west = [(40.0, 0.0), (45.0, 0.0), (45.0, 100.0), (40.0, 100.0)]
     assert unreachable_steps(*a, WorldMap(100.0, 100.0, [west])).tolist() == [20]

@@ -133,15 +133,8 @@ class WorldMap:
         rings = [np.asarray(poly.exterior.coords, dtype=float) for poly in near]
         a = np.concatenate([c[:-1] for c in rings]) - p
         b = np.concatenate([c[1:] for c in rings]) - p
-        ab = b - a
-        along = np.clip(-(a * ab).sum(axis=1) / np.maximum((ab * ab).sum(axis=1), 1e-300), 0, 1)
-        closest = np.linalg.norm(a + along[:, None] * ab, axis=1)
-        cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
-        # An edge farther than r hides nothing in the disc; one in line with the point, no area.
-        keep = (closest <= r) & (np.abs(cross) > 1e-9 * max(r, 1.0) ** 2)
-        a, b = a[keep], b[keep]
-        if not len(a):
-            return shapely.difference(disc, shapely.union_all(near))
+        # Every edge of a near obstacle casts a shadow: one farther than r casts it outside the
+        # disc, and one in line with the point casts one of no area; neither changes the result.
         far_m = 2.0 * max(r, float(np.linalg.norm(np.concatenate([a, b]), axis=1).max()))
         ang_a = np.arctan2(a[:, 1], a[:, 0])
         ang_b = np.arctan2(b[:, 1], b[:, 0])

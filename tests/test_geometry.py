@@ -7,10 +7,11 @@ eq. (5) and the collision constraint of Sect. 2.4.
 import math
 
 import numpy as np
-import shapely
 import pytest
+import shapely
 
 from planner.config import scenario_from_mapping
+from planner.sim.metrics import unreachable_steps
 from planner.world.geometry import WorldMap
 
 BOX = [(40, 40), (60, 40), (60, 60), (40, 60)]  # 20 m x 20 m, centre (50, 50)
@@ -124,8 +125,6 @@ def test_from_scenario_reads_arena_and_obstacles(small_mapping):
 def test_obstacles_and_their_union_are_prepared_for_repeated_queries():
     """Every query runs many points against the same polygons: each obstacle and the union are
     shapely-prepared once, at construction (prepare(None) or a skipped union would not be)."""
-    import shapely
-
     w = _world()
     assert all(shapely.is_prepared(p) for p in w.polygons)
     assert shapely.is_prepared(w._union)
@@ -196,6 +195,25 @@ def test_visible_region_with_an_edge_in_line_with_the_point():
     assert (~shapely.contains_xy(region, grid[~sees, 0], grid[~sees, 1])).all()
     # South of the line nothing is hidden: from (50, 20) the disc is 20 m away.
     assert _distance(w, (50, 50), 10.0, (50, 20)) == pytest.approx(20.0, abs=0.013)
+
+
+def test_visible_region_of_a_point_a_hair_off_an_edge():
+    # 1e-15 m below the square's lower edge: the edge's shadow spans almost a half-plane, and
+    # an angle computed the plain way rounds to the wrong side and hides the target's own side
+    # too. The UAV at (5, -15) sees the target and is inside the disc (r = 20): distance 0.
+    w = WorldMap(100.0, 100.0, [[(0.0, 0.0), (10.0, 0.0), (10.0, 10.0), (0.0, 10.0)]])
+    p = np.array([5.0, -1e-15])
+    assert not w.inside_obstacle(p[None])[0]
+    assert w.line_of_sight(np.array([[5.0, -15.0]]), p[None])[0]
+    assert _distance(w, p, 20.0, (5.0, -15.0)) == 0.0
+    assert unreachable_steps(
+        np.array([[5.0, -15.0]]), np.array([1.0]), np.array([20.0]), np.array([0.5, 1.5]),
+        np.tile(p, (2, 1, 1)), w,
+    ).tolist() == [0]  # fmt: skip
+    # 0.01 m below it (no rounding in the way): the same, and the square's shadow is kept.
+    q = np.array([5.0, -0.01])
+    assert _distance(w, q, 20.0, (5.0, -15.0)) == 0.0
+    assert _distance(w, q, 20.0, (5.0, 15.0)) > 5.0
 
 
 def test_visible_region_of_a_point_on_an_obstacle_is_the_whole_disc():

@@ -136,13 +136,13 @@ def test_unreachable_steps_behind_a_wall_by_hand():
     assert unreachable_steps(*a).tolist() == [20]
     assert unreachable_steps(*a, WorldMap(100.0, 100.0, [])).tolist() == [20]
     assert unreachable_steps(*a, WorldMap(100.0, 100.0, [wall])).tolist() == [25]
-    assert unreachable_steps(*a, WorldMap(100.0, 100.0, [wall])).dtype == np.int64
+    assert unreachable_steps(*a, WorldMap(100.0, 100.0, [wall])).dtype == np.int64  # a count
     # At exactly 25 s A gets there (equality reaches): of the steps ending at 24, 25, 26 s,
     # one is lost.
     exact = (a[0], a[1], a[2], np.array([24.0, 25.0, 26.0]), p[:3])
     assert unreachable_steps(*exact, WorldMap(100.0, 100.0, [wall])).tolist() == [1]
     assert unreachable_steps(*a, WorldMap(100.0, 100.0, [post])).tolist() == [24]
-    # A second UAV west of the wall, 25 m north-west with r = 5 (a radius of its own): it
+    # A second UAV west of the wall, 25 m due north with r = 5 (a radius of its own): it
     # reaches the disc after 20 m with nothing in the way, so the wall costs nothing.
     two = (
         np.array([[80.0, 50.0], [50.0, 75.0]]), np.array([1.0, 1.0]), np.array([10.0, 5.0]),
@@ -196,6 +196,27 @@ def test_a_runs_unreachable_steps_bound_its_loss(small_mapping, constant_policy)
     seen = unreachable_steps(*arrays, WorldMap.from_scenario(walled))[0]
     assert unreachable_steps(*arrays)[0] < seen == m.unreachable_steps["T1"]
     assert m.unreachable_steps["T1"] <= m.tracking_loss["T1"]
+    # Counted again another way: a 1 m grid over each step's disc, each point tested with the
+    # line of sight; a step is lost when every grid point that sees T1 is out of both UAVs'
+    # reach. The grid's points are some of the region's, so it counts no fewer steps, and
+    # with its spacing at most one more here.
+    on_grid = _grid_unreachable(*arrays, WorldMap.from_scenario(walled), spacing_m=1.0)
+    assert seen <= on_grid <= seen + 1
+
+
+def _grid_unreachable(start, speed, radius, elapsed, positions, world, spacing_m):
+    """Target 0's unreachable steps from a grid over the disc (one radius for every UAV)."""
+    r = float(radius[0])
+    axis = np.arange(-r, r + 1e-9, spacing_m)
+    offsets = np.stack(np.meshgrid(axis, axis), axis=-1).reshape(-1, 2)
+    offsets = offsets[np.linalg.norm(offsets, axis=1) <= r]
+    lost = 0
+    for t, p in zip(elapsed, positions[:, 0], strict=True):
+        pts = p + offsets
+        sees = world.line_of_sight(pts, np.tile(p, (len(pts), 1)))
+        near = np.linalg.norm(pts[sees][:, None, :] - start[None], axis=2).min(axis=0)
+        lost += bool((near > speed * t).all())
+    return lost
 
 
 def test_flight_distance_per_uav():

@@ -78,10 +78,11 @@ def unreachable_steps(
     lost = beyond_disc.all(axis=2)
     if world is None or not world.polygons:
         return lost.sum(axis=0).astype(np.int64)
-    # A UAV that can reach every point of the disc reaches the target's own place, which sees
-    # it; only the steps where every UAV's reach ends inside the disc need the visible part.
-    whole_disc = (travel[:, None, :] >= gap + radius[None, None, :]).any(axis=2)
-    for k, j in zip(*np.nonzero(~lost & ~whole_disc), strict=True):
+    # A UAV that can reach the target's own place senses it there (the place sees itself; on
+    # an obstacle the visible part is the whole disc). Only the steps where every UAV's reach
+    # ends short of the target, but some UAV's inside the disc, need the visible part.
+    on_target = (travel[:, None, :] >= gap).any(axis=2)
+    for k, j in zip(*np.nonzero(~lost & ~on_target), strict=True):
         lost[k, j] = not _sees_in_time(
             world, position[k, j], start, radius, travel[k], ~beyond_disc[k, j]
         )

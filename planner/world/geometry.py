@@ -112,8 +112,8 @@ class WorldMap:
 
         The region returned contains the exact one, so a distance to it is never more than the
         distance to the exact set: the disc is a polygon round the circle (not inside it), each
-        shadow's far side is a set of chords inside its arc, and a point on or inside an
-        obstacle (from which no segment is clear) gets the whole disc.
+        shadow's far side is a set of chords inside its arc, and a point on, inside or within
+        1e-9 m of an obstacle gets the whole disc.
 
         >>> w = WorldMap(100.0, 100.0, [[(55, 0), (60, 0), (60, 100), (55, 100)]])
         >>> seen = w.visible_region(np.array([50.0, 50.0]), 10.0)  # a wall 5 m east
@@ -125,7 +125,8 @@ class WorldMap:
         quad_segs = 16
         centre = shapely.Point(p)
         disc = centre.buffer(r / math.cos(math.pi / (4 * quad_segs)), quad_segs=quad_segs)
-        if self._union is None or self._union.intersects(centre):
+        # On an obstacle (or closer than rounding can tell from one) no segment is clear.
+        if self._union is None or self._union.distance(centre) <= 1e-9:
             return disc
         near = [poly for poly in self.polygons if poly.distance(centre) <= r]
         if not near:
@@ -136,9 +137,10 @@ class WorldMap:
         # Every edge of a near obstacle casts a shadow: one farther than r casts it outside the
         # disc, and one in line with the point casts one of no area; neither changes the result.
         far_m = 2.0 * max(r, float(np.linalg.norm(np.concatenate([a, b]), axis=1).max()))
-        ang_a = np.arctan2(a[:, 1], a[:, 0])
         ang_b = np.arctan2(b[:, 1], b[:, 0])
-        turn = (ang_a - ang_b + math.pi) % (2.0 * math.pi) - math.pi  # |turn| < pi: from b to a
+        # The signed angle from b to a, |turn| < pi (from the cross and dot products, so that a
+        # point next to an edge, turn near pi, does not round to the other side).
+        turn = np.arctan2(b[:, 0] * a[:, 1] - b[:, 1] * a[:, 0], (a * b).sum(axis=1))
         # Six chords of at most 30 degrees each: their nearest point is >= far_m cos 15 deg > r.
         arc = ang_b[:, None] + turn[:, None] * np.linspace(0.0, 1.0, 7)[None, :]
         far = far_m * np.stack([np.cos(arc), np.sin(arc)], axis=2)

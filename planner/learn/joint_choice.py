@@ -332,15 +332,14 @@ class JointChoicePolicy:
             h = snapshot.uavs[i].heading_rad
             return pos + HOLD_AHEAD_M * np.array([math.cos(h), math.sin(h)])
         tracks = snapshot.track_positions_m()
-        t = target
-        assert t is not None
+        assert target is not None  # every option but hold has one
         if kind in ("switch", "pursue"):
-            return tracks[t].copy()
+            return tracks[target].copy()
         lead = INTERCEPT_LEAD_S if kind == "intercept" else MEET_LEAD_S
-        track = snapshot.tracks[t]
+        track = snapshot.tracks[target]
         pred = self.strategy.last_predictions.get(track.target_id)
         if pred is None or not pred.paths:
-            return tracks[t] + lead * np.asarray(track.velocity_mps, dtype=float)
+            return tracks[target] + lead * np.asarray(track.velocity_mps, dtype=float)
         best = max(pred.paths, key=lambda p: p.probability)
         speed = float(np.linalg.norm(track.velocity_mps))
         return mode_positions(best.points_m, best.times_s, speed, np.array([lead]),

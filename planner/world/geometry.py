@@ -126,9 +126,10 @@ class WorldMap:
         centre = shapely.Point(p)
         disc = centre.buffer(r / math.cos(math.pi / (4 * quad_segs)), quad_segs=quad_segs)
         # On an obstacle (or closer than rounding can tell from one) no segment is clear.
-        if self._union is None or self._union.distance(centre) <= 1e-9:
+        if self._union is None or self.obstacle_distance_m(p)[0] <= 1e-9:
             return disc
-        near = [poly for poly in self.polygons if poly.distance(centre) <= r]
+        to_each_m = self.distances_to_each_obstacle_m(p)[0]
+        near = [poly for poly, d in zip(self.polygons, to_each_m, strict=True) if d <= r]
         if not near:
             return disc
         rings = [np.asarray(poly.exterior.coords, dtype=float) for poly in near]

@@ -143,8 +143,9 @@ def test_the_switch_reaches_every_policy_built_on_the_strategy(small_mapping):
     assert make_policy("strategy", sc, opt).use_acquisition is False
     assert make_policy("route-oracle", sc, opt).use_acquisition is False
     assert make_policy("lookahead", sc, opt).strategy.use_acquisition is False
-    look, strategy, _passive = make_policy("clairvoyant", sc, opt).bases
+    look, strategy, _passive, told = make_policy("clairvoyant", sc, opt).bases
     assert look.strategy.use_acquisition is False and strategy.use_acquisition is False
+    assert told.strategy.use_acquisition is False
     assert make_policy("strategy", sc).use_acquisition is True
 
 

@@ -12,7 +12,7 @@ import pytest
 
 from planner.config import scenario_from_mapping
 from planner.sim.baselines import PassivePolicy
-from planner.sim.clairvoyant import ClairvoyantPolicy, horizon_score
+from planner.sim.clairvoyant import ClairvoyantPolicy, ToldLookahead, horizon_score
 from planner.sim.metrics import tracking_loss
 from planner.sim.simulator import Simulator
 from planner.tactics.strategy_policy import StrategyPolicy
@@ -347,3 +347,77 @@ def test_replanning_every_k_steps_rolls_out_there_only_and_flies_the_plan_in_bet
     assert ref.chosen[:3] == [1, 1, 1]  # spinning loses the target, passive keeps it longer
     passive = Simulator(sc).run(PassivePolicy(), seed=1, steps=3)
     np.testing.assert_array_equal(record.heading_change_rad[:3], passive.heading_change_rad)
+
+
+def test_the_told_lookahead_reads_each_targets_told_place_at_the_end_of_each_coming_step():
+    """Told from step 3 on, asked at step 4 with 1 s steps: the grid 1, 2, 3 s ahead is the
+    ends of steps 4, 5, 6 (rows 1, 2, 3), 10 s ahead is past the last row (the last is held);
+    the targets are matched by id, whatever the order of the tracks."""
+    told = np.array([[[t, 0.0], [0.0, 10.0 * t]] for t in range(5)])  # rows: T2, T1
+    look = ToldLookahead(samples=3)
+    look.tell(told, 3, ("T2", "T1"))
+    snap = SimpleNamespace(step=4, dt_s=1.0, tracks=(SimpleNamespace(target_id="T1"),
+                                                     SimpleNamespace(target_id="T2")))  # fmt: skip
+    futures, modes, means, branch = look._futures(snap, {}, np.array([1.0, 2, 3]),
+                                                  np.array([1.0, 2, 3, 10]))  # fmt: skip
+    assert futures.shape == (2, 3, 3, 2)  # targets, samples, steps, xy
+    for s in range(3):  # every sample is the one told future
+        assert futures[0, s].tolist() == [[0, 10], [0, 20], [0, 30]]
+        assert futures[1, s].tolist() == [[1, 0], [2, 0], [3, 0]]
+    assert modes[0][0].tolist() == [[[0, 10], [0, 20], [0, 30], [0, 40]]]
+    assert modes[1][0].tolist() == [[[1, 0], [2, 0], [3, 0], [4, 0]]]
+    assert [m[1].tolist() for m in modes] == [[1.0], [1.0]]
+    assert means[:, 0].tolist() == futures[:, 0].tolist() and not branch.any()
+    look.tell(told, 4, ("T2", "T1"))  # told from this very step: row 0 is its end
+    assert look._futures(snap, {}, np.array([1.0]), np.array([1.0]))[0][1, 0].tolist() == [[0, 0]]
+
+
+def test_the_told_lookahead_told_nothing_flies_as_the_lookahead(small_mapping):
+    from planner.tactics.lookahead import LookaheadPolicy
+
+    sc = _scenario(small_mapping, 8)
+    told = Simulator(sc).run(ToldLookahead(), seed=3)
+    plain = Simulator(sc).run(LookaheadPolicy(), seed=3)
+    np.testing.assert_array_equal(told.uav_position_m, plain.uav_position_m)
+
+
+def test_the_reference_tells_its_told_base_the_plans_targets_and_rolls_it_out_again(
+    small_mapping,
+):
+    """Passive first, then the told look-ahead, replanning every 4 steps: at step 0 nothing is
+    told (no plan yet); from then on, at each real step, the told base is told where the plan
+    puts the targets from that step on, and those are the run's own targets wherever the plan
+    was not just changed (the copies are exact). It is rolled out at every replan, even when
+    its own rollout is the plan."""
+    small_mapping["uavs"][0]["position_m"] = [25, 50]
+    sc = _scenario(small_mapping, 8)
+    seen = {}
+
+    class Watching(ToldLookahead):
+        def decide(self, snapshot):
+            if self.told_from_step == snapshot.step:  # a real step, not a rollout's copy
+                seen[snapshot.step] = None if self.told_m is None else self.told_m.copy()
+            return super().decide(snapshot)
+
+    class Recording(ClairvoyantPolicy):
+        def decide(self, snapshot):
+            plan = [p.target_position_m for p in self._plan]
+            self.planned[snapshot.step] = np.stack(plan) if plan else None
+            return super().decide(snapshot)
+
+        def _rollout(self, index, first, snapshot):
+            self.rolled.append((snapshot.step, index))
+            return super()._rollout(index, first, snapshot)
+
+    ref = Recording(bases=(PassivePolicy(), Watching()), replan_steps=4)
+    ref.planned, ref.rolled = {}, []
+    record = Simulator(sc).run(ref, seed=1)
+    assert sorted(seen) == list(range(8)) and seen[0] is None and ref.planned[0] is None
+    ends = sc.time.substeps * np.arange(1, 9)
+    for k in range(1, 8):
+        np.testing.assert_array_equal(seen[k], ref.planned[k])
+        assert seen[k].shape == (8 - k, 1, 2)
+        if k % 4:  # no replan: the plan's next row is where the target is at this step's end
+            np.testing.assert_array_equal(seen[k][0], record.target_position_m[ends[k]])
+    assert [i for k, i in ref.rolled if k == 0] == [0, 1]
+    assert 1 in [i for k, i in ref.rolled if k == 4]

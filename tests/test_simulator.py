@@ -187,17 +187,20 @@ def test_catalogue_names():
 
 
 def test_the_clairvoyant_reference_rolls_out_lookahead_strategy_with_the_ablations_and_passive(small_mapping):
-    from planner.sim.clairvoyant import ClairvoyantPolicy
+    from planner.sim.clairvoyant import ClairvoyantPolicy, ToldLookahead
     from planner.tactics.lookahead import LookaheadPolicy
 
     sc = scenario_from_mapping(small_mapping, "s")
     p = make_policy("clairvoyant", sc, PolicyOptions(use_mda=False, use_relay=False))
     assert type(p) is ClairvoyantPolicy and p.name == "clairvoyant"
     assert p.replan_steps == 20
-    look, strategy, passive = p.bases
+    look, strategy, passive, told = p.bases
     assert type(strategy) is StrategyPolicy and type(passive) is PassivePolicy
     assert type(look) is LookaheadPolicy and look.strategy is not strategy
-    for s in (strategy, look.strategy):
+    assert type(told) is ToldLookahead
+    assert told.strategy is not strategy and told.strategy is not look.strategy
+    assert told.told_m is None  # told nothing before the reference has a plan
+    for s in (strategy, look.strategy, told.strategy):
         assert (s.use_mda, s.use_intent, s.use_relay) == (False, True, False)
     assert PolicyOptions() == PolicyOptions(True, True, True, True, None, None)
 

@@ -39,7 +39,7 @@ from planner.config import Scenario
 from planner.learn.joint_choice import JointChoicePolicy
 from planner.learn.nashq import PolicyFileError, QPolicy, random_table_control
 from planner.sim.baselines import PassivePolicy
-from planner.sim.clairvoyant import ClairvoyantPolicy
+from planner.sim.clairvoyant import ClairvoyantPolicy, ToldLookahead
 from planner.sim.policy import Policy
 from planner.sim.route_oracle import RouteOraclePolicy
 from planner.tactics.lookahead import LookaheadPolicy
@@ -119,7 +119,12 @@ def make_policy(
         return LookaheadPolicy(strategy=ablated())
     if name == "clairvoyant":
         return ClairvoyantPolicy(
-            bases=(LookaheadPolicy(strategy=ablated()), ablated(), PassivePolicy()),
+            bases=(
+                LookaheadPolicy(strategy=ablated()),
+                ablated(),
+                PassivePolicy(),
+                ToldLookahead(strategy=ablated()),
+            ),
             replan_steps=REFERENCE_REPLAN_STEPS,
         )
     if name in JOINT:

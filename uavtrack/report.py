@@ -37,7 +37,7 @@ REPORT_POLICIES = (
     "passive", "strategy", "lookahead", "iql", "iql-random", "nashq", "nashq-random",
     "nashq-free", "nashq-joint", "nashq-joint-random", "route-oracle", "clairvoyant",
 )  # fmt: skip
-#: The clairvoyant reference costs about 10 runs of the others: it runs on the first
+#: The clairvoyant reference costs about 15 runs of the others: it runs on the first
 #: ``reference_seeds`` seeds only, and is compared with the others on those seeds.
 REFERENCE = "clairvoyant"
 DEFAULT_REFERENCE_SEEDS = 5
@@ -202,11 +202,12 @@ def build_report(
         " docs/lookahead.md): the strategy's plan as one of many candidate manoeuvres per UAV,"
         " the team's choice made jointly over 30 s by expected coverage of the predicted targets.",
         "clairvoyant is the limit beside the others (`planner/sim/clairvoyant.py`): lookahead,"
-        " strategy and passive flown to the run's end on exact copies of it, the targets'"
+        " strategy, passive and the look-ahead told the plan's future (the same planner told"
+        " where the targets will be) flown to the run's end on exact copies of it, the targets'"
         " reactions included; the best copy's actions are flown, and every 20th step another"
         " base is taken if its copy from there loses less (fortified rollout). It loses no more"
-        " than any of the three on any run, and the best team could lose no more than it. It"
-        f" costs about 10 runs of the others, so it ran on seeds"
+        " than lookahead, strategy or passive on any run, and the best team could lose no more"
+        f" than it. It costs about 15 runs of the others, so it ran on seeds"
         f" {_seed_range(ref_seeds)} only ({len(ref_seeds)} runs per cell), and each policy is"
         " compared with it on those seeds.",
         *_learned_lines(),

@@ -4,8 +4,8 @@
 ``lookahead`` (the strategy's plan as one candidate of a joint receding-horizon choice scored by
 expected coverage: planner/tactics/lookahead.py),
 ``route-oracle`` (the strategy told the targets' routes: a reference, not a controller),
-``clairvoyant`` (parallel rollout of lookahead, strategy and passive on exact copies of the run:
-the limit beside every result, in-process only), and the learned ``nashq`` / ``iql`` (Sect. 4),
+``clairvoyant`` (parallel rollout of lookahead, strategy, passive and the look-ahead told the
+plan's future on exact copies of the run: the limit beside every result, in-process only), and the learned ``nashq`` / ``iql`` (Sect. 4),
 whose Q table the caller reads from a policy file (the file I/O lives at the edge, in
 ``uavtrack.policy_io``) and passes in as ``learned``. ``nashq-random`` / ``iql-random`` are their
 controls: the same file's state space and trust region with a uniform-random table in place of

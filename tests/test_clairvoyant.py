@@ -384,11 +384,11 @@ def test_the_told_lookahead_told_nothing_flies_as_the_lookahead(small_mapping):
 def test_the_reference_tells_its_told_base_the_plans_targets_and_rolls_it_out_again(
     small_mapping,
 ):
-    """Passive first, then the told look-ahead, replanning every 4 steps: at step 0 nothing is
-    told (no plan yet); from then on, at each real step, the told base is told where the plan
-    puts the targets from that step on, and those are the run's own targets wherever the plan
-    was not just changed (the copies are exact). It is rolled out at every replan, even when
-    its own rollout is the plan."""
+    """The told look-ahead first, then passive, replanning every 4 steps: at step 0 nothing is
+    told (no plan yet), its rollout ties passive's and, the earlier base, is the plan. From
+    then on, at each real step, it is told where the plan puts the targets from that step on,
+    and those are the run's own targets wherever the plan was not just changed (the copies are
+    exact). At step 4 it is rolled out again though the plan is its own, told the plan."""
     small_mapping["uavs"][0]["position_m"] = [25, 50]
     sc = _scenario(small_mapping, 8)
     seen = {}
@@ -409,7 +409,7 @@ def test_the_reference_tells_its_told_base_the_plans_targets_and_rolls_it_out_ag
             self.rolled.append((snapshot.step, index))
             return super()._rollout(index, first, snapshot)
 
-    ref = Recording(bases=(PassivePolicy(), Watching()), replan_steps=4)
+    ref = Recording(bases=(Watching(), PassivePolicy()), replan_steps=4)
     ref.planned, ref.rolled = {}, []
     record = Simulator(sc).run(ref, seed=1)
     assert sorted(seen) == list(range(8)) and seen[0] is None and ref.planned[0] is None
@@ -419,5 +419,6 @@ def test_the_reference_tells_its_told_base_the_plans_targets_and_rolls_it_out_ag
         assert seen[k].shape == (8 - k, 1, 2)
         if k % 4:  # no replan: the plan's next row is where the target is at this step's end
             np.testing.assert_array_equal(seen[k][0], record.target_position_m[ends[k]])
+    assert ref.chosen == [0] * 8  # the told base's plan throughout
     assert [i for k, i in ref.rolled if k == 0] == [0, 1]
-    assert 1 in [i for k, i in ref.rolled if k == 4]
+    assert [i for k, i in ref.rolled if k == 4] == [0, 1]  # its own plan's base rolled again

@@ -65,7 +65,8 @@ def _build_parser() -> argparse.ArgumentParser:
         " beside the others: lookahead, strategy, passive and the look-ahead told the plan's"
         " future flown to the run's end on exact copies of it, the targets' reactions"
         " included, the best copy's actions flown and another base taken every 20th step only"
-        " if its copy then loses less (about 15 times strategy's time); nashq-random / iql-random are the learned policies' controls (the"
+        " if its copy then loses less (about 25 times strategy's time); nashq-random /"
+        " iql-random are the learned policies' controls (the"
         " file's trust region, a random table); nashq-free is the paper's setting, the nashq"
         " table flown with the free choice among the 13 actions (no trust region)",
     )

@@ -37,7 +37,7 @@ REPORT_POLICIES = (
     "passive", "strategy", "lookahead", "iql", "iql-random", "nashq", "nashq-random",
     "nashq-free", "nashq-joint", "nashq-joint-random", "route-oracle", "clairvoyant",
 )  # fmt: skip
-#: The clairvoyant reference costs about 15 runs of the others: it runs on the first
+#: The clairvoyant reference costs about 25 runs of the others: it runs on the first
 #: ``reference_seeds`` seeds only, and is compared with the others on those seeds.
 REFERENCE = "clairvoyant"
 DEFAULT_REFERENCE_SEEDS = 5
@@ -207,7 +207,7 @@ def build_report(
         " reactions included; the best copy's actions are flown, and every 20th step another"
         " base is taken if its copy from there loses less (fortified rollout). It loses no more"
         " than lookahead, strategy or passive on any run, and the best team could lose no more"
-        f" than it. It costs about 15 runs of the others, so it ran on seeds"
+        f" than it. It costs about 25 runs of the others, so it ran on seeds"
         f" {_seed_range(ref_seeds)} only ({len(ref_seeds)} runs per cell), and each policy is"
         " compared with it on those seeds.",
         *_learned_lines(),

@@ -370,6 +370,12 @@ def test_the_told_lookahead_reads_each_targets_told_place_at_the_end_of_each_com
     assert means[:, 0].tolist() == futures[:, 0].tolist() and not branch.any()
     look.tell(told, 4, ("T2", "T1"))  # told from this very step: row 0 is its end
     assert look._futures(snap, {}, np.array([1.0]), np.array([1.0]))[0][1, 0].tolist() == [[0, 0]]
+    # now itself (0 s ahead) is before the first told end: held at row 0, not the last row
+    assert look._futures(snap, {}, np.array([0.0]), np.array([0.0]))[0][1, 0].tolist() == [[0, 0]]
+    # 2 s steps: 2, 4 and 6 s ahead are the ends of this step and the next two (rows 0, 1, 2)
+    slow = SimpleNamespace(step=4, dt_s=2.0, tracks=snap.tracks)
+    ahead = look._futures(slow, {}, np.array([2.0, 4, 6]), np.array([2.0]))[0]
+    assert ahead[1, 0].tolist() == [[0, 0], [1, 0], [2, 0]]
 
 
 def test_the_told_lookahead_told_nothing_flies_as_the_lookahead(small_mapping):

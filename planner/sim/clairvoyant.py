@@ -58,7 +58,7 @@ from planner.config import Scenario
 from planner.sim.baselines import PassivePolicy
 from planner.sim.policy import Policy
 from planner.sim.snapshot import Snapshot
-from planner.tactics.lookahead import LookaheadPolicy
+from planner.tactics.lookahead import Futures, LookaheadPolicy
 from planner.tactics.strategy_policy import StrategyPolicy, TargetPrediction
 
 FloatArray = NDArray[np.float64]
@@ -104,7 +104,7 @@ class ToldLookahead(LookaheadPolicy):
         preds: dict[str, TargetPrediction],
         grid: FloatArray,
         lead_grid: FloatArray,
-    ) -> tuple[FloatArray, list[tuple[FloatArray, FloatArray]], FloatArray, NDArray[np.int64]]:
+    ) -> Futures:
         told = self.told_m
         if told is None or not len(told):
             return super()._futures(snapshot, preds, grid, lead_grid)

@@ -82,6 +82,12 @@ class Candidate:
     aims_m: FloatArray
 
 
+#: What :meth:`LookaheadPolicy._futures` gives: the samples (M, S, H, 2); per target its branch
+#: means on the lead grid with their probabilities; the branch means on the step grid; each
+#: sample's branch (M, S).
+Futures = tuple[FloatArray, list[tuple[FloatArray, FloatArray]], FloatArray, NDArray[np.int64]]
+
+
 def mode_positions(
     points_m: FloatArray,
     times_s: FloatArray,
@@ -470,7 +476,7 @@ class LookaheadPolicy:
         preds: dict[str, TargetPrediction],
         grid: FloatArray,
         lead_grid: FloatArray,
-    ) -> tuple[FloatArray, list[tuple[FloatArray, FloatArray]], FloatArray, NDArray[np.int64]]:
+    ) -> Futures:
         """Every target's sample trajectories on the step grid (M, S, H, 2); per target its
         branch means on the lead grid with their probabilities; the branch means on the step
         grid (M, B, H, 2, a target with fewer branches repeating its last) and each sample's

@@ -126,9 +126,11 @@ class WorldMap:
         centre = shapely.Point(p)
         disc = centre.buffer(r / math.cos(math.pi / (4 * quad_segs)), quad_segs=quad_segs)
         # On an obstacle (or closer than rounding can tell from one) no segment is clear.
-        if self._union is None or self.obstacle_distance_m(p)[0] <= 1e-9:
+        if self._union is None:
             return disc
         to_each_m = self.distances_to_each_obstacle_m(p)[0]
+        if to_each_m.min() <= 1e-9:
+            return disc
         near = [poly for poly, d in zip(self.polygons, to_each_m, strict=True) if d <= r]
         if not near:
             return disc

@@ -51,6 +51,7 @@ def test_bench_json_records(capsys):
         "live_map_picture",
         "stage_game_solve",
         "train_scenario2",
+        "train_scenario2_parallel",
         "simulator_step",
         "stack_scenario1",
         "mock_50_vehicles",
@@ -64,9 +65,14 @@ def test_bench_json_records(capsys):
     picture = records[3]
     assert picture["params"] == {"N": 5, "M": 2} and picture["repeats"] == 3
     assert 0 < picture["p50_ms"] <= picture["p99_ms"]
-    train = records[5]
+    train, parallel = records[5], records[6]
     assert train["total_s"] > 0 and train["projected_full_training_s"] > train["total_s"]
-    stack, fifty = records[7], records[8]
+    assert parallel["params"] == {"cycles": 2, "steps": 10, "parallel_cycles": 2, "jobs": 2}
+    assert parallel["steps_per_s"] == pytest.approx(20 / parallel["total_s"], rel=0.01)
+    assert parallel["projected_full_training_s"] == pytest.approx(
+        40000 / 20 * parallel["total_s"], rel=0.01
+    )
+    stack, fifty = records[8], records[9]
     assert stack["params"]["steps"] == 10 and stack["wall_s"] > stack["world_loop_s"] > 0
     assert 0 < fifty["cpu_percent"] < 100 * 2  # at most the machine's two cores
 

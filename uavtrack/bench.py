@@ -8,7 +8,10 @@ included: planner/tactics/lookahead.py);
 ``partition_grid`` times the 1 m grid MDA-Voronoi partition (eq. 16) with the coverage holes of
 Def. 4; ``stage_game_solve`` the five 13 x 13 stage games of one Nash-Q decision at N = 5;
 ``train_scenario2`` a short Nash-Q training on scenario 2 (``total_s``, ``steps_per_s`` and the
-projection to the full 500 x 80 steps); ``simulator_step`` one decision step of the in-process
+projection to the full 500 x 80 steps), ``train_scenario2_parallel`` the same with two cycles
+learned at a time on two processes (``--parallel-cycles 2 --jobs 2``), and, with
+``--full-training`` only, ``train_scenario2_full``: the whole 500 x 80 run that way, timed, not
+projected; ``simulator_step`` one decision step of the in-process
 simulator (10 physics sub-steps, four ground-station filters per target) with the passive
 policy on scenario 2; ``live_map_picture`` the operator's picture at one new decision step
 (N = 5, M = 2: scenario 2's team).
@@ -100,7 +103,9 @@ def _picture_record(scenario, snaps: list[Snapshot]) -> dict[str, object]:
     return _stats("live_map_picture", {"N": len(scenario.uavs), "M": len(scenario.targets)}, times)
 
 
-def run_bench(repeats: int = 30, quick: bool = False) -> list[dict[str, object]]:
+def run_bench(
+    repeats: int = 30, quick: bool = False, full_training: bool = False
+) -> list[dict[str, object]]:
     from planner.sim.baselines import PassivePolicy
     from planner.sim.simulator import Simulator
     from uavtrack.config_io import load_scenario
@@ -167,6 +172,13 @@ def run_bench(repeats: int = 30, quick: bool = False) -> list[dict[str, object]]
     full = a.learning_cycles * a.learning_steps
     rec["projected_full_training_s"] = round(full / (cycles * steps_per) * total, 1)
     records.append(rec)
+    records.append(_parallel_training_record(scenario, 2 if quick else 4, steps_per))
+    if full_training:
+        records.append(
+            _parallel_training_record(
+                scenario, a.learning_cycles, a.learning_steps, "train_scenario2_full"
+            )
+        )
 
     sim = Simulator(scenario)
     steps = 20 if quick else 100
@@ -178,6 +190,37 @@ def run_bench(repeats: int = 30, quick: bool = False) -> list[dict[str, object]]
     records.append(rec)
     records += stack_records(quick)
     return records
+
+
+#: Cycles learned at a time, and processes, of the parallel training records.
+PARALLEL_CYCLES = 2
+
+
+def _parallel_training_record(
+    scenario, cycles: int, steps: int, name: str = "train_scenario2_parallel"
+) -> dict[str, object]:
+    """Nash-Q training on scenario 2 with cycles learned PARALLEL_CYCLES at a time on as many
+    worker processes (planner/learn/training.py): ``total_s`` from the command's start to its
+    tables (the workers' start-up included), ``steps_per_s``, and, unless the run is the full
+    one, the projection to 500 x 80."""
+    from planner.learn.training import train
+    from uavtrack.train_pool import worker_batches
+
+    a = scenario.algorithm
+    t0 = time.perf_counter()
+    with worker_batches(PARALLEL_CYCLES) as batches:
+        train(scenario, "nashq", cycles, steps, 0, a.sigma, a.gamma, a.initial_exploration,
+              parallel_cycles=PARALLEL_CYCLES, run_batch=batches)  # fmt: skip
+    total = time.perf_counter() - t0
+    params = {"cycles": cycles, "steps": steps, "parallel_cycles": PARALLEL_CYCLES,
+              "jobs": PARALLEL_CYCLES}  # fmt: skip
+    rec = _stats(name, params, [total])
+    rec["total_s"] = round(total, 3)
+    rec["steps_per_s"] = round(cycles * steps / total, 1)
+    full = a.learning_cycles * a.learning_steps
+    if cycles * steps != full:
+        rec["projected_full_training_s"] = round(full / (cycles * steps) * total, 1)
+    return rec
 
 
 def stack_records(quick: bool) -> list[dict[str, object]]:

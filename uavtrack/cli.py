@@ -9,8 +9,10 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 from collections.abc import Callable, Sequence
+from contextlib import ExitStack
 from pathlib import Path
 from typing import Any
 
@@ -225,6 +227,23 @@ def _build_parser() -> argparse.ArgumentParser:
         help="the trust region written into the policy file, used when it flies"
         " (default: --trust-deg)",
     )
+    tr.add_argument(
+        "--parallel-cycles",
+        type=int,
+        default=1,
+        metavar="B",
+        help="learn B cycles at a time, each from the tables as the batch found them, then add"
+        " up what each changed (planner/learn/training.py; default 1: one after the other, as"
+        " the paper learns). The file depends on B, not on --jobs",
+    )
+    tr.add_argument(
+        "--jobs",
+        type=int,
+        default=None,
+        metavar="J",
+        help="processes that fly a batch's cycles (default: B, at most the cores; 1: all in"
+        " this process)",
+    )
 
     rp = sub.add_parser(
         "report",
@@ -274,6 +293,12 @@ def _build_parser() -> argparse.ArgumentParser:
     be.add_argument("--json", action="store_true", help="print a JSON list of records")
     be.add_argument("--repeats", type=int, default=30, help="timed repeats per case (default 30)")
     be.add_argument("--quick", action="store_true", help="only N = 5, M = 2 (for tests)")
+    be.add_argument(
+        "--full-training",
+        action="store_true",
+        help="also time the whole 500 x 80 Nash-Q training on scenario 2, two cycles at a time"
+        " on two processes (record train_scenario2_full; about ten minutes)",
+    )
     de = sub.add_parser(
         "demo",
         help="run the whole MAVLink stack (separate processes) and compare with in-process",
@@ -640,6 +665,12 @@ def _cmd_train(args: argparse.Namespace) -> int:
     _check_trust("--fly-trust-deg", fly_trust)
     if args.out.suffix.lower() != ".json":
         raise ConfigError(f"--out {args.out}: policy files are .json")
+    if args.parallel_cycles < 1:
+        raise ConfigError("--parallel-cycles must be >= 1")
+    jobs = min(args.parallel_cycles, os.cpu_count() or 1) if args.jobs is None else args.jobs
+    if jobs < 1:
+        raise ConfigError("--jobs must be >= 1")
+    jobs = min(jobs, args.parallel_cycles)
     _writable_file(args.out, "--out")
     interactive = sys.stderr.isatty()
     every = max(1, cycles // 20)
@@ -660,11 +691,18 @@ def _cmd_train(args: argparse.Namespace) -> int:
                 flush=True,
             )
 
-    result = train(
-        scenarios, args.kind, cycles, steps, args.seed, sigma, gamma, epsilon,
-        progress=progress, trust_deg=args.trust_deg, general=state == "any",
-        commit_steps=args.commit_steps, min_visits=args.min_visits,
-    )  # fmt: skip
+    with ExitStack() as stack:
+        run_batch = None
+        if jobs > 1:
+            from uavtrack.train_pool import worker_batches
+
+            run_batch = stack.enter_context(worker_batches(jobs))
+        result = train(
+            scenarios, args.kind, cycles, steps, args.seed, sigma, gamma, epsilon,
+            progress=progress, trust_deg=args.trust_deg, general=state == "any",
+            commit_steps=args.commit_steps, min_visits=args.min_visits,
+            parallel_cycles=args.parallel_cycles, run_batch=run_batch,
+        )  # fmt: skip
     training: dict[str, object] = {
         "cycles": cycles,
         "steps": steps,
@@ -673,6 +711,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
         "gamma": gamma,
         "initial_exploration": epsilon,
         "world_seeds": [result.seeds[0], result.seeds[-1]],
+        "parallel_cycles": args.parallel_cycles,
         "trust_deg": args.trust_deg,  # while training; the top-level trust_deg is for flying
     }
     if state == "any":
@@ -751,7 +790,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
     if args.repeats < 1:
         raise ConfigError("--repeats: must be >= 1")
-    records = run_bench(args.repeats, quick=args.quick)
+    records = run_bench(args.repeats, quick=args.quick, full_training=args.full_training)
     print(json.dumps(records, indent=2) if args.json else format_records(records))
     return 0
 

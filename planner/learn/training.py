@@ -7,6 +7,18 @@ learning as it flies, then closes the cycle: the last step's own reward of eq. (
 the UAVs ended, plus the Φ-band term (eq. 29-30). The exploration
 rate starts at the paper's 1/8 ("probability of the initial action selection") and falls
 linearly to 0 over the cycles. Same arguments, same tables.
+
+Cycles in parallel (``parallel_cycles`` B > 1, not the paper's: it learns one cycle after the
+other, B = 1, the default). The cycles are taken B at a time. Each cycle of a batch starts from
+the tables as the batch found them and learns on its own copy; the batch then adds up what each
+cycle changed, in cycle order:
+
+    Q ← Q₀ + Σ_b (Q_b − Q₀)
+
+(visit counts likewise), as parallel Q-learners that share one table do (the sum of their
+updates, e.g. Mnih et al. 2016, asynchronous one-step Q-learning, here made synchronous so that
+the result does not depend on which cycle ends first). The tables then depend on B, never on
+how many processes run the batch (``run_batch``): the same seed and B give the same file.
 """
 
 from __future__ import annotations
@@ -15,6 +27,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 from planner.config import Scenario
 from planner.learn.joint_choice import KIND as JOINT_KIND
@@ -26,17 +39,115 @@ from planner.sim.simulator import Simulator
 #: evaluation seeds (0-19, 100-119, 1000-1049) live.
 TRAINING_SEED_BASE = 1_000_000
 
+Learner = QPolicy | JointChoicePolicy
+#: A learner's tables by name: ``q``, and for nashq-joint ``visits``.
+Tables = dict[str, NDArray[np.generic]]
+
 
 @dataclass(frozen=True)
 class TrainingResult:
-    policy: QPolicy | JointChoicePolicy
+    policy: Learner
     seeds: tuple[int, ...]
     average_q: tuple[float, ...]  # per cycle: mean Q of the (state, action) entries taken
     mean_reward_phi: tuple[float, ...]  # per cycle: Φ, the total sensing performance
 
 
+@dataclass(frozen=True)
+class LearnerSpec:
+    """What makes a fresh learner and its simulators: the same in every process."""
+
+    scenarios: tuple[Scenario, ...]
+    kind: str
+    sigma: float
+    gamma: float
+    trust_deg: float = 180.0
+    general: bool = False
+    commit_steps: int = 1
+    min_visits: int = 0
+
+    def learner(self) -> Learner:
+        if self.kind == JOINT_KIND:
+            return JointChoicePolicy(
+                learning=True, sigma=self.sigma, gamma=self.gamma,
+                commit_steps=self.commit_steps, min_visits=self.min_visits,
+            )  # fmt: skip
+        return QPolicy(
+            kind=self.kind, learning=True, sigma=self.sigma, gamma=self.gamma,
+            trust_deg=self.trust_deg, general=self.general,
+        )  # fmt: skip
+
+
+@dataclass(frozen=True)
+class CycleTask:
+    """One learning cycle: its index (which scenario, in turn), world seed, exploration rate
+    and length."""
+
+    cycle: int
+    world_seed: int
+    epsilon: float
+    steps: int
+
+
+@dataclass(frozen=True)
+class CycleOutcome:
+    cycle: int
+    tables: Tables  # the learner's tables at the cycle's end
+    average_q: float
+    phi: float
+
+
 def training_seeds(seed: int, cycles: int) -> list[int]:
     return [TRAINING_SEED_BASE + seed * 100_000 + c for c in range(cycles)]
+
+
+def tables_of(learner: Learner) -> Tables:
+    """Copies of the learner's tables."""
+    assert learner.q is not None
+    out: Tables = {"q": learner.q.copy()}
+    visits = getattr(learner, "visits", None)
+    if visits is not None:
+        out["visits"] = visits.copy()
+    return out
+
+
+def set_tables(learner: Learner, tables: Tables) -> None:
+    """Give the learner copies of ``tables`` (its own stay untouched by later merges)."""
+    learner.q = np.array(tables["q"], dtype=float)
+    if "visits" in tables:
+        learner.visits = np.array(tables["visits"], dtype=np.int64)  # type: ignore[union-attr]
+
+
+def merge_tables(start: Tables, ends: Sequence[Tables]) -> Tables:
+    """Q₀ + Σ_b (Q_b − Q₀), in the order given; one cycle's end is taken as it is (exactly the
+    sequential learner's tables).
+
+    >>> import numpy as np
+    >>> q0 = {"q": np.array([1.0, 2.0])}
+    >>> merge_tables(q0, [{"q": np.array([1.5, 2.0])}, {"q": np.array([1.0, 1.0])}])["q"].tolist()
+    [1.5, 1.0]
+    """
+    if len(ends) == 1:
+        return {k: v.copy() for k, v in ends[0].items()}
+    out = {k: v.copy() for k, v in start.items()}
+    for end in ends:
+        for k in out:
+            out[k] += end[k] - start[k]
+    return out
+
+
+def fly_cycle(learner: Learner, sims: Sequence[Simulator], task: CycleTask) -> CycleOutcome:
+    """Fly one cycle with the learner as it is (learning), then close it (eq. 29-30)."""
+    learner.epsilon = task.epsilon
+    learner.taken_q = []
+    record = sims[task.cycle % len(sims)].run(learner, task.world_seed, steps=task.steps)
+    phi = float(record.sensing.sum())
+    learner.finish_cycle(phi, record.uav_position_m[-1])
+    avg_q = float(np.mean(learner.taken_q)) if learner.taken_q else 0.0
+    return CycleOutcome(task.cycle, tables_of(learner), avg_q, phi)
+
+
+#: Runs one batch's cycles, each from the batch's starting tables; their outcomes in any order.
+BatchRunner = Callable[[Sequence[CycleTask], Tables], Sequence[CycleOutcome]]
 
 
 def train(
@@ -53,43 +164,61 @@ def train(
     general: bool = False,
     commit_steps: int = 1,
     min_visits: int = 0,
+    parallel_cycles: int = 1,
+    run_batch: Callable[[LearnerSpec], BatchRunner] | None = None,
 ) -> TrainingResult:
     """``general``: learn in the state space for any map (planner.learn.nashq.StateSpace);
     required when there is more than one scenario (their maps' sections differ). ``kind``
     ``nashq-joint`` learns the choices of planner/learn/joint_choice.py (its state space is
     for any map; ``trust_deg`` does not apply; ``commit_steps`` and ``min_visits`` are its
-    own)."""
+    own). ``parallel_cycles``: B of the module text. ``run_batch``, given the learner's spec,
+    returns what runs each batch (e.g. in several processes); by default its cycles run here,
+    one after the other."""
     scenarios = [scenario] if isinstance(scenario, Scenario) else list(scenario)
     if not scenarios:
         raise ValueError("training needs at least one scenario")
+    if parallel_cycles < 1:
+        raise ValueError("parallel_cycles must be >= 1")
     joint = kind == JOINT_KIND
     if len(scenarios) > 1 and not (general or joint):
         raise ValueError("training on several scenarios needs the state space for any map")
-    sims = [Simulator(s) for s in scenarios]
-    policy: QPolicy | JointChoicePolicy = (
-        JointChoicePolicy(
-            learning=True, sigma=sigma, gamma=gamma, commit_steps=commit_steps,
-            min_visits=min_visits,
-        )
-        if joint
-        else QPolicy(
-            kind=kind, learning=True, sigma=sigma, gamma=gamma, trust_deg=trust_deg,
-            general=general,
-        )
-    )  # fmt: skip
+    spec = LearnerSpec(
+        tuple(scenarios), kind, sigma, gamma, trust_deg, general, commit_steps, min_visits
+    )
+    policy = spec.learner()
+    policy.ensure_tables(scenarios[0])
+    if run_batch is None:
+        sims = [Simulator(s) for s in scenarios]
+
+        def runner(tasks: Sequence[CycleTask], start: Tables) -> list[CycleOutcome]:
+            out = []
+            for task in tasks:
+                set_tables(policy, start)
+                out.append(fly_cycle(policy, sims, task))
+            return out
+
+        batch: BatchRunner = runner
+    else:
+        batch = run_batch(spec)
     seeds = training_seeds(seed, cycles)
     avg_q: list[float] = []
     phis: list[float] = []
-    for c, world_seed in enumerate(seeds):
-        policy.epsilon = epsilon0 * (1.0 - c / max(cycles, 1))
-        policy.taken_q = []
-        record = sims[c % len(sims)].run(policy, world_seed, steps=steps)
-        phi = float(record.sensing.sum())
-        policy.finish_cycle(phi, record.uav_position_m[-1])
-        avg_q.append(float(np.mean(policy.taken_q)) if policy.taken_q else 0.0)
-        phis.append(phi)
-        if progress is not None:
-            progress(c + 1, cycles, avg_q[-1])
+    tables = tables_of(policy)
+    for first in range(0, cycles, parallel_cycles):
+        tasks = [
+            CycleTask(c, seeds[c], epsilon0 * (1.0 - c / max(cycles, 1)), steps)
+            for c in range(first, min(first + parallel_cycles, cycles))
+        ]
+        outcomes = sorted(batch(tasks, tables), key=lambda o: o.cycle)
+        if [o.cycle for o in outcomes] != [t.cycle for t in tasks]:
+            raise RuntimeError("a batch of training cycles came back incomplete")
+        tables = merge_tables(tables, [o.tables for o in outcomes])
+        for o in outcomes:
+            avg_q.append(o.average_q)
+            phis.append(o.phi)
+            if progress is not None:
+                progress(o.cycle + 1, cycles, o.average_q)
+    set_tables(policy, tables)
     policy.learning = False
     policy.epsilon = 0.0
     return TrainingResult(policy, tuple(seeds), tuple(avg_q), tuple(phis))

@@ -89,21 +89,27 @@ POLICIES += $(GENERAL)
 JOINT := configs/policies/general_nashq-joint.json
 POLICIES += $(JOINT)
 
+# Cycles learned at a time (docs/paper-notes.md, "Cycles in parallel"): 1, one after the other as
+# the paper learns, is how the shipped files were trained; `make policies PARALLEL_CYCLES=2` (not
+# with -j2) learns two at a time on two processes, about half the time, and gives other files.
+PARALLEL_CYCLES ?= 1
+
 policies: $(STAMP)
 	rm -f $(POLICIES)
 	$(MAKE) $(POLICIES)
 
 $(GENERAL): configs/policies/general_%.json: | $(STAMP)
 	$(BIN)/uavtrack train $(TRAINING_SCENARIOS) --kind $* --seed 0 --trust-deg $(TRUST_DEG) \
-		--fly-trust-deg $(FLY_TRUST_general_$*) --out $@
+		--fly-trust-deg $(FLY_TRUST_general_$*) --parallel-cycles $(PARALLEL_CYCLES) --out $@
 
 $(JOINT): | $(STAMP)
-	$(BIN)/uavtrack train $(TRAINING_SCENARIOS) --kind nashq-joint --seed 0 --cycles 200 --out $@
+	$(BIN)/uavtrack train $(TRAINING_SCENARIOS) --kind nashq-joint --seed 0 --cycles 200 \
+		--parallel-cycles $(PARALLEL_CYCLES) --out $@
 
 configs/policies/%.json: | $(STAMP)
 	$(BIN)/uavtrack train configs/$(firstword $(subst _, ,$*)).yaml \
 		--kind $(lastword $(subst _, ,$*)) --seed 0 --trust-deg $(TRUST_DEG) \
-		--fly-trust-deg $(FLY_TRUST_$*) --out $@
+		--fly-trust-deg $(FLY_TRUST_$*) --parallel-cycles $(PARALLEL_CYCLES) --out $@
 
 clean:
 	rm -rf $(VENV) out .pytest_cache mutants

@@ -101,3 +101,26 @@ def test_train_command_batches_records_them_and_refuses_bad_counts(tmp_path, cap
     assert main([*base, "--out", str(plain)]) == 0
     assert json.loads(plain.read_text())["training"]["parallel_cycles"] == 1
     assert data["q_value"] != json.loads(plain.read_text())["q_value"]
+
+
+def test_bench_parallel_record_projects_only_a_part_of_the_run(small_mapping, monkeypatch):
+    """The parallel training record: steps per second from its own total; the projection to
+    the configured cycles x steps only when the run was shorter (the full run is timed);
+    ``uavtrack bench --full-training`` asks for the full one."""
+    import uavtrack.bench as bench
+
+    small_mapping["algorithm"]["learning_cycles"] = 2
+    small_mapping["algorithm"]["learning_steps"] = 3
+    sc = _one(small_mapping)
+    part = bench._parallel_training_record(sc, 1, 3)
+    assert part["name"] == "train_scenario2_parallel" and part["params"]["cycles"] == 1
+    assert part["steps_per_s"] == pytest.approx(3 / part["total_s"], abs=0.051)  # to 0.1
+    assert part["projected_full_training_s"] == pytest.approx(2 * part["total_s"], rel=0.01)
+    full = bench._parallel_training_record(sc, 2, 3, "train_scenario2_full")
+    assert full["name"] == "train_scenario2_full" and "projected_full_training_s" not in full
+    assert full["params"] == {"cycles": 2, "steps": 3, "parallel_cycles": 2, "jobs": 2}
+    asked = []
+    monkeypatch.setattr(bench, "run_bench", lambda *a, **k: asked.append(k) or [])
+    assert main(["bench", "--quick", "--full-training"]) == 0
+    assert main(["bench", "--quick"]) == 0
+    assert asked == [{"quick": True, "full_training": True}, {"quick": True, "full_training": False}]

@@ -91,7 +91,7 @@ POLICIES += $(JOINT)
 
 # Cycles learned at a time (docs/paper-notes.md, "Cycles in parallel"): 1, one after the other as
 # the paper learns, is how the shipped files were trained; `make policies PARALLEL_CYCLES=2` (not
-# with -j2) learns two at a time on two processes, about half the time, and gives other files.
+# with -j2) learns two at a time on two processes, in about 60 % of the time, and gives other files.
 PARALLEL_CYCLES ?= 1
 
 policies: $(STAMP)

@@ -11,25 +11,29 @@ from planner.config import scenario_from_mapping
 from planner.learn.training import (
     CycleTask,
     LearnerSpec,
-    fly_cycle,
+    fly_from,
     merge_tables,
+    tables_of,
     train,
     training_seeds,
 )
-from planner.sim.simulator import Simulator
 from uavtrack.cli import main
 from uavtrack.train_pool import worker_batches
 
 
-def test_merge_adds_each_cycles_change_to_the_start():
-    start = {"q": np.array([1.0, 2.0, -1.0]), "visits": np.array([1, 0, 4])}
-    a = {"q": np.array([1.5, 2.0, -1.0]), "visits": np.array([2, 0, 4])}
-    b = {"q": np.array([1.0, 1.0, 0.5]), "visits": np.array([1, 3, 5])}
+def test_merge_moves_each_entry_by_the_mean_change_of_the_cycles_that_changed_it():
+    start = {"q": np.array([1.0, 2.0, -1.0, 0.0, 4.0]), "visits": np.array([1, 0, 4, 0, 2])}
+    a = {"q": np.array([1.5, 2.0, -1.0, 1.0, 4.0]), "visits": np.array([2, 0, 4, 1, 2])}
+    b = {"q": np.array([1.0, 1.0, 0.5, 3.0, 4.0]), "visits": np.array([1, 3, 5, 2, 2])}
     merged = merge_tables(start, [a, b])
-    # 1 + 0.5 + 0; 2 + 0 - 1; -1 + 0 + 1.5 / visits 1 + 1 + 0; 0 + 0 + 3; 4 + 0 + 1
-    assert merged["q"].tolist() == [1.5, 1.0, 0.5]
-    assert merged["visits"].tolist() == [2, 3, 5] and merged["visits"].dtype.kind == "i"
-    assert start["q"].tolist() == [1.0, 2.0, -1.0]  # the start is not changed
+    # changed by a only; by b only; by b only; by both: 0 + (1 + 3) / 2; by neither
+    assert merged["q"].tolist() == [1.5, 1.0, 0.5, 2.0, 4.0]
+    # visits add up: 1 + 1 + 0; 0 + 0 + 3; 4 + 0 + 1; 0 + 1 + 2; 2
+    assert merged["visits"].tolist() == [2, 3, 5, 3, 2] and merged["visits"].dtype.kind == "i"
+    assert start["q"].tolist() == [1.0, 2.0, -1.0, 0.0, 4.0]  # the start is not changed
+    # Three cycles on one entry: the mean of 1, 2 and 6 (their sum, 9, would overshoot).
+    three = merge_tables({"q": np.zeros(1)}, [{"q": np.array([v])} for v in (1.0, 2.0, 6.0)])
+    assert three["q"].tolist() == [3.0]
     # One cycle's end is taken as it is (no round trip through differences) and copied.
     one = merge_tables(start, [a])
     assert one["q"].tolist() == a["q"].tolist() and one["q"] is not a["q"]
@@ -42,26 +46,38 @@ def _one(small_mapping):
     return scenario_from_mapping(small_mapping, "small")
 
 
+def _alone(sc, kind, seed, cycle, start, steps):
+    """Cycle ``cycle`` of a training with ``seed`` flown alone from the tables ``start``."""
+    learner, sims = LearnerSpec((sc,), kind, 0.6, 0.9).fresh()
+    world_seed = training_seeds(seed, cycle + 1)[cycle]
+    return fly_from(learner, sims, CycleTask(cycle, world_seed, 0.0, steps), start).tables
+
+
 @pytest.mark.parametrize("kind", ["nashq", "nashq-joint"])
-def test_a_batch_is_the_sum_of_its_cycles_learned_alone(small_mapping, kind):
-    """Without exploration (ε0 = 0) cycle c of a batch of two learns from the zero table as if
-    it were alone: B = 2 over 2 cycles gives Q_0 + Q_1 (and the visit counts add up)."""
+def test_batches_merge_their_cycles_learned_alone_and_the_next_starts_there(small_mapping, kind):
+    """Without exploration (ε0 = 0) the cycles of a batch learn as if each were alone from the
+    batch's tables: B = 2 over 3 cycles is cycles 0 and 1 from the zero table, merged, then
+    cycle 2 from that merge."""
     sc = _one(small_mapping)
-    kw = dict(cycles=2, steps=30, seed=4, sigma=0.6, gamma=0.9, epsilon0=0.0)
+    kw = dict(cycles=3, steps=30, seed=4, sigma=0.6, gamma=0.9, epsilon0=0.0)
     batched = train(sc, kind, parallel_cycles=2, **kw).policy
-    alone = []
-    for c, world_seed in enumerate(training_seeds(4, 2)):
-        learner = LearnerSpec((sc,), kind, 0.6, 0.9).learner()
-        learner.ensure_tables(sc)
-        alone.append(fly_cycle(learner, [Simulator(sc)], CycleTask(c, world_seed, 0.0, 30)))
-    assert np.count_nonzero(alone[0].tables["q"]) and np.count_nonzero(alone[1].tables["q"])
-    assert np.array_equal(batched.q, alone[0].tables["q"] + alone[1].tables["q"])
-    if kind == "nashq-joint":
-        assert np.array_equal(batched.visits, alone[0].tables["visits"] + alone[1].tables["visits"])
-    # One after the other (B = 1) the second cycle starts from the first's table: not the sum.
-    sequential = train(sc, kind, parallel_cycles=1, **kw).policy
-    assert np.array_equal(sequential.q, train(sc, kind, **kw).policy.q)  # B = 1 is the default
-    assert not np.array_equal(sequential.q, batched.q)
+    learner, _ = LearnerSpec((sc,), kind, 0.6, 0.9).fresh()
+    zero = tables_of(learner)
+    first = [_alone(sc, kind, 4, c, zero, 30) for c in (0, 1)]
+    assert all(np.count_nonzero(t["q"]) for t in first)
+    both = (first[0]["q"] != 0) & (first[1]["q"] != 0)
+    assert both.any()  # entries that both cycles changed: the mean, not the sum
+    merged = first[0]["q"] + first[1]["q"]
+    merged[both] /= 2.0
+    assert np.array_equal(merge_tables(zero, first)["q"], merged)
+    last = _alone(sc, kind, 4, 2, merge_tables(zero, first), 30)
+    assert np.array_equal(batched.q, last["q"])
+    if kind == "nashq-joint":  # the counts add up, and the last cycle counts on from there
+        added = first[0]["visits"] + first[1]["visits"]
+        assert np.array_equal(merge_tables(zero, first)["visits"], added)
+        assert np.array_equal(batched.visits, last["visits"]) and (last["visits"] > added).any()
+    # One after the other (B = 1, the default) cycle 1 starts from cycle 0's table.
+    assert not np.array_equal(train(sc, kind, **kw).policy.q, batched.q)
 
 
 def test_two_processes_learn_the_same_table_as_one(small_mapping):
@@ -93,14 +109,18 @@ def test_train_command_batches_records_them_and_refuses_bad_counts(tmp_path, cap
         assert main([*base, flag, "0", "--out", str(tmp_path / "x.json")]) == 2
         assert f"{flag} must be >= 1" in capsys.readouterr().err
     assert not (tmp_path / "x.json").exists()
-    out = tmp_path / "b.json"
-    assert main([*base, "--parallel-cycles", "2", "--jobs", "1", "--out", str(out)]) == 0
-    data = json.loads(out.read_text())
-    assert data["training"]["parallel_cycles"] == 2
+    files = {}
+    for jobs in ("1", "2"):
+        out = tmp_path / f"b{jobs}.json"
+        assert main([*base, "--parallel-cycles", "2", "--jobs", jobs, "--out", str(out)]) == 0
+        files[jobs] = out.read_bytes()
+    assert files["1"] == files["2"]  # the worker processes write the same bytes
+    assert json.loads(files["2"])["training"]["parallel_cycles"] == 2
     plain = tmp_path / "p.json"
     assert main([*base, "--out", str(plain)]) == 0
-    assert json.loads(plain.read_text())["training"]["parallel_cycles"] == 1
-    assert data["q_value"] != json.loads(plain.read_text())["q_value"]
+    # One after the other: no such key, the file as it was before the option existed.
+    assert "parallel_cycles" not in json.loads(plain.read_text())["training"]
+    assert json.loads(files["2"])["q_value"] != json.loads(plain.read_text())["q_value"]
 
 
 def test_bench_parallel_record_projects_only_a_part_of_the_run(small_mapping, monkeypatch):
@@ -123,4 +143,7 @@ def test_bench_parallel_record_projects_only_a_part_of_the_run(small_mapping, mo
     monkeypatch.setattr(bench, "run_bench", lambda *a, **k: asked.append(k) or [])
     assert main(["bench", "--quick", "--full-training"]) == 0
     assert main(["bench", "--quick"]) == 0
-    assert asked == [{"quick": True, "full_training": True}, {"quick": True, "full_training": False}]
+    assert asked == [
+        {"quick": True, "full_training": True},
+        {"quick": True, "full_training": False},
+    ]

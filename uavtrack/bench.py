@@ -8,7 +8,7 @@ included: planner/tactics/lookahead.py);
 ``partition_grid`` times the 1 m grid MDA-Voronoi partition (eq. 16) with the coverage holes of
 Def. 4; ``stage_game_solve`` the five 13 x 13 stage games of one Nash-Q decision at N = 5;
 ``train_scenario2`` a short Nash-Q training on scenario 2 (``total_s``, ``steps_per_s`` and the
-projection to the full 500 x 80 steps), ``train_scenario2_parallel`` the same with two cycles
+projection to the full 500 x 80 steps), ``train_scenario2_parallel`` 4 cycles of it with two
 learned at a time on two processes (``--parallel-cycles 2 --jobs 2``), and, with
 ``--full-training`` only, ``train_scenario2_full``: the whole 500 x 80 run that way, timed, not
 projected; ``simulator_step`` one decision step of the in-process

@@ -241,8 +241,8 @@ def _build_parser() -> argparse.ArgumentParser:
         type=int,
         default=None,
         metavar="J",
-        help="processes that fly a batch's cycles (default: B, at most the cores; 1: all in"
-        " this process)",
+        help="processes that fly a batch's cycles (default and at most: B, and the cores; 1: all"
+        " in this process)",
     )
 
     rp = sub.add_parser(
@@ -670,7 +670,8 @@ def _cmd_train(args: argparse.Namespace) -> int:
     jobs = min(args.parallel_cycles, os.cpu_count() or 1) if args.jobs is None else args.jobs
     if jobs < 1:
         raise ConfigError("--jobs must be >= 1")
-    jobs = min(jobs, args.parallel_cycles)
+    # The file does not depend on the processes: never more than a batch, the run or the cores.
+    jobs = min(jobs, args.parallel_cycles, cycles, os.cpu_count() or 1)
     _writable_file(args.out, "--out")
     interactive = sys.stderr.isatty()
     every = max(1, cycles // 20)
@@ -696,6 +697,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
         if jobs > 1:
             from uavtrack.train_pool import worker_batches
 
+            _stop_on_sigterm()  # a SIGTERM to this process stops its workers too
             run_batch = stack.enter_context(worker_batches(jobs))
         result = train(
             scenarios, args.kind, cycles, steps, args.seed, sigma, gamma, epsilon,
@@ -711,9 +713,10 @@ def _cmd_train(args: argparse.Namespace) -> int:
         "gamma": gamma,
         "initial_exploration": epsilon,
         "world_seeds": [result.seeds[0], result.seeds[-1]],
-        "parallel_cycles": args.parallel_cycles,
         "trust_deg": args.trust_deg,  # while training; the top-level trust_deg is for flying
     }
+    if args.parallel_cycles > 1:  # one after the other: the file as before this option
+        training["parallel_cycles"] = args.parallel_cycles
     if state == "any":
         from planner.learn.nashq import scenario_hash
 
@@ -1101,6 +1104,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from uavtrack.usage import UsageError
     from uavtrack.link.endpoint import LinkError
     from uavtrack.sweep import RunFailed
+    from uavtrack.train_pool import TrainingWorkerFailed
 
     parser = _build_parser()
     args = parser.parse_args(argv)
@@ -1114,6 +1118,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_USAGE
     except RunFailed as exc:  # a bug in a run: named, the other runs' records kept
         print(f"uavtrack: error: {exc}; the other runs' records are kept", file=sys.stderr)
+        return 1
+    except TrainingWorkerFailed as exc:
+        print(f"uavtrack: error: {exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt as exc:
         print("uavtrack: interrupted", file=sys.stderr)

@@ -1,7 +1,7 @@
 """Training cycles in several processes: the edge of planner.learn.training's batches.
 
 ``uavtrack train --parallel-cycles B --jobs J`` learns B cycles at a time (each from the tables as
-the batch found them; planner/learn/training.py says how they are added up) and runs each batch
+the batch found them; planner/learn/training.py says how they are merged) and runs each batch
 on J worker processes. Each worker builds its learner and simulators once, from the same
 :class:`~planner.learn.training.LearnerSpec`, and keeps them over the cycles it flies (as the
 sequential learner keeps its planning maps), so a cycle costs one run, not a start-up. The
@@ -10,8 +10,10 @@ tables depend on B only: J = 1 (every cycle here, in turn) gives the same file a
 
 from __future__ import annotations
 
+import signal
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 from multiprocessing import get_context
 
@@ -22,26 +24,28 @@ from planner.learn.training import (
     Learner,
     LearnerSpec,
     Tables,
-    fly_cycle,
-    set_tables,
+    fly_from,
 )
 from planner.sim.simulator import Simulator
 
 _worker: tuple[Learner, list[Simulator]] | None = None
 
 
+class TrainingWorkerFailed(RuntimeError):
+    """A worker process died (killed, out of memory) before its cycle came back."""
+
+
 def _start(spec: LearnerSpec) -> None:
     global _worker
-    learner = spec.learner()
-    learner.ensure_tables(spec.scenarios[0])
-    _worker = (learner, [Simulator(s) for s in spec.scenarios])
+    # Ctrl-C in a terminal reaches every process of its group: the parent stops the workers.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _worker = spec.fresh()
 
 
 def _fly(task: CycleTask, start: Tables) -> CycleOutcome:
     assert _worker is not None, "the worker was not started"
     learner, sims = _worker
-    set_tables(learner, start)
-    return fly_cycle(learner, sims, task)
+    return fly_from(learner, sims, task, start)
 
 
 @contextmanager
@@ -60,7 +64,14 @@ def worker_batches(jobs: int) -> Iterator[Callable[[LearnerSpec], BatchRunner]]:
 
         def run(tasks: Sequence[CycleTask], start: Tables) -> list[CycleOutcome]:
             futures = [pool.submit(_fly, task, start) for task in tasks]
-            return [f.result() for f in futures]
+            try:
+                return [f.result() for f in futures]
+            except BrokenProcessPool as exc:
+                raise TrainingWorkerFailed(
+                    f"a training worker process stopped during cycles {tasks[0].cycle + 1}-"
+                    f"{tasks[-1].cycle + 1} (killed, or out of memory?): nothing was written;"
+                    " run again with fewer --jobs"
+                ) from exc
 
         return run
 

@@ -10,15 +10,19 @@ linearly to 0 over the cycles. Same arguments, same tables.
 
 Cycles in parallel (``parallel_cycles`` B > 1, not the paper's: it learns one cycle after the
 other, B = 1, the default). The cycles are taken B at a time. Each cycle of a batch starts from
-the tables as the batch found them and learns on its own copy; the batch then adds up what each
-cycle changed, in cycle order:
+the tables as the batch found them and learns on its own copy; the batch then merges what the
+cycles changed, entry by entry: an entry that one cycle changed takes that cycle's value, an
+entry that several changed moves by the mean of their changes,
 
-    Q ← Q₀ + Σ_b (Q_b − Q₀)
+    Q ← Q₀ + (Σ_b (Q_b − Q₀)) / (number of cycles b with Q_b ≠ Q₀)
 
-(visit counts likewise), as parallel Q-learners that share one table do (the sum of their
-updates, e.g. Mnih et al. 2016, asynchronous one-step Q-learning, here made synchronous so that
-the result does not depend on which cycle ends first). The tables then depend on B, never on
-how many processes run the batch (``run_batch``): the same seed and B give the same file.
+and the visit counts of nashq-joint add up. The sum of the changes (what asynchronous one-step
+Q-learners sharing one table add up, Mnih et al. 2016) would overshoot here: one cycle updates
+an entry many times (up to 80 steps x N UAVs share the table), so each cycle's change already
+moves it most of the way to its target, and B such changes added would carry it past (with
+σ = 0.6, B = 3 diverges). The mean of the changes is one step toward the mean of the targets.
+The tables depend on B, never on how many processes run the batch (``run_batch``) or which
+cycle ends first: the same seed and B give the same file.
 """
 
 from __future__ import annotations
@@ -64,6 +68,13 @@ class LearnerSpec:
     general: bool = False
     commit_steps: int = 1
     min_visits: int = 0
+
+    def fresh(self) -> tuple[Learner, list[Simulator]]:
+        """A learner with its (zero) tables for the first scenario's state space, and one
+        simulator per scenario."""
+        learner = self.learner()
+        learner.ensure_tables(self.scenarios[0])
+        return learner, [Simulator(s) for s in self.scenarios]
 
     def learner(self) -> Learner:
         if self.kind == JOINT_KIND:
@@ -118,21 +129,36 @@ def set_tables(learner: Learner, tables: Tables) -> None:
 
 
 def merge_tables(start: Tables, ends: Sequence[Tables]) -> Tables:
-    """Q₀ + Σ_b (Q_b − Q₀), in the order given; one cycle's end is taken as it is (exactly the
+    """Merge the batch's cycles (module text): each ``q`` entry moves by the mean change of the
+    cycles that changed it, ``visits`` add up; one cycle's end is taken as it is (exactly the
     sequential learner's tables).
 
     >>> import numpy as np
-    >>> q0 = {"q": np.array([1.0, 2.0])}
-    >>> merge_tables(q0, [{"q": np.array([1.5, 2.0])}, {"q": np.array([1.0, 1.0])}])["q"].tolist()
-    [1.5, 1.0]
+    >>> q0 = {"q": np.array([1.0, 2.0, 0.0])}
+    >>> ends = [{"q": np.array([1.5, 2.0, 1.0])}, {"q": np.array([1.0, 1.0, 3.0])}]
+    >>> merge_tables(q0, ends)["q"].tolist()  # changed by the first, the second, both
+    [1.5, 1.0, 2.0]
     """
     if len(ends) == 1:
         return {k: v.copy() for k, v in ends[0].items()}
-    out = {k: v.copy() for k, v in start.items()}
+    q0 = start["q"]
+    change = np.zeros_like(q0)
+    changed = np.zeros(q0.shape, dtype=np.int64)
     for end in ends:
-        for k in out:
-            out[k] += end[k] - start[k]
+        change += end["q"] - q0
+        changed += end["q"] != q0
+    out = {"q": q0 + change / np.maximum(changed, 1)}
+    if "visits" in start:
+        out["visits"] = start["visits"] + sum(end["visits"] - start["visits"] for end in ends)
     return out
+
+
+def fly_from(
+    learner: Learner, sims: Sequence[Simulator], task: CycleTask, start: Tables
+) -> CycleOutcome:
+    """Fly one cycle of a batch from the batch's tables ``start``."""
+    set_tables(learner, start)
+    return fly_cycle(learner, sims, task)
 
 
 def fly_cycle(learner: Learner, sims: Sequence[Simulator], task: CycleTask) -> CycleOutcome:
@@ -185,21 +211,12 @@ def train(
     spec = LearnerSpec(
         tuple(scenarios), kind, sigma, gamma, trust_deg, general, commit_steps, min_visits
     )
-    policy = spec.learner()
-    policy.ensure_tables(scenarios[0])
-    if run_batch is None:
-        sims = [Simulator(s) for s in scenarios]
-
-        def runner(tasks: Sequence[CycleTask], start: Tables) -> list[CycleOutcome]:
-            out = []
-            for task in tasks:
-                set_tables(policy, start)
-                out.append(fly_cycle(policy, sims, task))
-            return out
-
-        batch: BatchRunner = runner
-    else:
-        batch = run_batch(spec)
+    policy, sims = spec.fresh()
+    batch: BatchRunner = (
+        (lambda tasks, start: [fly_from(policy, sims, task, start) for task in tasks])
+        if run_batch is None
+        else run_batch(spec)
+    )
     seeds = training_seeds(seed, cycles)
     avg_q: list[float] = []
     phis: list[float] = []

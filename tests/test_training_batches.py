@@ -48,7 +48,8 @@ def _one(small_mapping):
 
 def _alone(sc, kind, seed, cycle, start, steps):
     """Cycle ``cycle`` of a training with ``seed`` flown alone from the tables ``start``."""
-    learner, sims = LearnerSpec((sc,), kind, 0.6, 0.9).fresh()
+    spec = LearnerSpec((sc,), kind, 0.6, 0.9)
+    learner, sims = spec.learner(), spec.simulators()
     world_seed = training_seeds(seed, cycle + 1)[cycle]
     return fly_from(learner, sims, CycleTask(cycle, world_seed, 0.0, steps), start).tables
 
@@ -61,7 +62,7 @@ def test_batches_merge_their_cycles_learned_alone_and_the_next_starts_there(smal
     sc = _one(small_mapping)
     kw = dict(cycles=3, steps=30, seed=4, sigma=0.6, gamma=0.9, epsilon0=0.0)
     batched = train(sc, kind, parallel_cycles=2, **kw).policy
-    learner, _ = LearnerSpec((sc,), kind, 0.6, 0.9).fresh()
+    learner = LearnerSpec((sc,), kind, 0.6, 0.9).learner()
     zero = tables_of(learner)
     first = [_alone(sc, kind, 4, c, zero, 30) for c in (0, 1)]
     assert all(np.count_nonzero(t["q"]) for t in first)
@@ -132,11 +133,11 @@ def test_bench_parallel_record_projects_only_a_part_of_the_run(small_mapping, mo
     small_mapping["algorithm"]["learning_cycles"] = 2
     small_mapping["algorithm"]["learning_steps"] = 3
     sc = _one(small_mapping)
-    part = bench._parallel_training_record(sc, 1, 3)
+    part = bench._training_record(sc, 1, 3, "train_scenario2_parallel", 2)
     assert part["name"] == "train_scenario2_parallel" and part["params"]["cycles"] == 1
     assert part["steps_per_s"] == pytest.approx(3 / part["total_s"], abs=0.051)  # to 0.1
     assert part["projected_full_training_s"] == pytest.approx(2 * part["total_s"], rel=0.01)
-    full = bench._parallel_training_record(sc, 2, 3, "train_scenario2_full")
+    full = bench._training_record(sc, 2, 3, "train_scenario2_full", 2)
     assert full["name"] == "train_scenario2_full" and "projected_full_training_s" not in full
     assert full["params"] == {"cycles": 2, "steps": 3, "parallel_cycles": 2, "jobs": 2}
     asked = []

@@ -160,25 +160,17 @@ def run_bench(
         times.append(time.perf_counter() - t0)
     records.append(_stats("stage_game_solve", {"N": 5, "actions": 13}, times))
 
-    from planner.learn.training import train
-
-    cycles, steps_per = (1, 10) if quick else (3, scenario.algorithm.learning_steps)
-    t0 = time.perf_counter()
-    train(scenario, "nashq", cycles, steps_per, 0, a.sigma, a.gamma, a.initial_exploration)
-    total = time.perf_counter() - t0
-    rec = _stats("train_scenario2", {"cycles": cycles, "steps": steps_per}, [total])
-    rec["total_s"] = round(total, 3)
-    rec["steps_per_s"] = round(cycles * steps_per / total, 1)
-    full = a.learning_cycles * a.learning_steps
-    rec["projected_full_training_s"] = round(full / (cycles * steps_per) * total, 1)
-    records.append(rec)
-    records.append(_parallel_training_record(scenario, 2 if quick else 4, steps_per))
+    steps_per = 10 if quick else a.learning_steps
+    records.append(_training_record(scenario, 1 if quick else 3, steps_per, "train_scenario2"))
+    records.append(
+        _training_record(scenario, 2 if quick else 4, steps_per, "train_scenario2_parallel",
+                         PARALLEL_CYCLES)
+    )  # fmt: skip
     if full_training:
         records.append(
-            _parallel_training_record(
-                scenario, a.learning_cycles, a.learning_steps, "train_scenario2_full"
-            )
-        )
+            _training_record(scenario, a.learning_cycles, a.learning_steps,
+                             "train_scenario2_full", PARALLEL_CYCLES)
+        )  # fmt: skip
 
     sim = Simulator(scenario)
     steps = 20 if quick else 100
@@ -196,24 +188,28 @@ def run_bench(
 PARALLEL_CYCLES = 2
 
 
-def _parallel_training_record(
-    scenario, cycles: int, steps: int, name: str = "train_scenario2_parallel"
+def _training_record(
+    scenario, cycles: int, steps: int, name: str, parallel_cycles: int = 1
 ) -> dict[str, object]:
-    """Nash-Q training on scenario 2 with cycles learned PARALLEL_CYCLES at a time on as many
-    worker processes (planner/learn/training.py): ``total_s`` from the command's start to its
-    tables (the workers' start-up included), ``steps_per_s``, and, unless the run is the full
-    one, the projection to 500 x 80."""
+    """Nash-Q training on scenario 2, one cycle after the other or ``parallel_cycles`` at a
+    time on as many worker processes (planner/learn/training.py): ``total_s`` from the start
+    to the tables (the workers' start-up included), ``steps_per_s``, and, unless the run is
+    the full one, the projection to 500 x 80."""
+    from contextlib import nullcontext
+
     from planner.learn.training import train
     from uavtrack.train_pool import worker_batches
 
     a = scenario.algorithm
     t0 = time.perf_counter()
-    with worker_batches(PARALLEL_CYCLES) as batches:
+    pool = worker_batches(parallel_cycles) if parallel_cycles > 1 else nullcontext(None)
+    with pool as batches:
         train(scenario, "nashq", cycles, steps, 0, a.sigma, a.gamma, a.initial_exploration,
-              parallel_cycles=PARALLEL_CYCLES, run_batch=batches)  # fmt: skip
+              parallel_cycles=parallel_cycles, run_batch=batches)  # fmt: skip
     total = time.perf_counter() - t0
-    params = {"cycles": cycles, "steps": steps, "parallel_cycles": PARALLEL_CYCLES,
-              "jobs": PARALLEL_CYCLES}  # fmt: skip
+    params: dict[str, int] = {"cycles": cycles, "steps": steps}
+    if parallel_cycles > 1:
+        params.update(parallel_cycles=parallel_cycles, jobs=parallel_cycles)
     rec = _stats(name, params, [total])
     rec["total_s"] = round(total, 3)
     rec["steps_per_s"] = round(cycles * steps / total, 1)

@@ -347,9 +347,15 @@ def _local_results(cells: Sequence[Cell], jobs: int, _: str | None) -> Iterator[
             # Stopped (Ctrl-C, SIGTERM) or failed: the runs in progress are dropped, not waited
             # for (a terminal's Ctrl-C reaches the workers too; a SIGTERM to this process alone
             # does not, and they would run on, orphaned, to the end of their cells).
-            for proc in list(getattr(pool, "_processes", {}).values()):
-                proc.terminate()
+            terminate_workers(pool)
             raise
+
+
+def terminate_workers(pool: ProcessPoolExecutor) -> None:
+    """Stop a process pool's workers now, not at the end of their work (the executor has no
+    public way to)."""
+    for proc in list(getattr(pool, "_processes", {}).values()):
+        proc.terminate()
 
 
 def _ray_results(cells: Sequence[Cell], jobs: int, address: str | None) -> Iterator[dict[str, Any]]:

@@ -27,6 +27,7 @@ from planner.learn.training import (
     fly_from,
 )
 from planner.sim.simulator import Simulator
+from uavtrack.sweep import terminate_workers
 
 _worker: tuple[Learner, list[Simulator]] | None = None
 
@@ -39,7 +40,7 @@ def _start(spec: LearnerSpec) -> None:
     global _worker
     # Ctrl-C in a terminal reaches every process of its group: the parent stops the workers.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    _worker = spec.fresh()
+    _worker = (spec.learner(), spec.simulators())
 
 
 def _fly(task: CycleTask, start: Tables) -> CycleOutcome:
@@ -79,8 +80,7 @@ def worker_batches(jobs: int) -> Iterator[Callable[[LearnerSpec], BatchRunner]]:
         yield make
     except BaseException:
         for pool in pools:
-            for proc in list(getattr(pool, "_processes", {}).values()):
-                proc.terminate()
+            terminate_workers(pool)
         raise
     finally:
         for pool in pools:

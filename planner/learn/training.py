@@ -69,23 +69,25 @@ class LearnerSpec:
     commit_steps: int = 1
     min_visits: int = 0
 
-    def fresh(self) -> tuple[Learner, list[Simulator]]:
-        """A learner with its (zero) tables for the first scenario's state space, and one
-        simulator per scenario."""
-        learner = self.learner()
-        learner.ensure_tables(self.scenarios[0])
-        return learner, [Simulator(s) for s in self.scenarios]
-
     def learner(self) -> Learner:
-        if self.kind == JOINT_KIND:
-            return JointChoicePolicy(
+        """A fresh learner with its (zero) tables in the first scenario's state space."""
+        learner: Learner = (
+            JointChoicePolicy(
                 learning=True, sigma=self.sigma, gamma=self.gamma,
                 commit_steps=self.commit_steps, min_visits=self.min_visits,
-            )  # fmt: skip
-        return QPolicy(
-            kind=self.kind, learning=True, sigma=self.sigma, gamma=self.gamma,
-            trust_deg=self.trust_deg, general=self.general,
+            )
+            if self.kind == JOINT_KIND
+            else QPolicy(
+                kind=self.kind, learning=True, sigma=self.sigma, gamma=self.gamma,
+                trust_deg=self.trust_deg, general=self.general,
+            )
         )  # fmt: skip
+        learner.ensure_tables(self.scenarios[0])
+        return learner
+
+    def simulators(self) -> list[Simulator]:
+        """One simulator per scenario, in the order of the cycles' turns."""
+        return [Simulator(s) for s in self.scenarios]
 
 
 @dataclass(frozen=True)
@@ -156,13 +158,9 @@ def merge_tables(start: Tables, ends: Sequence[Tables]) -> Tables:
 def fly_from(
     learner: Learner, sims: Sequence[Simulator], task: CycleTask, start: Tables
 ) -> CycleOutcome:
-    """Fly one cycle of a batch from the batch's tables ``start``."""
+    """Fly one cycle from the tables ``start`` (learning as it flies), then close it
+    (eq. 29-30)."""
     set_tables(learner, start)
-    return fly_cycle(learner, sims, task)
-
-
-def fly_cycle(learner: Learner, sims: Sequence[Simulator], task: CycleTask) -> CycleOutcome:
-    """Fly one cycle with the learner as it is (learning), then close it (eq. 29-30)."""
     learner.epsilon = task.epsilon
     learner.taken_q = []
     record = sims[task.cycle % len(sims)].run(learner, task.world_seed, steps=task.steps)
@@ -211,12 +209,14 @@ def train(
     spec = LearnerSpec(
         tuple(scenarios), kind, sigma, gamma, trust_deg, general, commit_steps, min_visits
     )
-    policy, sims = spec.fresh()
-    batch: BatchRunner = (
-        (lambda tasks, start: [fly_from(policy, sims, task, start) for task in tasks])
-        if run_batch is None
-        else run_batch(spec)
-    )
+    policy = spec.learner()
+    sims = spec.simulators() if run_batch is None else []
+
+    def here(tasks: Sequence[CycleTask], start: Tables) -> list[CycleOutcome]:
+        """The batch's cycles in this process, one after the other."""
+        return [fly_from(policy, sims, task, start) for task in tasks]
+
+    batch: BatchRunner = here if run_batch is None else run_batch(spec)
     seeds = training_seeds(seed, cycles)
     avg_q: list[float] = []
     phis: list[float] = []

@@ -9,8 +9,9 @@ plan's future on exact copies of the run: the limit beside every result, in-proc
 the learned ``nashq`` / ``iql`` (Sect. 4), whose Q table the caller reads from a policy file
 (the file I/O lives at the edge, in ``uavtrack.policy_io``) and passes in as ``learned``.
 ``nashq-random`` / ``iql-random`` are their controls: the same file's state space and trust
-region with a uniform-random table in place of the learned one (:func:`planner.learn.nashq.random_table_control`), so that what learning adds
-can be told from what the trust region alone does. ``nashq-free`` is the paper's own setting of
+region with a uniform-random table in place of the learned one
+(:func:`planner.learn.nashq.random_table_control`), so that what learning adds can be told from
+what the trust region alone does. ``nashq-free`` is the paper's own setting of
 Sect. 4 as an ablation: the shipped nashq table flown with the free choice among the 13 actions
 of eq. (26) (no trust region round the strategy's action; the same as ``nashq`` with
 ``trust_deg=180``). ``nashq-joint`` is Nash-Q over the team's choices (the options of

@@ -68,7 +68,9 @@ def test_bench_json_records(capsys):
     train, parallel = records[5], records[6]
     assert train["total_s"] > 0 and train["projected_full_training_s"] > train["total_s"]
     assert parallel["params"] == {"cycles": 2, "steps": 10, "parallel_cycles": 2, "jobs": 2}
-    assert parallel["steps_per_s"] == pytest.approx(20 / parallel["total_s"], abs=0.051)  # to 0.1
+    # steps_per_s is rounded to 0.1 and computed from the unrounded total (total_s is to 1 ms)
+    rounding = 0.05 + 20 * 0.0005 / (parallel["total_s"] - 0.0005) ** 2
+    assert parallel["steps_per_s"] == pytest.approx(20 / parallel["total_s"], abs=rounding)
     assert parallel["projected_full_training_s"] == pytest.approx(
         40000 / 20 * parallel["total_s"], rel=0.01
     )

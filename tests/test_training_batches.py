@@ -135,8 +135,12 @@ def test_bench_parallel_record_projects_only_a_part_of_the_run(small_mapping, mo
     sc = _one(small_mapping)
     part = bench._training_record(sc, 1, 3, "train_scenario2_parallel", 2)
     assert part["name"] == "train_scenario2_parallel" and part["params"]["cycles"] == 1
-    assert part["steps_per_s"] == pytest.approx(3 / part["total_s"], abs=0.051)  # to 0.1
-    assert part["projected_full_training_s"] == pytest.approx(2 * part["total_s"], rel=0.01)
+    # steps_per_s is rounded to 0.1 and computed from the unrounded total (total_s is to 1 ms)
+    rounding = 0.05 + 3 * 0.0005 / (part["total_s"] - 0.0005) ** 2
+    assert part["steps_per_s"] == pytest.approx(3 / part["total_s"], abs=rounding)
+    # the projection is rounded to 0.1 s, total_s to 1 ms (doubled here)
+    assert part["projected_full_training_s"] == pytest.approx(2 * part["total_s"], abs=0.052)
+    assert part["projected_full_training_s"] != pytest.approx(part["total_s"], abs=0.052)
     full = bench._training_record(sc, 2, 3, "train_scenario2_full", 2)
     assert full["name"] == "train_scenario2_full" and "projected_full_training_s" not in full
     assert full["params"] == {"cycles": 2, "steps": 3, "parallel_cycles": 2, "jobs": 2}

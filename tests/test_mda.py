@@ -11,6 +11,7 @@ from scipy.spatial import cKDTree
 
 from planner.world.geometry import WorldMap
 from planner.partition.mda import (
+    SOURCE_MEMO_SIZE,
     mda_each_to_point,
     mda_partition,
     mda_to_grid,
@@ -25,6 +26,35 @@ from uavtrack.config_io import load_scenario
 ROOT = Path(__file__).resolve().parents[1]
 
 SQUARE = [[(80, 80), (120, 80), (120, 120), (80, 120)]]
+
+
+def test_a_kept_source_routes_as_a_new_one_and_does_not_move_with_the_callers_array():
+    """A planning map keeps the routes' start of each UAV pose it has routed from: routing again
+    from the pose gives the same numbers as a fresh map, writing into the caller's position
+    array afterwards moves nothing, and the memo stays within its size."""
+    world = WorldMap(250, 250, SQUARE)
+    pm = PlanningMap(world, 5.0, 1.0, hull_tolerance_m=0.0)
+    pos = np.array([50.0, 100.0])
+    pts = np.array([[150.0, 150.0], [60.0, 20.0]])
+    first = mda_to_points(pm, pos, 0.0, pts)
+    assert len(pm.source_memo) == 1
+    pos[:] = [200.0, 200.0]  # the caller reuses its array for another UAV
+    again = mda_to_points(pm, np.array([50.0, 100.0]), 0.0, pts)
+    fresh = mda_to_points(PlanningMap(world, 5.0, 1.0, hull_tolerance_m=0.0),
+                          np.array([50.0, 100.0]), 0.0, pts)
+    assert len(pm.source_memo) == 1
+    for f in (again, fresh):
+        assert f.length_m.tolist() == first.length_m.tolist()
+        assert f.turn_rad.tolist() == first.turn_rad.tolist()
+        assert f.first_hop_m.tolist() == first.first_hop_m.tolist()
+    assert first.length_m[0] == pytest.approx(math.hypot(25, 25) + math.hypot(75, 25))
+    # Another heading is another source: heading west, the first turn is 135° instead of 45°.
+    west = mda_to_points(pm, np.array([50.0, 100.0]), math.pi, pts)
+    assert len(pm.source_memo) == 2
+    assert west.turn_rad[0] == pytest.approx(first.turn_rad[0] + math.pi / 2)
+    for k in range(3 * SOURCE_MEMO_SIZE):
+        mda_to_points(pm, np.array([10.0 + 0.5 * k, 10.0]), 0.0, pts[:1])
+        assert 1 <= len(pm.source_memo) <= SOURCE_MEMO_SIZE
 
 
 def test_fig4a_route_round_one_rectangle_by_hand():

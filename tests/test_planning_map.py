@@ -6,7 +6,12 @@ import numpy as np
 import pytest
 import shapely
 
-from planner.partition.planning_map import PlanningMap, shadow_mask, turn_between_rad
+from planner.partition.planning_map import (
+    PlanningMap,
+    shadow_mask,
+    shadow_tangents,
+    turn_between_rad,
+)
 from planner.world.geometry import WorldMap
 
 WALL = [(40, 20), (60, 20), (60, 100), (40, 100)]
@@ -154,6 +159,53 @@ def test_shadow_of_a_hull_by_hand():
     xs, ys = np.array([10.0, 70.0]), np.array([60.0, 60.0])
     hidden = shadow_mask(np.array([90.0, 60.0]), hull, xs, ys)
     assert hidden.tolist() == [True, False]
+
+
+def test_shadow_tangents_by_hand_and_kept_ones_change_nothing():
+    """From (20, 60) the hull [35, 65] x [15, 105] is spanned clockwise-most by (35, 15) and
+    counter-clockwise-most by (35, 105); from (90, 60) by (65, 105) and (65, 15). Passing the
+    tangents gives the mask computed without them, and wrong ones give another mask."""
+    pm = _walls_map()
+    hull = pm.hulls[0]
+    t1, t2 = shadow_tangents(np.array([20.0, 60.0]), hull)
+    assert t1.tolist() == [35.0, 15.0] and t2.tolist() == [35.0, 105.0]
+    t1, t2 = shadow_tangents(np.array([90.0, 60.0]), hull)
+    assert t1.tolist() == [65.0, 105.0] and t2.tolist() == [65.0, 15.0]
+    xs, ys = np.meshgrid(np.linspace(0, 100, 41), np.linspace(0, 120, 49))
+    xs, ys = xs.ravel(), ys.ravel()
+    view = np.array([20.0, 60.0])
+    fresh = shadow_mask(view, hull, xs, ys)
+    kept = shadow_mask(view, hull, xs, ys, shadow_tangents(view, hull))
+    assert fresh.any() and np.array_equal(fresh, kept)
+    swapped = shadow_mask(view, hull, xs, ys, shadow_tangents(view, hull)[::-1])
+    assert not np.array_equal(fresh, swapped)
+
+
+def test_vertex_visibility_with_kept_tangents_equals_looking_afresh():
+    """The planning map keeps each hull vertex's tangents of every other hull and of every core;
+    its vertex visibility equals visible_from computed from scratch at every vertex (the own
+    hull's interior cone aside, which vertex_visibility adds)."""
+    pm = _walls_map()
+    xs, ys = np.meshgrid(np.linspace(1, 119, 30), np.linspace(1, 119, 30))
+    xs, ys = xs.ravel(), ys.ravel()
+    hull_of = pm.hull_index(xs, ys)
+    vis = pm.vertex_visibility(xs, ys, hull_of)
+    in_core = pm.in_own_core(xs, ys, hull_of)
+    assert len(pm.vertices_m) >= 8
+    for i, v in enumerate(pm.vertices_m):
+        own = int(pm.vertex_hull[i])
+        fresh = pm.visible_from(v, xs, ys, hull_of, own, in_core)
+        kept = pm.visible_from(v, xs, ys, hull_of, own, in_core, pm._vertex_tangents[i])
+        assert np.array_equal(fresh, kept)
+        assert not np.any(vis[i] & ~fresh)  # the cone only ever hides more
+        t = pm._vertex_tangents[i]
+        assert t[own][0] is None and len(t) == len(pm.hulls)
+        for h, (hull_t, core_t) in enumerate(t):
+            if h != own:
+                assert [a.tolist() for a in hull_t] == [
+                    a.tolist() for a in shadow_tangents(v, pm.hulls[h])
+                ]
+            assert [a.tolist() for a in core_t] == [a.tolist() for a in shadow_tangents(v, pm.cores[h])]
 
 
 def test_visible_from_blocks_band_points_by_the_obstacle_and_leaves_the_viewers_hull():

@@ -66,7 +66,26 @@ class _Source:
     vertex_first_index: IntArray  # (K,) index of that first vertex (-1: unreachable)
 
 
+#: How many UAV poses' sources a planning map keeps: a step routes from each pose several times
+#: (the partition of eq. 16, then the steering of eq. 26), and a new step brings new poses.
+SOURCE_MEMO_SIZE = 64
+
+
 def _source(pm: PlanningMap, position_m: FloatArray, heading_rad: float) -> _Source:
+    """The routes' start from a UAV pose: computed once per pose and kept in the planning map
+    (a pure function of the map and the pose, so a kept one is the one that would be made)."""
+    p = np.array(position_m, dtype=float).reshape(2)  # a copy: the kept source must not move
+    key = (float(p[0]), float(p[1]), float(heading_rad))
+    memo = pm.source_memo
+    src = memo.get(key)
+    if src is None:
+        if len(memo) >= SOURCE_MEMO_SIZE:
+            memo.clear()
+        src = memo[key] = _make_source(pm, p, float(heading_rad))
+    return src
+
+
+def _make_source(pm: PlanningMap, position_m: FloatArray, heading_rad: float) -> _Source:
     p = np.asarray(position_m, dtype=float)
     heading = np.array([math.cos(heading_rad), math.sin(heading_rad)])
     prefix, prefix_turn, hull_in = 0.0, 0.0, -1

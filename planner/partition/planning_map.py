@@ -23,6 +23,7 @@ points inside the obstacle itself are marked as such and get an infinite MDA dis
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -35,6 +36,8 @@ from planner.world.geometry import WorldMap
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 BoolArray = NDArray[np.bool_]
+#: A hull's two tangent vertices as a view point sees them (:func:`shadow_tangents`).
+Tangents = tuple[FloatArray, FloatArray]
 
 #: Simplification tolerance of the inflated hulls (m); hulls are grown by this much extra.
 HULL_TOLERANCE_M = 1.0
@@ -56,21 +59,34 @@ class Hull:
     interior: shapely.Polygon  # shrunk by a hair: segments along an edge are not blocked
 
 
-def shadow_mask(view_m: FloatArray, hull: Hull, xs: FloatArray, ys: FloatArray) -> BoolArray:
-    """True for points (xs, ys) hidden from ``view_m`` by a convex hull (the view point outside).
-
-    A point is hidden when it lies in the angular wedge the hull spans as seen from the view point
-    and beyond the chord between the two tangent vertices. Points inside the hull in front of the
-    chord come out as not hidden; callers treat points inside hulls separately.
-    """
+def shadow_tangents(view_m: FloatArray, hull: Hull) -> Tangents:
+    """The two tangent vertices of a convex hull seen from ``view_m`` (outside it): the
+    clockwise-most and the counter-clockwise-most, as the view point sees them."""
     v = hull.vertices_m
     px, py = float(view_m[0]), float(view_m[1])
     centre = v.mean(axis=0)
     base = math.atan2(centre[1] - py, centre[0] - px)
     ang = np.arctan2(v[:, 1] - py, v[:, 0] - px) - base
     ang = (ang + np.pi) % (2 * np.pi) - np.pi
-    t1 = v[int(np.argmin(ang))]  # clockwise-most tangent vertex
-    t2 = v[int(np.argmax(ang))]  # counter-clockwise-most tangent vertex
+    return v[int(np.argmin(ang))], v[int(np.argmax(ang))]
+
+
+def shadow_mask(
+    view_m: FloatArray,
+    hull: Hull,
+    xs: FloatArray,
+    ys: FloatArray,
+    tangents: Tangents | None = None,
+) -> BoolArray:
+    """True for points (xs, ys) hidden from ``view_m`` by a convex hull (the view point outside).
+
+    A point is hidden when it lies in the angular wedge the hull spans as seen from the view point
+    and beyond the chord between the two tangent vertices. Points inside the hull in front of the
+    chord come out as not hidden; callers treat points inside hulls separately. ``tangents``:
+    :func:`shadow_tangents` of this view point and hull, if the caller keeps them.
+    """
+    px, py = float(view_m[0]), float(view_m[1])
+    t1, t2 = shadow_tangents(view_m, hull) if tangents is None else tangents
     dx, dy = xs - px, ys - py
     eps = 1e-9
     in_wedge = ((t1[0] - px) * dy - (t1[1] - py) * dx > eps) & (
@@ -123,6 +139,8 @@ class PlanningMap:
         self.cell_vertex_visible = np.ascontiguousarray(
             self.vertex_visibility(self.cell_x, self.cell_y, self.cell_hull).T
         )
+        #: The routes' starts from recent UAV poses (planner.partition.mda keeps them here).
+        self.source_memo: dict[tuple[float, float, float], object] = {}
 
     # ------------------------------------------------------------------ construction
 
@@ -212,6 +230,17 @@ class PlanningMap:
                     inner[u, v] = float(turn_between_rad(seg[:-1], seg[1:]).sum())
         self.vertex_succ = succ
         self.vertex_inner_turn = inner
+        # What every hull and core shadows from each vertex: the same for every point it looks at.
+        self._vertex_tangents = [
+            [
+                (
+                    None if h == self.vertex_hull[i] else shadow_tangents(v, hull),
+                    shadow_tangents(v, core),
+                )
+                for h, (hull, core) in enumerate(zip(self.hulls, self.cores, strict=True))
+            ]
+            for i, v in enumerate(self.vertices_m)
+        ]
 
     # ------------------------------------------------------------------ visibility
 
@@ -233,6 +262,7 @@ class PlanningMap:
         point_hull: IntArray,
         view_hull: int = -1,
         point_in_core: BoolArray | None = None,
+        tangents: Sequence[tuple[Tangents | None, Tangents]] | None = None,
     ) -> BoolArray:
         """Which points a view point (outside every obstacle's core) sees.
 
@@ -240,18 +270,21 @@ class PlanningMap:
         d_min band) is hidden by that hull's core only, and a point inside the core ignores the
         hull (module docstring; ``point_in_core`` from :meth:`in_own_core`, computed if None).
         ``view_hull`` is a hull the viewer stands on (a hull vertex): it leaves the points
-        outside that hull to the caller and hides those inside by its core.
+        outside that hull to the caller and hides those inside by its core. ``tangents``: per
+        hull, the :func:`shadow_tangents` of the hull (None for ``view_hull``) and of its core
+        from this view point, if the caller keeps them (the hull vertices' own, computed once).
         """
         if point_in_core is None:
             point_in_core = self.in_own_core(xs, ys, point_hull)
         seen = np.ones(len(xs), dtype=bool)
         for h, (hull, core) in enumerate(zip(self.hulls, self.cores, strict=True)):
+            hull_t, core_t = (None, None) if tangents is None else tangents[h]
             in_band = point_hull == h
             if h != view_hull:
-                seen &= ~(shadow_mask(view_m, hull, xs, ys) & ~in_band)
+                seen &= ~(shadow_mask(view_m, hull, xs, ys, hull_t) & ~in_band)
             band = np.flatnonzero(in_band & ~point_in_core)
             if len(band):
-                seen[band[shadow_mask(view_m, core, xs[band], ys[band])]] = False
+                seen[band[shadow_mask(view_m, core, xs[band], ys[band], core_t)]] = False
         return seen
 
     def in_own_core(self, xs: FloatArray, ys: FloatArray, point_hull: IntArray) -> BoolArray:
@@ -270,7 +303,9 @@ class PlanningMap:
         for i in range(k):
             v = self.vertices_m[i]
             own = self.vertex_hull[i]
-            seen = self.visible_from(v, xs, ys, point_hull, int(own), in_core)
+            seen = self.visible_from(
+                v, xs, ys, point_hull, int(own), in_core, self._vertex_tangents[i]
+            )
             # Own hull, for the points outside it: blocked inside the interior cone at the
             # vertex (ccw: from next to prev).
             a = self._vertex_prev[i] - v

@@ -188,9 +188,12 @@ class TargetMover:
         )
         return point
 
-    def _steer(self, desired_rad: float, lookahead_m: float) -> float:
+    def _steer(
+        self, desired_rad: float, lookahead_m: float, clearance_m: float | None = None
+    ) -> float:
         """The candidate heading nearest to ``desired_rad`` whose look-ahead segment is clear of
-        inflated obstacles and stays inside the arena; keeps to one side while going round."""
+        inflated obstacles and stays inside the arena; keeps to one side while going round.
+        ``clearance_m``: the target's distance to the nearest obstacle now, if the caller has it."""
         pos = self.state.position_m
         offsets = _CANDIDATE_OFFSETS
         if self.avoid_side != 0.0:
@@ -210,8 +213,9 @@ class TargetMover:
         hits = ~self.world.line_of_sight(starts, ends)
         # The end of the look-ahead must keep the clearance, or at least not lose any when the
         # target is already closer than that (so it can always back away from a wall).
-        here = float(self.world.obstacle_distance_m(pos[None])[0])
-        need = min(TARGET_CLEARANCE_M, here)
+        if clearance_m is None:
+            clearance_m = float(self.world.obstacle_distance_m(pos[None])[0])
+        need = min(TARGET_CLEARANCE_M, clearance_m)
         ok = in_arena & ~hits & (self.world.obstacle_distance_m(ends) >= need)
         if not ok.any():
             return float(wrap_angle_rad(desired_rad + math.pi))
@@ -255,7 +259,7 @@ class TargetMover:
         d_obs = float(self.world.obstacle_distance_m(st.position_m[None])[0])
         speed = target_speed_mps(spec.speed, d_uav, d_obs, self.boost_mps)
         lookahead = max(10.0, 3.0 * speed)
-        chosen = self._steer(desired, lookahead)
+        chosen = self._steer(desired, lookahead, d_obs)
         max_turn = math.radians(beh.max_turn_rate_deg_s) * dt_s
         error = float(wrap_angle_rad(chosen - st.heading_rad))
         heading = float(wrap_angle_rad(st.heading_rad + max(-max_turn, min(max_turn, error))))

@@ -562,7 +562,7 @@ def test_flown_info_replaces_the_plans_of_the_uavs_that_moved_by_hand():
     info = strategy.last_info
     points = np.array([[1.0, 2.0], [3.0, 4.0], [5.0, 6.0], [7.0, 8.0]])
     steer = Steering(points + 0.5, np.array([0.1, -0.2, 0.3, 0.4]),
-                     np.array([True, False, True, True]))  # fmt: skip
+                     np.array([True, False, True, True]), np.zeros((4, 13)))  # fmt: skip
     out = flown_info(info, snap, [1, 0, 2, 3], ["meet", "pursue", "hold", "pursue"],
                      [1, 0, None, 2], points, steer)  # fmt: skip
     got = [(p.uav_id, p.state, p.case, p.target_id, p.virtual_point_m.tolist(), p.aim_m.tolist(),

@@ -205,7 +205,8 @@ def test_vertex_visibility_with_kept_tangents_equals_looking_afresh():
                 assert [a.tolist() for a in hull_t] == [
                     a.tolist() for a in shadow_tangents(v, pm.hulls[h])
                 ]
-            assert [a.tolist() for a in core_t] == [a.tolist() for a in shadow_tangents(v, pm.cores[h])]
+            fresh_core = shadow_tangents(v, pm.cores[h])
+            assert [a.tolist() for a in core_t] == [a.tolist() for a in fresh_core]
 
 
 def test_visible_from_blocks_band_points_by_the_obstacle_and_leaves_the_viewers_hull():

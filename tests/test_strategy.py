@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from planner.tactics.actions import ACTIONS_RAD, safe_action_toward
+from planner.tactics.actions import ACTIONS_RAD, action_margins_m, safe_action_toward
 from planner.config import scenario_from_mapping
 from planner.world.geometry import WorldMap
 from planner.sim.metrics import run_metrics
@@ -171,6 +171,42 @@ def test_policy_states_and_fig6e(small_mapping, planner_snapshot):
     assert [p.case for p in plans] == ["e", "e", "a"]
     assert plans[0].state == GREEN and plans[2].state == YELLOW
     assert policy.intent_log[-1]["target"] == "T1"
+
+
+def test_the_steering_keeps_each_actions_margin_as_action_margins_m_gives_it(
+    small_mapping, planner_snapshot
+):
+    """The strategy's last steering carries, per UAV, the 13 actions' margins of
+    action_margins_m (the learned policies read them from there), and each action flown is
+    safe_action_toward's for that UAV's aim. U1 flies 7 m south of the box (x 140..160, y
+    50..70) heading east, so its margins differ by action; U2 is 8 m behind it."""
+    sc = scenario_from_mapping(small_mapping, "small")
+    world = WorldMap.from_scenario(sc)
+    uavs = [(1, [135.0, 38.0]), (2, [127.0, 38.0]), (3, [40.0, 100.0])]
+    snap = planner_snapshot(uavs, [("T1", [250.0, 30.0], [1.0, 0.0])], world, sc.algorithm)
+    policy = StrategyPolicy()
+    policy.reset(sc, np.random.default_rng(0))
+    assert policy.last_steering is None
+    actions = policy.decide(snap)
+    steer = policy.last_steering
+    assert steer is not None and steer.margins_m.shape == (3, len(ACTIONS_RAD))
+    pos = snap.uav_positions_m()
+    head = snap.uav_headings_rad()
+    speeds = np.array([u.speed_mps for u in snap.uavs])
+    for i in range(3):
+        o = [j for j in range(3) if j != i]
+        direct = action_margins_m(pos[i], float(head[i]), 1.5, 1.0, world, pos[o], head[o],
+                                  speeds[o], sc.algorithm.d_min_m)  # fmt: skip
+        assert steer.margins_m[i].tolist() == direct.tolist()
+        a, ok = safe_action_toward(pos[i], float(head[i]), 1.5, math.radians(90), 1.0,
+                                   steer.aim_m[i], world, pos[o], head[o], speeds[o],
+                                   sc.algorithm.d_min_m)  # fmt: skip
+        assert actions[i] == a and bool(steer.safe[i]) == ok
+    # The box 12 m to U1's left: turning left toward it (+90°) keeps less than going straight.
+    left, straight = steer.margins_m[0][11], steer.margins_m[0][0]
+    assert left < straight
+    policy.reset(sc, np.random.default_rng(0))
+    assert policy.last_steering is None
 
 
 def test_strategy_run_is_deterministic_and_safe(small_mapping):

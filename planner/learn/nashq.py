@@ -36,7 +36,7 @@ from dataclasses import dataclass, field, fields, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.tactics.actions import ACTIONS_RAD, SAFETY_MARGIN_M, action_margins_m
+from planner.tactics.actions import ACTIONS_RAD, SAFETY_MARGIN_M
 from planner.config import Scenario
 from planner.learn.nash import solve_bimatrix
 from planner.learn.reward import cycle_rewards, distance_section, step_reward, tracking_contribution
@@ -307,22 +307,13 @@ class QPolicy:
         aims = np.array([p.virtual_point_m for p in info.plans])
         self._world = world
         d_uo, d_s, _, partner = self._distances(pos, world)
+        steering = self._strategy.last_steering
+        assert steering is not None
         margins = []
         states = np.zeros(n, dtype=np.int64)
         pstates = np.zeros(n, dtype=np.int64)
         for i in range(n):
-            others = np.delete(np.arange(n), i)
-            m = action_margins_m(
-                pos[i],
-                float(head[i]),
-                float(speeds[i]),
-                snapshot.dt_s,
-                world,
-                pos[others],
-                head[others],
-                speeds[others],
-                a.d_min_m,
-            )
+            m = steering.margins_m[i]  # action_margins_m of UAV i, as the strategy steered
             limit = snapshot.uavs[i].turn_limit_rad
             m = np.where(np.abs(ACTIONS_RAD) <= limit + 1e-9, m, -np.inf)
             margins.append(m)

@@ -92,8 +92,6 @@ def safe_action_toward(
     """The action of eq. (26) that best closes on ``aim_m`` while keeping d_min (+ margin).
 
     Returns (Δψ in radians, whether a safe action existed)."""
-    allowed = np.abs(ACTIONS_RAD) <= turn_limit_rad + 1e-9
-    actions = ACTIONS_RAD[allowed]
     margins = action_margins_m(
         position_m,
         heading_rad,
@@ -104,7 +102,25 @@ def safe_action_toward(
         others_heading_rad,
         others_speed_mps,
         d_min_m,
-    )[allowed]
+    )
+    return safe_action_among(
+        margins, position_m, heading_rad, speed_mps, turn_limit_rad, dt_s, aim_m
+    )
+
+
+def safe_action_among(
+    margins_m: FloatArray,
+    position_m: FloatArray,
+    heading_rad: float,
+    speed_mps: float,
+    turn_limit_rad: float,
+    dt_s: float,
+    aim_m: FloatArray,
+) -> tuple[float, bool]:
+    """:func:`safe_action_toward` given the actions' margins (A,) of :func:`action_margins_m`."""
+    allowed = np.abs(ACTIONS_RAD) <= turn_limit_rad + 1e-9
+    actions = ACTIONS_RAD[allowed]
+    margins = np.asarray(margins_m, dtype=float)[allowed]
     ends = position_m + speed_mps * dt_s * np.stack(
         [np.cos(heading_rad + actions), np.sin(heading_rad + actions)], axis=1
     )

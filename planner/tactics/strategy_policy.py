@@ -33,7 +33,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.tactics.acquisition import acquisition_pairs
-from planner.tactics.actions import safe_action_toward
+from planner.tactics.actions import ACTIONS_RAD, action_margins_m, safe_action_among
 from planner.config import Scenario
 from planner.world.geometry import WorldMap
 from planner.predict.intent import IntentEstimate, estimate_intent
@@ -199,11 +199,14 @@ def trend_direction(
 @dataclass(frozen=True)
 class Steering:
     """Per UAV: the point steered at (the first hop of its MDA route to its aim, or the aim when
-    no route exists), the action of eq. (26) and whether a safe action existed."""
+    no route exists), the action of eq. (26), whether a safe action existed, and every action's
+    margin to the collision constraint (:func:`~planner.tactics.actions.action_margins_m`, (N, A),
+    the turn limit not applied)."""
 
     aim_m: FloatArray
     action_rad: FloatArray
     safe: NDArray[np.bool_]
+    margins_m: FloatArray
 
 
 def steer_toward(
@@ -227,23 +230,26 @@ def steer_toward(
     steered = np.where(np.isfinite(routes.length_m)[:, None], routes.first_hop_m, aims_m)
     actions = np.zeros(len(idx))
     safe = np.zeros(len(idx), dtype=bool)
+    margins = np.zeros((len(idx), len(ACTIONS_RAD)))
     for k, i in enumerate(idx):
         uav = snapshot.uavs[i]
         others = np.delete(np.arange(n), i)
-        actions[k], safe[k] = safe_action_toward(
+        margins[k] = action_margins_m(
             pos[i],
             float(head[i]),
             uav.speed_mps,
-            uav.turn_limit_rad,
             snapshot.dt_s,
-            steered[k],
             snapshot.world,
             pos[others],
             head[others],
             speeds[others],
             a.d_min_m,
         )
-    return Steering(steered, actions, safe)
+        actions[k], safe[k] = safe_action_among(
+            margins[k], pos[i], float(head[i]), uav.speed_mps, uav.turn_limit_rad,
+            snapshot.dt_s, steered[k],
+        )  # fmt: skip
+    return Steering(steered, actions, safe, margins)
 
 
 #: At most this many planning maps are kept over resets, the oldest dropped first (each holds its
@@ -310,6 +316,8 @@ class StrategyPolicy:
     last_info: StrategyInfo | None = None
     #: The per-target predictions of the last decision (what a look-ahead planner builds on).
     last_predictions: dict[str, TargetPrediction] = field(default_factory=dict)
+    #: The last decision's steering (its actions' margins serve the learned policies built on it).
+    last_steering: Steering | None = None
 
     def reset(self, scenario: Scenario, rng: np.random.Generator) -> None:
         del rng  # deterministic
@@ -329,6 +337,7 @@ class StrategyPolicy:
         self.intent_log = []
         self.last_info = None
         self.last_predictions = {}
+        self.last_steering = None
 
     def planning_map(self, world: WorldMap, d_min_m: float, resolution_m: float) -> PlanningMap:
         key = (id(world), float(d_min_m), float(resolution_m))
@@ -459,6 +468,7 @@ class StrategyPolicy:
                 )
             aims.append((plan, choice, vp))
         steer = steer_toward(snapshot, pm, np.array([vp for _, _, vp in aims]))
+        self.last_steering = steer
         plans = []
         actions = steer.action_rad
         for i, uav in enumerate(snapshot.uavs):

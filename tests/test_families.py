@@ -192,6 +192,36 @@ def test_strategy_flies_a_draw_of_every_family_within_d_min(name, tmp_path):
     assert d.min() >= sc.algorithm.d_min_m - 1e-6
 
 
+STRESS = sorted((ROOT / "configs/families/stress").glob("*.yaml"))
+
+
+def test_the_stress_families_are_files_apart_from_the_shipped_families():
+    """The stress families (configs/families/stress/) are given by path; they are not among the
+    families a sweep or the results are about."""
+    assert [p.stem for p in STRESS] == ["stress-dense", "stress-swarm", "stress-tiny"]
+    assert not set(shipped_families()) & {p.stem for p in STRESS}
+    for path in STRESS:
+        assert load_family(str(path)).name == path.stem
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("path", STRESS, ids=lambda p: p.stem)
+def test_every_policy_flies_the_stress_families_without_a_crash_or_a_breach(path, tmp_path):
+    """Two draws of each stress family (tiny arenas, dense obstacles, UAVs that turn at once,
+    one UAV against many targets, steps of 2 s), 12 steps of each policy that flies: no crash,
+    finite actions, d_min kept from every obstacle and every other UAV."""
+    from uavtrack.policy_io import open_policy
+
+    files = write_scenarios(load_family(str(path)), 11, 2, tmp_path, force=True, progress=False)
+    for f in files:
+        sc = load_scenario(f)
+        for name in ("passive", "strategy", "lookahead", "nashq", "nashq-joint"):
+            record = Simulator(sc).run(open_policy(name, sc), seed=0, steps=12)
+            assert np.isfinite(record.heading_change_rad).all(), (f.name, name)
+            assert record.min_uav_separation_m >= sc.algorithm.d_min_m - 1e-6, (f.name, name)
+            assert record.min_obstacle_clearance_m >= sc.algorithm.d_min_m - 1e-6, (f.name, name)
+
+
 @pytest.mark.slow
 def test_the_command_line(tmp_path):
     run = lambda *a: subprocess.run([sys.executable, "-m", "uavtrack.cli", "scenarios", *a],

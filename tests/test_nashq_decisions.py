@@ -3,6 +3,7 @@ stage games (eq. 23-24) with two UAVs or one, the per-UAV obstacle/UAV distance 
 the safety filter and trust region, ε-greedy exploration, and the sensing and flight bookkeeping
 of eq. (30) that shares the cycle reward."""
 
+import dataclasses
 import json
 import math
 
@@ -10,6 +11,7 @@ import numpy as np
 import pytest
 
 import planner.learn.nashq as nashq
+import planner.tactics.strategy_policy as strategy_policy
 from planner.config import scenario_from_mapping
 from planner.learn.nashq import QPolicy, StateSpace
 from planner.sim.simulator import build_snapshot
@@ -128,9 +130,17 @@ def test_strategy_action_wins_only_ties_within_1e_6(small_mapping):
 
 
 def _fixed_margins(monkeypatch, margins):
-    """Make every action's predicted safety margin (action_margins_m) the given 13 values."""
+    """Make every action's predicted safety margin, as the learned policy reads it from the
+    strategy's steering (action_margins_m), the given 13 values; the strategy's own action is
+    still chosen on the true margins."""
     values = np.asarray(margins, dtype=float)
-    monkeypatch.setattr(nashq, "action_margins_m", lambda *args: values.copy())
+    real = strategy_policy.steer_toward
+
+    def steer(*args, **kwargs):
+        out = real(*args, **kwargs)
+        return dataclasses.replace(out, margins_m=np.tile(values, (len(out.action_rad), 1)))
+
+    monkeypatch.setattr(strategy_policy, "steer_toward", steer)
 
 
 def _iql_preferring(sc, k_best, **kw):

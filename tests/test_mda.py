@@ -57,6 +57,25 @@ def test_a_kept_source_routes_as_a_new_one_and_does_not_move_with_the_callers_ar
         assert 1 <= len(pm.source_memo) <= SOURCE_MEMO_SIZE
 
 
+def test_one_source_per_pose_for_the_partition_and_the_steering(monkeypatch):
+    """A step routes from each UAV pose twice (the owners of the predicted points, eq. 16, then
+    the route to the UAV's aim): the source of each pose is made once."""
+    import planner.partition.mda as mda
+
+    made = []
+    real = mda._make_source
+    monkeypatch.setattr(mda, "_make_source", lambda pm, p, h: made.append(1) or real(pm, p, h))
+    pm = PlanningMap(WorldMap(250, 250, SQUARE), 5.0, 1.0, hull_tolerance_m=0.0)
+    pos = np.array([[50.0, 100.0], [10.0, 10.0], [200.0, 60.0]])
+    head = np.array([0.0, math.pi / 2, -2.0])
+    nearest_uav_by_mda(pm, pos, head, np.array([[150.0, 150.0], [40.0, 50.0]]), 2 / 3, 1 / 3)
+    assert len(made) == 3
+    mda_each_to_point(pm, pos, head, np.array([[150.0, 150.0], [40.0, 50.0], [60.0, 110.0]]))
+    assert len(made) == 3
+    mda_each_to_point(pm, pos + 1.0, head, np.array([[150.0, 150.0], [40.0, 50.0], [60.0, 1.0]]))
+    assert len(made) == 6  # the next step's poses
+
+
 def test_fig4a_route_round_one_rectangle_by_hand():
     # Obstacle 80..120 square, d_min = 5 (exact hull 75..125). A = (50, 100) heading east (E),
     # Q = (150, 150): the route is A -> B = (75, 125) -> Q.

@@ -209,6 +209,33 @@ def test_vertex_visibility_with_kept_tangents_equals_looking_afresh():
             assert [a.tolist() for a in core_t] == [a.tolist() for a in fresh_core]
 
 
+def test_vertex_visibility_uses_the_kept_tangents_and_one_core_test(monkeypatch):
+    """Looking from the hull vertices computes no tangents (they were kept when the map was
+    built) and tests the points against the cores once for all the vertices."""
+    import planner.partition.planning_map as planning_map
+
+    pm = _walls_map()
+    calls = {"tangents": 0, "cores": 0}
+    real_tangents, real_cores = planning_map.shadow_tangents, PlanningMap.in_own_core
+
+    def tangents(*args):
+        calls["tangents"] += 1
+        return real_tangents(*args)
+
+    def cores(self, *args):
+        calls["cores"] += 1
+        return real_cores(self, *args)
+
+    monkeypatch.setattr(planning_map, "shadow_tangents", tangents)
+    monkeypatch.setattr(PlanningMap, "in_own_core", cores)
+    xs, ys = np.linspace(1, 119, 50), np.linspace(119, 1, 50)
+    pm.vertex_visibility(xs, ys, pm.hull_index(xs, ys))
+    assert calls == {"tangents": 0, "cores": 1}
+    pm.visible_from(np.array([20.0, 60.0]), xs, ys, pm.hull_index(xs, ys))  # a new view point
+    # Each hull's once, and each core's once where some point lies in that hull's band.
+    assert len(pm.hulls) < calls["tangents"] <= 2 * len(pm.hulls)
+
+
 def test_visible_from_blocks_band_points_by_the_obstacle_and_leaves_the_viewers_hull():
     pm = _walls_map()
     xs = np.array([37.0, 80.0, 130.0, 63.0])

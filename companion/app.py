@@ -48,7 +48,7 @@ from uavtrack.link.ids import Flavour
 from uavtrack.link.signing import Signing
 from uavtrack.link.endpoint import Endpoint, LinkUrl
 from uavtrack.link.silence import SilentWindow, counts_since, why_silent
-from uavtrack.service import UNSIGNED_WARNING, log_link_stats, repeat_until
+from uavtrack.service import UNSIGNED_WARNING, freeze_long_lived, log_link_stats, repeat_until
 
 log = logging.getLogger("companion")
 
@@ -175,6 +175,8 @@ class CompanionApp:
         self.setpoint: Any = None
         self.policy_seed: int | None = None
         self.decisions = 0
+        #: Long-lived objects left out of the garbage collector's passes (after the first plan).
+        self.frozen = False
         #: The (state, target) last told to the GCS in a STATUSTEXT.
         self.said_plan: tuple[str, str | None] | None = None
         self.safety_replacements = 0
@@ -926,6 +928,9 @@ class CompanionApp:
             if self.stale:
                 log.info("step %d: tracks are back; planning again", step)
             actions = await asyncio.to_thread(self.policy.decide, snap)
+            if not self.frozen:  # the maps and kernels of the first decision are built now
+                freeze_long_lived()
+                self.frozen = True
             joint = np.asarray(actions, dtype=float).reshape(-1)
             if joint.shape != (len(snap.uavs),) or not np.all(np.isfinite(joint)):
                 log.error("step %d: the policy returned %r; holding course", step, joint)

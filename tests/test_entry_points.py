@@ -179,3 +179,29 @@ def test_the_companions_policies_are_controllers_the_factory_builds():
 
     assert set(COMPANION_POLICIES) <= set(POLICIES)
     assert not {"route-oracle", "clairvoyant"} & set(COMPANION_POLICIES)
+
+
+def test_freeze_leaves_what_lives_now_out_of_later_collections():
+    """The companion freezes what lives after its first decision (uavtrack.service): those
+    objects are no longer collected or walked, and garbage made afterwards still is."""
+    import gc
+
+    from uavtrack.service import freeze_long_lived
+
+    class Node:
+        pass
+
+    kept = Node()
+    kept.me = kept  # a cycle alive at the freeze
+    try:
+        freeze_long_lived()
+        frozen = gc.get_freeze_count()
+        assert frozen > 0 and gc.get_count()[2] == 0
+        later = Node()
+        later.me = later
+        del later
+        assert gc.collect() >= 1  # the cycle made afterwards is collected
+        assert gc.get_freeze_count() == frozen and kept.me is kept
+    finally:
+        gc.unfreeze()
+    assert gc.get_freeze_count() == 0

@@ -15,11 +15,16 @@ projected; ``simulator_step`` one decision step of the in-process
 simulator (10 physics sub-steps, four ground-station filters per target) with the passive
 policy on scenario 2; ``live_map_picture`` the operator's picture at one new decision step
 (N = 5, M = 2: scenario 2's team).
+The decisions are timed as the companion makes them: after a policy's first decision the
+objects then alive are left out of the garbage collector's passes
+(:func:`uavtrack.service.freeze_long_lived`); the training records run as ``uavtrack train``
+does, without it.
 Wall-clock times on a shared machine: compare runs on the same machine only.
 """
 
 from __future__ import annotations
 
+import gc
 import math
 import time
 from pathlib import Path
@@ -28,6 +33,7 @@ import numpy as np
 
 from planner.config import ConfigError
 from planner.world.geometry import WorldMap
+from uavtrack.service import freeze_long_lived
 from planner.partition.mda import mda_partition
 from planner.partition.regions import coverage_holes, reachable_radius_m
 from planner.sim.snapshot import Snapshot, TrackView, UavPose, frozen_array
@@ -125,12 +131,14 @@ def run_bench(
                                                           LookaheadPolicy())):  # fmt: skip
             timed.reset(scenario, np.random.default_rng(0))
             timed.decide(snaps[0])  # builds the planning map, compiles the kernels
+            freeze_long_lived()  # as the companion does after its first decision
             times = []
             for snap in snaps[1:]:
                 t0 = time.perf_counter()
                 timed.decide(snap)
                 times.append(time.perf_counter() - t0)
             records.append(_stats(name, {"N": n, "M": m}, times))
+            gc.unfreeze()  # the other records run as their commands do
         if m == cases[0][1]:
             pm = policy.planning_map(world, a.d_min_m, a.grid_resolution_m)
             times = []

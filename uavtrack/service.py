@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import gc
 import logging
 import signal
 import sys
@@ -38,6 +39,16 @@ EXIT_USAGE = 2
 class Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # type: ignore[override]
         self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see --help)\n")
+
+
+def freeze_long_lived() -> None:
+    """Collect once, then leave every object alive now out of the garbage collector's later
+    passes (:func:`gc.freeze`): the imported libraries, the scenario, the policy and the maps
+    it built on its first decision live as long as the process. Without this a full collection
+    walks all of them, and one that falls in a decision step adds 100-170 ms to it (measured on
+    the bench's look-ahead decisions at N = 5, M = 2; README, "The look-ahead")."""
+    gc.collect()
+    gc.freeze()
 
 
 def add_common(parser: argparse.ArgumentParser, config_required: bool = True) -> None:

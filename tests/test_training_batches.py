@@ -81,6 +81,19 @@ def test_batches_merge_their_cycles_learned_alone_and_the_next_starts_there(smal
     assert not np.array_equal(train(sc, kind, **kw).policy.q, batched.q)
 
 
+def test_the_spec_makes_the_learner_it_names(small_mapping):
+    """Every worker builds its learner from the spec: each of its settings reaches the learner
+    (a setting dropped would leave the learner's default, which these values are not)."""
+    sc = _one(small_mapping)
+    joint = LearnerSpec((sc,), "nashq-joint", 0.25, 0.7, commit_steps=3, min_visits=7).learner()
+    assert (joint.sigma, joint.gamma, joint.commit_steps, joint.min_visits) == (0.25, 0.7, 3, 7)
+    assert joint.learning and joint.q is not None
+    q = LearnerSpec((sc,), "nashq", 0.3, 0.8, trust_deg=30.0, general=True).learner()
+    assert (q.kind, q.sigma, q.gamma, q.trust_deg) == ("nashq", 0.3, 0.8, 30.0)
+    assert q.learning and q.space is not None and q.space.general is True
+    assert LearnerSpec((sc,), "iql", 0.6, 0.9).learner().space.general is False
+
+
 def test_two_processes_learn_the_same_table_as_one(small_mapping):
     """B = 2 over 3 cycles (a batch of two, then one that starts from their sum): the worker
     processes give exactly the table and curves of the same batches run here."""

@@ -765,3 +765,49 @@ def test_decoy_can_start_at_time_zero():
     mv = _mover(_decoy_spec())
     mv.step(0.0, 0.1, NO_UAVS, np.random.default_rng(2))
     assert mv.decoy_offset_rad != 0.0
+
+
+class _RecordingWorld:
+    """A 200 m x 100 m world with nothing in it that records the look-ahead ends it is asked
+    about: the order in which ``_steer`` tries its candidates."""
+
+    width_m, height_m = 200.0, 100.0
+
+    def __init__(self):
+        self.ends = None
+
+    def line_of_sight(self, starts, ends):
+        self.ends = np.array(ends)
+        return np.ones(len(ends), dtype=bool)
+
+    def obstacle_distance_m(self, points):
+        return np.full(len(points), 50.0)
+
+
+@pytest.mark.parametrize("side", [1.0, -1.0])
+def test_steer_tries_its_own_side_then_round_then_the_other_side(side):
+    # Keeping to a side: the desired heading, then 10..170 deg on its own side, 180 deg, then
+    # 10..170 deg on the other side, every candidate once.
+    mv = _mover(_spec(start=(100.0, 50.0)))
+    mv.world = world = _RecordingWorld()
+    mv.avoid_side = side
+    mv._steer(0.0, 10.0)
+    d = world.ends - np.array([100.0, 50.0])
+    got = np.degrees(np.arctan2(d[:, 1], d[:, 0]))
+    steps = [10.0 * k for k in range(1, 18)]
+    want = [0.0] + [side * s for s in steps] + [180.0] + [-side * s for s in steps]
+    assert len(got) == 36
+    assert abs(abs(got[18]) - 180.0) < 1e-9
+    np.testing.assert_allclose(np.delete(got, 18), np.delete(np.array(want), 18), atol=1e-9)
+
+
+def test_steer_without_a_side_alternates_from_ten_degrees():
+    # No side chosen yet: 0, +10, -10, +20, -20, ..., +170, -170, then 180 deg.
+    mv = _mover(_spec(start=(100.0, 50.0)))
+    mv.world = world = _RecordingWorld()
+    mv._steer(0.0, 10.0)
+    d = world.ends - np.array([100.0, 50.0])
+    got = np.degrees(np.arctan2(d[:, 1], d[:, 0]))
+    want = [0.0] + [s * 10.0 * k for k in range(1, 18) for s in (1.0, -1.0)]
+    np.testing.assert_allclose(got[:-1], want, atol=1e-9)
+    assert abs(abs(got[-1]) - 180.0) < 1e-9 and len(got) == 36

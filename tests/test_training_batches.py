@@ -91,7 +91,8 @@ def test_the_spec_makes_the_learner_it_names(small_mapping):
     q = LearnerSpec((sc,), "nashq", 0.3, 0.8, trust_deg=30.0, general=True).learner()
     assert (q.kind, q.sigma, q.gamma, q.trust_deg) == ("nashq", 0.3, 0.8, 30.0)
     assert q.learning and q.space is not None and q.space.general is True
-    assert LearnerSpec((sc,), "iql", 0.6, 0.9).learner().space.general is False
+    iql = LearnerSpec((sc,), "iql", 0.6, 0.9).learner()
+    assert iql.kind == "iql" and iql.space.general is False  # not QPolicy's default kind
 
 
 def test_two_processes_learn_the_same_table_as_one(small_mapping):

@@ -261,3 +261,26 @@ def test_visible_region_agrees_with_line_of_sight_on_a_grid(seed):
         nearest = np.linalg.norm(grid[sees] - frm, axis=1).min()
         d = region.distance(shapely.Point(frm))
         assert nearest - math.sqrt(2) * (axis[1] - axis[0]) - 0.03 <= d <= nearest
+
+
+def test_within_obstacle_distance_is_the_distance_test_point_by_point():
+    # A 10 m square at (100..110, 100..110): points inside (distance 0), exactly 5 m off an edge
+    # (5 < 5 is False), just inside 5 m, far away, and random ones, against the distance itself.
+    w = WorldMap(250.0, 400.0, [[(100, 100), (110, 100), (110, 110), (100, 110)],
+                                [(200, 300), (220, 300), (210, 320)]])  # fmt: skip
+    rng = np.random.default_rng(3)
+    pts = np.concatenate([
+        [[105.0, 105.0], [95.0, 105.0], [95.000001, 105.0], [94.999999, 105.0], [10.0, 10.0]],
+        rng.uniform([80, 80], [240, 340], (4000, 2)),
+    ])  # fmt: skip
+    got = w.within_obstacle_distance(pts, 5.0)
+    assert got[:5].tolist() == [True, False, True, False, False]
+    assert np.array_equal(got, w.obstacle_distance_m(pts) < 5.0)
+    assert 0 < got.sum() < len(pts)
+
+
+def test_within_obstacle_distance_without_obstacles_or_points():
+    empty = WorldMap(100.0, 100.0, [])
+    assert empty.within_obstacle_distance(np.array([[1.0, 1.0]]), 5.0).tolist() == [False]
+    w = WorldMap(100.0, 100.0, [[(10, 10), (20, 10), (20, 20)]])
+    assert w.within_obstacle_distance(np.zeros((0, 2)), 5.0).shape == (0,)

@@ -248,6 +248,28 @@ def test_coverage_counts_the_disc_boundary_and_not_blocked_steps():
     assert got[0, 0].tolist() == [[True, False], [False, False]]
 
 
+def test_coverage_of_far_targets_is_skipped_but_the_same_as_point_by_point():
+    # Target 0 near the paths, target 1 far, target 2 far but with one sample exactly at the
+    # radius from a path point (its bounding box only just in reach): each compared with the
+    # distance itself, d² <= r².
+    rng = np.random.default_rng(2)
+    path = rng.uniform(0, 20, (4, 6, 2))  # (C, H)
+    blocked = rng.random((4, 6)) < 0.2
+    blocked[1, 4] = False
+    samples = np.concatenate([
+        rng.uniform(0, 30, (1, 5, 6, 2)),
+        rng.uniform(500, 600, (1, 5, 6, 2)),
+        rng.uniform(300, 400, (1, 5, 6, 2)),
+    ])  # fmt: skip
+    samples[2, 3, 4] = path[1, 4] + np.array([0.0, 8.0])  # 8 m = the radius: covered
+    got = coverage(path, blocked, 8.0, samples)
+    d2 = ((path[:, None, None] - samples[None]) ** 2).sum(axis=-1)
+    want = (d2 <= 64.0) & ~blocked[:, None, None, :]
+    assert np.array_equal(got, want)
+    assert got[:, 0].any() and not got[:, 1].any() and got[1, 2, 3, 4]
+    assert coverage(path[:0], blocked[:0], 8.0, samples).shape == (0, 3, 5, 6)
+
+
 def test_in_sight_drops_samples_behind_an_obstacle_branch_by_branch():
     path = np.array([[[30.0, 50.0], [50.0, 20.0]]])  # (C=1, H=2): west of the box, then south
     # One target, two branches: east of the box (both steps), and north-west (both steps).

@@ -446,3 +446,71 @@ def test_plan_aim_direction_threshold_and_integer_inputs():
     ints = RelayPlan(0, 8.0, np.array([10, 0]), 5.0, np.array([0, 1]), 3.0)
     aim = plan_aim_m(ints, np.array([8, 0]), 3)
     assert aim.dtype == np.float64 and aim.tolist() == [8.0, 3.0]
+
+
+def test_plan_positions_for_a_team_are_each_uavs_own_to_the_last_bit():
+    rng = np.random.default_rng(5)
+    pos = rng.uniform(0, 200, (6, 2))
+    speeds = rng.uniform(0.5, 3.0, 6)
+    meet = rng.uniform(0, 200, (6, 4, 2))
+    meet[2, 1] = pos[2]  # a meeting point where the UAV already is: it flies along at once
+    along = rng.normal(size=(4, 2))
+    grid = np.arange(0.0, 30.0, 1.0)
+    team, tau = plan_positions(pos, speeds, meet, along, grid)
+    assert team.shape == (6, 4, 30, 2) and tau.shape == (6, 4)
+    for i in range(6):
+        one, tau_i = plan_positions(pos[i], float(speeds[i]), meet[i], along, grid)
+        assert np.array_equal(team[i], one) and np.array_equal(tau[i], tau_i)
+    assert tau[2, 1] == 0.0 and np.array_equal(team[2, 1, 3], pos[2] + 3.0 * speeds[2] * along[1])
+
+
+def _greedy_by_definition(pos, speeds, radii, futures, directions, **kw):
+    """The greedy union computed the plain way: every round, every free UAV's every plan's
+    gain from scratch, Σ_t w(t) p(t) Π(1 - p) over the plans chosen so far (module docstring)."""
+    horizon, step = kw.get("horizon_s", 120.0), 1.0
+    grid = np.arange(0.0, horizon + 1e-9, step)
+    weight = np.exp(-grid / kw.get("discount_s", 90.0)) * step
+    meet_idx = np.arange(0, len(grid), 4)
+    sigma = 5.0 + 0.3 * grid
+    from scipy.special import ndtr
+
+    options = {}
+    for i in range(len(pos)):
+        for j, (fut, u) in enumerate(zip(futures, directions)):
+            for o, point in enumerate([*fut[meet_idx], pos[i]]):
+                p, _ = plan_positions(pos[i], float(speeds[i]), point[None], u[None], grid)
+                gap = np.linalg.norm(p[0] - fut, axis=1)
+                options[i, j, o] = ndtr((radii[i] - gap) / sigma)
+    miss = [np.ones(len(grid)) for _ in futures]
+    free, chosen = list(range(len(pos))), {}
+    while free:
+        gains = {key: float(np.sum(weight * c * miss[key[1]]))
+                 for key, c in options.items() if key[0] in free}  # fmt: skip
+        key = max(gains, key=lambda q: (gains[q], -q[0], -q[1], -q[2]))
+        if gains[key] < 0.5:
+            break
+        chosen[key[0]] = (key[1], gains[key])
+        miss[key[1]] = miss[key[1]] * (1.0 - options[key])
+        free.remove(key[0])
+    return chosen
+
+
+def test_the_greedy_union_is_the_plain_greedy_computed_from_scratch_every_round():
+    rng = np.random.default_rng(11)
+    for _ in range(3):
+        n, m = int(rng.integers(2, 7)), int(rng.integers(1, 4))
+        pos = rng.uniform(0, 300, (n, 2))
+        speeds, radii = rng.uniform(1.0, 2.0, n), rng.uniform(30.0, 60.0, n)
+        futures, directions = [], []
+        for _ in range(m):
+            start = rng.uniform(0, 300, 2)
+            v = rng.normal(size=2)
+            v /= np.linalg.norm(v)
+            futures.append(start + np.arange(121)[:, None] * 2.0 * v)
+            directions.append(v)
+        plans = plan_relay(pos, speeds, radii, futures, directions)
+        want = _greedy_by_definition(pos, speeds, radii, futures, directions)
+        got = {i: (p.target, p.gain_s) for i, p in enumerate(plans) if p.target >= 0}
+        assert got.keys() == want.keys() and len(got) >= 1
+        for i in got:
+            assert got[i][0] == want[i][0] and got[i][1] == pytest.approx(want[i][1], rel=1e-9)

@@ -247,7 +247,7 @@ def blocked_from(path_m: FloatArray, world: WorldMap, d_min_m: float) -> NDArray
     c, h, _ = path_m.shape
     if not world.polygons:
         return np.zeros((c, h), dtype=bool)
-    near = (world.obstacle_distance_m(path_m.reshape(-1, 2)) < d_min_m).reshape(c, h)
+    near = world.within_obstacle_distance(path_m.reshape(-1, 2), d_min_m).reshape(c, h)
     return np.logical_or.accumulate(near, axis=1)
 
 
@@ -258,10 +258,29 @@ def coverage(
     samples_m: FloatArray,
 ) -> NDArray[np.bool_]:
     """(C, M, S, H) True where candidate c's rolled-out position at step t is within
-    ``radius_m`` of sample s of target m (``samples_m``: (M, S, H, 2)) and not blocked."""
-    d = path_m[:, None, None, :, :] - samples_m[None]
-    inside = (d * d).sum(axis=-1) <= radius_m * radius_m
-    return inside & ~blocked[:, None, None, :]
+    ``radius_m`` of sample s of target m (``samples_m``: (M, S, H, 2)) and not blocked.
+
+    Only the targets whose samples' bounding box comes within ``radius_m`` (and a micrometre)
+    of the candidates' are compared point by point: no other sample can be within reach, and
+    on a large map most targets are far from one UAV's paths."""
+    c, h = path_m.shape[:2]
+    m, s = samples_m.shape[:2]
+    out = np.zeros((c, m, s, h), dtype=bool)
+    if c == 0 or m == 0:
+        return out
+    reach = radius_m + 1e-6
+    flat = path_m.reshape(-1, 2)
+    lo, hi = flat.min(axis=0) - reach, flat.max(axis=0) + reach
+    near = np.flatnonzero(
+        ((samples_m.max(axis=(1, 2)) >= lo) & (samples_m.min(axis=(1, 2)) <= hi)).all(axis=1)
+    )
+    if len(near):
+        pts = samples_m[near]
+        dx = path_m[:, None, None, :, 0] - pts[None, :, :, :, 0]
+        dy = path_m[:, None, None, :, 1] - pts[None, :, :, :, 1]
+        inside = dx * dx + dy * dy <= radius_m * radius_m
+        out[:, near] = inside & ~blocked[:, None, None, :]
+    return out
 
 
 def in_sight(

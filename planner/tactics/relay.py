@@ -85,25 +85,29 @@ def predicted_positions(
 
 def plan_positions(
     position_m: FloatArray,
-    speed_mps: float,
+    speed_mps: float | FloatArray,
     meeting_m: FloatArray,
     along: FloatArray,
     grid_s: FloatArray,
 ) -> tuple[FloatArray, FloatArray]:
     """UAV positions under plans to meet at each of K points (K, 2) then fly ``along`` (K, 2):
-    (K, T, 2) positions on ``grid_s`` (T,), and the arrival times τ (K,)."""
+    (K, T, 2) positions on ``grid_s`` (T,), and the arrival times τ (K,).
+
+    Batched over UAVs: ``position_m`` (U, 2), ``speed_mps`` (U,) and ``meeting_m`` (U, K, 2)
+    give (U, K, T, 2) and (U, K), element by element the numbers of one UAV at a time."""
     p = np.asarray(position_m, dtype=float)
-    to_meet = np.asarray(meeting_m, dtype=float) - p[None, :]
-    dist = np.linalg.norm(to_meet, axis=1)
-    tau = dist / speed_mps
-    direction = np.where(dist[:, None] > 1e-9, to_meet / np.maximum(dist, 1e-9)[:, None], 0.0)
-    t = np.asarray(grid_s, dtype=float)[None, :]
-    before = np.minimum(t, tau[:, None])
-    after = np.maximum(t - tau[:, None], 0.0)
+    speed = np.asarray(speed_mps, dtype=float)[..., None, None, None]
+    to_meet = np.asarray(meeting_m, dtype=float) - p[..., None, :]
+    dist = np.linalg.norm(to_meet, axis=-1)
+    tau = dist / speed[..., 0, 0]
+    direction = np.where(dist[..., None] > 1e-9, to_meet / np.maximum(dist, 1e-9)[..., None], 0.0)
+    t = np.asarray(grid_s, dtype=float)
+    before = np.minimum(t, tau[..., None])
+    after = np.maximum(t - tau[..., None], 0.0)
     pos = (
-        p[None, None, :]
-        + speed_mps * before[:, :, None] * direction[:, None, :]
-        + speed_mps * after[:, :, None] * np.asarray(along, dtype=float)[:, None, :]
+        p[..., None, None, :]
+        + speed * before[..., None] * direction[..., None, :]
+        + speed * after[..., None] * np.asarray(along, dtype=float)[..., None, :]
     )
     return pos, tau
 
@@ -145,6 +149,8 @@ def plan_relay(
     # cover[i, j, o, t]: the probability that plan o of UAV i for target j covers target j at
     # grid time t. Options: o < k meet at grid index meet_idx[o]; o = k: fly along it now.
     cover = np.zeros((n, m, k + 1, len(grid)))
+    speeds = np.asarray(uav_speeds_mps, dtype=float).reshape(n)
+    radii = np.asarray(sensing_radii_m, dtype=float).reshape(n)
     meetings = np.zeros((n, m, k + 1, 2))
     arrivals = np.zeros((n, m, k + 1))
     for j, (future, along) in enumerate(zip(target_futures_m, target_directions, strict=True)):
@@ -152,25 +158,26 @@ def plan_relay(
         u = np.asarray(along, dtype=float)
         pts = np.concatenate([fut[meet_idx], np.zeros((1, 2))])
         alongs = np.repeat(u[None, :], k + 1, axis=0)
-        for i in range(n):
-            pts[k] = pos[i]
-            plan_pos, tau = plan_positions(pos[i], float(uav_speeds_mps[i]), pts, alongs, grid)
-            gap = np.linalg.norm(plan_pos - fut[None, :, :], axis=2)
-            cover[i, j] = ndtr((float(sensing_radii_m[i]) - gap) / sigma[None, :])
-            meetings[i, j] = pts
-            arrivals[i, j] = tau
+        # Every UAV at once: the same meeting points but the last, its own position.
+        meetings[:, j] = pts
+        meetings[:, j, k] = pos
+        plan_pos, arrivals[:, j] = plan_positions(pos, speeds, meetings[:, j], alongs, grid)
+        dx, dy = plan_pos[..., 0] - fut[:, 0], plan_pos[..., 1] - fut[:, 1]
+        gap = np.sqrt(dx * dx + dy * dy)  # (N, K + 1, T): the norm, without a reduce
+        cover[:, j] = ndtr((radii[:, None, None] - gap) / sigma)
     miss = np.ones((m, len(grid)))  # Π_i (1 - p_ij(t)) over the plans chosen so far
-    free = list(range(n))
-    while free:
-        gains = np.einsum("ijot,jt->ijo", cover[free], miss * weight[None, :])  # (F, M, O)
-        flat = int(np.argmax(gains))
-        f, j, o = np.unravel_index(flat, gains.shape)
-        best = float(gains[f, j, o])
-        i = free[int(f)]
+    # gains[i, j, o]: what plan o of UAV i for target j adds now. A choice changes target j's
+    # miss only, so only that target's gains are computed again.
+    gains = np.einsum("ijot,jt->ijo", cover, miss * weight[None, :])  # (N, M, O)
+    free = np.ones(n, dtype=bool)
+    for _ in range(n):
+        open_gains = np.where(free[:, None, None], gains, -np.inf)
+        i, j, o = (int(x) for x in np.unravel_index(int(np.argmax(open_gains)), gains.shape))
+        best = float(gains[i, j, o])
         if best < min_gain_s:
             break
         plans[i] = RelayPlan(
-            int(j),
+            j,
             float(grid[meet_idx[o]]) if o < k else 0.0,
             meetings[i, j, o].copy(),
             float(arrivals[i, j, o]),
@@ -178,7 +185,8 @@ def plan_relay(
             best,
         )
         miss[j] *= 1.0 - cover[i, j, o]
-        free.remove(i)
+        free[i] = False
+        gains[:, j] = np.einsum("iot,t->io", cover[:, j], miss[j] * weight)
     return plans
 
 

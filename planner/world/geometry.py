@@ -49,6 +49,7 @@ class WorldMap:
         self.centroids_m = np.array(
             [[p.centroid.x, p.centroid.y] for p in self.polygons], dtype=float
         ).reshape(-1, 2)
+        self._tree = shapely.STRtree(self.polygons) if self.polygons else None
 
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> WorldMap:
@@ -66,6 +67,23 @@ class WorldMap:
         if self._union is None:
             return np.full(len(pts), np.inf)
         return np.asarray(shapely.distance(shapely.points(pts), self._union), dtype=float)
+
+    def within_obstacle_distance(
+        self, points_m: FloatArray, distance_m: float
+    ) -> NDArray[np.bool_]:
+        """``obstacle_distance_m(points) < distance_m``, the same booleans, computed only for
+        the points that the obstacles' search tree finds within a hair more than
+        ``distance_m`` of some obstacle (on a map with open space, most points are not)."""
+        pts = np.asarray(points_m, dtype=float).reshape(-1, 2)
+        out = np.zeros(len(pts), dtype=bool)
+        if self._tree is None or len(pts) == 0:
+            return out
+        geoms = shapely.points(pts)
+        hair = distance_m * (1.0 + 1e-9) + 1e-9
+        maybe = np.unique(self._tree.query(geoms, predicate="dwithin", distance=hair)[0])
+        if len(maybe):
+            out[maybe] = np.asarray(shapely.distance(geoms[maybe], self._union)) < distance_m
+        return out
 
     def distances_to_each_obstacle_m(self, points_m: FloatArray) -> FloatArray:
         """Distance matrix of shape (K, n_obstacles)."""

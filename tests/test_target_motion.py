@@ -783,6 +783,9 @@ class _RecordingWorld:
     def obstacle_distance_m(self, points):
         return np.full(len(points), 50.0)
 
+    def within_obstacle_distance(self, points, distance_m):
+        return np.zeros(len(points), dtype=bool)
+
 
 @pytest.mark.parametrize("side", [1.0, -1.0])
 def test_steer_tries_its_own_side_then_round_then_the_other_side(side):

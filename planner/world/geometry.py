@@ -49,7 +49,8 @@ class WorldMap:
         self.centroids_m = np.array(
             [[p.centroid.x, p.centroid.y] for p in self.polygons], dtype=float
         ).reshape(-1, 2)
-        self._tree = shapely.STRtree(self.polygons) if self.polygons else None
+        #: Each obstacle's bounding box (xmin, ymin, xmax, ymax), (O, 4).
+        self._bounds = np.array([p.bounds for p in self.polygons], dtype=float).reshape(-1, 4)
 
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> WorldMap:
@@ -71,18 +72,21 @@ class WorldMap:
     def within_obstacle_distance(
         self, points_m: FloatArray, distance_m: float
     ) -> NDArray[np.bool_]:
-        """``obstacle_distance_m(points) < distance_m``, the same booleans, computed only for
-        the points that the obstacles' search tree finds within a hair more than
-        ``distance_m`` of some obstacle (on a map with open space, most points are not)."""
+        """``obstacle_distance_m(points) < distance_m``, the same booleans, with the distance
+        computed only for the points within a hair more than ``distance_m`` of some obstacle's
+        bounding box (no other point can be that near; on a map with open space most are not)."""
         pts = np.asarray(points_m, dtype=float).reshape(-1, 2)
         out = np.zeros(len(pts), dtype=bool)
-        if self._tree is None or len(pts) == 0:
+        if self._union is None or len(pts) == 0:
             return out
-        geoms = shapely.points(pts)
         hair = distance_m * (1.0 + 1e-9) + 1e-9
-        maybe = np.unique(self._tree.query(geoms, predicate="dwithin", distance=hair)[0])
+        lo, hi = self._bounds[:, :2] - hair, self._bounds[:, 2:] + hair  # (O, 2) each
+        x, y = pts[:, 0, None], pts[:, 1, None]
+        maybe = np.flatnonzero(
+            ((x >= lo[:, 0]) & (x <= hi[:, 0]) & (y >= lo[:, 1]) & (y <= hi[:, 1])).any(axis=1)
+        )
         if len(maybe):
-            out[maybe] = np.asarray(shapely.distance(geoms[maybe], self._union)) < distance_m
+            out[maybe] = self.obstacle_distance_m(pts[maybe]) < distance_m
         return out
 
     def distances_to_each_obstacle_m(self, points_m: FloatArray) -> FloatArray:

@@ -216,7 +216,7 @@ class TargetMover:
         if clearance_m is None:
             clearance_m = float(self.world.obstacle_distance_m(pos[None])[0])
         need = min(TARGET_CLEARANCE_M, clearance_m)
-        ok = in_arena & ~hits & (self.world.obstacle_distance_m(ends) >= need)
+        ok = in_arena & ~hits & ~self.world.within_obstacle_distance(ends, need)
         if not ok.any():
             return float(wrap_angle_rad(desired_rad + math.pi))
         first = int(np.argmax(ok))

@@ -266,17 +266,27 @@ def test_visible_region_agrees_with_line_of_sight_on_a_grid(seed):
 def test_within_obstacle_distance_is_the_distance_test_point_by_point():
     # A 10 m square at (100..110, 100..110): points inside (distance 0), exactly 5 m off an edge
     # (5 < 5 is False), just inside 5 m, far away, and random ones, against the distance itself.
+    # A flat bar (20..120, 200..210) and a tall one (200..210, 20..120): a box's x extent is
+    # not its y extent. 95 + 2e-9 is 2 nm inside the 5 m: a filter even that much too tight
+    # would lose it.
     w = WorldMap(250.0, 400.0, [[(100, 100), (110, 100), (110, 110), (100, 110)],
-                                [(200, 300), (220, 300), (210, 320)]])  # fmt: skip
+                                [(200, 300), (220, 300), (210, 320)],
+                                [(20, 200), (120, 200), (120, 210), (20, 210)],
+                                [(200, 20), (210, 20), (210, 120), (200, 120)]])  # fmt: skip
     rng = np.random.default_rng(3)
     pts = np.concatenate([
-        [[105.0, 105.0], [95.0, 105.0], [95.000001, 105.0], [94.999999, 105.0], [10.0, 10.0]],
-        rng.uniform([80, 80], [240, 340], (4000, 2)),
+        [[105.0, 105.0], [95.0, 105.0], [95.000001, 105.0], [94.999999, 105.0], [10.0, 10.0],
+         [95.000000002, 105.0], [115.0 - 2e-9, 105.0], [105.0, 95.000000002],
+         [105.0, 115.0 - 2e-9], [60.0, 213.0], [213.0, 60.0]],
+        rng.uniform([0, 0], [250, 340], (6000, 2)),
     ])  # fmt: skip
     got = w.within_obstacle_distance(pts, 5.0)
-    assert got[:5].tolist() == [True, False, True, False, False]
+    assert got[:11].tolist() == [True, False, True, False, False] + [True] * 6
     assert np.array_equal(got, w.obstacle_distance_m(pts) < 5.0)
     assert 0 < got.sum() < len(pts)
+    # One point alone, near and far.
+    assert w.within_obstacle_distance(np.array([[60.0, 213.0]]), 5.0).tolist() == [True]
+    assert w.within_obstacle_distance(np.array([[60.0, 216.0]]), 5.0).tolist() == [False]
 
 
 def test_within_obstacle_distance_without_obstacles_or_points():

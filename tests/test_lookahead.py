@@ -255,18 +255,21 @@ def test_coverage_of_far_targets_is_skipped_but_the_same_as_point_by_point():
     rng = np.random.default_rng(2)
     path = rng.uniform(0, 20, (4, 6, 2))  # (C, H)
     blocked = rng.random((4, 6)) < 0.2
-    blocked[1, 4] = False
     samples = np.concatenate([
         rng.uniform(0, 30, (1, 5, 6, 2)),
         rng.uniform(500, 600, (1, 5, 6, 2)),
         rng.uniform(300, 400, (1, 5, 6, 2)),
     ])  # fmt: skip
-    samples[2, 3, 4] = path[1, 4] + np.array([0.0, 8.0])  # 8 m = the radius: covered
+    # 8 m (the radius) beyond the paths' northernmost point: covered, and at the very edge of
+    # the paths' bounding box grown by the radius.
+    c_top, t_top = np.unravel_index(np.argmax(path[:, :, 1]), path.shape[:2])
+    samples[2, 3, t_top] = path[c_top, t_top] + np.array([0.0, 8.0])
+    blocked[c_top, t_top] = False
     got = coverage(path, blocked, 8.0, samples)
     d2 = ((path[:, None, None] - samples[None]) ** 2).sum(axis=-1)
     want = (d2 <= 64.0) & ~blocked[:, None, None, :]
     assert np.array_equal(got, want)
-    assert got[:, 0].any() and not got[:, 1].any() and got[1, 2, 3, 4]
+    assert got[:, 0].any() and not got[:, 1].any() and got[c_top, 2, 3, t_top]
     assert coverage(path[:0], blocked[:0], 8.0, samples).shape == (0, 3, 5, 6)
 
 

@@ -271,6 +271,10 @@ def test_coverage_of_far_targets_is_skipped_but_the_same_as_point_by_point():
     assert np.array_equal(got, want)
     assert got[:, 0].any() and not got[:, 1].any() and got[c_top, 2, 3, t_top]
     assert coverage(path[:0], blocked[:0], 8.0, samples).shape == (0, 3, 5, 6)
+    # Nothing to compare: no steps, no samples or no targets.
+    assert coverage(path[:, :0], blocked[:, :0], 8.0, samples[:, :, :0]).shape == (4, 3, 5, 0)
+    assert coverage(path, blocked, 8.0, samples[:, :0]).shape == (4, 3, 0, 6)
+    assert coverage(path, blocked, 8.0, samples[:0]).shape == (4, 0, 5, 6)
 
 
 def test_in_sight_drops_samples_behind_an_obstacle_branch_by_branch():

@@ -266,7 +266,7 @@ def coverage(
     c, h = path_m.shape[:2]
     m, s = samples_m.shape[:2]
     out = np.zeros((c, m, s, h), dtype=bool)
-    if c == 0 or m == 0:
+    if out.size == 0:
         return out
     reach = radius_m + 1e-6
     flat = path_m.reshape(-1, 2)

@@ -33,12 +33,12 @@ import numpy as np
 
 from planner.config import ConfigError
 from planner.world.geometry import WorldMap
-from uavtrack.service import freeze_long_lived
 from planner.partition.mda import mda_partition
 from planner.partition.regions import coverage_holes, reachable_radius_m
 from planner.sim.snapshot import Snapshot, TrackView, UavPose, frozen_array
 from planner.tactics.lookahead import LookaheadPolicy
 from planner.tactics.strategy_policy import StrategyPolicy
+from uavtrack.service import freeze_long_lived
 
 CASES = [(5, 2), (20, 2), (50, 2), (5, 10), (20, 10), (50, 10)]
 SCENARIO = Path(__file__).resolve().parents[1] / "configs" / "scenario2.yaml"

@@ -156,10 +156,9 @@ def plan_relay(
     for j, (future, along) in enumerate(zip(target_futures_m, target_directions, strict=True)):
         fut = np.asarray(future, dtype=float)
         u = np.asarray(along, dtype=float)
-        pts = np.concatenate([fut[meet_idx], np.zeros((1, 2))])
         alongs = np.repeat(u[None, :], k + 1, axis=0)
         # Every UAV at once: the same meeting points but the last, its own position.
-        meetings[:, j] = pts
+        meetings[:, j, :k] = fut[meet_idx]
         meetings[:, j, k] = pos
         plan_pos, arrivals[:, j] = plan_positions(pos, speeds, meetings[:, j], alongs, grid)
         dx, dy = plan_pos[..., 0] - fut[:, 0], plan_pos[..., 1] - fut[:, 1]

@@ -74,15 +74,46 @@ def test_summary_pairs_by_seed_and_ranks_the_worst_scenarios():
     every = s["families"]["all"]["policies"]["strategy"]
     assert every["ratio"] == pytest.approx((5 + 5 + 6 + 6 + 2) / (10 + 10 + 4 + 4 + 0))
     worst = s["families"]["all"]["worst"]["strategy"]
-    # s3: lost where passive lost nothing (no ratio: worst); s2: 1.5 in every seed (beyond the
-    # interval); s1: 0.5.
+    # s3: lost where passive lost nothing (no ratio: worst; its one seed lost 2 more, so worse
+    # beyond the interval of the excess); s2: 1.5 in every seed (beyond the interval); s1: 0.5.
     assert [w["scenario"] for w in worst] == ["s3", "s2", "s1"]
-    assert worst[0]["ratio"] is None and not worst[0]["worse_beyond_interval"]
+    assert worst[0]["ratio"] is None and worst[0]["worse_beyond_interval"]
+    assert (worst[0]["excess"], worst[0]["excess_lo"], worst[0]["excess_hi"]) == (2.0, 2.0, 2.0)
+    assert "excess" not in worst[1] and "excess" not in worst[2]
     assert worst[1]["ratio"] == 1.5 and worst[1]["worse_beyond_interval"]
     assert not worst[2]["worse_beyond_interval"]
     text = format_summary(s)
     assert "| strategy | 3 | 1 | 36.7 | 0.50 [0.50, 0.50] |" in text
     assert "- s2: 6.0 against 4.0 over 2 seeds, 1.50 [1.50, 1.50] **worse than passive" in text
+    assert "- s3: 2.0 against 0.0 over 1 seeds, passive lost nothing; +2.0 per run [+2.0, +2.0]" \
+        " **worse than passive beyond the interval**" in text
+
+
+def test_a_scenario_where_passive_lost_nothing_is_judged_by_the_excess_loss():
+    # Three seeds each; passive loses nothing anywhere.
+    records = [_rec(s, "passive", k, 0) for s in ("all", "most", "none") for k in range(3)]
+    records += [_rec("all", "strategy", k, x) for k, x in enumerate((30, 40, 38))]
+    records += [_rec("most", "strategy", k, x) for k, x in enumerate((0, 30, 30))]
+    records += [_rec("none", "strategy", k, 0) for k in range(3)]
+    worst = {w["scenario"]: w for w in summarise(records)["families"]["f"]["worst"]["strategy"]}
+    every = worst["all"]
+    # Every seed lost more: the excess 36 per run; the bootstrap's extremes, all three draws
+    # the 30 or the 40 run, each have probability 1/27 > 2.5 %, so they are the bounds.
+    assert every["excess"] == pytest.approx(36.0)
+    assert (every["excess_lo"], every["excess_hi"]) == (30.0, 40.0)
+    assert every["worse_beyond_interval"]
+    # One seed lost nothing: drawing it three times (1/27 > 2.5 %) gives an excess of 0.
+    most = worst["most"]
+    assert most["excess"] == pytest.approx(20.0) and most["excess_lo"] == 0.0
+    assert not most["worse_beyond_interval"]
+    # No loss at all: no ratio, no excess, not worse.
+    assert worst["none"]["ratio"] is None and "excess" not in worst["none"]
+    assert not worst["none"]["worse_beyond_interval"]
+    text = format_summary(summarise(records))
+    assert "- all: 36.0 against 0.0 over 3 seeds, passive lost nothing; +36.0 per run" \
+        " [+30.0, +40.0] **worse than passive beyond the interval**" in text
+    assert "- most: 20.0 against 0.0 over 3 seeds, passive lost nothing; +20.0 per run" \
+        " [+0.0, +30.0]\n" in text
 
 
 def test_records_are_written_and_a_stopped_sweep_resumes_without_repeats(tmp_path, monkeypatch):

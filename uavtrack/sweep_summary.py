@@ -12,7 +12,11 @@ safety minima.
   Each comparison draws from its own generator, seeded by its family, policy and reference, so
   the summary of the same records is always the same whatever else the sweep holds.
 - **Worst scenarios**: per scenario, the same ratio over its seeds; a scenario whose whole
-  interval lies above 1 is one where the policy is worse than the baseline beyond chance.
+  interval lies above 1 is one where the policy is worse than the baseline beyond chance. Where
+  the baseline lost nothing there is no ratio; the policy's mean excess loss per run, with its
+  95 % bootstrap interval over the seeds, takes its place, and the policy is worse beyond
+  chance when that interval lies above 0 (where the baseline lost something, the two tests
+  agree: a resample's ratio is above 1 exactly when its excess is above 0).
 - **Limit**: where the clairvoyant reference ran (planner/sim/clairvoyant.py), each policy's
   gap to it (mean over the paired runs of policy's loss − the reference's) and its ratio to it
   (Σ policy / Σ reference, with the same interval).
@@ -79,6 +83,19 @@ def ratio_interval(
     draws = ps[keep] / bs[keep]
     lo, hi = np.percentile(draws, [2.5, 97.5])
     return ratio, float(lo), float(hi)
+
+
+def difference_interval(
+    policy_loss: Sequence[float], baseline_loss: Sequence[float], rng: np.random.Generator
+) -> tuple[float | None, float | None, float | None]:
+    """The mean over paired runs of policy − baseline, and its 95 % percentile-bootstrap
+    interval (the runs resampled); None for no runs."""
+    d = np.asarray(policy_loss, dtype=float) - np.asarray(baseline_loss, dtype=float)
+    if len(d) == 0:
+        return None, None, None
+    draws = d[rng.integers(0, len(d), size=(RESAMPLES, len(d)))].mean(axis=1)
+    lo, hi = np.percentile(draws, [2.5, 97.5])
+    return float(d.mean()), float(lo), float(hi)
 
 
 def summarise(records: Iterable[dict[str, Any]], baseline: str = "passive") -> dict[str, Any]:
@@ -172,11 +189,20 @@ def _worst(
     for scenario, pairs in by_scenario.items():
         p, b = [x for x, _ in pairs], [y for _, y in pairs]
         ratio, lo, hi = ratio_interval(p, b, rng)
-        rows.append({
+        row = {
             "scenario": scenario, "seeds": len(pairs), "loss": float(np.mean(p)),
             "baseline_loss": float(np.mean(b)), "ratio": ratio, "ratio_lo": lo, "ratio_hi": hi,
             "worse_beyond_interval": lo is not None and lo > 1.0,
-        })  # fmt: skip
+        }  # fmt: skip
+        if ratio is None and sum(p) > 0:
+            # The baseline lost nothing here: the excess loss per run instead of the ratio,
+            # from a generator of its own (the ratios' draws stay what they were).
+            excess, excess_lo, excess_hi = difference_interval(
+                p, b, _rng(policy, baseline, scenario, "excess")
+            )
+            row.update(excess=excess, excess_lo=excess_lo, excess_hi=excess_hi)
+            row["worse_beyond_interval"] = excess_lo is not None and excess_lo > 0.0
+        rows.append(row)
     rows.sort(key=lambda r: (-_badness(r), r["scenario"]))
     return rows[:WORST]
 
@@ -254,9 +280,13 @@ def format_summary(summary: dict[str, Any]) -> str:
             lines += ["", f"Worst scenarios for {policy} (ratio to {base}):", ""]
             for r in rows:
                 flag = " **worse than " + base + " beyond the interval**" if r["worse_beyond_interval"] else ""
+                compared = _ratio(r["ratio"], r["ratio_lo"], r["ratio_hi"])
+                if "excess" in r:
+                    compared = (f"{base} lost nothing; {r['excess']:+.1f} per run"
+                                f" [{r['excess_lo']:+.1f}, {r['excess_hi']:+.1f}]")  # fmt: skip
                 lines.append(
                     f"- {r['scenario']}: {r['loss']:.1f} against {r['baseline_loss']:.1f} over"
-                    f" {r['seeds']} seeds, {_ratio(r['ratio'], r['ratio_lo'], r['ratio_hi'])}{flag}"
+                    f" {r['seeds']} seeds, {compared}{flag}"
                 )
         lines.append("")
     return "\n".join(lines)

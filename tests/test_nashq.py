@@ -839,3 +839,41 @@ def test_the_acquisition_switch_reaches_the_learned_policies(small_mapping, kind
     on = make_policy(kind, sc, learned=QPolicy(kind=kind))
     on.reset(sc, np.random.default_rng(0))
     assert on.use_acquisition is True and on._strategy.use_acquisition is True
+
+
+def test_a_team_that_changes_starts_its_per_uav_records_again(small_mapping):
+    """A companion hears its teammates one by one, so its snapshot's team can grow, and shrink
+    when one falls silent. The records of the step before (eq. 23's, eq. 30's) belong to the
+    other team: they start again, the step across the change updates no Q entry, and the
+    decision is the one a fresh policy makes. (Before, the flight record subtracted a (2, 2)
+    array from a (3, 2) one and the companion died.)"""
+    from dataclasses import replace
+
+    from planner.sim.simulator import build_snapshot
+    from planner.world.geometry import WorldMap
+
+    sc, snap = _three_uavs(small_mapping)
+    world = WorldMap.from_scenario(sc)
+    two = replace(sc, uavs=sc.uavs[:2])
+
+    def policy():
+        q = QPolicy(kind="nashq", learning=True, epsilon=0.0, sigma=0.5, gamma=0.8)
+        q.reset(sc, np.random.default_rng(0))
+        q.q[:, :, 3, 3] = 10.0 + np.arange(q.q.shape[0])[:, None]
+        return q
+
+    q = policy()
+    before = q.q.copy()
+    q.decide(build_snapshot(two, world, 0, 0.0, _POSES0[:2], ()))
+    assert len(q._last) == 2
+    grown = q.decide(snap(1, _POSES1))  # three UAVs now
+    assert np.array_equal(q.q, before)  # nothing learnt across the change
+    assert len(q._last) == 3 and q._flight == []
+    fresh = policy()
+    assert grown.tolist() == fresh.decide(snap(1, _POSES1)).tolist()
+    q.decide(snap(2, _POSES0))  # the same team again: learning and the flight record go on
+    assert not np.array_equal(q.q, before)
+    assert len(q._flight) == 1 and q._flight[0].shape == (3,)
+    changed = q.q.copy()
+    q.decide(build_snapshot(two, world, 3, 3.0, _POSES1[:2], ()))  # one falls silent
+    assert np.array_equal(q.q, changed) and len(q._last) == 2 and q._flight == []

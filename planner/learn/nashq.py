@@ -260,6 +260,7 @@ class QPolicy:
         self._sensing: list[FloatArray] = []
         self._flight: list[FloatArray] = []
         self._prev_pos: FloatArray | None = None
+        self._team: tuple[int, ...] | None = None
         self.intent_log = self._strategy.intent_log
 
     # ------------------------------------------------------------------ stage games
@@ -304,6 +305,13 @@ class QPolicy:
         speeds = np.array([u.speed_mps for u in snapshot.uavs])
         radius = np.array([u.sensing_radius_m for u in snapshot.uavs])
         n = len(pos)
+        team = tuple(u.uav_id for u in snapshot.uavs)
+        if team != self._team:
+            # A companion hears its teammates one by one, and may lose one: the per-UAV records
+            # of the steps before (eq. 23's last step, eq. 30's sensing and flight) belong to
+            # another team, so they start again rather than pair the wrong UAVs.
+            self._last, self._sensing, self._flight, self._prev_pos = [], [], [], None
+            self._team = team
         aims = np.array([p.virtual_point_m for p in info.plans])
         self._world = world
         d_uo, d_s, _, partner = self._distances(pos, world)

@@ -852,9 +852,18 @@ def test_a_team_that_changes_starts_its_per_uav_records_again(small_mapping):
     from planner.sim.simulator import build_snapshot
     from planner.world.geometry import WorldMap
 
-    sc, snap = _three_uavs(small_mapping)
+    from planner.sim.snapshot import TrackView
+
+    sc, _ = _three_uavs(small_mapping)
     world = WorldMap.from_scenario(sc)
     two = replace(sc, uavs=sc.uavs[:2])
+    # One target among the UAVs, so that eq. (30)'s sensing record is kept every step too.
+    times = np.array([0.0, 1.0])
+    track = TrackView.from_history("T1", times, np.array([[80.0, 40.0], [81.0, 40.0]]),
+                                   np.array([[1.0, 0.0], [1.0, 0.0]]))  # fmt: skip
+
+    def snap(step, poses, team=sc):
+        return build_snapshot(team, world, step, float(step), poses, (track,))
 
     def policy():
         q = QPolicy(kind="nashq", learning=True, epsilon=0.0, sigma=0.5, gamma=0.8)
@@ -864,16 +873,18 @@ def test_a_team_that_changes_starts_its_per_uav_records_again(small_mapping):
 
     q = policy()
     before = q.q.copy()
-    q.decide(build_snapshot(two, world, 0, 0.0, _POSES0[:2], ()))
-    assert len(q._last) == 2
+    q.decide(snap(0, _POSES0[:2], two))
+    assert len(q._last) == 2 and len(q._sensing) == 1
     grown = q.decide(snap(1, _POSES1))  # three UAVs now
     assert np.array_equal(q.q, before)  # nothing learnt across the change
     assert len(q._last) == 3 and q._flight == []
+    assert len(q._sensing) == 1 and q._sensing[0].shape == (3,)
     fresh = policy()
     assert grown.tolist() == fresh.decide(snap(1, _POSES1)).tolist()
     q.decide(snap(2, _POSES0))  # the same team again: learning and the flight record go on
     assert not np.array_equal(q.q, before)
     assert len(q._flight) == 1 and q._flight[0].shape == (3,)
     changed = q.q.copy()
-    q.decide(build_snapshot(two, world, 3, 3.0, _POSES1[:2], ()))  # one falls silent
+    q.decide(snap(3, _POSES1[:2], two))  # one falls silent
     assert np.array_equal(q.q, changed) and len(q._last) == 2 and q._flight == []
+    assert len(q._sensing) == 1 and q._sensing[0].shape == (2,)

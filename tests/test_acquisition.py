@@ -156,7 +156,8 @@ def test_a_pursuer_forgets_its_def6_point(small_mapping, planner_snapshot):
     snap = _two_targets(sc, planner_snapshot)
     policy = StrategyPolicy()
     policy.reset(sc, np.random.default_rng(0))
-    policy._virtual[1] = ("T1", "trunk", np.array([5.0, 5.0]))
+    pursuer = snap.uavs[1].uav_id  # the records are kept by UAV id
+    policy._virtual[pursuer] = ("T1", "trunk", np.array([5.0, 5.0]))
     policy.decide(snap)
     assert policy.last_info.plans[1].case == ACQUIRE
-    assert 1 not in policy._virtual
+    assert pursuer not in policy._virtual

@@ -558,3 +558,39 @@ def test_the_shipped_joint_policy_flies_a_generated_scenario_it_never_saw(tmp_pa
     # One choice per UAV every 5 steps once a target is known.
     assert 0 < policy.decisions <= 8 * len(scenario.uavs)
     assert run_metrics(record).min_uav_separation_m >= scenario.algorithm.d_min_m
+
+
+def test_a_team_that_changes_closes_its_held_choices_unlearnt(small_mapping):
+    """A companion's team can change between steps with its size kept: UAV 2 falls silent and
+    UAV 3 is heard in the same step. The choices held were made by (1, 2): the step across the
+    change updates no Q entry and the choice is a fresh policy's. The next step, with the same
+    team, learns again. (Before, only the count was compared, and UAV 2's choice was learnt
+    as UAV 3's.)"""
+    from dataclasses import replace
+
+    pursue = OPTIONS.index("pursue")
+    sc = scenario_from_mapping(small_mapping, "small")
+    other = replace(sc, uavs=(sc.uavs[0], replace(sc.uavs[1], uav_id=3)))
+    world = WorldMap.from_scenario(sc)
+
+    def snap(team, k):
+        return build_snapshot(team, world, k, float(k),
+                              [(60.0 + 2 * k, 30.0, 0.0), (60.0 + 2 * k, 90.0, 0.0)],
+                              (_track("T1", 100.0 + 2 * k, 30.0, 2.0, 0.0, float(k)),))  # fmt: skip
+
+    def policy():
+        pol = JointChoicePolicy(learning=True, sigma=0.5, gamma=0.8)
+        pol.reset(sc, np.random.default_rng(0))
+        pol.q[:, :, pursue, pursue] = 20.0
+        return pol
+
+    pol = policy()
+    before = pol.q.copy()
+    pol.decide(snap(sc, 0))
+    assert len(pol._last) == 2
+    action = pol.decide(snap(other, 1))
+    assert np.array_equal(pol.q, before)  # nothing learnt across the change
+    fresh = policy()
+    assert action.tolist() == fresh.decide(snap(other, 1)).tolist()
+    pol.decide(snap(other, 2))
+    assert not np.array_equal(pol.q, before) and pol.visits.sum() == 2

@@ -382,3 +382,34 @@ def test_integer_paths_give_float_points():
     assert advance_along(np.array([[4, 5]]), np.array([0, 0]), 1.0).dtype == np.float64
     out = advance_along(np.array([[0, 0], [10, 0]]), np.array([2, 0]), 0.5)
     assert out.tolist() == [2.5, 0.0]
+
+
+@pytest.mark.slow
+def test_a_team_heard_in_another_order_flies_the_same():
+    """A companion lists its team in the order it hears it, which can change from one step to
+    the next. Def. 6's virtual tracking points move on from the UAV's own point of the step
+    before, so they are kept by UAV id: the same team in reverse order gets the same actions
+    and points, each to its UAV. Scenario 1, world seed 0, strategy seed 1: at step 44 UAVs 1
+    and 4 had followed the same curve (target, branch) the step before, so a record kept by
+    place in the list moves the wrong UAV's point (found so: the old code differed there)."""
+    import copy
+    from dataclasses import replace
+
+    from planner.sim.simulator import LiveRun
+    from uavtrack.config_io import load_scenario
+
+    sc = load_scenario("configs/scenario1.yaml")
+    live = LiveRun(sc, WorldMap.from_scenario(sc), np.random.default_rng(0))
+    policy = StrategyPolicy()
+    policy.reset(sc, np.random.default_rng(1))
+    for _ in range(44):
+        snap = live.snapshot()
+        live.apply(snap, policy.decide(snap))
+    snap = live.snapshot()
+    heard = copy.deepcopy(policy)
+    want = policy.decide(snap)
+    got = heard.decide(replace(snap, uavs=snap.uavs[::-1]))
+    np.testing.assert_allclose(got[::-1], want, atol=1e-12)
+    points = [p.virtual_point_m for p in policy.last_info.plans]
+    np.testing.assert_allclose([p.virtual_point_m for p in heard.last_info.plans][::-1], points,
+                               atol=1e-12)  # fmt: skip

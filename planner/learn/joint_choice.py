@@ -175,6 +175,7 @@ class JointChoicePolicy:
         self.strategy.reset(scenario, strategy_rng)
         self._rng = own
         self._last: list[_Choice] = []
+        self._team: tuple[int, ...] | None = None  # the UAV ids ``_last`` belongs to
         self.last_options = []
         self.last_info = None
 
@@ -236,7 +237,12 @@ class JointChoicePolicy:
             self._last, self.last_options = [], []
             return base
         own, partner, p_ij, p_ji, nearest, senses = self._states(snapshot)
-        if self._last and len(self._last) == n:
+        team = tuple(u.uav_id for u in snapshot.uavs)
+        if team != self._team:
+            # A companion hears its teammates one by one, and may lose one: the held choices
+            # belong to another team (the same count may be other UAVs), so they close unlearnt.
+            self._last, self._team = [], team
+        if self._last:
             # Semi-MDP bookkeeping (options held for ``commit_steps``): the discounted reward
             # of the step that has just ended.
             if self.learning:
@@ -247,7 +253,7 @@ class JointChoicePolicy:
                                  nearest)  # fmt: skip
         # The held choices close (eq. 23-24) before the next are made: each update, and then
         # each choice, sees the table as the updates before it left it.
-        if self.learning and self._last and len(self._last) == n:
+        if self.learning and self._last:
             for i, last in enumerate(self._last):
                 j = int(partner[i])
                 a, b = self._game(int(own[i]), int(p_ij[i]), int(own[j]), int(p_ji[i]))

@@ -333,6 +333,7 @@ class StrategyPolicy:
         self._scenario = scenario
         self._memory = BranchMemory()
         self._pending: dict[str, _Pending] = {}
+        # Def. 6 virtual tracking points by UAV id (a companion's team can change order).
         self._virtual: dict[int, tuple[str | None, str, FloatArray]] = {}
         self.intent_log = []
         self.last_info = None
@@ -449,10 +450,10 @@ class StrategyPolicy:
             plan = relay[i] if relay is not None and relay[i].target >= 0 else None
             choice: Choice | None = None
             if i in pursuing:
-                self._virtual.pop(i, None)
+                self._virtual.pop(uav.uav_id, None)
                 plan, vp = None, track_pos[pursuing[i]].copy()
             elif plan is not None:
-                self._virtual.pop(i, None)
+                self._virtual.pop(uav.uav_id, None)
                 vp = plan_aim_m(plan, pos[i], RELAY_LEAD_M)
             else:
                 choice = self._def6_choice(i, uav, predictions, owners, pos[i], a.dt_p_bar_s)
@@ -598,7 +599,7 @@ class StrategyPolicy:
             # earliest place on a target's trunk line, up to the intercept horizon ahead, where
             # the UAV can have it in range in time (the target met soonest); if there is none,
             # the place where the UAV comes closest to that.
-            self._virtual.pop(i, None)
+            self._virtual.pop(snapshot.uavs[i].uav_id, None)
             if not predictions:
                 h = snapshot.uavs[i].heading_rad
                 return position_m + 10.0 * np.array([math.cos(h), math.sin(h)])
@@ -615,10 +616,11 @@ class StrategyPolicy:
                     best_key, aim = key, pts[k]
             return np.asarray(aim, dtype=float).copy()
         key = (choice.target_id, choice.branch)
-        prev = self._virtual.get(i)
+        uav_id = snapshot.uavs[i].uav_id
+        prev = self._virtual.get(uav_id)
         if prev is not None and (prev[0], prev[1]) == key:
             vp = advance_along(choice.path_m, prev[2], speed_mps * dt_s)
         else:
             vp = choice.path_m[0].copy()
-        self._virtual[i] = (choice.target_id, choice.branch, vp)
+        self._virtual[uav_id] = (choice.target_id, choice.branch, vp)
         return vp

@@ -13,6 +13,7 @@ from planner.config import scenario_from_mapping
 from planner.sim.simulator import Simulator
 from planner.sim.snapshot import Snapshot, TrackView, UavPose, frozen_array
 from planner.tactics.lookahead import (
+    PURSUE_LEADS_S,
     Candidate,
     LookaheadPolicy,
     best_responses,
@@ -26,6 +27,7 @@ from planner.tactics.lookahead import (
     padded_routes,
     sample_branches,
     spread_m,
+    strategy_aims_m,
 )
 from planner.tactics.strategy_policy import Steering, StrategyPolicy, flown_info
 from planner.world.geometry import WorldMap
@@ -376,15 +378,29 @@ def test_it_leaves_a_target_it_cannot_keep_for_one_it_can():
         [_uav(1, 150.0, 150.0, math.pi / 2)],
         [_track("T1", (150.0, 166.0), (0.0, 3.0)), _track("T2", (150.0, 82.0), (0.0, 1.0))],
     )
-    policy = LookaheadPolicy(growth=0.0)  # the targets' futures spread by σ₀ = 0.32 m only
-    policy.reset(None, np.random.default_rng(0))
-    action = policy.decide(snap)
-    scores = policy.last_candidates[0]
+    # With the pursuit candidates (off by default) first: the targets' futures spread by
+    # σ₀ = 0.32 m only.
+    chaser = LookaheadPolicy(growth=0.0, pursue_leads_s=PURSUE_LEADS_S)
+    chaser.reset(None, np.random.default_rng(0))
+    chaser.decide(snap)
+    scores = chaser.last_candidates[0]
     for_t1 = [v for kind, target, v in scores if target == 0]
     for_t2 = [v for kind, target, v in scores if target == 1 and kind == "pursue"]
     assert len(for_t1) == 7 and max(for_t1) == 0.0  # 2 pursuits and 5 meeting points, all useless
     # Pursuing T2: closing at 2.5 m/s after the half-turn (two steps of 90°) from 60 m to 20 m
     # takes about 16 steps of the 30: about 14 covered, less the spread of the samples.
+    assert 10.0 < max(for_t2) <= 15.0
+    assert (chaser.last_choice[0].kind, chaser.last_choice[0].target) == ("pursue", 1)
+    # By default there is no pursuit: flying to where T2 will be 5 s from now (and waiting
+    # there) closes on it as fast, and covers as much.
+    policy = LookaheadPolicy(growth=0.0)
+    policy.reset(None, np.random.default_rng(0))
+    action = policy.decide(snap)
+    scores = policy.last_candidates[0]
+    for_t1 = [v for kind, target, v in scores if target == 0]
+    for_t2 = [v for kind, target, v in scores if target == 1]
+    assert [kind for kind, _, _ in scores].count("pursue") == 0
+    assert len(for_t1) == 5 and max(for_t1) == 0.0  # 5 meeting points, all useless
     assert 10.0 < max(for_t2) <= 15.0
     # The strategy alone sends its only UAV after the nearer lost target, T1 (acquisition), which
     # it can never catch; the look-ahead turns round for T2 at the turn limit instead.
@@ -398,8 +414,9 @@ def test_it_leaves_a_target_it_cannot_keep_for_one_it_can():
     # plan; T2 is 60 m away, out of the 20 m disc: red.
     flown = policy.last_info.plans[0]
     choice = policy.last_choice[0]
-    assert (flown.state, flown.case, flown.target_id) == ("red", "pursue", "T2") == (
+    assert (flown.state, flown.case, flown.target_id) == ("red", "meet", "T2") == (
         "red", choice.kind, "T2")  # fmt: skip
+    assert choice.lead_s == 5.0
     assert flown.virtual_point_m.tolist() == choice.aims_m[0].tolist()
     assert flown.action_rad == float(action[0])
 
@@ -447,7 +464,7 @@ def _two_targets_snapshot():
 
 def test_the_candidates_of_each_uav_and_where_they_aim():
     snap = _two_targets_snapshot()
-    policy = LookaheadPolicy(growth=0.0)
+    policy = LookaheadPolicy(growth=0.0, pursue_leads_s=PURSUE_LEADS_S)
     policy.reset(None, np.random.default_rng(1))
     policy.decide(snap)
     info = policy.strategy.last_info
@@ -471,8 +488,14 @@ def test_the_candidates_of_each_uav_and_where_they_aim():
             want += [("meet", i, t) for t in (5.0, 10.0, 20.0, 30.0, 45.0)]
         assert kinds == want
         assert all(c.aims_m.shape == (h, 2) for c in cs)
-        np.testing.assert_array_equal(cs[0].aims_m, np.repeat(info.plans[j].virtual_point_m[None], h, 0))
+        # The strategy's plan, rolled out as the strategy flies it (strategy_aims_m, by hand
+        # below), from the virtual point it flies at now.
         u = snap.uavs[j]
+        vp = info.plans[j].virtual_point_m
+        want_aims = strategy_aims_m(u.position_m, u.speed_mps, snap.dt_s, vp,
+                                    *policy.strategy.last_aim_sources[j], h)  # fmt: skip
+        np.testing.assert_array_equal(cs[0].aims_m, want_aims)
+        np.testing.assert_array_equal(cs[0].aims_m[0], vp)
         ahead = u.position_m + 1e3 * np.array([math.cos(u.heading_rad), math.sin(u.heading_rad)])
         np.testing.assert_allclose(cs[1].aims_m, np.repeat(ahead[None], h, 0))
     # T1's only path starts where the track is ((100, 140) at t = 20 s) and runs east at
@@ -766,7 +789,7 @@ def test_branches_below_a_quarter_get_no_candidates_unless_most_likely():
     for cs in cands:
         got = {c.branch for c in cs if c.target == 0}
         assert got == want
-        assert len([c for c in cs if c.target == 0]) == 7 * len(want)
+        assert len([c for c in cs if c.target == 0]) == 5 * len(want)  # 5 meeting points
         for c in cs:
             if c.target == 0 and c.kind == "meet" and c.lead_s == 20.0:
                 k = int(np.searchsorted(lead_grid, 20.0))
@@ -788,3 +811,69 @@ def test_with_line_of_sight_a_target_behind_an_obstacle_counts_less():
         policy.decide(snap)
         values[los] = np.array([v for _, _, v in policy.last_candidates[0]])
     assert (values[True] <= values[False]).all() and (values[True] < values[False]).any()
+
+
+def test_the_strategys_plan_is_rolled_out_as_the_strategy_flies_it():
+    """strategy_aims_m by hand, V = 2 m/s, Δt = 1 s, 4 steps.
+    - A relay plan from (0, 0) to meet at (4, 0), then along +y: arrival τ = 2 s, so (2, 0),
+      (4, 0), then (4, 2), (4, 4).
+    - A Def. 6 choice on the curve (0, 0) → (10, 0) → (10, 10) with P̃ at (6, 0): P̃ now, then
+      2 m further each step round the corner: (6, 0), (8, 0), (10, 0), (10, 2); from (9, 0), the
+      curve's end holds it: (9, 0), (10, 1), (10, 3), (10, 5); from (10, 9): (10, 9), (10, 10)...
+    - Neither (a pursuer, a UAV not involved): P̃ held."""
+    from planner.tactics.relay import RelayPlan
+    from planner.tactics.strategy import Choice
+
+    plan = RelayPlan(0, 2.0, np.array([4.0, 0.0]), 2.0, np.array([0.0, 1.0]), 1.0)
+    got = strategy_aims_m(np.zeros(2), 2.0, 1.0, np.array([4.0, 0.0]), plan, None, 4)
+    np.testing.assert_allclose(got, [[2.0, 0.0], [4.0, 0.0], [4.0, 2.0], [4.0, 4.0]])
+    curve = Choice("b", "T1", "trunk", np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 10.0]]))
+    got = strategy_aims_m(np.zeros(2), 2.0, 1.0, np.array([6.0, 0.0]), None, curve, 4)
+    np.testing.assert_allclose(got, [[6.0, 0.0], [8.0, 0.0], [10.0, 0.0], [10.0, 2.0]])
+    got = strategy_aims_m(np.zeros(2), 2.0, 1.0, np.array([9.0, 0.0]), None, curve, 4)
+    np.testing.assert_allclose(got, [[9.0, 0.0], [10.0, 1.0], [10.0, 3.0], [10.0, 5.0]])
+    got = strategy_aims_m(np.zeros(2), 2.0, 1.0, np.array([10.0, 9.0]), None, curve, 3)
+    np.testing.assert_allclose(got, [[10.0, 9.0], [10.0, 10.0], [10.0, 10.0]])
+    # A relay plan overrides the curve (the strategy flies the plan), and with neither P̃ holds.
+    got = strategy_aims_m(np.zeros(2), 2.0, 1.0, np.array([4.0, 0.0]), plan, curve, 2)
+    np.testing.assert_allclose(got, [[2.0, 0.0], [4.0, 0.0]])
+    got = strategy_aims_m(np.zeros(2), 2.0, 1.0, np.array([3.0, 7.0]), None, None, 3)
+    np.testing.assert_array_equal(got, [[3.0, 7.0]] * 3)
+
+
+@pytest.mark.slow
+def test_the_strategy_candidate_follows_each_uavs_own_plan():
+    """On the paper's scenario 2 (world seed 0), by step 20 some UAVs fly relay plans and some
+    Def. 6 choices: each UAV's strategy candidate is its own plan rolled out, and a relay plan's
+    rollout moves (where holding its aim point would not)."""
+    from planner.sim.simulator import LiveRun
+    from uavtrack.config_io import load_scenario
+
+    sc = load_scenario("configs/scenario2.yaml")
+    live = LiveRun(sc, WorldMap.from_scenario(sc), np.random.default_rng(0))
+    policy = LookaheadPolicy()
+    policy.reset(sc, np.random.default_rng(1))
+    for _ in range(20):
+        snap = live.snapshot()
+        live.apply(snap, policy.decide(snap))
+    snap = live.snapshot()
+    policy.decide(snap)
+    sources = policy.strategy.last_aim_sources
+    assert len(sources) == len(snap.uavs)
+    kinds = {("relay" if p is not None else "def6" if c is not None else "none") for p, c in sources}
+    assert "relay" in kinds
+    info = policy.strategy.last_info
+    h = policy.horizon_steps
+    grid = snap.dt_s * np.arange(1, h + 1)
+    lead_grid = np.unique(np.concatenate([grid, [5.0, 10.0, 20.0, 30.0, 45.0]]))
+    _, modes, _, _ = policy._futures(snap, policy.strategy.last_predictions, grid, lead_grid)
+    cands = policy._candidates(snap, info, modes, lead_grid, grid, snap.uav_positions_m(),
+                               snap.uav_headings_rad())  # fmt: skip
+    for j, (plan, choice) in enumerate(sources):
+        u = snap.uavs[j]
+        want = strategy_aims_m(u.position_m, u.speed_mps, snap.dt_s,
+                               info.plans[j].virtual_point_m, plan, choice, h)  # fmt: skip
+        np.testing.assert_array_equal(cands[j][0].aims_m, want)
+        if plan is not None:
+            # It flies on after its meeting point (V·(H - 1) along its two legs).
+            assert np.linalg.norm(want[-1] - want[0]) > 0.5 * u.speed_mps * (h - 1)

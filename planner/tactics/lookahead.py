@@ -9,12 +9,15 @@ set of candidate manoeuvres is rolled out over ``horizon_steps`` decision steps 
 kinematics (:func:`planner.world.kinematics.uav_step`, the simulator's own), all UAVs' candidates
 in one batch:
 
-- ``strategy``: fly at the point the strategy policy aims at (its action is flown unchanged);
+- ``strategy``: the strategy policy's own plan, rolled out as the strategy flies it
+  (:func:`strategy_aims_m`: a relay plan's meeting point, then along the target; a Def. 6
+  virtual point moving along its curve at V; otherwise the point it aims at). If this
+  candidate is kept, the strategy's action is flown unchanged;
 - ``hold``: keep the heading;
-- ``pursue`` target i: aim at where target i is predicted to be ``lead`` seconds later
-  (0 and 10 s), at each step of the rollout;
 - ``meet`` target i: fly to where target i is predicted to be in τ seconds (5-45 s) and wait
-  there: "wait where the target must pass".
+  there: "wait where the target must pass";
+- ``pursue`` target i (off unless ``pursue_leads_s`` asks for it): aim at where target i is
+  predicted to be ``lead`` seconds later, at each step of the rollout.
 
 Each target's future is a set of sample trajectories (:func:`future_samples`): the predicted paths
 of eq. (6) (the trunk line and its branches round an obstacle, with their probabilities) continued
@@ -47,6 +50,8 @@ from numpy.typing import NDArray
 from planner.config import Scenario
 from planner.partition.mda import route_polylines
 from planner.sim.snapshot import Snapshot
+from planner.tactics.relay import RelayPlan, plan_positions
+from planner.tactics.strategy import Choice, advance_along
 from planner.tactics.strategy_policy import (
     StrategyInfo,
     StrategyPolicy,
@@ -59,7 +64,9 @@ from planner.world.kinematics import uav_step, wrap_angle_rad
 
 FloatArray = NDArray[np.float64]
 
-#: Seconds ahead a ``pursue`` candidate aims (0: the target's predicted position now).
+#: Seconds ahead a ``pursue`` candidate aims (0: the target's predicted position now), when
+#: :attr:`LookaheadPolicy.pursue_leads_s` asks for them (off by default: docs/lookahead.md,
+#: eleventh round).
 PURSUE_LEADS_S = (0.0, 10.0)
 #: Seconds ahead of the place a ``meet`` candidate flies to and waits at.
 MEET_LEADS_S = (5.0, 10.0, 20.0, 30.0, 45.0)
@@ -157,6 +164,42 @@ def future_samples(
     out[..., 0] = np.clip(out[..., 0], 0.0, world.width_m)
     out[..., 1] = np.clip(out[..., 1], 0.0, world.height_m)
     return out
+
+
+def strategy_aims_m(
+    position_m: FloatArray,
+    speed_mps: float,
+    dt_s: float,
+    virtual_point_m: FloatArray,
+    plan: RelayPlan | None,
+    choice: Choice | None,
+    steps: int,
+) -> FloatArray:
+    """The aims (steps, 2) that roll the strategy's own plan out as the strategy flies it, one
+    per step of the horizon:
+
+    - a relay plan (planner/tactics/relay.py): the plan's own positions at the end of each step,
+      straight to its meeting point at V, then along the target's direction (Theorem 1);
+    - a Def. 6 choice: the virtual point P̃ moving along its curve at V, as the strategy moves
+      it from one step to the next (:func:`planner.tactics.strategy.advance_along`): P̃ now,
+      then V·Δt further each step, clamped at the curve's end;
+    - neither (a pursuer at the estimate, a UAV not involved): P̃, held.
+
+    >>> path = np.array([[0.0, 0.0], [20.0, 0.0]])
+    >>> choice = Choice("b", "T1", "trunk", path)
+    >>> strategy_aims_m(np.zeros(2), 2.0, 1.0, np.array([10.0, 0.0]), None, choice, 3).tolist()
+    [[10.0, 0.0], [12.0, 0.0], [14.0, 0.0]]
+    """
+    vp = np.asarray(virtual_point_m, dtype=float)
+    if plan is not None:
+        grid = dt_s * np.arange(1, steps + 1)
+        pos, _ = plan_positions(position_m, speed_mps, plan.meeting_point_m[None],
+                                plan.along[None], grid)  # fmt: skip
+        return pos[0]
+    if choice is not None:
+        step_m = speed_mps * dt_s
+        return np.stack([advance_along(choice.path_m, vp, step_m * k) for k in range(steps)])
+    return np.repeat(vp[None], steps, axis=0)
 
 
 def fly_toward(
@@ -356,6 +399,10 @@ class LookaheadPolicy:
     switch_margin: float = 0.5
     #: At most this many nearest targets get candidates of their own per UAV.
     targets_per_uav: int = 4
+    #: The leads of the ``pursue`` candidates (:data:`PURSUE_LEADS_S` to fly them); none by
+    #: default: with the strategy's plan rolled out as it flies, they lost more than they
+    #: gained on development maps (docs/lookahead.md, eleventh round).
+    pursue_leads_s: tuple[float, ...] = ()
     #: Count a sample as covered only with a clear line of sight to its branch's mean.
     line_of_sight: bool = False
     #: Roll a candidate with one fixed aim out along its MDA route round the obstacles (False:
@@ -398,7 +445,8 @@ class LookaheadPolicy:
         h = self.horizon_steps
         grid = dt * np.arange(1, h + 1)
         lead_grid = np.unique(
-            np.concatenate([grid, grid + PURSUE_LEADS_S[-1], np.asarray(MEET_LEADS_S)])
+            np.concatenate([grid, *(grid + lead for lead in self.pursue_leads_s),
+                            np.asarray(MEET_LEADS_S)])  # fmt: skip
         )
         futures, modes_on_lead, means, branch_of = self._futures(snapshot, preds, grid, lead_grid)
         pos = snapshot.uav_positions_m()
@@ -460,7 +508,8 @@ class LookaheadPolicy:
         paths = np.empty((len(flat), self.horizon_steps, 2))
         routed = np.zeros(len(flat), dtype=bool)
         if self.route_rollouts and snapshot.world.polygons:
-            routed[:] = [c.kind in FIXED_AIM for c in flat]
+            routed[:] = [c.kind in FIXED_AIM and bool((c.aims_m == c.aims_m[0]).all())
+                         for c in flat]  # fmt: skip
         rest = np.flatnonzero(~routed)
         if len(rest):
             paths[rest] = fly_toward(
@@ -535,10 +584,13 @@ class LookaheadPolicy:
         """Per UAV: its candidates, the strategy's first."""
         h = len(grid)
         track_pos = snapshot.track_positions_m()
+        sources = self.strategy.last_aim_sources
         out = []
         for j, uav in enumerate(snapshot.uavs):
             vp = np.asarray(info.plans[j].virtual_point_m, dtype=float)
-            cs = [Candidate("strategy", None, 0, 0.0, np.repeat(vp[None], h, axis=0))]
+            plan, choice = sources[j] if sources else (None, None)
+            aims = strategy_aims_m(pos[j], uav.speed_mps, snapshot.dt_s, vp, plan, choice, h)
+            cs = [Candidate("strategy", None, 0, 0.0, aims)]
             ahead = pos[j] + 1e3 * np.array([math.cos(head[j]), math.sin(head[j])])
             cs.append(Candidate("hold", None, 0, 0.0, np.repeat(ahead[None], h, axis=0)))
             near = np.argsort(np.linalg.norm(track_pos - pos[j], axis=1), kind="stable")
@@ -547,7 +599,7 @@ class LookaheadPolicy:
                 for b in range(len(probs)):
                     if probs[b] < MIN_BRANCH_PROBABILITY and b != int(np.argmax(probs)):
                         continue
-                    for lead in PURSUE_LEADS_S:
+                    for lead in self.pursue_leads_s:
                         idx = np.searchsorted(lead_grid, grid + lead - 1e-9)
                         cs.append(Candidate("pursue", int(i), b, lead, on_lead[b][idx]))
                     for lead in MEET_LEADS_S:

@@ -318,6 +318,10 @@ class StrategyPolicy:
     last_predictions: dict[str, TargetPrediction] = field(default_factory=dict)
     #: The last decision's steering (its actions' margins serve the learned policies built on it).
     last_steering: Steering | None = None
+    #: Per UAV of the last decision, what its aim came from: its relay plan, or its Def. 6
+    #: choice (the curve its virtual point moves along), or neither (a pursuer, or not
+    #: involved). How the look-ahead rolls the strategy's own plan out.
+    last_aim_sources: list[tuple[RelayPlan | None, Choice | None]] = field(default_factory=list)
 
     def reset(self, scenario: Scenario, rng: np.random.Generator) -> None:
         del rng  # deterministic
@@ -339,6 +343,7 @@ class StrategyPolicy:
         self.last_info = None
         self.last_predictions = {}
         self.last_steering = None
+        self.last_aim_sources = []
 
     def planning_map(self, world: WorldMap, d_min_m: float, resolution_m: float) -> PlanningMap:
         key = (id(world), float(d_min_m), float(resolution_m))
@@ -470,6 +475,7 @@ class StrategyPolicy:
             aims.append((plan, choice, vp))
         steer = steer_toward(snapshot, pm, np.array([vp for _, _, vp in aims]))
         self.last_steering = steer
+        self.last_aim_sources = [(plan, choice) for plan, choice, _ in aims]
         plans = []
         actions = steer.action_rad
         for i, uav in enumerate(snapshot.uavs):

@@ -413,3 +413,15 @@ def test_a_team_heard_in_another_order_flies_the_same():
     points = [p.virtual_point_m for p in policy.last_info.plans]
     np.testing.assert_allclose([p.virtual_point_m for p in heard.last_info.plans][::-1], points,
                                atol=1e-12)  # fmt: skip
+
+
+def test_advance_along_several_distances_at_once():
+    """Each of several distances gives the point it gives alone, clamped at the end."""
+    path = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 10.0]])
+    got = advance_along(path, np.array([3.0, -2.0]), np.array([0.0, 1.0, 9.0, 30.0]))
+    np.testing.assert_allclose(got, [[3.0, 0.0], [4.0, 0.0], [10.0, 2.0], [10.0, 10.0]])
+    for d, row in zip([0.0, 1.0, 9.0, 30.0], got, strict=True):
+        assert advance_along(path, np.array([3.0, -2.0]), d).tolist() == row.tolist()
+    single = np.array([[5.0, 6.0]])
+    assert advance_along(single, np.zeros(2), np.array([1.0, 2.0])).tolist() == [[5.0, 6.0]] * 2
+    assert advance_along(single, np.zeros(2), 1.0).shape == (2,)

@@ -198,7 +198,7 @@ def strategy_aims_m(
         return pos[0]
     if choice is not None:
         step_m = speed_mps * dt_s
-        return np.stack([advance_along(choice.path_m, vp, step_m * k) for k in range(steps)])
+        return advance_along(choice.path_m, vp, step_m * np.arange(steps))
     return np.repeat(vp[None], steps, axis=0)
 
 

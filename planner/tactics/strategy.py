@@ -163,12 +163,16 @@ def choose_curve(
     return Choice(case, c.target_id, c.branch, tails[longest])
 
 
-def advance_along(path_m: FloatArray, start_m: FloatArray, distance_m: float) -> FloatArray:
+def advance_along(
+    path_m: FloatArray, start_m: FloatArray, distance_m: float | FloatArray
+) -> FloatArray:
     """The point ``distance_m`` further along a polyline from the projection of ``start_m`` onto
-    it (clamped at the polyline's end): how the virtual tracking point P̃ moves at V."""
+    it (clamped at the polyline's end): how the virtual tracking point P̃ moves at V. Several
+    distances (K,) give the K points (K, 2), each the one that distance alone gives."""
     pts = np.asarray(path_m, dtype=float)
+    dist = np.asarray(distance_m, dtype=float)
     if len(pts) == 1:
-        return pts[0].copy()
+        return np.broadcast_to(pts[0], dist.shape + (2,)).copy()
     seg = np.diff(pts, axis=0)
     seg_len = np.linalg.norm(seg, axis=1)
     cum = np.concatenate([[0.0], np.cumsum(seg_len)])
@@ -176,5 +180,5 @@ def advance_along(path_m: FloatArray, start_m: FloatArray, distance_m: float) ->
     t = np.clip(np.einsum("ij,ij->i", rel, seg) / np.maximum(seg_len**2, 1e-12), 0.0, 1.0)
     proj = pts[:-1] + seg * t[:, None]
     k = int(np.argmin(np.linalg.norm(proj - start_m, axis=1)))
-    s = min(cum[k] + t[k] * seg_len[k] + distance_m, cum[-1])
-    return np.array([np.interp(s, cum, pts[:, 0]), np.interp(s, cum, pts[:, 1])])
+    s = np.minimum(cum[k] + t[k] * seg_len[k] + dist, cum[-1])
+    return np.stack([np.interp(s, cum, pts[:, 0]), np.interp(s, cum, pts[:, 1])], axis=-1)

@@ -463,14 +463,13 @@ class StrategyPolicy:
             else:
                 choice = self._def6_choice(i, uav, predictions, owners, pos[i], a.dt_p_bar_s)
                 vp = self._virtual_point(
-                    i,
+                    uav,
                     choice,
                     predictions,
                     pos[i],
                     uav.sensing_radius_m,
                     uav.speed_mps,
                     snapshot.dt_s,
-                    snapshot,
                 )
             aims.append((plan, choice, vp))
         steer = steer_toward(snapshot, pm, np.array([vp for _, _, vp in aims]))
@@ -591,23 +590,23 @@ class StrategyPolicy:
 
     def _virtual_point(
         self,
-        i: int,
+        uav: UavPose,
         choice: Choice | None,
         predictions: dict[str, TargetPrediction],
         position_m: FloatArray,
         sensing_radius_m: float,
         speed_mps: float,
         dt_s: float,
-        snapshot: Snapshot,
     ) -> FloatArray:
+        """Def. 6's P̃ for ``uav`` (its record, P̃ of the step before, kept by its id)."""
         if choice is None:
             # Fig. 6a: not involved. Move "along the direction of the target": head for the
             # earliest place on a target's trunk line, up to the intercept horizon ahead, where
             # the UAV can have it in range in time (the target met soonest); if there is none,
             # the place where the UAV comes closest to that.
-            self._virtual.pop(snapshot.uavs[i].uav_id, None)
+            self._virtual.pop(uav.uav_id, None)
             if not predictions:
-                h = snapshot.uavs[i].heading_rad
+                h = uav.heading_rad
                 return position_m + 10.0 * np.array([math.cos(h), math.sin(h)])
             best_key: tuple[float, float] | None = None
             aim = position_m
@@ -622,11 +621,10 @@ class StrategyPolicy:
                     best_key, aim = key, pts[k]
             return np.asarray(aim, dtype=float).copy()
         key = (choice.target_id, choice.branch)
-        uav_id = snapshot.uavs[i].uav_id
-        prev = self._virtual.get(uav_id)
+        prev = self._virtual.get(uav.uav_id)
         if prev is not None and (prev[0], prev[1]) == key:
             vp = advance_along(choice.path_m, prev[2], speed_mps * dt_s)
         else:
             vp = choice.path_m[0].copy()
-        self._virtual[uav_id] = (choice.target_id, choice.branch, vp)
+        self._virtual[uav.uav_id] = (choice.target_id, choice.branch, vp)
         return vp

@@ -328,3 +328,24 @@ def planner_snapshot():
         return Snapshot(30, 6.0, 1.0, views, poses, world, algorithm)
 
     return make
+
+
+@pytest.fixture
+def flown_to():
+    """A factory: ``flown_to(config, policy, steps)`` resets ``policy`` (strategy seed 1) and
+    flies it ``steps`` decision steps of the scenario ``config`` (world seed 0), and returns the
+    snapshot of the next step, not yet decided on."""
+    from planner.sim.simulator import LiveRun
+    from planner.world.geometry import WorldMap
+    from uavtrack.config_io import load_scenario
+
+    def fly(config: str, policy: Any, steps: int) -> Any:
+        sc = load_scenario(config)
+        live = LiveRun(sc, WorldMap.from_scenario(sc), np.random.default_rng(0))
+        policy.reset(sc, np.random.default_rng(1))
+        for _ in range(steps):
+            snap = live.snapshot()
+            live.apply(snap, policy.decide(snap))
+        return live.snapshot()
+
+    return fly

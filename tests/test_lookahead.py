@@ -842,21 +842,12 @@ def test_the_strategys_plan_is_rolled_out_as_the_strategy_flies_it():
 
 
 @pytest.mark.slow
-def test_the_strategy_candidate_follows_each_uavs_own_plan():
+def test_the_strategy_candidate_follows_each_uavs_own_plan(flown_to):
     """On the paper's scenario 2 (world seed 0), by step 20 some UAVs fly relay plans and some
     Def. 6 choices: each UAV's strategy candidate is its own plan rolled out, and a relay plan's
     rollout moves (where holding its aim point would not)."""
-    from planner.sim.simulator import LiveRun
-    from uavtrack.config_io import load_scenario
-
-    sc = load_scenario("configs/scenario2.yaml")
-    live = LiveRun(sc, WorldMap.from_scenario(sc), np.random.default_rng(0))
     policy = LookaheadPolicy()
-    policy.reset(sc, np.random.default_rng(1))
-    for _ in range(20):
-        snap = live.snapshot()
-        live.apply(snap, policy.decide(snap))
-    snap = live.snapshot()
+    snap = flown_to("configs/scenario2.yaml", policy, 20)
     policy.decide(snap)
     sources = policy.strategy.last_aim_sources
     assert len(sources) == len(snap.uavs)

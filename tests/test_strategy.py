@@ -385,7 +385,7 @@ def test_integer_paths_give_float_points():
 
 
 @pytest.mark.slow
-def test_a_team_heard_in_another_order_flies_the_same():
+def test_a_team_heard_in_another_order_flies_the_same(flown_to):
     """A companion lists its team in the order it hears it, which can change from one step to
     the next. Def. 6's virtual tracking points move on from the UAV's own point of the step
     before, so they are kept by UAV id: the same team in reverse order gets the same actions
@@ -395,17 +395,8 @@ def test_a_team_heard_in_another_order_flies_the_same():
     import copy
     from dataclasses import replace
 
-    from planner.sim.simulator import LiveRun
-    from uavtrack.config_io import load_scenario
-
-    sc = load_scenario("configs/scenario1.yaml")
-    live = LiveRun(sc, WorldMap.from_scenario(sc), np.random.default_rng(0))
     policy = StrategyPolicy()
-    policy.reset(sc, np.random.default_rng(1))
-    for _ in range(44):
-        snap = live.snapshot()
-        live.apply(snap, policy.decide(snap))
-    snap = live.snapshot()
+    snap = flown_to("configs/scenario1.yaml", policy, 44)
     heard = copy.deepcopy(policy)
     want = policy.decide(snap)
     got = heard.decide(replace(snap, uavs=snap.uavs[::-1]))

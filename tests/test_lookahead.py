@@ -834,6 +834,11 @@ def test_the_strategys_plan_is_rolled_out_as_the_strategy_flies_it():
     np.testing.assert_allclose(got, [[9.0, 0.0], [10.0, 1.0], [10.0, 3.0], [10.0, 5.0]])
     got = strategy_aims_m(np.zeros(2), 2.0, 1.0, np.array([10.0, 9.0]), None, curve, 3)
     np.testing.assert_allclose(got, [[10.0, 9.0], [10.0, 10.0], [10.0, 10.0]])
+    # Steps of Δt = 0.5 s: V·Δt = 1 m along the curve, and the plan's positions every 0.5 s.
+    got = strategy_aims_m(np.zeros(2), 2.0, 0.5, np.array([6.0, 0.0]), None, curve, 3)
+    np.testing.assert_allclose(got, [[6.0, 0.0], [7.0, 0.0], [8.0, 0.0]])
+    got = strategy_aims_m(np.zeros(2), 2.0, 0.5, np.array([4.0, 0.0]), plan, None, 3)
+    np.testing.assert_allclose(got, [[1.0, 0.0], [2.0, 0.0], [3.0, 0.0]])
     # A relay plan overrides the curve (the strategy flies the plan), and with neither P̃ holds.
     got = strategy_aims_m(np.zeros(2), 2.0, 1.0, np.array([4.0, 0.0]), plan, curve, 2)
     np.testing.assert_allclose(got, [[2.0, 0.0], [4.0, 0.0]])

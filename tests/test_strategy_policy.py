@@ -317,7 +317,7 @@ def _toward(x0, n=16):
 
 def _vp(policy, choice, predictions, pos=(0.0, 0.0), r=10.0, v=1.0, dt=1.0, snap=None):
     uav = snap.uavs[0] if snap is not None else UavPose(1, frozen_array(pos), 0.0, v, r, 1.0)
-    return policy._virtual_point(uav, choice, predictions, np.asarray(pos, float), r, v, dt)
+    return policy._virtual_point(uav, choice, predictions, dt)
 
 
 def test_not_involved_without_targets_looks_10_m_ahead(small_mapping):
@@ -397,7 +397,7 @@ def test_virtual_point_starts_at_the_curve_then_moves_at_speed(small_mapping):
     np.testing.assert_array_equal(_vp(policy, moved, {}, v=1.5, dt=2.0), [9.0, 1.0])
     # Another UAV's P̃ is its own.
     second = UavPose(2, frozen_array([0.0, 0.0]), 0.0, 1.5, 10.0, 1.0)
-    other = policy._virtual_point(second, c, {}, np.zeros(2), 10.0, 1.5, 2.0)
+    other = policy._virtual_point(second, c, {}, 2.0)
     np.testing.assert_array_equal(other, [0.0, 0.0])
     np.testing.assert_array_equal(_vp(policy, moved, {}, v=1.5, dt=2.0), [12.0, 1.0])
 

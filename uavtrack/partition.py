@@ -64,7 +64,7 @@ def draw_partition(scenario: Scenario, time_s: float, seed: int, out: Path) -> d
         holes.eco_mask,
         pos,
         head,
-        tuple(u.uav_id for u in snap.uavs),
+        snap.uav_ids(),
         radius,
         reach,
         [np.asarray(o.vertices_m) for o in scenario.obstacles],

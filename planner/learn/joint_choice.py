@@ -237,7 +237,7 @@ class JointChoicePolicy:
             self._last, self.last_options = [], []
             return base
         own, partner, p_ij, p_ji, nearest, senses = self._states(snapshot)
-        team = tuple(u.uav_id for u in snapshot.uavs)
+        team = snapshot.uav_ids()
         if team != self._team:
             # A companion hears its teammates one by one, and may lose one: the held choices
             # belong to another team (the same count may be other UAVs), so they close unlearnt.

@@ -305,7 +305,7 @@ class QPolicy:
         speeds = np.array([u.speed_mps for u in snapshot.uavs])
         radius = np.array([u.sensing_radius_m for u in snapshot.uavs])
         n = len(pos)
-        team = tuple(u.uav_id for u in snapshot.uavs)
+        team = snapshot.uav_ids()
         if team != self._team:
             # A companion hears its teammates one by one, and may lose one: the per-UAV records
             # of the steps before (eq. 23's last step, eq. 30's sensing and flight) belong to

@@ -102,6 +102,10 @@ class Snapshot:
     def uav_headings_rad(self) -> FloatArray:
         return np.array([u.heading_rad for u in self.uavs], dtype=float)
 
+    def uav_ids(self) -> tuple[int, ...]:
+        """The team in the order this snapshot lists it (a companion's: the order it heard it)."""
+        return tuple(u.uav_id for u in self.uavs)
+
     def track_positions_m(self) -> FloatArray:
         return np.array([t.position_m for t in self.tracks], dtype=float).reshape(-1, 2)
 

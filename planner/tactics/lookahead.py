@@ -588,7 +588,7 @@ class LookaheadPolicy:
         out = []
         for j, uav in enumerate(snapshot.uavs):
             vp = np.asarray(info.plans[j].virtual_point_m, dtype=float)
-            plan, choice = sources[j] if sources else (None, None)
+            plan, choice = sources[j]
             aims = strategy_aims_m(pos[j], uav.speed_mps, snapshot.dt_s, vp, plan, choice, h)
             cs = [Candidate("strategy", None, 0, 0.0, aims)]
             ahead = pos[j] + 1e3 * np.array([math.cos(head[j]), math.sin(head[j])])

@@ -462,15 +462,7 @@ class StrategyPolicy:
                 vp = plan_aim_m(plan, pos[i], RELAY_LEAD_M)
             else:
                 choice = self._def6_choice(i, uav, predictions, owners, pos[i], a.dt_p_bar_s)
-                vp = self._virtual_point(
-                    uav,
-                    choice,
-                    predictions,
-                    pos[i],
-                    uav.sensing_radius_m,
-                    uav.speed_mps,
-                    snapshot.dt_s,
-                )
+                vp = self._virtual_point(uav, choice, predictions, snapshot.dt_s)
             aims.append((plan, choice, vp))
         steer = steer_toward(snapshot, pm, np.array([vp for _, _, vp in aims]))
         self.last_steering = steer
@@ -593,12 +585,11 @@ class StrategyPolicy:
         uav: UavPose,
         choice: Choice | None,
         predictions: dict[str, TargetPrediction],
-        position_m: FloatArray,
-        sensing_radius_m: float,
-        speed_mps: float,
         dt_s: float,
     ) -> FloatArray:
         """Def. 6's P̃ for ``uav`` (its record, P̃ of the step before, kept by its id)."""
+        position_m = uav.position_m
+        sensing_radius_m, speed_mps = uav.sensing_radius_m, uav.speed_mps
         if choice is None:
             # Fig. 6a: not involved. Move "along the direction of the target": head for the
             # earliest place on a target's trunk line, up to the intercept horizon ahead, where

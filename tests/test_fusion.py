@@ -30,7 +30,7 @@ def test_inverse_covariance_fusion_hand_values():
 def test_filter_uses_gamma_and_identity_h():
     fc = FusionCenter(STATIONS[:1], ["T"], 0.1, 0.5)
     fc.update("T", np.array([[0.0, 0.0, 1.0, 0.0]]))
-    kf = fc.filters[(0, "T")]
+    kf = fc.tracks[(0, "T")].schedule._filter
     assert kf.F.tolist() == transition_matrix(0.1).tolist()
     assert kf.H.tolist() == np.eye(4).tolist()
     assert kf.R.diagonal().tolist() == pytest.approx([9.0, 9.0, 0.25, 0.25])
@@ -89,7 +89,8 @@ def test_filter_matrices_by_hand():
     fc = FusionCenter([st], ["T"], 0.5, 0.7)
     z0 = np.array([10.0, -4.0, 1.5, 0.25])
     fc.update("T", z0[None])
-    kf = fc.filters[(0, "T")]
+    track = fc.tracks[(0, "T")]
+    kf = track.schedule._filter
     # Q = 0.49 * [[1/64, 1/16], [1/16, 1/4]] per axis.
     assert kf.Q == pytest.approx(_textbook_q(0.5, 0.7), abs=1e-15)
     assert kf.Q[0, 0] == pytest.approx(0.49 / 64)
@@ -98,8 +99,8 @@ def test_filter_matrices_by_hand():
     assert kf.Q[0, 1] == 0.0 and kf.Q[0, 3] == 0.0
     # R = diag(6.25, 6.25, 0.16, 0.16); the filter starts on the first observation, P = R.
     assert kf.R == pytest.approx(np.diag([6.25, 6.25, 0.16, 0.16]), abs=1e-15)
-    assert kf.P == pytest.approx(np.diag([6.25, 6.25, 0.16, 0.16]), abs=1e-15)
-    assert kf.x.reshape(4).tolist() == z0.tolist()
+    assert track.P == pytest.approx(np.diag([6.25, 6.25, 0.16, 0.16]), abs=1e-15)
+    assert track.x.reshape(4).tolist() == z0.tolist() and track.observations == 1
     assert kf.F == pytest.approx(np.array(transition_matrix(0.5)), abs=0)
 
 
@@ -252,7 +253,7 @@ def test_station_estimates_only_from_stations_that_observed():
     # Station order, not arrival order; each filter starts on its own first observation.
     assert xs.tolist() == [[5.0, 6.0, 7.0, 8.0], [1.0, 2.0, 3.0, 4.0]]
     assert ps.shape == (2, 4, 4)
-    assert sorted(fc.filters) == [(0, "T"), (2, "T")]
+    assert sorted(fc.tracks) == [(0, "T"), (2, "T")]
     with pytest.raises(KeyError):
         fc.fused("U", 0.0)
 
@@ -263,3 +264,69 @@ def test_station_filter_state_is_a_float_column():
     assert kf.x.shape == (4, 1)
     assert kf.x.dtype == np.float64
     assert kf.x.ravel().tolist() == [1.0, 2.0, 3.0, 4.0]
+
+
+def _filterpy_run(station, zs, dt, q):
+    """filterpy's own filter, predict + update on every observation after the first."""
+    kf = make_station_filter(station, zs[0], dt, q)
+    for z in zs[1:]:
+        kf.predict()
+        kf.update(np.asarray(z, dtype=float).reshape(4, 1))
+    return kf
+
+
+def test_the_shared_schedule_gives_filterpys_numbers_to_the_last_bit():
+    # 1500 observations at 10 Hz: past the step where the covariance stops changing (about
+    # 1000), so the stationary end of the schedule is used too. Two targets and a station with
+    # other noises share nothing but what they should.
+    stations = [
+        GroundStationSpec("A", (0.0, 0.0), 3.0, 0.5),
+        GroundStationSpec("B", (9.0, 9.0), 1.0, 2.0),
+    ]
+    rng = np.random.default_rng(3)
+    fc = FusionCenter(stations, ["T", "U"], 0.1, 0.5)
+    zs = {(j, t): [] for j in range(2) for t in "TU"}
+    for k in range(1500):
+        for t, v in (("T", 1.0), ("U", -2.0)):
+            z = observe(np.array([v * 0.1 * k, 3.0, v, 0.0]), stations, rng)
+            fc.update(t, z)
+            for j in range(2):
+                zs[(j, t)].append(z[j])
+    for (j, t), seq in zs.items():
+        kf = _filterpy_run(stations[j], seq, 0.1, 0.5)
+        track = fc.tracks[(j, t)]
+        assert track.observations == 1500
+        assert track.x.tobytes() == kf.x.tobytes()
+        assert track.P.tobytes() == kf.P.tobytes()
+    a, b = fc.schedules
+    assert a.stationary and b.stationary
+    assert 100 < len(a.covariances) < 1500
+    # The two stations' noises differ, so do their schedules; the same noises share one.
+    assert a is not b and not np.array_equal(a.covariances[5], b.covariances[5])
+    assert FusionCenter(stations[:1], ["V"], 0.1, 0.5).schedules[0] is a
+    assert FusionCenter(stations[:1], ["V"], 0.2, 0.5).schedules[0] is not a
+
+
+def test_the_schedule_before_it_is_stationary_and_a_cloned_centre():
+    import copy
+
+    st = GroundStationSpec("C", (0.0, 0.0), 2.5, 0.4)
+    zs = np.random.default_rng(6).normal(size=(12, 4)) * 3.0
+    fc = FusionCenter([st], ["T"], 0.5, 0.7)
+    for z in zs[:6]:
+        fc.update("T", z[None])
+    twin = copy.deepcopy(fc)
+    assert twin.schedules[0] is fc.schedules[0]  # shared, not copied
+    for z in zs[6:]:
+        fc.update("T", z[None])
+    kf = _filterpy_run(st, zs, 0.5, 0.7)
+    assert fc.tracks[(0, "T")].x.tobytes() == kf.x.tobytes()
+    assert fc.tracks[(0, "T")].P.tobytes() == kf.P.tobytes()
+    # The clone went on from where it was copied: its track is that of the first six.
+    kf6 = _filterpy_run(st, zs[:6], 0.5, 0.7)
+    assert twin.tracks[(0, "T")].x.tobytes() == kf6.x.tobytes()
+    assert twin.tracks[(0, "T")].observations == 6
+    # K_k of the schedule is filterpy's gain of the k-th update.
+    gain, cov = fc.schedules[0].at(5)
+    assert gain.tobytes() == kf6.K.tobytes() and cov.tobytes() == kf6.P.tobytes()
+    assert fc.schedules[0].at(0)[0] is None

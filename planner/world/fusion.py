@@ -17,6 +17,7 @@ treated as independent; they are not quite, since all filters share the same pro
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -120,11 +121,79 @@ def fuse(
     raise ValueError(f"unknown fusion method {method!r}")
 
 
+class GainSchedule:
+    """The covariance and the gain of one station's filter after each of its observations.
+
+    Eq. (3) is linear with constant Γ, H, Q and R, so the filter's covariance P_k and gain K_k
+    do not depend on the observations: they are the same for every target a station observes
+    and for every run. They are computed once, by a filterpy filter (:func:`make_station_filter`)
+    fed zeros, and shared. The sequence becomes stationary (the Riccati recursion reaches its
+    fixed point to the last bit, after about 1000 observations at 10 Hz); from there the last
+    entry serves every later observation, so the schedule stops growing.
+    """
+
+    def __init__(
+        self, station: GroundStationSpec, dt_s: float, process_noise_mps2: float
+    ) -> None:
+        self._filter = make_station_filter(station, np.zeros(4), dt_s, process_noise_mps2)
+        self.transition = self._filter.F
+        self.observation = self._filter.H
+        #: covariances[k], gains[k]: after the (k+1)-th observation (gains[0] is None: the first
+        #: observation starts the filter, P = R).
+        self.covariances: list[FloatArray] = [self._filter.P.copy()]
+        self.gains: list[FloatArray | None] = [None]
+        self.stationary = False
+
+    def __deepcopy__(self, memo: dict) -> GainSchedule:
+        return self  # data that no run changes: a cloned run shares it
+
+    def at(self, k: int) -> tuple[FloatArray | None, FloatArray]:
+        """(K, P) after the (k+1)-th observation."""
+        kf, gains, covs = self._filter, self.gains, self.covariances
+        while k >= len(covs) and not self.stationary:
+            kf.predict()
+            kf.update(np.zeros((4, 1)))
+            if (kf.P == covs[-1]).all() and gains[-1] is not None and (kf.K == gains[-1]).all():
+                self.stationary = True
+                break
+            gains.append(kf.K.copy())
+            covs.append(kf.P.copy())
+        j = min(k, len(covs) - 1)
+        return gains[j], covs[j]
+
+
+@functools.lru_cache(maxsize=64)
+def gain_schedule(
+    position_noise_m: float, velocity_noise_mps: float, dt_s: float, process_noise_mps2: float
+) -> GainSchedule:
+    """The shared :class:`GainSchedule` of a station with these noises."""
+    station = GroundStationSpec("", (0.0, 0.0), position_noise_m, velocity_noise_mps)
+    return GainSchedule(station, dt_s, process_noise_mps2)
+
+
+@dataclass
+class StationTrack:
+    """One station's filter of one target: the state x (4, 1) and how many observations made
+    it (its covariance is its schedule's, :meth:`GainSchedule.at`)."""
+
+    x: FloatArray
+    observations: int
+    schedule: GainSchedule
+
+    @property
+    def P(self) -> FloatArray:  # noqa: N802 (filterpy's name)
+        return self.schedule.at(self.observations - 1)[1]
+
+
 class FusionCenter:
     """One Kalman filter per (station, target); predict/update at each observation; fuse.
 
     This is the ground-station service's core; the in-process simulator and the MAVLink
-    ``groundstation`` process both use it.
+    ``groundstation`` process both use it. Each filter is filterpy's
+    (:func:`make_station_filter`); its covariance and gain, which do not depend on the data,
+    come from the station's shared :class:`GainSchedule`, and only the state is updated per
+    observation, with the same operations as filterpy's ``predict`` and ``update`` (the same
+    numbers to the last bit).
     """
 
     def __init__(
@@ -140,10 +209,15 @@ class FusionCenter:
         self.dt_s = dt_s
         self.process_noise_mps2 = process_noise_mps2
         self.method = method
-        self.filters: dict[tuple[int, str], KalmanFilter] = {}
+        self.tracks: dict[tuple[int, str], StationTrack] = {}
         # filterpy is loaded here, with the fusion centre, and not at its first observation:
         # a MAVLink ground station must not stall its first step on seconds of imports.
-        import filterpy.kalman  # noqa: F401
+        self.schedules = tuple(
+            gain_schedule(
+                st.position_noise_m, st.velocity_noise_mps, float(dt_s), float(process_noise_mps2)
+            )
+            for st in self.stations
+        )
 
     def update(self, target_id: str, observations: FloatArray) -> None:
         """Feed one observation (Z, 4) of ``target_id`` from every station, in station order."""
@@ -152,25 +226,27 @@ class FusionCenter:
 
     def update_station(self, station_index: int, target_id: str, observation: FloatArray) -> None:
         """Feed one station's observation (4,) of ``target_id``: predict, then update (the
-        station's first observation starts its filter)."""
-        z = np.asarray(observation, dtype=float).reshape(4)
+        station's first observation starts its filter, x = z, P = R)."""
+        z = np.asarray(observation, dtype=float).reshape(4, 1)
         key = (station_index, target_id)
-        kf = self.filters.get(key)
-        if kf is None:
-            self.filters[key] = make_station_filter(
-                self.stations[station_index], z, self.dt_s, self.process_noise_mps2
-            )
+        track = self.tracks.get(key)
+        if track is None:
+            self.tracks[key] = StationTrack(z.copy(), 1, self.schedules[station_index])
             return
-        kf.predict()
-        kf.update(z.reshape(4, 1))
+        schedule = track.schedule
+        gain, _ = schedule.at(track.observations)
+        x = np.dot(schedule.transition, track.x)  # filterpy's predict
+        y = z - np.dot(schedule.observation, x)  # and update
+        track.x = x + np.dot(gain, y)
+        track.observations += 1
 
     def station_estimates(self, target_id: str) -> tuple[FloatArray, FloatArray]:
         """(Z, 4) states and (Z, 4, 4) covariances of the stations that have a filter for it."""
-        keys = [(j, target_id) for j in range(len(self.stations)) if (j, target_id) in self.filters]
+        keys = [(j, target_id) for j in range(len(self.stations)) if (j, target_id) in self.tracks]
         if not keys:
             raise KeyError(target_id)
-        xs = np.stack([self.filters[k].x.reshape(4) for k in keys])
-        ps = np.stack([self.filters[k].P for k in keys])
+        xs = np.stack([self.tracks[k].x.reshape(4) for k in keys])
+        ps = np.stack([self.tracks[k].P for k in keys])
         return xs, ps
 
     def fused(self, target_id: str, time_s: float) -> FusedTrack:

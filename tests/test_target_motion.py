@@ -768,17 +768,22 @@ def test_decoy_can_start_at_time_zero():
 
 
 class _RecordingWorld:
-    """A 200 m x 100 m world with nothing in it that records the look-ahead ends it is asked
-    about: the order in which ``_steer`` tries its candidates."""
+    """A 200 m x 100 m world that records the look-ahead ends it is asked about (the order in
+    which ``_steer`` tries its candidates) and, with ``block_east``, blocks the segment due east
+    from (100, 50), the desired heading of the tests below, so that the others are tried."""
 
     width_m, height_m = 200.0, 100.0
 
-    def __init__(self):
+    def __init__(self, block_east=True):
         self.ends = None
+        self.asked = []
+        self.block_east = block_east
 
     def line_of_sight(self, starts, ends):
         self.ends = np.array(ends)
-        return np.ones(len(ends), dtype=bool)
+        self.asked.append(len(ends))
+        east = (np.abs(self.ends[:, 1] - 50.0) < 1e-9) & (self.ends[:, 0] > 100.0)
+        return ~east if self.block_east else np.ones(len(ends), dtype=bool)
 
     def obstacle_distance_m(self, points):
         return np.full(len(points), 50.0)
@@ -814,3 +819,18 @@ def test_steer_without_a_side_alternates_from_ten_degrees():
     want = [0.0] + [s * 10.0 * k for k in range(1, 18) for s in (1.0, -1.0)]
     np.testing.assert_allclose(got[:-1], want, atol=1e-9)
     assert abs(abs(got[-1]) - 180.0) < 1e-9 and len(got) == 36
+    assert world.asked == [1, 36]  # the desired heading alone first, then all of them
+    assert mv.avoid_side == 1.0  # +10 deg, the first clear one, chose the side
+
+
+def test_steer_takes_the_desired_heading_when_it_is_clear_and_forgets_its_side():
+    mv = _mover(_spec(start=(100.0, 50.0)))
+    mv.world = world = _RecordingWorld(block_east=False)
+    mv.avoid_side = -1.0
+    assert mv._steer(0.0, 10.0) == 0.0
+    assert world.asked == [1] and mv.avoid_side == 0.0
+    # Blocked, the same heading is not taken: -10 deg on the side kept.
+    mv.world = world = _RecordingWorld()
+    mv.avoid_side = -1.0
+    assert mv._steer(0.0, 10.0) == pytest.approx(math.radians(-10.0))
+    assert world.asked == [1, 36] and mv.avoid_side == -1.0

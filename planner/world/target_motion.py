@@ -200,7 +200,32 @@ class TargetMover:
             # Prefer the side already chosen, so the target does not dither at an obstacle.
             offsets = np.concatenate([[0.0], np.abs(offsets[1:-1:2]) * self.avoid_side, [math.pi]])
             offsets = np.concatenate([offsets, -offsets[1:-1]])
+        # The end of the look-ahead must keep the clearance, or at least not lose any when the
+        # target is already closer than that (so it can always back away from a wall).
+        if clearance_m is None:
+            clearance_m = float(self.world.obstacle_distance_m(pos[None])[0])
+        need = min(TARGET_CLEARANCE_M, clearance_m)
+        # The desired heading itself (offset 0) is tried first, alone: in the open it is clear
+        # and the other candidates are not needed (the same test, element by element).
+        headings = desired_rad + offsets[:1]
+        ok = self._clear(pos, headings, lookahead_m, need)
+        if ok[0]:
+            self.avoid_side = 0.0
+            return float(wrap_angle_rad(headings[0]))
         headings = desired_rad + offsets
+        ok = self._clear(pos, headings, lookahead_m, need)
+        if not ok.any():
+            return float(wrap_angle_rad(desired_rad + math.pi))
+        first = int(np.argmax(ok))  # not 0: that one was tried first
+        if self.avoid_side == 0.0:
+            self.avoid_side = float(np.sign(offsets[first])) or 1.0
+        return float(wrap_angle_rad(headings[first]))
+
+    def _clear(
+        self, pos: FloatArray, headings: FloatArray, lookahead_m: float, need_m: float
+    ) -> NDArray[np.bool_]:
+        """Which of the ``headings`` have a look-ahead segment that meets no obstacle, ends
+        inside the arena by the clearance and ends at least ``need_m`` from every obstacle."""
         ends = pos + lookahead_m * np.stack([np.cos(headings), np.sin(headings)], axis=1)
         margin = TARGET_CLEARANCE_M
         in_arena = (
@@ -211,20 +236,7 @@ class TargetMover:
         )
         starts = np.repeat(pos[None], len(ends), axis=0)
         hits = ~self.world.line_of_sight(starts, ends)
-        # The end of the look-ahead must keep the clearance, or at least not lose any when the
-        # target is already closer than that (so it can always back away from a wall).
-        if clearance_m is None:
-            clearance_m = float(self.world.obstacle_distance_m(pos[None])[0])
-        need = min(TARGET_CLEARANCE_M, clearance_m)
-        ok = in_arena & ~hits & ~self.world.within_obstacle_distance(ends, need)
-        if not ok.any():
-            return float(wrap_angle_rad(desired_rad + math.pi))
-        first = int(np.argmax(ok))
-        if first == 0:
-            self.avoid_side = 0.0
-        elif self.avoid_side == 0.0:
-            self.avoid_side = float(np.sign(offsets[first])) or 1.0
-        return float(wrap_angle_rad(headings[first]))
+        return in_arena & ~hits & ~self.world.within_obstacle_distance(ends, need_m)
 
     # ------------------------------------------------------------------ dynamics
 

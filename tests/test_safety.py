@@ -38,6 +38,32 @@ def test_flown_path_is_the_simulators_physics():
         assert path[k] == pytest.approx(p[0], abs=1e-12)
 
 
+def test_flown_paths_of_several_uavs_are_each_uavs_own_to_the_last_bit():
+    # Three UAVs, each with its own position, heading, speed and turn rate (one without a
+    # limit), flown in one batch: each path is the one it flies alone, and the physics'.
+    pos = np.array([[10.0, 10.0], [50.0, -3.0], [0.0, 7.5]])
+    head = np.array([0.3, -2.9, 3.1])
+    dpsi = np.radians([45.0, -90.0, 170.0])
+    speed = np.array([1.5, 2.0, 0.7])
+    rate = np.array([math.radians(90), math.radians(20), math.inf])
+    batch = flown_path_m(pos, head, dpsi, speed, rate, 1.0, 10, 2)
+    assert batch.shape == (3, 20, 2)
+    for j in range(3):
+        alone = flown_path_m(pos[j], float(head[j]), dpsi[j : j + 1], float(speed[j]),
+                             float(rate[j]), 1.0, 10, 2)  # fmt: skip
+        assert batch[j].tobytes() == alone[0].tobytes()
+    p, h = pos.copy(), head.copy()
+    for k in range(20):
+        p, h = advance_uavs(p, h, head + dpsi, speed, rate, 0.1)
+        assert batch[:, k] == pytest.approx(p, abs=1e-12)
+    # The UAV without a turn limit is on its new heading after the first sub-step.
+    step = batch[2, 1] - batch[2, 0]
+    assert math.atan2(step[1], step[0]) == pytest.approx(
+        float(np.angle(np.exp(1j * (3.1 + math.radians(170))))), abs=1e-12
+    )
+    assert float(np.hypot(*step)) == pytest.approx(0.07, abs=1e-12)
+
+
 def test_action_into_an_obstacle_is_replaced(small_mapping):
     # The box spans x 140..160, y 50..70; a UAV at x 133 flying east has 2 m to spare.
     snap, sc = _snapshot(small_mapping, [(133.0, 60.0, 0.0), (20.0, 100.0, 0.0)])

@@ -59,27 +59,35 @@ class SafetyResult:
 
 def flown_path_m(
     position_m: FloatArray,
-    heading_rad: float,
+    heading_rad: float | FloatArray,
     dpsi_rad: FloatArray,
-    speed_mps: float,
-    turn_rate_rad_s: float,
+    speed_mps: float | FloatArray,
+    turn_rate_rad_s: float | FloatArray,
     dt_s: float,
     substeps: int,
     steps: int = LOOKAHEAD_STEPS,
 ) -> FloatArray:
     """(A, steps * substeps, 2): positions after each physics sub-step for each heading change
-    in ``dpsi_rad`` (A,), flown as planner.world.kinematics.advance_uavs flies them."""
+    in ``dpsi_rad`` (A,), flown as planner.world.kinematics.advance_uavs flies them.
+
+    One UAV's candidates: ``position_m`` (2,) and scalars. Or A UAVs, each with its own action:
+    ``position_m`` (A, 2) and ``heading_rad``, ``speed_mps``, ``turn_rate_rad_s`` (A,); every
+    path is the same as that UAV's alone, to the last bit (element by element the same
+    operations)."""
     dpsi = np.atleast_1d(np.asarray(dpsi_rad, dtype=float))
-    commanded = wrap_angle_rad(heading_rad + dpsi)
-    h = np.full(dpsi.shape, float(heading_rad))
-    p = np.repeat(np.asarray(position_m, dtype=float)[None, :], len(dpsi), axis=0)
+    a = len(dpsi)
+    heading = np.broadcast_to(np.asarray(heading_rad, dtype=float), (a,))
+    commanded = wrap_angle_rad(heading + dpsi)
+    h = heading.copy()
+    p = np.broadcast_to(np.asarray(position_m, dtype=float).reshape(-1, 2), (a, 2)).copy()
     sub_dt = dt_s / substeps
-    limit = turn_rate_rad_s * sub_dt
-    out = np.empty((len(dpsi), steps * substeps, 2))
+    limit = np.asarray(turn_rate_rad_s, dtype=float) * sub_dt
+    step_m = (np.asarray(speed_mps, dtype=float) * sub_dt)[..., None]
+    out = np.empty((a, steps * substeps, 2))
     for k in range(steps * substeps):
         error = wrap_angle_rad(commanded - h)
         h = wrap_angle_rad(h + np.clip(error, -limit, limit))
-        p = p + speed_mps * sub_dt * np.stack([np.cos(h), np.sin(h)], axis=1)
+        p = p + step_m * np.stack([np.cos(h), np.sin(h)], axis=1)
         out[:, k] = p
     return out
 
@@ -156,7 +164,19 @@ def enforce_safety(
             LOOKAHEAD_STEPS,
         )  # fmt: skip
 
-    planned = [path(j, chosen[j : j + 1])[0] for j in range(len(uavs))]
+    # Every UAV's proposed action, in one batch (each path the same as on its own).
+    planned = list(
+        flown_path_m(
+            np.array([u.position_m for u in uavs], dtype=float).reshape(-1, 2),
+            np.array([u.heading_rad for u in uavs], dtype=float),
+            chosen,
+            np.array([u.speed_mps for u in uavs], dtype=float),
+            np.array([u.turn_rate_rad_s for u in uavs], dtype=float),
+            dt,
+            substeps,
+            LOOKAHEAD_STEPS,
+        )
+    )
     replaced = np.zeros(len(uavs), dtype=bool)
     margins = np.zeros(len(uavs))
     order = [j for _ in range(PASSES) for j in range(len(uavs))]

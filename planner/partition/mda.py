@@ -124,21 +124,21 @@ def _make_source(pm: PlanningMap, position_m: FloatArray, heading_rad: float) ->
     turn = np.full(k, np.inf)
     in_dir = np.zeros((k, 2))
     first_hop = np.zeros((k, 2))
-    for v in range(k):
-        if not np.isfinite(cost[v]):
-            continue
-        u = int(best_u[v])
-        first_leg = pm.vertices_m[u] - start
-        t = float(turn_between_rad(heading, first_leg))
-        first_hop[v] = pm.vertices_m[u]
-        if u == v:
-            in_dir[v] = first_leg
-        else:
-            s = int(pm.vertex_succ[u, v])
-            t += float(turn_between_rad(first_leg, pm.vertices_m[s] - pm.vertices_m[u]))
-            t += float(pm.vertex_inner_turn[u, v])
-            in_dir[v] = pm.vertices_m[v] - pm.vertices_m[int(pm.vertex_pred[u, v])]
-        turn[v] = t
+    # Every reachable vertex v at once, by its route's first vertex u: the turn onto the first
+    # leg, then (u != v) onto the second leg and along the rest (added in that order).
+    vs = np.flatnonzero(np.isfinite(cost))
+    us = best_u[vs]
+    first_leg = pm.vertices_m[us] - start  # (F, 2)
+    t = turn_between_rad(heading[None, :], first_leg)
+    first_hop[vs] = pm.vertices_m[us]
+    in_dir[vs] = first_leg
+    on = us != vs  # routes with more than one vertex
+    u2, v2 = us[on], vs[on]
+    second = pm.vertices_m[pm.vertex_succ[u2, v2]] - pm.vertices_m[u2]
+    t[on] = t[on] + turn_between_rad(first_leg[on], second)
+    t[on] = t[on] + pm.vertex_inner_turn[u2, v2]
+    in_dir[v2] = pm.vertices_m[v2] - pm.vertices_m[pm.vertex_pred[u2, v2]]
+    turn[vs] = t
     first_index = np.where(np.isfinite(cost), best_u, -1).astype(np.int64)
     return _Source(
         start,

@@ -289,6 +289,34 @@ def test_within_obstacle_distance_is_the_distance_test_point_by_point():
     assert w.within_obstacle_distance(np.array([[60.0, 216.0]]), 5.0).tolist() == [False]
 
 
+def test_obstacle_distance_below_a_limit_is_the_distance_where_it_may_be_below():
+    # The 10 m square (100..110)^2 and a limit of 5 m: 3 m off an edge is 3; 30 m off is inf;
+    # (114, 114) is 4 m from the box along each axis, so it is measured (5.657 m, its corner
+    # distance, more than the limit: measured, not inf); a point 5 m + 2 nm off an edge is
+    # still measured (the same hair as ``within_obstacle_distance``), one 5.001 m off is not.
+    w = WorldMap(250.0, 400.0, [[(100, 100), (110, 100), (110, 110), (100, 110)]])
+    pts = np.array([[113.0, 105.0], [140.0, 105.0], [114.0, 114.0], [105.0, 105.0],
+                    [115.0 + 2e-9, 105.0], [115.001, 105.0]])  # fmt: skip
+    got = w.obstacle_distance_below_m(pts, 5.0)
+    assert got[0] == pytest.approx(3.0, abs=1e-12)
+    assert got[1] == math.inf and got[5] == math.inf
+    assert got[2] == pytest.approx(4.0 * math.sqrt(2.0), abs=1e-12)
+    assert got[3] == 0.0
+    assert got[4] == pytest.approx(5.0, abs=1e-8)
+    # Where it is finite it is the distance itself; where inf the distance is above the limit.
+    rng = np.random.default_rng(4)
+    many = rng.uniform(0.0, 250.0, (3000, 2))
+    d, full = w.obstacle_distance_below_m(many, 5.0), w.obstacle_distance_m(many)
+    fin = np.isfinite(d)
+    assert np.array_equal(d[fin], full[fin]) and np.all(full[~fin] > 5.0)
+    assert 0 < fin.sum() < len(many)
+    assert np.array_equal(np.minimum(d, 5.0), np.minimum(full, 5.0))
+    # No obstacle: inf, as the distance itself is.
+    assert WorldMap(9.0, 9.0, []).obstacle_distance_below_m(pts[:2], 5.0).tolist() == [
+        math.inf, math.inf
+    ]
+
+
 def test_within_obstacle_distance_without_obstacles_or_points():
     empty = WorldMap(100.0, 100.0, [])
     assert empty.within_obstacle_distance(np.array([[1.0, 1.0]]), 5.0).tolist() == [False]

@@ -647,6 +647,18 @@ def test_speed_uses_the_nearest_of_several_uavs():
     assert st.speed_mps == pytest.approx(1.5 + boost * math.exp(-30.0 / 65.0), abs=1e-12)
 
 
+@pytest.mark.parametrize(("gap", "cover"), [(10.0, 0.5), (19.0, 0.95), (21.0, 1.0), (60.0, 1.0)])
+def test_speed_uses_the_obstacle_up_to_the_cover_scale(gap, cover):
+    # A wall `gap` m north of the target (cover scale 20 m), a UAV 30 m south: the cover factor
+    # is gap / 20 below the scale and 1 beyond it, v = V + R exp(-(30 / 65) * cover).
+    wall = [(0.0, 50.0 + gap), (200.0, 50.0 + gap), (200.0, 99.0), (0.0, 99.0)]
+    mv = _mover(_spec(start=(100.0, 50.0), points=((150.0, 50.0),)), obstacles=[wall])
+    st = mv.step(0.0, 0.1, np.array([[100.0, 20.0]]), np.random.default_rng(3))
+    boost = np.random.default_rng(3).uniform(1.0, 2.0)
+    want = 1.5 + boost * math.exp(-(30.0 / 65.0) * cover)
+    assert st.speed_mps == pytest.approx(want, abs=1e-12)
+
+
 @pytest.mark.parametrize(("speed", "gap", "steers"), [(3.2, 12.5, False), (5.0, 13.5, True)])
 def test_lookahead_is_three_seconds_or_ten_metres(speed, gap, steers):
     # Look-ahead max(10, 3 v): 3.2 m/s -> 10 m, so a box 12.5 m ahead leaves the end 2.5 m

@@ -69,6 +69,16 @@ class WorldMap:
             return np.full(len(pts), np.inf)
         return np.asarray(shapely.distance(shapely.points(pts), self._union), dtype=float)
 
+    def _near_boxes(self, pts: FloatArray, distance_m: float) -> NDArray[np.intp]:
+        """Indices of the points within a hair more than ``distance_m`` of some obstacle's
+        bounding box: no other point is that near an obstacle."""
+        hair = distance_m * (1.0 + 1e-9) + 1e-9
+        lo, hi = self._bounds[:, :2] - hair, self._bounds[:, 2:] + hair  # (O, 2) each
+        x, y = pts[:, 0, None], pts[:, 1, None]
+        return np.flatnonzero(
+            ((x >= lo[:, 0]) & (x <= hi[:, 0]) & (y >= lo[:, 1]) & (y <= hi[:, 1])).any(axis=1)
+        )
+
     def within_obstacle_distance(
         self, points_m: FloatArray, distance_m: float
     ) -> NDArray[np.bool_]:
@@ -79,14 +89,22 @@ class WorldMap:
         out = np.zeros(len(pts), dtype=bool)
         if self._union is None or len(pts) == 0:
             return out
-        hair = distance_m * (1.0 + 1e-9) + 1e-9
-        lo, hi = self._bounds[:, :2] - hair, self._bounds[:, 2:] + hair  # (O, 2) each
-        x, y = pts[:, 0, None], pts[:, 1, None]
-        maybe = np.flatnonzero(
-            ((x >= lo[:, 0]) & (x <= hi[:, 0]) & (y >= lo[:, 1]) & (y <= hi[:, 1])).any(axis=1)
-        )
+        maybe = self._near_boxes(pts, distance_m)
         if len(maybe):
             out[maybe] = self.obstacle_distance_m(pts[maybe]) < distance_m
+        return out
+
+    def obstacle_distance_below_m(self, points_m: FloatArray, limit_m: float) -> FloatArray:
+        """``obstacle_distance_m(points)`` where it may be below ``limit_m``, and inf for the
+        points farther than that from every obstacle's bounding box (whose distance is then more
+        than ``limit_m``): for callers to whom every distance of ``limit_m`` or more is alike."""
+        pts = np.asarray(points_m, dtype=float).reshape(-1, 2)
+        out = np.full(len(pts), np.inf)
+        if self._union is None or len(pts) == 0:
+            return out
+        maybe = self._near_boxes(pts, limit_m)
+        if len(maybe):
+            out[maybe] = self.obstacle_distance_m(pts[maybe])
         return out
 
     def distances_to_each_obstacle_m(self, points_m: FloatArray) -> FloatArray:

@@ -268,7 +268,13 @@ class TargetMover:
         d_uav = (
             float(np.min(np.linalg.norm(uavs - st.position_m, axis=1))) if len(uavs) else math.inf
         )
-        d_obs = float(self.world.obstacle_distance_m(st.position_m[None])[0])
+        # Beyond the cover scale (eq. 5's cap) and the steering clearance every distance
+        # counts alike: it is measured only where it may be nearer.
+        d_obs = float(
+            self.world.obstacle_distance_below_m(
+                st.position_m[None], max(spec.speed.cover_scale_m, TARGET_CLEARANCE_M)
+            )[0]
+        )
         speed = target_speed_mps(spec.speed, d_uav, d_obs, self.boost_mps)
         lookahead = max(10.0, 3.0 * speed)
         chosen = self._steer(desired, lookahead, d_obs)

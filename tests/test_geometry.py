@@ -112,6 +112,33 @@ def test_line_of_sight_to_a_point_behind_the_triangle():
     assert w.line_of_sight(b, a).tolist() == [False, True]  # symmetric
 
 
+def test_line_of_sight_and_inside_are_the_polygons_own_answers_box_filter_or_not():
+    # Only segments and points in an obstacle's bounding box are asked of the polygons; the
+    # answers must be shapely's own for every one. Random segments and points over the map,
+    # with segments that touch a box's edge or corner from outside, end on it, or are points.
+    w = _world()
+    rng = np.random.default_rng(11)
+    a = rng.uniform(-10.0, 160.0, (4000, 2))
+    b = a + rng.normal(0.0, 25.0, (4000, 2))
+    x0, y0 = 40.0, 40.0  # the box's lower left corner
+    # Along the top edge y = 60; through the corner (60, 60); a point on the corner (40, 40);
+    # onto the corner (60, 40); a point outside every box.
+    a = np.concatenate([a, [[35.0, 60.0], [55.0, 65.0], [40.0, 40.0], [63.0, 37.0], [31.0, 31.0]]])
+    b = np.concatenate([b, [[45.0, 60.0], [65.0, 55.0], [40.0, 40.0], [60.0, 40.0], [31.0, 31.0]]])
+    segs = shapely.linestrings(np.stack([a, b], axis=1))
+    union = shapely.union_all(w.polygons)
+    want = ~shapely.intersects(union, segs)
+    assert np.array_equal(w.line_of_sight(a, b), want)
+    assert 0 < want.sum() < len(a)
+    # The edge cases by hand: touching the top edge, touching a corner, a point on a corner,
+    # the line onto a corner: all blocked; a point outside every box: clear.
+    assert w.line_of_sight(a[-5:], b[-5:]).tolist() == [False, False, False, False, True]
+    inside = w.inside_obstacle(a)
+    assert np.array_equal(inside, shapely.intersects(union, shapely.points(a)))
+    assert 0 < inside.sum() < len(a)
+    assert w.inside_obstacle(np.array([[x0, y0], [x0 - 1e-9, y0]])).tolist() == [True, False]
+
+
 def test_from_scenario_reads_arena_and_obstacles(small_mapping):
     sc = scenario_from_mapping(small_mapping, "small")
     w = WorldMap.from_scenario(sc)

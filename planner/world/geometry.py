@@ -117,11 +117,30 @@ class WorldMap:
             dtype=float,
         )
 
+    def _box_overlaps(self, lo: FloatArray, hi: FloatArray) -> NDArray[np.intp]:
+        """Indices of the boxes [lo, hi] (K, 2) each that meet some obstacle's bounding box
+        (touching counts): no other box can meet an obstacle."""
+        b = self._bounds
+        return np.flatnonzero(
+            (
+                (lo[:, 0, None] <= b[:, 2])
+                & (hi[:, 0, None] >= b[:, 0])
+                & (lo[:, 1, None] <= b[:, 3])
+                & (hi[:, 1, None] >= b[:, 1])
+            ).any(axis=1)
+        )
+
     def inside_obstacle(self, points_m: FloatArray) -> NDArray[np.bool_]:
+        """True for the points in (or on) an obstacle; only the points in some obstacle's
+        bounding box are asked of the polygons."""
         pts = np.asarray(points_m, dtype=float).reshape(-1, 2)
+        out = np.zeros(len(pts), dtype=bool)
         if self._union is None:
-            return np.zeros(len(pts), dtype=bool)
-        return np.asarray(shapely.intersects(self._union, shapely.points(pts)), dtype=bool)
+            return out
+        maybe = self._box_overlaps(pts, pts)
+        if len(maybe):
+            out[maybe] = shapely.intersects(self._union, shapely.points(pts[maybe]))
+        return out
 
     def inside_arena(self, points_m: FloatArray) -> NDArray[np.bool_]:
         pts = np.asarray(points_m, dtype=float).reshape(-1, 2)
@@ -138,10 +157,16 @@ class WorldMap:
         """True where the segment a->b meets no obstacle. a and b are (K, 2)."""
         a = np.asarray(a_m, dtype=float).reshape(-1, 2)
         b = np.asarray(b_m, dtype=float).reshape(-1, 2)
+        out = np.ones(len(a), dtype=bool)
         if self._union is None:
-            return np.ones(len(a), dtype=bool)
-        segments = shapely.linestrings(np.stack([a, b], axis=1))
-        return ~np.asarray(shapely.intersects(self._union, segments), dtype=bool)
+            return out
+        # A segment whose bounding box meets no obstacle's meets no obstacle: only the others
+        # are asked of the polygons.
+        maybe = self._box_overlaps(np.minimum(a, b), np.maximum(a, b))
+        if len(maybe):
+            segments = shapely.linestrings(np.stack([a[maybe], b[maybe]], axis=1))
+            out[maybe] = ~shapely.intersects(self._union, segments)
+        return out
 
     def visible_region(self, point_m: FloatArray, radius_m: float) -> shapely.Geometry:
         """The points within ``radius_m`` of ``point_m`` that have line of sight to it.

@@ -4,10 +4,18 @@ import numpy as np
 import pytest
 
 from planner.config import GroundStationSpec
-from planner.world.fusion import FusionCenter, fuse, make_station_filter, observe
+from planner.world.fusion import FusionCenter, fuse, gain_schedule, make_station_filter, observe
 from planner.world.target_motion import transition_matrix
 
 STATIONS = [GroundStationSpec(f"GS{j}", (0.0, 0.0), 3.0, 0.5) for j in range(4)]
+
+
+@pytest.fixture(autouse=True)
+def _fresh_schedules():
+    """Each test makes its own gain schedules: none is left from another test (or process)."""
+    gain_schedule.cache_clear()
+    yield
+    gain_schedule.cache_clear()
 
 
 def test_average_fusion_hand_values():

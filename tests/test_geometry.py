@@ -139,6 +139,21 @@ def test_line_of_sight_and_inside_are_the_polygons_own_answers_box_filter_or_not
     assert w.inside_obstacle(np.array([[x0, y0], [x0 - 1e-9, y0]])).tolist() == [True, False]
 
 
+def test_the_bounding_box_filter_keeps_what_may_meet_an_obstacle_and_drops_the_rest():
+    # The box's bounding box is itself (40..60)^2, the triangle's (100..130) x (10..40).
+    # Kept: boxes overlapping, touching an edge, touching a corner, containing one. Dropped:
+    # boxes beside one on x only (their y ranges overlap), beside one on y only, or between.
+    w = _world()
+    lo = np.array([[45.0, 45.0], [60.0, 50.0], [30.0, 30.0], [0.0, 0.0], [61.0, 45.0],
+                   [45.0, 61.0], [70.0, 0.0], [61.0, 61.0], [35.0, 0.0]])  # fmt: skip
+    hi = np.array([[50.0, 50.0], [70.0, 55.0], [40.0, 40.0], [200.0, 80.0], [99.0, 55.0],
+                   [55.0, 70.0], [90.0, 80.0], [99.0, 80.0], [65.0, 9.0]])  # fmt: skip
+    assert w._box_overlaps(lo, hi).tolist() == [0, 1, 2, 3]
+    assert w._near_boxes(np.array([[65.0, 50.0], [66.0, 50.0], [50.0, 65.0]]), 5.0).tolist() == [
+        0, 2
+    ]
+
+
 def test_from_scenario_reads_arena_and_obstacles(small_mapping):
     sc = scenario_from_mapping(small_mapping, "small")
     w = WorldMap.from_scenario(sc)

@@ -218,7 +218,7 @@ class TargetMover:
             return float(wrap_angle_rad(desired_rad + math.pi))
         first = int(np.argmax(ok))  # not 0: that one was tried first
         if self.avoid_side == 0.0:
-            self.avoid_side = float(np.sign(offsets[first])) or 1.0
+            self.avoid_side = float(np.sign(offsets[first]))
         return float(wrap_angle_rad(headings[first]))
 
     def _clear(

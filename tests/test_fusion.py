@@ -303,7 +303,7 @@ def test_the_shared_schedule_gives_filterpys_numbers_to_the_last_bit():
     for (j, t), seq in zs.items():
         kf = _filterpy_run(stations[j], seq, 0.1, 0.5)
         track = fc.tracks[(j, t)]
-        assert track.observations == 1500
+        assert track.observations == 1500 and track.x.shape == (4, 1)
         assert track.x.tobytes() == kf.x.tobytes()
         assert track.P.tobytes() == kf.P.tobytes()
     a, b = fc.schedules
@@ -338,3 +338,25 @@ def test_the_schedule_before_it_is_stationary_and_a_cloned_centre():
     gain, cov = fc.schedules[0].at(5)
     assert gain.tobytes() == kf6.K.tobytes() and cov.tobytes() == kf6.P.tobytes()
     assert fc.schedules[0].at(0)[0] is None
+    # The schedule stops at the first repeat of P: the last two entries are the same, the one
+    # before them is not, and the gain after the last, made by filterpy from there, is the last.
+    sched = fc.schedules[0]
+    assert sched.at(5000)[1] is sched.covariances[-1]
+    assert sched.stationary and len(sched.covariances) < 5000
+    assert np.array_equal(sched.covariances[-2], sched.covariances[-1])
+    assert not np.array_equal(sched.covariances[-3], sched.covariances[-2])
+    kf = make_station_filter(st, np.zeros(4), 0.5, 0.7)
+    kf.P = sched.covariances[-1].copy()
+    kf.predict()
+    kf.update(np.zeros((4, 1)))
+    assert kf.K.tobytes() == sched.gains[-1].tobytes()
+    assert kf.P.tobytes() == sched.covariances[-1].tobytes()
+
+
+def test_integer_observations_make_a_float_state():
+    fc = FusionCenter(STATIONS[:1], ["T"], 0.1, 0.5)
+    fc.update_station(0, "T", np.array([1, 2, 3, 4]))
+    assert fc.tracks[(0, "T")].x.dtype == np.float64
+    fc.update_station(0, "T", np.array([2, 2, 3, 4]))
+    track = fc.tracks[(0, "T")]
+    assert track.x.dtype == np.float64 and track.x.shape == (4, 1)

@@ -127,9 +127,10 @@ class GainSchedule:
     Eq. (3) is linear with constant Γ, H, Q and R, so the filter's covariance P_k and gain K_k
     do not depend on the observations: they are the same for every target a station observes
     and for every run. They are computed once, by a filterpy filter (:func:`make_station_filter`)
-    fed zeros, and shared. The sequence becomes stationary (the Riccati recursion reaches its
-    fixed point to the last bit, after about 1000 observations at 10 Hz); from there the last
-    entry serves every later observation, so the schedule stops growing.
+    fed zeros, and shared. The sequence becomes stationary: the Riccati recursion reaches its
+    fixed point to the last bit (P_{k+1} = P_k, after about 1000 observations at 10 Hz), and from
+    there every gain is the same too, so the last entry serves every later observation and the
+    schedule stops growing.
     """
 
     def __init__(
@@ -153,11 +154,11 @@ class GainSchedule:
         while k >= len(covs) and not self.stationary:
             kf.predict()
             kf.update(np.zeros((4, 1)))
-            if (kf.P == covs[-1]).all() and gains[-1] is not None and (kf.K == gains[-1]).all():
-                self.stationary = True
-                break
             gains.append(kf.K.copy())
             covs.append(kf.P.copy())
+            # P at its fixed point: every later P is this one, and so is every later gain
+            # (made from it).
+            self.stationary = bool((covs[-1] == covs[-2]).all())
         j = min(k, len(covs) - 1)
         return gains[j], covs[j]
 

@@ -73,11 +73,7 @@ class WorldMap:
         """Indices of the points within a hair more than ``distance_m`` of some obstacle's
         bounding box: no other point is that near an obstacle."""
         hair = distance_m * (1.0 + 1e-9) + 1e-9
-        lo, hi = self._bounds[:, :2] - hair, self._bounds[:, 2:] + hair  # (O, 2) each
-        x, y = pts[:, 0, None], pts[:, 1, None]
-        return np.flatnonzero(
-            ((x >= lo[:, 0]) & (x <= hi[:, 0]) & (y >= lo[:, 1]) & (y <= hi[:, 1])).any(axis=1)
-        )
+        return self._box_overlaps(pts - hair, pts + hair)
 
     def within_obstacle_distance(
         self, points_m: FloatArray, distance_m: float

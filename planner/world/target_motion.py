@@ -195,23 +195,24 @@ class TargetMover:
         inflated obstacles and stays inside the arena; keeps to one side while going round.
         ``clearance_m``: the target's distance to the nearest obstacle now, if the caller has it."""
         pos = self.state.position_m
-        offsets = _CANDIDATE_OFFSETS
-        if self.avoid_side != 0.0:
-            # Prefer the side already chosen, so the target does not dither at an obstacle.
-            offsets = np.concatenate([[0.0], np.abs(offsets[1:-1:2]) * self.avoid_side, [math.pi]])
-            offsets = np.concatenate([offsets, -offsets[1:-1]])
         # The end of the look-ahead must keep the clearance, or at least not lose any when the
         # target is already closer than that (so it can always back away from a wall).
         if clearance_m is None:
             clearance_m = float(self.world.obstacle_distance_m(pos[None])[0])
         need = min(TARGET_CLEARANCE_M, clearance_m)
-        # The desired heading itself (offset 0) is tried first, alone: in the open it is clear
-        # and the other candidates are not needed (the same test, element by element).
-        headings = desired_rad + offsets[:1]
+        # The desired heading itself (offset 0, first in either order) is tried first, alone: in
+        # the open it is clear and the other candidates are not needed (the same test, element
+        # by element).
+        headings = desired_rad + _CANDIDATE_OFFSETS[:1]
         ok = self._clear(pos, headings, lookahead_m, need)
         if ok[0]:
             self.avoid_side = 0.0
             return float(wrap_angle_rad(headings[0]))
+        offsets = _CANDIDATE_OFFSETS
+        if self.avoid_side != 0.0:
+            # Prefer the side already chosen, so the target does not dither at an obstacle.
+            offsets = np.concatenate([[0.0], np.abs(offsets[1:-1:2]) * self.avoid_side, [math.pi]])
+            offsets = np.concatenate([offsets, -offsets[1:-1]])
         headings = desired_rad + offsets
         ok = self._clear(pos, headings, lookahead_m, need)
         if not ok.any():

@@ -26,7 +26,6 @@ from planner.tactics.lookahead import (
     mode_positions,
     padded_routes,
     sample_branches,
-    spread_m,
     strategy_aims_m,
 )
 from planner.tactics.strategy_policy import Steering, StrategyPolicy, flown_info
@@ -61,11 +60,6 @@ def test_sample_branches_is_stratified_by_probability():
     # Unnormalised weights are normalised; a zero-weight branch gets no sample.
     assert sample_branches(np.array([0.0, 3.0, 1.0]), 4).tolist() == [1, 1, 1, 2]
     assert sample_branches(np.array([1.0]), 3).tolist() == [0, 0, 0]
-
-
-def test_spread_grows_with_lead_time_as_the_root_sum_of_squares():
-    got = spread_m(5.0, 3.0, 0.5, np.array([0.0, 1.0, 8.0]))
-    np.testing.assert_allclose(got, [5.0, math.hypot(5.0, 1.5), math.hypot(5.0, 12.0)])
 
 
 def test_future_samples_follow_their_branch_offset_by_sigma_times_their_offset():

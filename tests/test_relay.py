@@ -4,8 +4,11 @@ import math
 
 import numpy as np
 import pytest
+from scipy.integrate import quad
+from scipy.special import i0e
 
 from planner.config import scenario_from_mapping
+from planner.predict.spread import disc_probability
 from planner.world.geometry import WorldMap
 from planner.tactics.relay import plan_aim_m, plan_positions, plan_relay, predicted_positions
 from planner.sim.snapshot import Snapshot, TrackView, UavPose, frozen_array
@@ -21,9 +24,10 @@ def _eastbound(start_x: float = 0.0, speed: float = 2.0, horizon: float = 120.0)
 
 
 #: A hard disc: no prediction error (σ ≈ 0), so a plan covers t exactly when within the radius.
-HARD = {"error_m": 1e-9, "error_growth_mps": 0.0, "discount_s": 60.0}
-#: The discount time the hand computations below use.
-T60 = {"discount_s": 60.0}
+HARD = {"discount_s": 60.0}
+#: The discount time and the prediction error σ(t) = 5 m + 0.3 m/s · t of the hand computations
+#: below (any σ(t) will do for them: the policies' own is planner/predict/spread.py's).
+T60 = {"discount_s": 60.0, "spreads_m": 5.0 + 0.3 * np.arange(121.0)}
 
 
 def _window(a: float, b: float, tw: float = 60.0) -> float:
@@ -131,9 +135,11 @@ def _east_at(t: float) -> tuple[float, float]:
     return (2.0 * t, 0.0)
 
 
-def _cover_at(t, uav_m, meet_m, speed=1.0, radius=50.0, sig0=5.0, sig1=0.3):
+def _cover_at(t, uav_m, meet_m, speed=1.0, radius=50.0, sig0=5.0, sig1=0.3, exact=False):
     """One plan's cover probability at one instant, by hand: the UAV flies straight to
-    ``meet_m`` at ``speed``, then east; p = Φ((r - gap) / (σ₀ + σ̇ t))."""
+    ``meet_m`` at ``speed``, then east; with σ = σ₀ + σ̇ t, p = Φ((r - gap) / σ) (the default
+    model), or with ``exact`` the chance that the target, its place P(t) plus a Gaussian error
+    of σ per axis, is within r."""
     ux, uy = uav_m
     dist = math.hypot(meet_m[0] - ux, meet_m[1] - uy)
     tau = dist / speed
@@ -143,7 +149,23 @@ def _cover_at(t, uav_m, meet_m, speed=1.0, radius=50.0, sig0=5.0, sig1=0.3):
     py = uy + speed * before * dy
     tx, ty = _east_at(t)
     gap = math.hypot(px - tx, py - ty)
+    if exact:
+        return _in_disc(radius, gap, sig0 + sig1 * t)
     return 0.5 * (1.0 + math.erf((radius - gap) / ((sig0 + sig1 * t) * math.sqrt(2.0))))
+
+
+def _in_disc(radius, gap, sigma):
+    """P(|X| <= r) for X ~ N(μ, σ² I₂), |μ| = gap, by integrating the Rice density of |X| over
+    [0, r] (scipy.integrate.quad; an independent check of the non-central χ² of the module)."""
+    if sigma < 1e-6:
+        return 1.0 if gap < radius else 0.5 if gap == radius else 0.0
+
+    def density(rho):  # ρ/σ² exp(-(ρ² + g²) / 2σ²) I₀(ρ g / σ²), with I₀ scaled for range
+        return rho / sigma**2 * math.exp(-((rho - gap) ** 2) / (2 * sigma**2)) * float(
+            i0e(rho * gap / sigma**2)
+        )
+
+    return quad(density, 0.0, radius, points=[min(gap, radius)], epsabs=1e-13, limit=200)[0]
 
 
 def _expected_cover(uav_m, meet_m, miss_at=lambda t: 1.0, **kw):
@@ -317,6 +339,29 @@ def test_meeting_times_follow_the_plan_grid():
     assert plan.target == 0 and plan.meeting_time_s == 0.0
 
 
+def test_with_the_exact_disc_a_doubtful_stretch_is_worth_more_to_a_second_uav():
+    """The same two UAVs with p(t) the exact chance of the disc (non-central χ²), checked
+    against the Rice density integrated by quad. The first plan is the same meeting (t_m =
+    40 s); its cover is lower far ahead than Φ's (σ = 41 m at 120 s against r = 50 m), so the
+    second UAV, on the same meeting again, adds 5.7 s instead of 4.4."""
+    uav = (100.0, 0.0)
+    pos = np.array([uav, uav])
+    exact = {**T60, "cover_probability": disc_probability}
+    first, second = plan_relay(pos, np.ones(2), np.full(2, 50.0), [_eastbound()], [EAST], **exact)
+    m1, m2 = _meeting_point(first, uav), _meeting_point(second, uav)
+    assert (first.meeting_time_s, second.meeting_time_s) == (40.0, 40.0)
+    assert first.gain_s == pytest.approx(_expected_cover(uav, m1, exact=True), rel=1e-7)
+
+    def miss(t):
+        return 1.0 - _cover_at(t, uav, m1, exact=True)
+
+    assert second.gain_s == pytest.approx(_expected_cover(uav, m2, miss, exact=True), rel=1e-7)
+    assert second.gain_s == pytest.approx(5.67, abs=0.01)
+    # Less than the Φ model's first plan: the exact disc takes the far, wide error as a miss.
+    (phi_first, _) = plan_relay(pos, np.ones(2), np.full(2, 50.0), [_eastbound()], [EAST], **T60)
+    assert first.gain_s < phi_first.gain_s
+
+
 def test_integer_positions_give_float_plans():
     (plan,) = plan_relay(np.array([[1, 2]]), np.ones(1), np.full(1, 50.0), [], [])
     assert plan.meeting_point_m.dtype == np.float64 and plan.meeting_point_m.tolist() == [1.0, 2.0]
@@ -471,8 +516,14 @@ def _greedy_by_definition(pos, speeds, radii, futures, directions, **kw):
     grid = np.arange(0.0, horizon + 1e-9, step)
     weight = np.exp(-grid / kw.get("discount_s", 90.0)) * step
     meet_idx = np.arange(0, len(grid), 4)
-    sigma = 5.0 + 0.3 * grid
+    sigmas = kw["spreads_m"]  # (M, T): each target's own
     from scipy.special import ndtr
+    from scipy.stats import ncx2
+
+    def probability(r, gap, sigma):
+        if kw.get("cover_probability") is disc_probability:
+            return ncx2.cdf((r / sigma) ** 2, 2, (gap / sigma) ** 2)
+        return ndtr((r - gap) / sigma)
 
     options = {}
     for i in range(len(pos)):
@@ -480,7 +531,7 @@ def _greedy_by_definition(pos, speeds, radii, futures, directions, **kw):
             for o, point in enumerate([*fut[meet_idx], pos[i]]):
                 p, _ = plan_positions(pos[i], float(speeds[i]), point[None], u[None], grid)
                 gap = np.linalg.norm(p[0] - fut, axis=1)
-                options[i, j, o] = ndtr((radii[i] - gap) / sigma)
+                options[i, j, o] = probability(radii[i], gap, sigmas[j])
     miss = [np.ones(len(grid)) for _ in futures]
     free, chosen = list(range(len(pos))), {}
     while free:
@@ -495,7 +546,8 @@ def _greedy_by_definition(pos, speeds, radii, futures, directions, **kw):
     return chosen
 
 
-def test_the_greedy_union_is_the_plain_greedy_computed_from_scratch_every_round():
+@pytest.mark.parametrize("model", [{}, {"cover_probability": disc_probability}])
+def test_the_greedy_union_is_the_plain_greedy_computed_from_scratch_every_round(model):
     rng = np.random.default_rng(11)
     for _ in range(3):
         n, m = int(rng.integers(2, 7)), int(rng.integers(1, 4))
@@ -508,8 +560,11 @@ def test_the_greedy_union_is_the_plain_greedy_computed_from_scratch_every_round(
             v /= np.linalg.norm(v)
             futures.append(start + np.arange(121)[:, None] * 2.0 * v)
             directions.append(v)
-        plans = plan_relay(pos, speeds, radii, futures, directions)
-        want = _greedy_by_definition(pos, speeds, radii, futures, directions)
+        # Each target its own error: 5 m + (0.2, 0.4, 0.6 m/s) · t.
+        spreads = 5.0 + (0.2 + 0.2 * np.arange(m))[:, None] * np.arange(121.0)[None, :]
+        kw = {"spreads_m": spreads, **model}
+        plans = plan_relay(pos, speeds, radii, futures, directions, **kw)
+        want = _greedy_by_definition(pos, speeds, radii, futures, directions, **kw)
         got = {i: (p.target, p.gain_s) for i, p in enumerate(plans) if p.target >= 0}
         assert got.keys() == want.keys() and len(got) >= 1
         for i in got:

@@ -659,17 +659,24 @@ def test_following_a_relay_plan_forgets_the_def6_point(small_mapping):
     np.testing.assert_allclose(policy.last_info.plans[0].virtual_point_m, [70.0, 100.0])
 
 
-def _relay_by_hand(uav_positions, horizon_s, discount_s):
+def _relay_by_hand(uav_positions, horizon_s, discount_s, closed_loop=False):
     """The relay plans for T1 of :func:`_east` at (70, 100), by planner/tactics/relay.py from
-    its future written out: x = 70 + 5 t up to the arena edge (x = 300 at t = 46 s), then held."""
+    its future written out: x = 70 + 5 t up to the arena edge (x = 300 at t = 46 s), then held.
+    The error: σ = 5 m + 0.3 m/s · t (``fixed``), or with ``closed_loop`` σ² = 1 + (1.5 t)²
+    (σ₀ = 1 m from the track's unit covariance; 0.6 · 5 m/s - 1.5 m/s = 1.5 m/s) and the exact
+    disc."""
+    from planner.predict.spread import disc_probability, edge_probability
     from planner.tactics.relay import plan_aim_m, plan_relay
 
     t = np.arange(0.0, horizon_s + 1e-9)
     future = np.stack([np.minimum(70 + 5 * t, 300.0), np.full(len(t), 100.0)], axis=1)
+    spread = np.sqrt(1.0 + (1.5 * t) ** 2) if closed_loop else 5.0 + 0.3 * t
+    probability = disc_probability if closed_loop else edge_probability
     pos = np.asarray(uav_positions, dtype=float)
     plans = plan_relay(
         pos, np.full(len(pos), 1.5), np.full(len(pos), 40.0), [future], [np.array([1.0, 0.0])],
-        horizon_s=horizon_s, discount_s=discount_s,
+        horizon_s=horizon_s, discount_s=discount_s, spreads_m=spread,
+        cover_probability=probability,
     )  # fmt: skip
     return [plan_aim_m(p, q, 10.0) if p.target >= 0 else None for p, q in zip(plans, pos)]
 
@@ -693,6 +700,47 @@ def test_relay_plans_use_the_policy_horizon_and_discount(small_mapping, horizon_
         (a is None) != (b is None) or (a is not None and not np.allclose(a, b))
         for a, b in zip(expected, default, strict=True)
     )
+
+
+def _differ(a_aims, b_aims):
+    return any(
+        (a is None) != (b is None) or (a is not None and not np.allclose(a, b))
+        for a, b in zip(a_aims, b_aims, strict=True)
+    )
+
+
+def test_the_closed_loop_error_model_plans_with_its_own_spread(small_mapping):
+    sc = scenario_from_mapping(small_mapping, "small")
+    positions = [[80.0, 80.0], [150.0, 80.0], [20.0, 290.0], [200.0, 60.0]]
+    uavs = [_pose(i + 1, p) for i, p in enumerate(positions)]
+    policy = _policy(small_mapping, relay_error="closed-loop")
+    _decide(policy, sc, OPEN, uavs, [_east("T1", [70, 100])])
+    expected = _relay_by_hand(positions, 120.0, 90.0, closed_loop=True)
+    plans = policy.last_info.plans
+    assert [p.case == RELAY for p in plans] == [e is not None for e in expected]
+    for p, e in zip(plans, expected, strict=True):
+        if e is not None:
+            np.testing.assert_allclose(p.virtual_point_m, e, atol=1e-9)
+    # Not the fixed model's plans (else this test would show nothing).
+    assert _differ(expected, _relay_by_hand(positions, 120.0, 90.0))
+    with pytest.raises(ValueError, match="relay_error"):
+        _decide(_policy(small_mapping, relay_error="closed"), sc, OPEN, uavs,
+                [_east("T1", [70, 100])])  # fmt: skip
+
+
+def test_the_error_model_reaches_every_strategy_based_policy(small_mapping):
+    from planner.sim.factory import PolicyOptions, make_policy
+
+    sc = scenario_from_mapping(small_mapping, "small")
+    opt = PolicyOptions(relay_error="closed-loop")
+    assert make_policy("strategy", sc, opt).relay_error == "closed-loop"
+    assert make_policy("route-oracle", sc, opt).relay_error == "closed-loop"
+    assert make_policy("lookahead", sc, opt).strategy.relay_error == "closed-loop"
+    bases = make_policy("clairvoyant", sc, opt).bases
+    assert [getattr(b, "strategy", b).relay_error for b in bases if b.name != "passive"] == [
+        "closed-loop"
+    ] * 3
+    assert make_policy("strategy", sc).relay_error == "fixed"
 
 
 def test_decide_remembers_which_side_of_an_obstacle_the_target_took(small_mapping):

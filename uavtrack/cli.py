@@ -97,6 +97,14 @@ def _build_parser() -> argparse.ArgumentParser:
         "as in the paper",
     )
     ev.add_argument(
+        "--relay-error",
+        choices=("fixed", "closed-loop"),
+        default="fixed",
+        help="relay planning's prediction error model (planner/tactics/relay.py): 'fixed'"
+        " (default), σ = 5 m + 0.3 m/s · t with a normal edge; 'closed-loop', σ² = σ₀² +"
+        " ((0.6 v - V)⁺ t)² with the exact chance of the sensing disc (docs/paper-notes.md)",
+    )
+    ev.add_argument(
         "--no-acquisition",
         action="store_true",
         help="ablation: no pursuer for a target nobody senses (planner/tactics/acquisition.py):"
@@ -534,6 +542,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         use_intent=not args.no_intent,
         use_relay=not args.no_relay,
         use_acquisition=not args.no_acquisition,
+        relay_error=args.relay_error,
         policy_file=args.policy_file,
         trust_deg=args.trust_deg,
     )

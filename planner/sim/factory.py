@@ -90,6 +90,8 @@ class PolicyOptions:
     policy_file: Path | None = None
     #: Fly a learned policy with this trust region instead of the one its file names.
     trust_deg: float | None = None
+    #: The relay plans' error model: ``fixed`` or ``closed-loop`` (planner/tactics/relay.py).
+    relay_error: str = "fixed"
 
 
 def make_policy(
@@ -112,6 +114,7 @@ def make_policy(
             use_intent=opt.use_intent,
             use_relay=opt.use_relay,
             use_acquisition=opt.use_acquisition,
+            relay_error=opt.relay_error,
         )
 
     if name in ("strategy", "route-oracle"):
@@ -149,6 +152,7 @@ def make_policy(
         learned.use_mda, learned.use_intent = opt.use_mda, opt.use_intent
         learned.use_relay = opt.use_relay
         learned.use_acquisition = opt.use_acquisition
+        learned.relay_error = opt.relay_error
         if opt.trust_deg is not None:
             learned.trust_deg = opt.trust_deg
         if name in FREE_CHOICE:

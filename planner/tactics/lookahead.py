@@ -49,6 +49,7 @@ from numpy.typing import NDArray
 
 from planner.config import Scenario
 from planner.partition.mda import route_polylines
+from planner.predict.spread import PREDICTION_GROWTH, position_sigma_m, spread_m
 from planner.sim.snapshot import Snapshot
 from planner.tactics.relay import RelayPlan, plan_positions
 from planner.tactics.strategy import Choice, advance_along
@@ -133,17 +134,6 @@ def sample_branches(probabilities: FloatArray, count: int) -> NDArray[np.int64]:
     cum = np.cumsum(p / p.sum())
     u = (np.arange(count) + 0.5) / count
     return np.minimum(np.searchsorted(cum, u), len(p) - 1).astype(np.int64)
-
-
-def spread_m(sigma0_m: float, speed_mps: float, growth: float, grid_s: FloatArray) -> FloatArray:
-    """σ(t) = sqrt(σ₀² + (κ v t)²): how far a target may be from its predicted path t seconds
-    ahead (κ = ``growth``).
-
-    >>> spread_m(3.0, 2.0, 1.0, np.array([0.0, 2.0])).tolist()
-    [3.0, 5.0]
-    """
-    t = np.asarray(grid_s, dtype=float)
-    return np.sqrt(sigma0_m**2 + (growth * speed_mps * t) ** 2)
 
 
 def future_samples(
@@ -395,7 +385,7 @@ class LookaheadPolicy:
 
     horizon_steps: int = 30
     samples: int = 24
-    growth: float = 0.6
+    growth: float = PREDICTION_GROWTH
     switch_margin: float = 0.5
     #: At most this many nearest targets get candidates of their own per UAV.
     targets_per_uav: int = 4
@@ -555,8 +545,7 @@ class LookaheadPolicy:
         for track in snapshot.tracks:
             pred = preds[track.target_id]
             speed = float(np.linalg.norm(track.velocity_mps))
-            cov = np.asarray(track.covariance, dtype=float)
-            sigma0 = math.sqrt(max(float(cov[0, 0] + cov[1, 1]), 0.0) / 2.0)
+            sigma0 = position_sigma_m(track.covariance)
             probs = np.array([p.probability for p in pred.paths], dtype=float)
             on_lead = np.stack(
                 [mode_positions(p.points_m, p.times_s, speed, lead_grid, world) for p in pred.paths]

@@ -14,9 +14,14 @@ hands a target on from one UAV to the next. This module fills that gap (docs/pap
   P_j(t_m), arriving after τ = |P_j(t_m) - P_i| / V, then fly along the target's direction at V
   (Theorem 1). ``t_m = 0`` with the target in range is "fly along it now";
 * the prediction is wrong by more the farther ahead it looks: the target's place at lead time t
-  is taken as P_j(t) with an isotropic error of scale σ(t) = σ₀ + σ̇ t, so a plan covers t with
-  probability p(t) = Φ((r - gap(t)) / σ(t)), gap(t) the planned UAV's distance to P_j(t) and Φ
-  the standard normal distribution (σ → 0: covered exactly when within r);
+  is taken as P_j(t) plus an isotropic Gaussian error of scale σ(t), the caller's, so a plan
+  covers t with probability p(t), gap(t) the planned UAV's distance to P_j(t) (σ → 0:
+  covered exactly when within r). Two models (planner/predict/spread.py):
+  - ``fixed`` (the default): σ(t) = 5 m + 0.3 m/s · t and p(t) = Φ((r - gap(t)) / σ(t)),
+    Φ the standard normal distribution (``edge_probability``);
+  - ``closed-loop``: σ_ij(t)² = σ₀² + (max(κ v_j - V_i, 0) t)², the prediction erring by
+    κ v_j t and a UAV that re-plans every step making up V_i of it per second
+    (``closed_loop_spread_m``), and p(t) the exact chance of the disc (``disc_probability``);
 * the team's value is, per target, the expected discounted time it is in view of at least one
   UAV, V_j = Σ_t w(t) (1 - Π_i (1 - p_ij(t))) with w(t) = exp(-t / T_w), treating the UAVs'
   misses as independent. Unlike a hard "within r" union, a second UAV on the same stretch adds
@@ -32,13 +37,17 @@ predictions, so a plan is re-made as the target moves.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.special import ndtr
+
+from planner.predict.spread import edge_probability
 
 FloatArray = NDArray[np.float64]
+#: p(t) from (r, gap, σ), elementwise with broadcasting (planner/predict/spread.py).
+CoverProbability = Callable[[FloatArray, FloatArray, FloatArray], FloatArray]
 
 #: How far ahead the plans look (s), the spacing of the time grid and of the meeting times.
 DEFAULT_HORIZON_S = 120.0
@@ -46,7 +55,7 @@ DEFAULT_STEP_S = 1.0
 DEFAULT_MEETING_STEP_S = 4.0
 #: The discount time T_w of w(t) = exp(-t / T_w).
 DEFAULT_DISCOUNT_S = 90.0
-#: The prediction error model σ(t) = σ₀ + σ̇ t (m, m/s).
+#: The ``fixed`` error model σ(t) = σ₀ + σ̇ t (m, m/s).
 DEFAULT_ERROR_M = 5.0
 DEFAULT_ERROR_GROWTH_MPS = 0.3
 #: A plan that adds less expected covered time than this (discounted s) is no plan.
@@ -122,14 +131,18 @@ def plan_relay(
     step_s: float = DEFAULT_STEP_S,
     meeting_step_s: float = DEFAULT_MEETING_STEP_S,
     discount_s: float = DEFAULT_DISCOUNT_S,
-    error_m: float = DEFAULT_ERROR_M,
-    error_growth_mps: float = DEFAULT_ERROR_GROWTH_MPS,
+    spreads_m: FloatArray | None = None,
     min_gain_s: float = DEFAULT_MIN_GAIN_S,
+    cover_probability: CoverProbability = edge_probability,
 ) -> list[RelayPlan]:
     """One plan per UAV (greedy expected cover, see the module docstring).
 
     ``target_futures_m[j]`` is target j's predicted positions on the grid 0, step, ..., horizon
-    (from :func:`predicted_positions`), ``target_directions[j]`` its unit direction of travel.
+    (from :func:`predicted_positions`), ``target_directions[j]`` its unit direction of travel,
+    ``spreads_m[j]`` its prediction error σ_j(t) on that grid ((M, T); (M, N, T) for a σ of
+    each UAV's own, as :func:`~planner.predict.spread.closed_loop_spread_m` gives; (T,) for
+    every target alike; None: no error, a plan covers t exactly when within r).
+    ``cover_probability(r, gap, σ)`` is p(t): Φ((r - gap) / σ) unless told otherwise.
     UAVs whose best plan adds less than ``min_gain_s`` get ``target = -1`` (no plan: the policy
     keeps Def. 6).
     """
@@ -145,7 +158,10 @@ def plan_relay(
     plans = [RelayPlan(-1, 0.0, pos[i].copy(), 0.0, np.zeros(2), 0.0) for i in range(n)]
     if m == 0 or n == 0:
         return plans
-    sigma = np.maximum(error_m + error_growth_mps * grid, 1e-9)
+    spread = np.zeros(len(grid)) if spreads_m is None else np.asarray(spreads_m, dtype=float)
+    if spread.ndim < 3:  # one σ_j(t) for every UAV
+        spread = np.broadcast_to(spread, (m, len(grid)))[:, None, :]
+    sigma = np.broadcast_to(spread, (m, n, len(grid)))
     # cover[i, j, o, t]: the probability that plan o of UAV i for target j covers target j at
     # grid time t. Options: o < k meet at grid index meet_idx[o]; o = k: fly along it now.
     cover = np.zeros((n, m, k + 1, len(grid)))
@@ -163,7 +179,7 @@ def plan_relay(
         plan_pos, arrivals[:, j] = plan_positions(pos, speeds, meetings[:, j], alongs, grid)
         dx, dy = plan_pos[..., 0] - fut[:, 0], plan_pos[..., 1] - fut[:, 1]
         gap = np.sqrt(dx * dx + dy * dy)  # (N, K + 1, T): the norm, without a reduce
-        cover[:, j] = ndtr((radii[:, None, None] - gap) / sigma)
+        cover[:, j] = cover_probability(radii[:, None, None], gap, sigma[j][:, None, :])
     miss = np.ones((m, len(grid)))  # Π_i (1 - p_ij(t)) over the plans chosen so far
     # gains[i, j, o]: what plan o of UAV i for target j adds now. A choice changes target j's
     # miss only, so only that target's gains are computed again.

@@ -37,11 +37,19 @@ from planner.tactics.actions import ACTIONS_RAD, action_margins_m, safe_action_a
 from planner.config import Scenario
 from planner.world.geometry import WorldMap
 from planner.predict.intent import IntentEstimate, estimate_intent
+from planner.predict.spread import (
+    PREDICTION_GROWTH,
+    closed_loop_spread_m,
+    disc_probability,
+    position_sigma_m,
+)
 from planner.partition.mda import mda_each_to_point, nearest_uav_by_mda
 from planner.partition.planning_map import PlanningMap
 from planner.partition.regions import reachable_radius_m
 from planner.tactics.relay import (
     DEFAULT_DISCOUNT_S,
+    DEFAULT_ERROR_GROWTH_MPS,
+    DEFAULT_ERROR_M,
     RelayPlan,
     plan_aim_m,
     plan_relay,
@@ -68,6 +76,10 @@ RELAY = "relay"
 ACQUIRE = "acquire"
 #: How far ahead along the target's direction a UAV on the target's line steers (m).
 RELAY_LEAD_M = 10.0
+#: The relay plans' error models (planner/tactics/relay.py, docs/paper-notes.md "Relay planning").
+FIXED_ERROR = "fixed"
+CLOSED_LOOP_ERROR = "closed-loop"
+RELAY_ERRORS = (FIXED_ERROR, CLOSED_LOOP_ERROR)
 DEFAULT_PLANNING_HORIZON_S = 20.0
 #: How far ahead a not-involved UAV looks for a place to meet a target.
 DEFAULT_INTERCEPT_HORIZON_S = 120.0
@@ -310,6 +322,10 @@ class StrategyPolicy:
     #: strategies alone.
     use_acquisition: bool = True
     relay_discount_s: float = DEFAULT_DISCOUNT_S
+    #: The relay plans' error model (planner/tactics/relay.py): ``fixed`` or ``closed-loop``.
+    relay_error: str = FIXED_ERROR
+    #: κ of the ``closed-loop`` model's σ_ij(t)² = σ₀² + (max(κ v_j - V_i, 0) t)².
+    prediction_growth: float = PREDICTION_GROWTH
     trend_window_s: float = TREND_WINDOW_S
     name: str = "strategy"
     intent_log: list[dict[str, object]] = field(default_factory=list)
@@ -552,13 +568,26 @@ class StrategyPolicy:
         None when relay planning is off or there is no track."""
         if not self.use_relay or not snapshot.tracks:
             return None
+        if self.relay_error not in RELAY_ERRORS:
+            raise ValueError(f"relay_error must be one of {RELAY_ERRORS}, not {self.relay_error!r}")
         horizon = self.intercept_horizon_s
-        futures, directions = [], []
+        grid = np.arange(0.0, horizon + 1e-9, 1.0)
+        futures, directions, spreads = [], [], []
         for track in snapshot.tracks:
             future, direction = self.long_future(track, predictions[track.target_id], horizon)
             futures.append(future)
             directions.append(direction)
+            if self.relay_error == CLOSED_LOOP_ERROR:
+                speed = float(np.linalg.norm(track.velocity_mps))
+                sigma0 = position_sigma_m(track.covariance)
+                spreads.append(
+                    closed_loop_spread_m(sigma0, speed, speeds, self.prediction_growth, grid)
+                )
         radii = np.array([u.sensing_radius_m for u in snapshot.uavs])
+        if self.relay_error == CLOSED_LOOP_ERROR:
+            error = {"spreads_m": np.array(spreads), "cover_probability": disc_probability}
+        else:
+            error = {"spreads_m": DEFAULT_ERROR_M + DEFAULT_ERROR_GROWTH_MPS * grid}
         return plan_relay(
             pos,
             speeds,
@@ -567,6 +596,7 @@ class StrategyPolicy:
             directions,
             horizon_s=horizon,
             discount_s=self.relay_discount_s,
+            **error,
         )
 
     def long_future(

@@ -90,6 +90,26 @@ _SMALL: dict[str, Any] = {
 }
 
 
+
+def rice_disc_probability(radius: float, gap: float, sigma: float) -> float:
+    """P(|X| <= r) for X ~ N(μ, σ² I₂), |μ| = gap: the Rice density of |X| integrated over
+    [0, r] by scipy.integrate.quad, a reference for the planner's non-central χ²
+    (planner/predict/spread.py) computed another way; σ -> 0 is the hard disc."""
+    import math
+
+    from scipy.integrate import quad
+    from scipy.special import i0e
+
+    if sigma < 1e-6:
+        return 1.0 if gap < radius else 0.5 if gap == radius else 0.0
+
+    def density(rho: float) -> float:  # ρ/σ² exp(-(ρ² + g²) / 2σ²) I₀(ρ g / σ²), I₀ scaled
+        scaled = float(i0e(rho * gap / sigma**2))
+        return rho / sigma**2 * math.exp(-((rho - gap) ** 2) / (2 * sigma**2)) * scaled
+
+    return quad(density, 0.0, radius, points=[min(gap, radius)], epsabs=1e-13, limit=200)[0]
+
+
 @pytest.fixture
 def small_mapping() -> dict[str, Any]:
     """A fresh deep copy of a small, valid, non-square scenario (300 m x 120 m)."""

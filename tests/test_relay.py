@@ -4,8 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from scipy.integrate import quad
-from scipy.special import i0e
+from conftest import rice_disc_probability
 
 from planner.config import scenario_from_mapping
 from planner.predict.spread import disc_probability
@@ -150,22 +149,8 @@ def _cover_at(t, uav_m, meet_m, speed=1.0, radius=50.0, sig0=5.0, sig1=0.3, exac
     tx, ty = _east_at(t)
     gap = math.hypot(px - tx, py - ty)
     if exact:
-        return _in_disc(radius, gap, sig0 + sig1 * t)
+        return rice_disc_probability(radius, gap, sig0 + sig1 * t)
     return 0.5 * (1.0 + math.erf((radius - gap) / ((sig0 + sig1 * t) * math.sqrt(2.0))))
-
-
-def _in_disc(radius, gap, sigma):
-    """P(|X| <= r) for X ~ N(μ, σ² I₂), |μ| = gap, by integrating the Rice density of |X| over
-    [0, r] (scipy.integrate.quad; an independent check of the non-central χ² of the module)."""
-    if sigma < 1e-6:
-        return 1.0 if gap < radius else 0.5 if gap == radius else 0.0
-
-    def density(rho):  # ρ/σ² exp(-(ρ² + g²) / 2σ²) I₀(ρ g / σ²), with I₀ scaled for range
-        return rho / sigma**2 * math.exp(-((rho - gap) ** 2) / (2 * sigma**2)) * float(
-            i0e(rho * gap / sigma**2)
-        )
-
-    return quad(density, 0.0, radius, points=[min(gap, radius)], epsabs=1e-13, limit=200)[0]
 
 
 def _expected_cover(uav_m, meet_m, miss_at=lambda t: 1.0, **kw):
@@ -569,3 +554,24 @@ def test_the_greedy_union_is_the_plain_greedy_computed_from_scratch_every_round(
         assert got.keys() == want.keys() and len(got) >= 1
         for i in got:
             assert got[i][0] == want[i][0] and got[i][1] == pytest.approx(want[i][1], rel=1e-9)
+
+
+def test_each_uav_can_have_its_own_error():
+    """``spreads_m`` (M, N, T): UAV i's plans are scored with its own σ_i(t) (the exact disc, as
+    the closed-loop model flies it). Two UAVs at one
+    place: the one with the narrow σ is worth more and goes first, with the plan it would make
+    alone; swapping the two σ swaps which UAV that is."""
+    uav = (100.0, 0.0)
+    pos = np.array([uav, uav])
+    grid = np.arange(121.0)
+    narrow, wide = 5.0 + 0.3 * grid, 5.0 + 2.0 * grid
+    exact = {"discount_s": 60.0, "cover_probability": disc_probability}
+    (alone,) = plan_relay(np.array([uav]), np.ones(1), np.full(1, 50.0), [_eastbound()], [EAST],
+                          spreads_m=narrow, **exact)  # fmt: skip
+    for order, first in (((wide, narrow), 1), ((narrow, wide), 0)):
+        spreads = np.stack(order)[None]  # (M = 1, N = 2, T)
+        plans = plan_relay(pos, np.ones(2), np.full(2, 50.0), [_eastbound()], [EAST],
+                           spreads_m=spreads, **exact)  # fmt: skip
+        assert plans[first].meeting_time_s == alone.meeting_time_s
+        assert plans[first].gain_s == pytest.approx(alone.gain_s, rel=1e-12)
+        assert plans[1 - first].gain_s < alone.gain_s

@@ -5,6 +5,9 @@ import math
 import numpy as np
 import pytest
 
+from conftest import rice_disc_probability
+from scipy.special import ndtr
+
 from planner.predict.spread import (
     PREDICTION_GROWTH,
     closed_loop_spread_m,
@@ -50,18 +53,6 @@ def test_the_planners_share_the_one_model():
     assert StrategyPolicy().prediction_growth == PREDICTION_GROWTH
 
 
-def _rice_in_disc(radius, gap, sigma):
-    """P(|X| <= r), X ~ N(μ, σ² I₂), |μ| = gap: the Rice density of |X| integrated by quad."""
-    from scipy.integrate import quad
-    from scipy.special import i0e
-
-    def density(rho):
-        scale = rho * gap / sigma**2
-        return rho / sigma**2 * math.exp(-((rho - gap) ** 2) / (2 * sigma**2)) * float(i0e(scale))
-
-    return quad(density, 0.0, radius, points=[min(gap, radius)], epsabs=1e-13, limit=200)[0]
-
-
 def test_disc_probability_matches_the_rice_density_integrated():
     rng = np.random.default_rng(3)
     radius = rng.uniform(20.0, 80.0, 60)
@@ -69,7 +60,7 @@ def test_disc_probability_matches_the_rice_density_integrated():
     gap = radius + sigma * rng.uniform(-9.0, 9.0, 60)  # across the edge, both tails included
     gap = np.abs(gap)
     got = disc_probability(radius, gap, sigma)
-    want = [_rice_in_disc(r, g, s) for r, g, s in zip(radius, gap, sigma)]
+    want = [rice_disc_probability(r, g, s) for r, g, s in zip(radius, gap, sigma)]
     np.testing.assert_allclose(got, want, atol=1e-9)
 
 
@@ -117,3 +108,34 @@ def test_closed_loop_spread_grows_only_by_what_the_uav_cannot_make_up():
     np.testing.assert_allclose(
         closed_loop_spread_m(4.0, 5.0, np.zeros(1), 0.6, grid)[0], spread_m(4.0, 5.0, 0.6, grid)
     )
+
+
+def test_disc_probability_switches_to_the_normal_limit_only_for_a_tiny_sigma():
+    from scipy.special import chndtr
+
+    from planner.predict.spread import SHARP_SIGMA_RATIO
+
+    r = 50.0
+    gaps = r + np.array([-2.0, -0.5, 0.0, 0.5, 2.0])
+    above = 1.01 * SHARP_SIGMA_RATIO * r  # still the χ², bit for bit
+    np.testing.assert_array_equal(
+        disc_probability(r, r + (gaps - r) * above, above),
+        chndtr((r / above) ** 2, 2.0, ((r + (gaps - r) * above) / above) ** 2),
+    )
+    below = 0.99 * SHARP_SIGMA_RATIO * r  # the limit, within 2e-5 of the χ² (still finite here)
+    g = r + (gaps - r) * below
+    limit = disc_probability(r, g, below)
+    np.testing.assert_allclose(limit, ndtr((r - g) / below), rtol=0, atol=0)
+    np.testing.assert_allclose(limit, chndtr((r / below) ** 2, 2.0, (g / below) ** 2), atol=2e-5)
+
+
+def test_disc_probability_broadcasts_each_element_as_alone():
+    rng = np.random.default_rng(8)
+    radius = np.array([30.0, 55.0])[:, None, None]  # (N, 1, 1)
+    gap = rng.uniform(0.0, 150.0, (2, 3, 5))  # (N, K, T)
+    sigma = rng.uniform(1.0, 90.0, (2, 1, 5))  # (N, 1, T)
+    got = disc_probability(radius, gap, sigma)
+    assert got.shape == (2, 3, 5)
+    for i, k, t in np.ndindex(2, 3, 5):
+        alone = float(disc_probability(radius[i, 0, 0], gap[i, k, t], sigma[i, 0, t]))
+        assert got[i, k, t] == alone

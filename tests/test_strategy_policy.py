@@ -741,6 +741,30 @@ def test_the_error_model_reaches_every_strategy_based_policy(small_mapping):
         "closed-loop"
     ] * 3
     assert make_policy("strategy", sc).relay_error == "fixed"
+    # The learned policies fly a strategy of their own, built at reset.
+    from planner.learn.nashq import QPolicy
+
+    q = QPolicy(kind="nashq", relay_error="closed-loop")
+    q.reset(sc, np.random.default_rng(0))
+    assert q._strategy.relay_error == "closed-loop"
+    # A wrong name is refused when the policy is made, not at its first decision.
+    with pytest.raises(ValueError, match="relay_error must be one of"):
+        StrategyPolicy(relay_error="closed")
+    with pytest.raises(ValueError, match="relay_error must be one of"):
+        make_policy("strategy", sc, PolicyOptions(relay_error="closed"))
+
+
+def test_the_command_line_offers_the_error_models_the_planner_has():
+    from planner.tactics.strategy_policy import RELAY_ERRORS
+    from uavtrack.cli import _build_parser
+
+    args = _build_parser().parse_args(["evaluate", "x.yaml", "--relay-error", "closed-loop"])
+    assert args.relay_error == "closed-loop"
+    evaluate = next(
+        a for a in _build_parser()._subparsers._group_actions[0].choices["evaluate"]._actions
+        if a.dest == "relay_error"
+    )  # fmt: skip
+    assert tuple(evaluate.choices) == RELAY_ERRORS and evaluate.default == RELAY_ERRORS[0]
 
 
 def test_decide_remembers_which_side_of_an_obstacle_the_target_took(small_mapping):

@@ -43,7 +43,7 @@ from planner.learn.reward import cycle_rewards, distance_section, step_reward, t
 from planner.world.sensing import sensing_performance
 from planner.sim.policy import PolicyFileError
 from planner.sim.snapshot import Snapshot
-from planner.tactics.strategy_policy import StrategyInfo, StrategyPolicy
+from planner.tactics.strategy_policy import FIXED_ERROR, StrategyInfo, StrategyPolicy
 from planner.world.geometry import WorldMap
 
 FloatArray = NDArray[np.float64]
@@ -198,7 +198,7 @@ class QPolicy:
     use_relay: bool = True
     use_acquisition: bool = True
     #: The strategy's relay error model (planner/tactics/strategy_policy.py ``relay_error``).
-    relay_error: str = "fixed"
+    relay_error: str = FIXED_ERROR
     #: The learned choice is restricted to actions within this angle of the strategy policy's
     #: own action (180: all 13 actions, the paper's setting); see docs/paper-notes.md.
     trust_deg: float = 180.0

@@ -3,14 +3,16 @@
 The paper predicts a target over a short window only (eq. 6-7 and the prediction window
 Δt_p of eq. 12-13) and gives no error model for it. The planners here look much farther ahead
 (relay planning, planner/tactics/relay.py, over 120 s; the look-ahead,
-planner/tactics/lookahead.py, over its horizon), so they need one. Both use this one:
+planner/tactics/lookahead.py, over its horizon), so they need one. The look-ahead uses
 
     σ(t)² = σ₀² + (κ v t)²
 
 per axis, t the lead time, σ₀ the fused track's position error now (from the Kalman
 covariance of eq. 1's filters) and v the target's speed. The error grows in proportion to how
 far the target can go in t, at a rate κ that does not depend on the map: a faster target strays
-farther from any prediction in the same time.
+farther from any prediction in the same time. Relay planning's ``closed-loop`` option uses
+:func:`closed_loop_spread_m`, the same error less what a re-planning UAV makes up; its default
+keeps its own σ(t) = 5 m + 0.3 m/s · t (planner/tactics/relay.py).
 
 κ = 0.6 was first chosen for the look-ahead on development maps (docs/lookahead.md, first
 round) and then measured: on 16 generated development maps (four families, family seed 36,
@@ -61,7 +63,8 @@ def closed_loop_spread_m(
     >>> closed_loop_spread_m(3.0, 5.0, np.array([1.0, 4.0]), 0.6, np.array([0.0, 2.0])).tolist()
     [[3.0, 5.0], [3.0, 3.0]]
     """
-    excess = np.maximum(growth * target_speed_mps - np.asarray(uav_speeds_mps, dtype=float), 0.0)
+    uav_speeds = np.atleast_1d(np.asarray(uav_speeds_mps, dtype=float))
+    excess = np.maximum(growth * target_speed_mps - uav_speeds, 0.0)
     t = np.asarray(grid_s, dtype=float)
     return np.sqrt(sigma0_m**2 + (excess[:, None] * t[None, :]) ** 2)
 
@@ -70,14 +73,15 @@ def closed_loop_spread_m(
 #: than exp(-TAIL_SIGMAS² / 2) ≈ 1e-14).
 TAIL_SIGMAS = 8.0
 #: Below this σ / r the disc probability is taken in its limit Φ((r - gap) / σ): within 2e-5 of
-#: the exact value there, where scipy's non-central χ² loses its accuracy (σ / r < 1e-6).
+#: the exact value there (scipy's non-central χ² returns NaN below about σ / r = 5e-6).
 SHARP_SIGMA_RATIO = 1e-4
 
 
 def edge_probability(radius_m: FloatArray, gap_m: FloatArray, sigma_m: FloatArray) -> FloatArray:
     """Φ((r - gap) / σ): the one-dimensional reading of :func:`disc_probability`, the error
-    taken along the line from the UAV only. Close to it while σ ≪ r (within 0.02 at σ = r / 10,
-    0.05 at r / 4); for σ ≳ r it tends to 1/2 whatever the gap. Relay planning's first model
+    taken along the line from the UAV only. Close to it while σ ≪ r (off by up to about 0.02 at
+    σ = r / 10, 0.05 at r / 4); for σ ≳ r it tends to 1/2 whatever the gap. Relay planning's first
+    model
     (planner/tactics/relay.py, with σ(t) = 5 m + 0.3 m/s · t).
 
     >>> float(edge_probability(50.0, 50.0, 7.0))

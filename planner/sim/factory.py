@@ -44,7 +44,7 @@ from planner.sim.clairvoyant import ClairvoyantPolicy, ToldLookahead
 from planner.sim.policy import Policy
 from planner.sim.route_oracle import RouteOraclePolicy
 from planner.tactics.lookahead import LookaheadPolicy
-from planner.tactics.strategy_policy import StrategyPolicy
+from planner.tactics.strategy_policy import FIXED_ERROR, StrategyPolicy
 
 POLICIES = (
     "passive", "strategy", "lookahead", "nashq", "iql", "route-oracle", "clairvoyant",
@@ -91,7 +91,7 @@ class PolicyOptions:
     #: Fly a learned policy with this trust region instead of the one its file names.
     trust_deg: float | None = None
     #: The relay plans' error model: ``fixed`` or ``closed-loop`` (planner/tactics/relay.py).
-    relay_error: str = "fixed"
+    relay_error: str = FIXED_ERROR
 
 
 def make_policy(

@@ -50,6 +50,7 @@ from planner.tactics.relay import (
     DEFAULT_DISCOUNT_S,
     DEFAULT_ERROR_GROWTH_MPS,
     DEFAULT_ERROR_M,
+    DEFAULT_STEP_S,
     RelayPlan,
     plan_aim_m,
     plan_relay,
@@ -80,6 +81,12 @@ RELAY_LEAD_M = 10.0
 FIXED_ERROR = "fixed"
 CLOSED_LOOP_ERROR = "closed-loop"
 RELAY_ERRORS = (FIXED_ERROR, CLOSED_LOOP_ERROR)
+
+
+def check_relay_error(name: str) -> None:
+    """A ValueError naming the choices unless ``name`` is one of :data:`RELAY_ERRORS`."""
+    if name not in RELAY_ERRORS:
+        raise ValueError(f"relay_error must be one of {RELAY_ERRORS}, not {name!r}")
 DEFAULT_PLANNING_HORIZON_S = 20.0
 #: How far ahead a not-involved UAV looks for a place to meet a target.
 DEFAULT_INTERCEPT_HORIZON_S = 120.0
@@ -339,6 +346,9 @@ class StrategyPolicy:
     #: involved). How the look-ahead rolls the strategy's own plan out.
     last_aim_sources: list[tuple[RelayPlan | None, Choice | None]] = field(default_factory=list)
 
+    def __post_init__(self) -> None:
+        check_relay_error(self.relay_error)
+
     def reset(self, scenario: Scenario, rng: np.random.Generator) -> None:
         del rng  # deterministic
         # A planning map depends on the world, d_min and the resolution alone, so the maps are
@@ -568,10 +578,9 @@ class StrategyPolicy:
         None when relay planning is off or there is no track."""
         if not self.use_relay or not snapshot.tracks:
             return None
-        if self.relay_error not in RELAY_ERRORS:
-            raise ValueError(f"relay_error must be one of {RELAY_ERRORS}, not {self.relay_error!r}")
+        check_relay_error(self.relay_error)  # again: a field may be set after construction
         horizon = self.intercept_horizon_s
-        grid = np.arange(0.0, horizon + 1e-9, 1.0)
+        grid = np.arange(0.0, horizon + 1e-9, DEFAULT_STEP_S)  # plan_relay's own time grid
         futures, directions, spreads = [], [], []
         for track in snapshot.tracks:
             future, direction = self.long_future(track, predictions[track.target_id], horizon)

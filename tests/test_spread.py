@@ -87,7 +87,9 @@ def test_disc_probability_broadcasts_like_numpy():
     got = disc_probability(np.array([40.0, 60.0])[:, None, None], np.full((1, 3, 4), 50.0), 10.0)
     assert got.shape == (2, 3, 4)
     assert np.all(got[0] < 0.5) and np.all(got[1] > 0.5)
-    assert np.all(got[0] == got[0, 0, 0]) and np.all(got[1] == got[1, 0, 0])
+    # The same inputs everywhere: every element is the one value, that of the Rice density.
+    want = [rice_disc_probability(40.0, 50.0, 10.0), rice_disc_probability(60.0, 50.0, 10.0)]
+    np.testing.assert_allclose(got, np.array(want)[:, None, None] * np.ones((2, 3, 4)), atol=1e-9)
 
 
 def test_edge_probability_is_the_normal_distribution_of_the_gap_to_the_edge():

@@ -80,9 +80,8 @@ SHARP_SIGMA_RATIO = 1e-4
 def edge_probability(radius_m: FloatArray, gap_m: FloatArray, sigma_m: FloatArray) -> FloatArray:
     """Φ((r - gap) / σ): the one-dimensional reading of :func:`disc_probability`, the error
     taken along the line from the UAV only. Close to it while σ ≪ r (off by up to about 0.02 at
-    σ = r / 10, 0.05 at r / 4); for σ ≳ r it tends to 1/2 whatever the gap. Relay planning's first
-    model
-    (planner/tactics/relay.py, with σ(t) = 5 m + 0.3 m/s · t).
+    σ = r / 10, 0.05 at r / 4); for σ ≳ r it tends to 1/2 whatever the gap. Relay planning's
+    first model and its default (planner/tactics/relay.py, with σ(t) = 5 m + 0.3 m/s · t).
 
     >>> float(edge_probability(50.0, 50.0, 7.0))
     0.5

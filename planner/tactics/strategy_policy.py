@@ -581,19 +581,20 @@ class StrategyPolicy:
         check_relay_error(self.relay_error)  # again: a field may be set after construction
         horizon = self.intercept_horizon_s
         grid = np.arange(0.0, horizon + 1e-9, DEFAULT_STEP_S)  # plan_relay's own time grid
-        futures, directions, spreads = [], [], []
+        futures, directions = [], []
         for track in snapshot.tracks:
             future, direction = self.long_future(track, predictions[track.target_id], horizon)
             futures.append(future)
             directions.append(direction)
-            if self.relay_error == CLOSED_LOOP_ERROR:
-                speed = float(np.linalg.norm(track.velocity_mps))
-                sigma0 = position_sigma_m(track.covariance)
-                spreads.append(
-                    closed_loop_spread_m(sigma0, speed, speeds, self.prediction_growth, grid)
-                )
         radii = np.array([u.sensing_radius_m for u in snapshot.uavs])
         if self.relay_error == CLOSED_LOOP_ERROR:
+            spreads = [
+                closed_loop_spread_m(
+                    position_sigma_m(t.covariance), float(np.linalg.norm(t.velocity_mps)),
+                    speeds, self.prediction_growth, grid,
+                )
+                for t in snapshot.tracks
+            ]  # fmt: skip
             error = {"spreads_m": np.array(spreads), "cover_probability": disc_probability}
         else:
             error = {"spreads_m": DEFAULT_ERROR_M + DEFAULT_ERROR_GROWTH_MPS * grid}

@@ -9,6 +9,7 @@ import shapely
 from planner.partition.planning_map import (
     PlanningMap,
     shadow_mask,
+    shadow_masks,
     shadow_tangents,
     turn_between_rad,
 )
@@ -183,8 +184,11 @@ def test_shadow_tangents_by_hand_and_kept_ones_change_nothing():
 
 def test_vertex_visibility_with_kept_tangents_equals_looking_afresh():
     """The planning map keeps each hull vertex's tangents of every other hull and of every core;
-    its vertex visibility equals visible_from computed from scratch at every vertex (the own
-    hull's interior cone aside, which vertex_visibility adds)."""
+    its vertex visibility equals visible_from computed from scratch at every vertex, less the
+    points outside the vertex's own hull in the interior cone at the vertex (computed here one
+    point at a time), for every block size of the batched computation."""
+    import planner.partition.planning_map as planning_map
+
     pm = _walls_map()
     xs, ys = np.meshgrid(np.linspace(1, 119, 30), np.linspace(1, 119, 30))
     xs, ys = xs.ravel(), ys.ravel()
@@ -192,12 +196,21 @@ def test_vertex_visibility_with_kept_tangents_equals_looking_afresh():
     vis = pm.vertex_visibility(xs, ys, hull_of)
     in_core = pm.in_own_core(xs, ys, hull_of)
     assert len(pm.vertices_m) >= 8
+    coned = 0
     for i, v in enumerate(pm.vertices_m):
         own = int(pm.vertex_hull[i])
         fresh = pm.visible_from(v, xs, ys, hull_of, own, in_core)
-        kept = pm.visible_from(v, xs, ys, hull_of, own, in_core, pm._vertex_tangents[i])
+        kept = pm.visible_from(v, xs, ys, hull_of, own, in_core, pm.vertex_view_tangents(i))
         assert np.array_equal(fresh, kept)
-        assert not np.any(vis[i] & ~fresh)  # the cone only ever hides more
+        a, b = pm._vertex_prev[i] - v, pm._vertex_next[i] - v
+        cone = np.array([
+            (b[0] * (y - v[1]) - b[1] * (x - v[0]) > 1e-9)
+            and ((x - v[0]) * a[1] - (y - v[1]) * a[0] > 1e-9)
+            and h != own
+            for x, y, h in zip(xs, ys, hull_of, strict=True)
+        ])  # fmt: skip
+        coned += int((cone & fresh).sum())
+        assert np.array_equal(vis[i], fresh & ~cone)
         t = pm._vertex_tangents[i]
         assert t[own][0] is None and len(t) == len(pm.hulls)
         for h, (hull_t, core_t) in enumerate(t):
@@ -205,8 +218,37 @@ def test_vertex_visibility_with_kept_tangents_equals_looking_afresh():
                 assert [a.tolist() for a in hull_t] == [
                     a.tolist() for a in shadow_tangents(v, pm.hulls[h])
                 ]
+                assert pm.vertex_view_tangents(i)[0][h].tolist() == hull_t[0].tolist()
+                assert pm.vertex_view_tangents(i)[1][h].tolist() == hull_t[1].tolist()
             fresh_core = shadow_tangents(v, pm.cores[h])
             assert [a.tolist() for a in core_t] == [a.tolist() for a in fresh_core]
+            assert pm.vertex_view_tangents(i)[3][h].tolist() == fresh_core[1].tolist()
+    assert coned > 0  # the cone hides points that visible_from alone would see
+    for block in (1, 7, len(xs) * 3):
+        planning_map.VISIBILITY_BLOCK = block
+        try:
+            assert np.array_equal(pm.vertex_visibility(xs, ys, hull_of), vis)
+        finally:
+            planning_map.VISIBILITY_BLOCK = 1 << 20
+
+
+def test_shadow_masks_of_many_views_equal_each_view_alone():
+    """shadow_masks over several view points and their own tangents gives, row by row, the
+    mask of each view point alone (:func:`shadow_mask`)."""
+    pm = _walls_map()
+    hull = pm.hulls[0]
+    views = np.array([[20.0, 60.0], [90.0, 60.0], [50.0, 118.0], [10.0, 5.0]])
+    xs, ys = np.meshgrid(np.linspace(0, 100, 41), np.linspace(0, 120, 49))
+    xs, ys = xs.ravel(), ys.ravel()
+    tangents = [shadow_tangents(v, hull) for v in views]
+    t1 = np.array([a for a, _ in tangents])
+    t2 = np.array([b for _, b in tangents])
+    many = shadow_masks(views, t1, t2, xs, ys)
+    assert many.shape == (4, len(xs))
+    for k, v in enumerate(views):
+        alone = shadow_mask(v, hull, xs, ys)
+        assert alone.any() and np.array_equal(many[k], alone)
+    assert not np.array_equal(many[0], many[1])
 
 
 def test_vertex_visibility_uses_the_kept_tangents_and_one_core_test(monkeypatch):

@@ -28,7 +28,7 @@ import numpy as np
 import shapely
 from numpy.typing import NDArray
 
-from planner.partition.planning_map import PlanningMap, turn_between_rad
+from planner.partition.planning_map import PlanningMap, ViewTangents, turn_between_rad
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -64,6 +64,7 @@ class _Source:
     vertex_in_dir: FloatArray  # (K, 2) direction of arrival at v
     vertex_first_hop: FloatArray  # (K, 2) first vertex of the route to v
     vertex_first_index: IntArray  # (K,) index of that first vertex (-1: unreachable)
+    tangents: ViewTangents  # every hull's and core's tangents from the start (view_tangents)
 
 
 #: How many UAV poses' sources a planning map keeps: a step routes from each pose several times
@@ -152,6 +153,7 @@ def _make_source(pm: PlanningMap, position_m: FloatArray, heading_rad: float) ->
         in_dir,
         first_hop,
         first_index,
+        pm.view_tangents(start, hull_in),
     )
 
 
@@ -208,7 +210,7 @@ def _route(
     length = np.empty(q)
     turn = np.empty(q)
     last = np.empty(q, dtype=np.int64)
-    seen = pm.visible_from(src.start_m, xs, ys, point_hull, src.hull, in_core)
+    seen = pm.visible_from(src.start_m, xs, ys, point_hull, src.hull, in_core, src.tangents)
     _route_kernel(
         xs,
         ys,

@@ -38,9 +38,13 @@ IntArray = NDArray[np.int64]
 BoolArray = NDArray[np.bool_]
 #: A hull's two tangent vertices as a view point sees them (:func:`shadow_tangents`).
 Tangents = tuple[FloatArray, FloatArray]
+#: Every hull's and core's tangent vertices from one view point (:meth:`PlanningMap.view_tangents`).
+ViewTangents = tuple[FloatArray, FloatArray, FloatArray, FloatArray]
 
 #: Simplification tolerance of the inflated hulls (m); hulls are grown by this much extra.
 HULL_TOLERANCE_M = 1.0
+#: Vertices x points per block of :meth:`PlanningMap.vertex_visibility` (bounds its memory).
+VISIBILITY_BLOCK = 1 << 20
 
 
 def turn_between_rad(a: FloatArray, b: FloatArray) -> FloatArray:
@@ -85,16 +89,27 @@ def shadow_mask(
     chord come out as not hidden; callers treat points inside hulls separately. ``tangents``:
     :func:`shadow_tangents` of this view point and hull, if the caller keeps them.
     """
-    px, py = float(view_m[0]), float(view_m[1])
     t1, t2 = shadow_tangents(view_m, hull) if tangents is None else tangents
-    dx, dy = xs - px, ys - py
+    return shadow_masks(
+        np.asarray(view_m, dtype=float)[None], np.asarray(t1)[None], np.asarray(t2)[None], xs, ys
+    )[0]
+
+
+def shadow_masks(
+    views_m: FloatArray, t1_m: FloatArray, t2_m: FloatArray, xs: FloatArray, ys: FloatArray
+) -> BoolArray:
+    """(K, Q): :func:`shadow_mask` of K view points (K, 2) at once, each with its own tangent
+    vertices ``t1_m``, ``t2_m`` (K, 2) of one hull; the same numbers, element by element."""
+    px, py = views_m[:, 0:1], views_m[:, 1:2]
+    t1x, t1y, t2x, t2y = t1_m[:, 0:1], t1_m[:, 1:2], t2_m[:, 0:1], t2_m[:, 1:2]
+    dx, dy = xs[None, :] - px, ys[None, :] - py
     eps = 1e-9
-    in_wedge = ((t1[0] - px) * dy - (t1[1] - py) * dx > eps) & (
-        dx * (t2[1] - py) - dy * (t2[0] - px) > eps
+    in_wedge = ((t1x - px) * dy - (t1y - py) * dx > eps) & (
+        dx * (t2y - py) - dy * (t2x - px) > eps
     )
-    cx, cy = t2[0] - t1[0], t2[1] - t1[1]
-    side_view = cx * (py - t1[1]) - cy * (px - t1[0])
-    side_pts = cx * (ys - t1[1]) - cy * (xs - t1[0])
+    cx, cy = t2x - t1x, t2y - t1y
+    side_view = cx * (py - t1y) - cy * (px - t1x)
+    side_pts = cx * (ys[None, :] - t1y) - cy * (xs[None, :] - t1x)
     beyond = side_pts * side_view < 0
     return in_wedge & beyond
 
@@ -241,6 +256,49 @@ class PlanningMap:
             ]
             for i, v in enumerate(self.vertices_m)
         ]
+        # The same tangents as arrays, (H, K, 2) each: hull t1, hull t2, core t1, core t2 of
+        # every hull from every vertex (a vertex's own hull: its own place, never used).
+        def stacked(which: int, end: int) -> FloatArray:
+            return np.array(
+                [
+                    [
+                        self.vertices_m[i] if t[h][which] is None else t[h][which][end]
+                        for i, t in enumerate(self._vertex_tangents)
+                    ]
+                    for h in range(len(self.hulls))
+                ],
+                dtype=float,
+            ).reshape(len(self.hulls), k, 2)
+
+        self._vertex_tangent_stack: ViewTangents = (
+            stacked(0, 0),
+            stacked(0, 1),
+            stacked(1, 0),
+            stacked(1, 1),
+        )
+
+    def vertex_view_tangents(self, i: int) -> ViewTangents:
+        """The kept tangents of every hull and core from hull vertex ``i``, as
+        :meth:`view_tangents` gives them for a view point on that vertex's hull."""
+        return tuple(a[:, i] for a in self._vertex_tangent_stack)  # type: ignore[return-value]
+
+    def view_tangents(self, view_m: FloatArray, view_hull: int = -1) -> ViewTangents:
+        """Hull t1, hull t2, core t1, core t2 (H, 2) each: :func:`shadow_tangents` of every hull
+        and every core from a view point; ``view_hull``'s own hull rows hold the view point
+        (a viewer on a hull leaves the points outside it to the caller)."""
+        v = np.asarray(view_m, dtype=float)
+        hull_t = [
+            (v, v) if h == view_hull else shadow_tangents(v, hull)
+            for h, hull in enumerate(self.hulls)
+        ]
+        core_t = [shadow_tangents(v, core) for core in self.cores]
+        n = len(self.hulls)
+        return (
+            np.array([a for a, _ in hull_t], dtype=float).reshape(n, 2),
+            np.array([b for _, b in hull_t], dtype=float).reshape(n, 2),
+            np.array([a for a, _ in core_t], dtype=float).reshape(n, 2),
+            np.array([b for _, b in core_t], dtype=float).reshape(n, 2),
+        )
 
     # ------------------------------------------------------------------ visibility
 
@@ -262,7 +320,7 @@ class PlanningMap:
         point_hull: IntArray,
         view_hull: int = -1,
         point_in_core: BoolArray | None = None,
-        tangents: Sequence[tuple[Tangents | None, Tangents]] | None = None,
+        tangents: ViewTangents | None = None,
     ) -> BoolArray:
         """Which points a view point (outside every obstacle's core) sees.
 
@@ -270,21 +328,28 @@ class PlanningMap:
         d_min band) is hidden by that hull's core only, and a point inside the core ignores the
         hull (module docstring; ``point_in_core`` from :meth:`in_own_core`, computed if None).
         ``view_hull`` is a hull the viewer stands on (a hull vertex): it leaves the points
-        outside that hull to the caller and hides those inside by its core. ``tangents``: per
-        hull, the :func:`shadow_tangents` of the hull (None for ``view_hull``) and of its core
-        from this view point, if the caller keeps them (the hull vertices' own, computed once).
+        outside that hull to the caller and hides those inside by its core. ``tangents``:
+        :meth:`view_tangents` of this view point and ``view_hull``, if the caller keeps them.
         """
         if point_in_core is None:
             point_in_core = self.in_own_core(xs, ys, point_hull)
         seen = np.ones(len(xs), dtype=bool)
-        for h, (hull, core) in enumerate(zip(self.hulls, self.cores, strict=True)):
-            hull_t, core_t = (None, None) if tangents is None else tangents[h]
+        if not self.hulls:
+            return seen
+        if tangents is None:
+            tangents = self.view_tangents(view_m, view_hull)
+        ht1, ht2, ct1, ct2 = tangents
+        views = np.repeat(np.asarray(view_m, dtype=float).reshape(1, 2), len(self.hulls), 0)
+        hidden = shadow_masks(views, ht1, ht2, xs, ys)  # (H, Q): every hull at once
+        for h in range(len(self.hulls)):
             in_band = point_hull == h
             if h != view_hull:
-                seen &= ~(shadow_mask(view_m, hull, xs, ys, hull_t) & ~in_band)
+                seen &= ~(hidden[h] & ~in_band)
             band = np.flatnonzero(in_band & ~point_in_core)
             if len(band):
-                seen[band[shadow_mask(view_m, core, xs[band], ys[band], core_t)]] = False
+                core_hidden = shadow_masks(views[h : h + 1], ct1[h : h + 1], ct2[h : h + 1],
+                                           xs[band], ys[band])[0]  # fmt: skip
+                seen[band[core_hidden]] = False
         return seen
 
     def in_own_core(self, xs: FloatArray, ys: FloatArray, point_hull: IntArray) -> BoolArray:
@@ -296,22 +361,48 @@ class PlanningMap:
         return out
 
     def vertex_visibility(self, xs: FloatArray, ys: FloatArray, point_hull: IntArray) -> BoolArray:
-        """(K, Q): which points each hull vertex sees."""
+        """(K, Q): which points each hull vertex sees: :meth:`visible_from` from each vertex
+        (standing on its own hull, with its kept tangents), less the points outside its own
+        hull inside the interior cone at the vertex. All the vertices at once, in blocks of
+        at most :data:`VISIBILITY_BLOCK` entries."""
         k = len(self.vertices_m)
         out = np.zeros((k, len(xs)), dtype=bool)
+        if not k:
+            return out
         in_core = self.in_own_core(xs, ys, point_hull)
-        for i in range(k):
-            v = self.vertices_m[i]
-            own = self.vertex_hull[i]
-            seen = self.visible_from(
-                v, xs, ys, point_hull, int(own), in_core, self._vertex_tangents[i]
-            )
-            # Own hull, for the points outside it: blocked inside the interior cone at the
-            # vertex (ccw: from next to prev).
-            a = self._vertex_prev[i] - v
-            b = self._vertex_next[i] - v
-            dx, dy = xs - v[0], ys - v[1]
-            cone = (b[0] * dy - b[1] * dx > 1e-9) & (dx * a[1] - dy * a[0] > 1e-9)
-            seen &= ~(cone & (point_hull != own))
-            out[i] = seen
+        step = max(1, VISIBILITY_BLOCK // max(1, len(xs)))
+        for lo in range(0, k, step):
+            rows = slice(lo, lo + step)
+            out[rows] = self._vertices_see(rows, xs, ys, point_hull, in_core)
         return out
+
+    def _vertices_see(
+        self,
+        rows: slice,
+        xs: FloatArray,
+        ys: FloatArray,
+        point_hull: IntArray,
+        in_core: BoolArray,
+    ) -> BoolArray:
+        views = self.vertices_m[rows]
+        own = self.vertex_hull[rows]
+        seen = np.ones((len(views), len(xs)), dtype=bool)
+        for h in range(len(self.hulls)):
+            in_band = point_hull == h
+            ht1, ht2, ct1, ct2 = (a[h] for a in self._vertex_tangent_stack)
+            hidden = shadow_masks(views, ht1[rows], ht2[rows], xs, ys)
+            # A vertex on hull h leaves the points outside h to its own cone (below).
+            seen &= ~(hidden & ~in_band[None, :] & (own != h)[:, None])
+            band = np.flatnonzero(in_band & ~in_core)
+            if len(band):
+                seen[:, band] &= ~shadow_masks(views, ct1[rows], ct2[rows], xs[band], ys[band])
+        # Own hull, for the points outside it: blocked inside the interior cone at the vertex
+        # (ccw: from next to prev).
+        a = self._vertex_prev[rows] - views
+        b = self._vertex_next[rows] - views
+        dx, dy = xs[None, :] - views[:, 0:1], ys[None, :] - views[:, 1:2]
+        cone = (b[:, 0:1] * dy - b[:, 1:2] * dx > 1e-9) & (
+            dx * a[:, 1:2] - dy * a[:, 0:1] > 1e-9
+        )
+        seen &= ~(cone & (point_hull[None, :] != own[:, None]))
+        return seen

@@ -232,6 +232,65 @@ def test_vertex_visibility_with_kept_tangents_equals_looking_afresh():
             planning_map.VISIBILITY_BLOCK = 1 << 20
 
 
+def test_shadow_of_a_slanted_hull_agrees_with_segments_through_it():
+    """A hull turned 30°, seen from 40 random view points outside it: a point outside the hull
+    is hidden exactly when the segment from the view point to it crosses the hull's interior
+    (shapely, independent). The chord between the tangents is slanted here, so both terms of
+    the view point's side of it count."""
+    rng = np.random.default_rng(7)
+    c, s_ = math.cos(math.radians(30)), math.sin(math.radians(30))
+    square = np.array([[-15.0, -30.0], [15.0, -30.0], [15.0, 30.0], [-15.0, 30.0]])
+    corners = square @ np.array([[c, s_], [-s_, c]]) + [100.0, 100.0]
+    pm = PlanningMap(WorldMap(200, 200, [corners.tolist()]), 1.0, 10.0, hull_tolerance_m=0.0)
+    hull = pm.hulls[0]
+    xs, ys = rng.uniform(0, 200, 400), rng.uniform(0, 200, 400)
+    outside = ~shapely.contains_xy(hull.polygon, xs, ys)
+    checked = hidden_seen = 0
+    while checked < 40:
+        view = rng.uniform(0, 200, 2)
+        if hull.polygon.buffer(2.0).contains(shapely.Point(view)):
+            continue
+        checked += 1
+        hidden = shadow_mask(view, hull, xs, ys)
+        expect = [not _clear(view, (x, y), [hull.polygon]) for x, y in zip(xs, ys, strict=True)]
+        assert hidden[outside].tolist() == np.array(expect)[outside].tolist()
+        hidden_seen += int(hidden[outside].sum())
+    assert hidden_seen > 100
+
+
+def test_vertex_visibility_where_one_hull_hides_the_band_of_another():
+    """Three walls, listed middle, left, right: from the right wall's vertices the middle wall
+    hides points in the left wall's d_min band that the left wall's own core does not hide.
+    The batched vertex visibility keeps both (the per-vertex reference, visible_from and the
+    cone, as above)."""
+    walls = [
+        [(90, 40), (110, 40), (110, 160), (90, 160)],
+        [(30, 40), (50, 40), (50, 160), (30, 160)],
+        [(150, 40), (170, 40), (170, 160), (150, 160)],
+    ]
+    pm = PlanningMap(WorldMap(200, 200, walls), 5.0, 10.0, hull_tolerance_m=0.0)
+    xs, ys = np.meshgrid(np.linspace(1, 199, 45), np.linspace(1, 199, 45))
+    xs, ys = xs.ravel(), ys.ravel()
+    hull_of = pm.hull_index(xs, ys)
+    in_core = pm.in_own_core(xs, ys, hull_of)
+    vis = pm.vertex_visibility(xs, ys, hull_of)
+    left_band = (hull_of == 1) & ~in_core
+    hidden_by_middle = 0
+    for i, v in enumerate(pm.vertices_m):
+        own = int(pm.vertex_hull[i])
+        fresh = pm.visible_from(v, xs, ys, hull_of, own, in_core)
+        a, b = pm._vertex_prev[i] - v, pm._vertex_next[i] - v
+        dx, dy = xs - v[0], ys - v[1]
+        cone = (b[0] * dy - b[1] * dx > 1e-9) & (dx * a[1] - dy * a[0] > 1e-9) & (hull_of != own)
+        assert np.array_equal(vis[i], fresh & ~cone)
+        if own == 2:
+            by_middle = shadow_mask(v, pm.hulls[0], xs, ys) & left_band
+            by_core = shadow_mask(v, pm.cores[1], xs, ys) & left_band
+            hidden_by_middle += int((by_middle & ~by_core).sum())
+            assert not np.any(vis[i] & by_middle)
+    assert hidden_by_middle > 0
+
+
 def test_shadow_masks_of_many_views_equal_each_view_alone():
     """shadow_masks over several view points and their own tangents gives, row by row, the
     mask of each view point alone (:func:`shadow_mask`)."""

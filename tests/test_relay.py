@@ -575,3 +575,58 @@ def test_each_uav_can_have_its_own_error():
         assert plans[first].meeting_time_s == alone.meeting_time_s
         assert plans[first].gain_s == pytest.approx(alone.gain_s, rel=1e-12)
         assert plans[1 - first].gain_s < alone.gain_s
+
+
+def test_sole_holders_by_hand():
+    """UAV 0 alone has target 0 (30 m, r = 40 m); target 1 is within r of UAVs 0 and 1 (no one
+    alone holds it); target 2 of none; target 3 of UAV 2 exactly on its edge (it counts)."""
+    from planner.tactics.relay import sole_holders
+
+    gap = np.array(
+        [[30.0, 10.0, 90.0, 70.0], [55.0, 35.0, 80.0, 60.0], [70.0, 60.0, 45.0, 25.0]]
+    )
+    radii = np.array([40.0, 40.0, 25.0])
+    held = sole_holders(gap, radii)
+    assert held.tolist() == [
+        [True, False, False, False],
+        [False, False, False, False],
+        [False, False, False, True],
+    ]
+    assert not sole_holders(gap, radii - 31.0).any()  # nobody within 9 m, 9 m, -6 m
+
+
+def _held_or_not():
+    """One UAV at the origin (V = 1 m/s, r = 42.5 m) with target 0 20 m east of it running east
+    at 2 m/s, and target 1 standing 60 m north. By hand (hard disc, T_w = 60 s): flying along
+    target 0 keeps it while 20 + t <= 42.5, t in [0, 22.5] (about 19 discounted s); flying
+    north has target 1 from t = 17.5 s to the horizon (about 37). The greedy value takes
+    target 1 (it stands: no direction to fly along); a sole holder keeps target 0."""
+    north = predicted_positions(np.array([[0.0, 60.0]]), np.array([0.0]), 120.0, 1.0)
+    futures = [_eastbound(20.0, 2.0), north]
+    return futures, [EAST, np.zeros(2)]
+
+
+def test_a_sole_holder_keeps_its_target():
+    futures, directions = _held_or_not()
+    free = plan_relay(np.zeros((1, 2)), [1.0], [42.5], futures, directions, **HARD)
+    kept = plan_relay(np.zeros((1, 2)), [1.0], [42.5], futures, directions, **HARD,
+                      keep_held=True)  # fmt: skip
+    assert free[0].target == 1 and kept[0].target == 0
+    grid = np.arange(121.0)
+    w = np.exp(-grid / 60.0)
+    assert kept[0].gain_s == pytest.approx(w[grid <= 22.5].sum())
+    assert free[0].gain_s == pytest.approx(w[grid >= 17.5].sum())
+    assert kept[0].meeting_time_s == 0.0  # fly along it now: it cannot be met ahead
+
+
+def test_a_target_two_uavs_have_has_no_holder():
+    """A second UAV 10 m east of the first also has target 0 within r: no one holds it alone,
+    so keep_held changes no plan, and without it the first UAV still leaves for target 1."""
+    futures, directions = _held_or_not()
+    pos = np.array([[0.0, 0.0], [10.0, 0.0]])
+    free = plan_relay(pos, [1.0, 1.0], [42.5, 42.5], futures, directions, **HARD)
+    kept = plan_relay(pos, [1.0, 1.0], [42.5, 42.5], futures, directions, **HARD,
+                      keep_held=True)  # fmt: skip
+    assert [p.target for p in free] == [p.target for p in kept]
+    assert [p.gain_s for p in free] == [p.gain_s for p in kept]
+    assert sorted(p.target for p in free) == [0, 1]

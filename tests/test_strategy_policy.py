@@ -754,6 +754,29 @@ def test_the_error_model_reaches_every_strategy_based_policy(small_mapping):
         make_policy("strategy", sc, PolicyOptions(relay_error="closed"))
 
 
+def test_keep_held_reaches_every_strategy_based_policy_and_the_command_line(small_mapping):
+    from planner.learn.nashq import QPolicy
+    from planner.sim.factory import PolicyOptions, make_policy
+    from uavtrack.cli import _build_parser
+
+    sc = scenario_from_mapping(small_mapping, "small")
+    opt = PolicyOptions(keep_held=True)
+    assert make_policy("strategy", sc, opt).keep_held
+    assert make_policy("route-oracle", sc, opt).keep_held
+    assert make_policy("lookahead", sc, opt).strategy.keep_held
+    bases = make_policy("clairvoyant", sc, opt).bases
+    assert [getattr(b, "strategy", b).keep_held for b in bases if b.name != "passive"] == [True] * 3
+    assert not make_policy("strategy", sc).keep_held
+    q = QPolicy(kind="nashq", keep_held=True)
+    q.reset(sc, np.random.default_rng(0))
+    assert q._strategy.keep_held
+    q.keep_held = False  # a switch moved: a new strategy at the next reset
+    q.reset(sc, np.random.default_rng(0))
+    assert not q._strategy.keep_held
+    assert _build_parser().parse_args(["evaluate", "x.yaml", "--keep-held"]).keep_held
+    assert not _build_parser().parse_args(["evaluate", "x.yaml"]).keep_held
+
+
 def test_the_command_line_offers_the_error_models_the_planner_has():
     from planner.tactics.strategy_policy import RELAY_ERRORS
     from uavtrack.cli import _build_parser

@@ -105,6 +105,13 @@ def _build_parser() -> argparse.ArgumentParser:
         " ((0.6 v - V)⁺ t)² with the exact chance of the sensing disc (docs/paper-notes.md)",
     )
     ev.add_argument(
+        "--keep-held",
+        action="store_true",
+        help="relay planning: a UAV that alone has a target in its sensing disc plans for that"
+        " target only, instead of leaving it for another target's plan (planner/tactics/relay.py;"
+        " off by default; docs/paper-notes.md, 'A target in hand')",
+    )
+    ev.add_argument(
         "--no-acquisition",
         action="store_true",
         help="ablation: no pursuer for a target nobody senses (planner/tactics/acquisition.py):"
@@ -543,6 +550,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         use_relay=not args.no_relay,
         use_acquisition=not args.no_acquisition,
         relay_error=args.relay_error,
+        keep_held=args.keep_held,
         policy_file=args.policy_file,
         trust_deg=args.trust_deg,
     )

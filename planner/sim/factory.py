@@ -92,6 +92,8 @@ class PolicyOptions:
     trust_deg: float | None = None
     #: The relay plans' error model: ``fixed`` or ``closed-loop`` (planner/tactics/relay.py).
     relay_error: str = FIXED_ERROR
+    #: A UAV that alone has a target in its disc plans for that target only (relay.py).
+    keep_held: bool = False
 
 
 def make_policy(
@@ -115,6 +117,7 @@ def make_policy(
             use_relay=opt.use_relay,
             use_acquisition=opt.use_acquisition,
             relay_error=opt.relay_error,
+            keep_held=opt.keep_held,
         )
 
     if name in ("strategy", "route-oracle"):
@@ -153,6 +156,7 @@ def make_policy(
         learned.use_relay = opt.use_relay
         learned.use_acquisition = opt.use_acquisition
         learned.relay_error = opt.relay_error
+        learned.keep_held = opt.keep_held
         if opt.trust_deg is not None:
             learned.trust_deg = opt.trust_deg
         if name in FREE_CHOICE:

@@ -29,7 +29,14 @@ hands a target on from one UAV to the next. This module fills that gap (docs/pap
   edge of its disc);
 * plans are chosen greedily, one UAV at a time, each adding the most value (V_j is monotone and
   submodular in the set of plans, so greedy is within 1 - 1/e of the best set). A UAV whose
-  best plan adds less than ``min_gain_s`` gets none.
+  best plan adds less than ``min_gain_s`` gets none;
+* ``keep_held`` (an option, off by default): a UAV that alone has a target in its disc now
+  (its distance to P_j(0) at most r, no other UAV's so) plans for the targets it so holds only.
+  Not in the paper. The plans score each future on a straight line at the target's speed, so a
+  target faster than its UAV is scored as lost within (r - gap) / (v - V), while an evasive
+  target turns toward its destinations and a UAV that re-plans every step keeps it far longer;
+  with as many targets as UAVs the greedy value then trades a target in hand for one nobody
+  has (docs/paper-notes.md, "Relay planning", "A target in hand").
 
 Pure numpy, no state: the policies call :func:`plan_relay` every decision step with the current
 predictions, so a plan is re-made as the target moves.
@@ -134,6 +141,7 @@ def plan_relay(
     spreads_m: FloatArray | None = None,
     min_gain_s: float = DEFAULT_MIN_GAIN_S,
     cover_probability: CoverProbability = edge_probability,
+    keep_held: bool = False,
 ) -> list[RelayPlan]:
     """One plan per UAV (greedy expected cover, see the module docstring).
 
@@ -144,7 +152,8 @@ def plan_relay(
     every target alike; None: no error, a plan covers t exactly when within r).
     ``cover_probability(r, gap, σ)`` is p(t): Φ((r - gap) / σ) unless told otherwise.
     UAVs whose best plan adds less than ``min_gain_s`` get ``target = -1`` (no plan: the policy
-    keeps Def. 6).
+    keeps Def. 6). ``keep_held``: a UAV that alone has a target within r now (of P_j(0)) plans
+    only for the targets it alone holds (:func:`sole_holders`).
     """
     pos = np.asarray(uav_positions_m, dtype=float).reshape(-1, 2)
     n, m = len(pos), len(target_futures_m)
@@ -169,6 +178,7 @@ def plan_relay(
     radii = np.asarray(sensing_radii_m, dtype=float).reshape(n)
     meetings = np.zeros((n, m, k + 1, 2))
     arrivals = np.zeros((n, m, k + 1))
+    gap_now = np.zeros((n, m))  # each UAV's distance to each target's P_j(0)
     for j, (future, along) in enumerate(zip(target_futures_m, target_directions, strict=True)):
         fut = np.asarray(future, dtype=float)
         u = np.asarray(along, dtype=float)
@@ -180,13 +190,19 @@ def plan_relay(
         dx, dy = plan_pos[..., 0] - fut[:, 0], plan_pos[..., 1] - fut[:, 1]
         gap = np.sqrt(dx * dx + dy * dy)  # (N, K + 1, T): the norm, without a reduce
         cover[:, j] = cover_probability(radii[:, None, None], gap, sigma[j][:, None, :])
+        gap_now[:, j] = gap[:, k, 0]  # "fly along now" at t = 0: the UAV where it is
     miss = np.ones((m, len(grid)))  # Π_i (1 - p_ij(t)) over the plans chosen so far
     # gains[i, j, o]: what plan o of UAV i for target j adds now. A choice changes target j's
     # miss only, so only that target's gains are computed again.
     gains = np.einsum("ijot,jt->ijo", cover, miss * weight[None, :])  # (N, M, O)
     free = np.ones(n, dtype=bool)
+    # barred[i, j]: UAV i may not plan for target j (it alone holds another one).
+    barred = np.zeros((n, m), dtype=bool)
+    if keep_held:
+        held = sole_holders(gap_now, radii)
+        barred = held.any(axis=1)[:, None] & ~held
     for _ in range(n):
-        open_gains = np.where(free[:, None, None], gains, -np.inf)
+        open_gains = np.where(free[:, None, None] & ~barred[:, :, None], gains, -np.inf)
         i, j, o = (int(x) for x in np.unravel_index(int(np.argmax(open_gains)), gains.shape))
         best = float(gains[i, j, o])
         if best < min_gain_s:
@@ -203,6 +219,14 @@ def plan_relay(
         free[i] = False
         gains[:, j] = np.einsum("iot,t->io", cover[:, j], miss[j] * weight)
     return plans
+
+
+def sole_holders(gap_m: FloatArray, radii_m: FloatArray) -> NDArray[np.bool_]:
+    """(N, M): UAV i alone has target j within its sensing radius (``gap_m`` (N, M) each UAV's
+    distance to each target, ``radii_m`` (N,)); a target two UAVs have, or none, has no
+    holder."""
+    inside = np.asarray(gap_m, dtype=float) <= np.asarray(radii_m, dtype=float)[:, None]
+    return inside & (inside.sum(axis=0, keepdims=True) == 1)
 
 
 def plan_aim_m(plan: RelayPlan, position_m: FloatArray, lead_m: float) -> FloatArray:
@@ -222,4 +246,5 @@ __all__ = [
     "plan_positions",
     "plan_relay",
     "predicted_positions",
+    "sole_holders",
 ]

@@ -333,6 +333,8 @@ class StrategyPolicy:
     relay_error: str = FIXED_ERROR
     #: κ of the ``closed-loop`` model's σ_ij(t)² = σ₀² + (max(κ v_j - V_i, 0) t)².
     prediction_growth: float = PREDICTION_GROWTH
+    #: A UAV that alone has a target in its disc plans for that target only (relay.py).
+    keep_held: bool = False
     trend_window_s: float = TREND_WINDOW_S
     name: str = "strategy"
     intent_log: list[dict[str, object]] = field(default_factory=list)
@@ -606,6 +608,7 @@ class StrategyPolicy:
             directions,
             horizon_s=horizon,
             discount_s=self.relay_discount_s,
+            keep_held=self.keep_held,
             **error,
         )
 

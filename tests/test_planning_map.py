@@ -182,11 +182,11 @@ def test_shadow_tangents_by_hand_and_kept_ones_change_nothing():
     assert not np.array_equal(fresh, swapped)
 
 
-def test_vertex_visibility_with_kept_tangents_equals_looking_afresh():
+def test_vertex_visibility_with_kept_tangents_equals_looking_afresh(monkeypatch):
     """The planning map keeps each hull vertex's tangents of every other hull and of every core;
     its vertex visibility equals visible_from computed from scratch at every vertex, less the
     points outside the vertex's own hull in the interior cone at the vertex (computed here one
-    point at a time), for every block size of the batched computation."""
+    point at a time), with one vertex (and one hull) per block, three, and all at once."""
     import planner.partition.planning_map as planning_map
 
     pm = _walls_map()
@@ -222,14 +222,17 @@ def test_vertex_visibility_with_kept_tangents_equals_looking_afresh():
                 assert pm.vertex_view_tangents(i)[1][h].tolist() == hull_t[1].tolist()
             fresh_core = shadow_tangents(v, pm.cores[h])
             assert [a.tolist() for a in core_t] == [a.tolist() for a in fresh_core]
+            assert pm.vertex_view_tangents(i)[2][h].tolist() == fresh_core[0].tolist()
             assert pm.vertex_view_tangents(i)[3][h].tolist() == fresh_core[1].tolist()
     assert coned > 0  # the cone hides points that visible_from alone would see
-    for block in (1, 7, len(xs) * 3):
-        planning_map.VISIBILITY_BLOCK = block
-        try:
-            assert np.array_equal(pm.vertex_visibility(xs, ys, hull_of), vis)
-        finally:
-            planning_map.VISIBILITY_BLOCK = 1 << 20
+    v = pm.vertices_m[0]
+    for block in (1, len(xs) * 3, len(xs) * len(pm.vertices_m)):
+        monkeypatch.setattr(planning_map, "VISIBILITY_BLOCK", block)
+        assert np.array_equal(pm.vertex_visibility(xs, ys, hull_of), vis)
+        own = int(pm.vertex_hull[0])
+        alone = pm.visible_from(v, xs, ys, hull_of, own, in_core)
+        kept = pm.visible_from(v, xs, ys, hull_of, own, in_core, pm.vertex_view_tangents(0))
+        assert np.array_equal(alone, kept)
 
 
 def test_shadow_of_a_slanted_hull_agrees_with_segments_through_it():
@@ -333,8 +336,8 @@ def test_vertex_visibility_uses_the_kept_tangents_and_one_core_test(monkeypatch)
     pm.vertex_visibility(xs, ys, pm.hull_index(xs, ys))
     assert calls == {"tangents": 0, "cores": 1}
     pm.visible_from(np.array([20.0, 60.0]), xs, ys, pm.hull_index(xs, ys))  # a new view point
-    # Each hull's once, and each core's once where some point lies in that hull's band.
-    assert len(pm.hulls) < calls["tangents"] <= 2 * len(pm.hulls)
+    # Each hull's and each core's once (view_tangents), whichever points are asked.
+    assert calls["tangents"] == 2 * len(pm.hulls)
 
 
 def test_visible_from_blocks_band_points_by_the_obstacle_and_leaves_the_viewers_hull():

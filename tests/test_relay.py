@@ -616,7 +616,8 @@ def test_a_sole_holder_keeps_its_target():
     w = np.exp(-grid / 60.0)
     assert kept[0].gain_s == pytest.approx(w[grid <= 22.5].sum())
     assert free[0].gain_s == pytest.approx(w[grid >= 17.5].sum())
-    assert kept[0].meeting_time_s == 0.0  # fly along it now: it cannot be met ahead
+    # Every plan for target 0 ties (it cannot be met ahead: each is "follow it"), the first wins.
+    assert kept[0].meeting_time_s == 0.0 and kept[0].meeting_point_m.tolist() == [20.0, 0.0]
 
 
 def test_a_target_two_uavs_have_has_no_holder():
@@ -629,4 +630,4 @@ def test_a_target_two_uavs_have_has_no_holder():
                       keep_held=True)  # fmt: skip
     assert [p.target for p in free] == [p.target for p in kept]
     assert [p.gain_s for p in free] == [p.gain_s for p in kept]
-    assert sorted(p.target for p in free) == [0, 1]
+    assert [p.target for p in free] == [1, 0]

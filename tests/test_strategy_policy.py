@@ -3,6 +3,7 @@ extension, the trend direction, the eq. (6) branch memory, the virtual tracking 
 decision step's wiring (partition, states, Fig. 6e, the intent log)."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -775,6 +776,62 @@ def test_keep_held_reaches_every_strategy_based_policy_and_the_command_line(smal
     assert not q._strategy.keep_held
     assert _build_parser().parse_args(["evaluate", "x.yaml", "--keep-held"]).keep_held
     assert not _build_parser().parse_args(["evaluate", "x.yaml"]).keep_held
+
+
+def test_keep_held_reaches_relay_planning_from_every_policy_and_the_command_line(
+    small_mapping, monkeypatch
+):
+    """What reaches plan_relay: keep_held=True from the strategy, the look-ahead, nashq (its own
+    strategy, built at reset) and nashq-joint made with PolicyOptions(keep_held=True), False
+    by default; and ``uavtrack evaluate --keep-held`` hands the option to the evaluation."""
+    import planner.tactics.strategy_policy as strategy_policy
+    from planner.learn.joint_choice import JointChoicePolicy
+    from planner.learn.nashq import QPolicy
+    from planner.sim.factory import PolicyOptions, make_policy
+    from uavtrack import cli
+
+    seen = []
+    real = strategy_policy.plan_relay
+
+    def spy(*args, **kwargs):
+        seen.append(kwargs.get("keep_held"))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(strategy_policy, "plan_relay", spy)
+    sc = scenario_from_mapping(small_mapping, "small")
+    uavs = [_pose(1, [80.0, 80.0]), _pose(2, [150.0, 80.0])]
+    tracks = [_east("T1", [70, 100])]
+    on = PolicyOptions(keep_held=True)
+    joint = JointChoicePolicy(q=np.zeros((1, 1)), visits=np.zeros((1, 1), dtype=np.int64))
+    for options in (on, PolicyOptions()):
+        seen.clear()
+        policies = [
+            make_policy("strategy", sc, options),
+            make_policy("lookahead", sc, options),
+            make_policy("nashq", sc, options, learned=QPolicy(kind="nashq", general=True)),
+        ]
+        for policy in policies:
+            policy.reset(sc, np.random.default_rng(0))
+            _decide(policy, sc, OPEN, uavs, tracks)
+        assert seen and set(seen) == {options.keep_held}
+        assert make_policy("nashq-joint", sc, options, learned=joint).strategy.keep_held is (
+            options.keep_held
+        )
+    passed = {}
+
+    class Stop(Exception):
+        pass
+
+    def evaluate(*args, **kwargs):
+        passed.update(kwargs)
+        raise Stop
+
+    monkeypatch.setattr("uavtrack.evaluate.evaluate", evaluate)
+    config = str(Path(__file__).resolve().parents[1] / "configs" / "scenario1.yaml")
+    for flags, held in ((["--keep-held"], True), ([], False)):
+        with pytest.raises(Stop):
+            cli.main(["evaluate", config, *flags, "--seeds", "0", "--quiet"])
+        assert passed["options"].keep_held is held
 
 
 def test_the_command_line_offers_the_error_models_the_planner_has():

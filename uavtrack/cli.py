@@ -107,9 +107,9 @@ def _build_parser() -> argparse.ArgumentParser:
     ev.add_argument(
         "--keep-held",
         action="store_true",
-        help="relay planning: a UAV that alone has a target in its sensing disc plans for that"
-        " target only, instead of leaving it for another target's plan (planner/tactics/relay.py;"
-        " off by default; docs/paper-notes.md, 'A target in hand')",
+        help="relay planning: a UAV that alone has a target in its sensing disc plans only for"
+        " the targets it so holds, instead of leaving one for another target's plan"
+        " (planner/tactics/relay.py; off by default; docs/paper-notes.md, 'A target in hand')",
     )
     ev.add_argument(
         "--no-acquisition",

@@ -23,7 +23,6 @@ points inside the obstacle itself are marked as such and get an infinite MDA dis
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -43,8 +42,11 @@ ViewTangents = tuple[FloatArray, FloatArray, FloatArray, FloatArray]
 
 #: Simplification tolerance of the inflated hulls (m); hulls are grown by this much extra.
 HULL_TOLERANCE_M = 1.0
-#: Vertices x points per block of :meth:`PlanningMap.vertex_visibility` (bounds its memory).
-VISIBILITY_BLOCK = 1 << 20
+#: View points (or hulls) x points per block of the batched shadows of
+#: :meth:`PlanningMap.vertex_visibility` and :meth:`PlanningMap.visible_from`: bounds their
+#: memory, and keeps a block's arrays small enough to stay in the cache (at 1 m a grid has one
+#: view point per block, as one at a time did; a few query points take every one at once).
+VISIBILITY_BLOCK = 1 << 16
 
 
 def turn_between_rad(a: FloatArray, b: FloatArray) -> FloatArray:
@@ -339,9 +341,18 @@ class PlanningMap:
         if tangents is None:
             tangents = self.view_tangents(view_m, view_hull)
         ht1, ht2, ct1, ct2 = tangents
-        views = np.repeat(np.asarray(view_m, dtype=float).reshape(1, 2), len(self.hulls), 0)
-        hidden = shadow_masks(views, ht1, ht2, xs, ys)  # (H, Q): every hull at once
-        for h in range(len(self.hulls)):
+        n_hulls = len(self.hulls)
+        views = np.repeat(np.asarray(view_m, dtype=float).reshape(1, 2), n_hulls, 0)
+        # Every hull's shadow, as many hulls at once as VISIBILITY_BLOCK entries allow.
+        step = max(1, VISIBILITY_BLOCK // max(1, len(xs)))
+        hidden = np.concatenate(
+            [
+                shadow_masks(views[lo : lo + step], ht1[lo : lo + step], ht2[lo : lo + step],
+                             xs, ys)  # fmt: skip
+                for lo in range(0, n_hulls, step)
+            ]
+        )  # (H, Q)
+        for h in range(n_hulls):
             in_band = point_hull == h
             if h != view_hull:
                 seen &= ~(hidden[h] & ~in_band)

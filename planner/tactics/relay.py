@@ -35,8 +35,9 @@ hands a target on from one UAV to the next. This module fills that gap (docs/pap
   Not in the paper. The plans score each future on a straight line at the target's speed, so a
   target faster than its UAV is scored as lost within (r - gap) / (v - V), while an evasive
   target turns toward its destinations and a UAV that re-plans every step keeps it far longer;
-  with as many targets as UAVs the greedy value then trades a target in hand for one nobody
-  has (docs/paper-notes.md, "Relay planning", "A target in hand").
+  where targets are as many as the UAVs or more, the greedy value then trades a target in hand
+  for one nobody has (docs/paper-notes.md, "Relay planning", "A target in hand"). It bars
+  relay plans only: a holder whose best plan adds too little keeps Def. 6, as any UAV.
 
 Pure numpy, no state: the policies call :func:`plan_relay` every decision step with the current
 predictions, so a plan is re-made as the target moves.

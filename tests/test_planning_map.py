@@ -211,19 +211,18 @@ def test_vertex_visibility_with_kept_tangents_equals_looking_afresh(monkeypatch)
         ])  # fmt: skip
         coned += int((cone & fresh).sum())
         assert np.array_equal(vis[i], fresh & ~cone)
-        t = pm._vertex_tangents[i]
-        assert t[own][0] is None and len(t) == len(pm.hulls)
-        for h, (hull_t, core_t) in enumerate(t):
+        t = pm.vertex_view_tangents(i)
+        assert all(a.shape == (len(pm.hulls), 2) for a in t)
+        # The own hull's rows hold the vertex itself (a viewer on a hull: never used).
+        assert t[0][own].tolist() == v.tolist() and t[1][own].tolist() == v.tolist()
+        for h in range(len(pm.hulls)):
             if h != own:
-                assert [a.tolist() for a in hull_t] == [
-                    a.tolist() for a in shadow_tangents(v, pm.hulls[h])
-                ]
-                assert pm.vertex_view_tangents(i)[0][h].tolist() == hull_t[0].tolist()
-                assert pm.vertex_view_tangents(i)[1][h].tolist() == hull_t[1].tolist()
+                fresh_hull = shadow_tangents(v, pm.hulls[h])
+                assert t[0][h].tolist() == fresh_hull[0].tolist()
+                assert t[1][h].tolist() == fresh_hull[1].tolist()
             fresh_core = shadow_tangents(v, pm.cores[h])
-            assert [a.tolist() for a in core_t] == [a.tolist() for a in fresh_core]
-            assert pm.vertex_view_tangents(i)[2][h].tolist() == fresh_core[0].tolist()
-            assert pm.vertex_view_tangents(i)[3][h].tolist() == fresh_core[1].tolist()
+            assert t[2][h].tolist() == fresh_core[0].tolist()
+            assert t[3][h].tolist() == fresh_core[1].tolist()
     assert coned > 0  # the cone hides points that visible_from alone would see
     v = pm.vertices_m[0]
     for block in (1, len(xs) * 3, len(xs) * len(pm.vertices_m)):

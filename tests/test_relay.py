@@ -631,3 +631,16 @@ def test_a_target_two_uavs_have_has_no_holder():
     assert [p.target for p in free] == [p.target for p in kept]
     assert [p.gain_s for p in free] == [p.gain_s for p in kept]
     assert [p.target for p in free] == [1, 0]
+
+
+def test_a_holder_is_judged_by_where_the_target_is_now():
+    """Target 0 only 42 m from the UAV (r = 42.5 m) and pulling away at 1 m/s: held now (it is
+    out of the disc a second later), so with keep_held the UAV plans for it alone, the one
+    covered second (weight 1) above the 0.5 s threshold; without it, target 1 as before."""
+    futures, directions = _held_or_not()
+    futures[0] = _eastbound(42.0, 2.0)
+    free = plan_relay(np.zeros((1, 2)), [1.0], [42.5], futures, directions, **HARD)
+    kept = plan_relay(np.zeros((1, 2)), [1.0], [42.5], futures, directions, **HARD,
+                      keep_held=True)  # fmt: skip
+    assert free[0].target == 1
+    assert kept[0].target == 0 and kept[0].gain_s == pytest.approx(1.0)

@@ -101,7 +101,8 @@ def shadow_masks(
     views_m: FloatArray, t1_m: FloatArray, t2_m: FloatArray, xs: FloatArray, ys: FloatArray
 ) -> BoolArray:
     """(K, Q): :func:`shadow_mask` of K view points (K, 2) at once, each with its own tangent
-    vertices ``t1_m``, ``t2_m`` (K, 2) of one hull; the same numbers, element by element."""
+    vertices ``t1_m``, ``t2_m`` (K, 2) of one hull; the same numbers, element by element. One
+    view point (1, 2) serves K rows of tangents (its shadows of K hulls)."""
     px, py = views_m[:, 0:1], views_m[:, 1:2]
     t1x, t1y, t2x, t2y = t1_m[:, 0:1], t1_m[:, 1:2], t2_m[:, 0:1], t2_m[:, 1:2]
     dx, dy = xs[None, :] - px, ys[None, :] - py
@@ -114,6 +115,11 @@ def shadow_masks(
     side_pts = cx * (ys[None, :] - t1y) - cy * (xs[None, :] - t1x)
     beyond = side_pts * side_view < 0
     return in_wedge & beyond
+
+
+def _rows_per_block(points: int) -> int:
+    """How many view points (or hulls) one block of batched shadows of ``points`` points takes."""
+    return max(1, VISIBILITY_BLOCK // max(1, points))
 
 
 def _hull_of(convex: shapely.Polygon) -> Hull:
@@ -247,36 +253,17 @@ class PlanningMap:
                     inner[u, v] = float(turn_between_rad(seg[:-1], seg[1:]).sum())
         self.vertex_succ = succ
         self.vertex_inner_turn = inner
-        # What every hull and core shadows from each vertex: the same for every point it looks at.
-        self._vertex_tangents = [
-            [
-                (
-                    None if h == self.vertex_hull[i] else shadow_tangents(v, hull),
-                    shadow_tangents(v, core),
-                )
-                for h, (hull, core) in enumerate(zip(self.hulls, self.cores, strict=True))
-            ]
-            for i, v in enumerate(self.vertices_m)
+        # What every hull and core shadows from each vertex: the same for every point it looks
+        # at. (H, K, 2) each of hull t1, hull t2, core t1, core t2 (view_tangents, per vertex
+        # standing on its own hull).
+        per_vertex = [
+            self.view_tangents(v, int(self.vertex_hull[i])) for i, v in enumerate(self.vertices_m)
         ]
-        # The same tangents as arrays, (H, K, 2) each: hull t1, hull t2, core t1, core t2 of
-        # every hull from every vertex (a vertex's own hull: its own place, never used).
-        def stacked(which: int, end: int) -> FloatArray:
-            return np.array(
-                [
-                    [
-                        self.vertices_m[i] if t[h][which] is None else t[h][which][end]
-                        for i, t in enumerate(self._vertex_tangents)
-                    ]
-                    for h in range(len(self.hulls))
-                ],
-                dtype=float,
-            ).reshape(len(self.hulls), k, 2)
-
-        self._vertex_tangent_stack: ViewTangents = (
-            stacked(0, 0),
-            stacked(0, 1),
-            stacked(1, 0),
-            stacked(1, 1),
+        self._vertex_tangent_stack: ViewTangents = tuple(  # type: ignore[assignment]
+            np.stack([t[c] for t in per_vertex], axis=1)
+            if per_vertex
+            else np.zeros((len(self.hulls), 0, 2))
+            for c in range(4)
         )
 
     def vertex_view_tangents(self, i: int) -> ViewTangents:
@@ -341,26 +328,23 @@ class PlanningMap:
         if tangents is None:
             tangents = self.view_tangents(view_m, view_hull)
         ht1, ht2, ct1, ct2 = tangents
-        n_hulls = len(self.hulls)
-        views = np.repeat(np.asarray(view_m, dtype=float).reshape(1, 2), n_hulls, 0)
+        view = np.asarray(view_m, dtype=float).reshape(1, 2)  # shared by every hull's row
         # Every hull's shadow, as many hulls at once as VISIBILITY_BLOCK entries allow.
-        step = max(1, VISIBILITY_BLOCK // max(1, len(xs)))
+        step = _rows_per_block(len(xs))
         hidden = np.concatenate(
             [
-                shadow_masks(views[lo : lo + step], ht1[lo : lo + step], ht2[lo : lo + step],
-                             xs, ys)  # fmt: skip
-                for lo in range(0, n_hulls, step)
+                shadow_masks(view, ht1[lo : lo + step], ht2[lo : lo + step], xs, ys)
+                for lo in range(0, len(self.hulls), step)
             ]
         )  # (H, Q)
-        for h in range(n_hulls):
+        for h in range(len(self.hulls)):
             in_band = point_hull == h
             if h != view_hull:
                 seen &= ~(hidden[h] & ~in_band)
             band = np.flatnonzero(in_band & ~point_in_core)
             if len(band):
-                core_hidden = shadow_masks(views[h : h + 1], ct1[h : h + 1], ct2[h : h + 1],
-                                           xs[band], ys[band])[0]  # fmt: skip
-                seen[band[core_hidden]] = False
+                core_hidden = shadow_masks(view, ct1[h : h + 1], ct2[h : h + 1], xs[band], ys[band])
+                seen[band[core_hidden[0]]] = False
         return seen
 
     def in_own_core(self, xs: FloatArray, ys: FloatArray, point_hull: IntArray) -> BoolArray:
@@ -381,7 +365,7 @@ class PlanningMap:
         if not k:
             return out
         in_core = self.in_own_core(xs, ys, point_hull)
-        step = max(1, VISIBILITY_BLOCK // max(1, len(xs)))
+        step = _rows_per_block(len(xs))
         for lo in range(0, k, step):
             rows = slice(lo, lo + step)
             out[rows] = self._vertices_see(rows, xs, ys, point_hull, in_core)

@@ -191,19 +191,20 @@ def plan_relay(
         dx, dy = plan_pos[..., 0] - fut[:, 0], plan_pos[..., 1] - fut[:, 1]
         gap = np.sqrt(dx * dx + dy * dy)  # (N, K + 1, T): the norm, without a reduce
         cover[:, j] = cover_probability(radii[:, None, None], gap, sigma[j][:, None, :])
-        gap_now[:, j] = gap[:, k, 0]  # "fly along now" at t = 0: the UAV where it is
+        if keep_held:
+            gap_now[:, j] = gap[:, k, 0]  # "fly along now" at t = 0: the UAV where it is
     miss = np.ones((m, len(grid)))  # Π_i (1 - p_ij(t)) over the plans chosen so far
     # gains[i, j, o]: what plan o of UAV i for target j adds now. A choice changes target j's
     # miss only, so only that target's gains are computed again.
     gains = np.einsum("ijot,jt->ijo", cover, miss * weight[None, :])  # (N, M, O)
     free = np.ones(n, dtype=bool)
-    # barred[i, j]: UAV i may not plan for target j (it alone holds another one).
-    barred = np.zeros((n, m), dtype=bool)
+    # allowed[i, j]: UAV i may plan for target j (not if it alone holds another one).
+    allowed = np.ones((n, m, 1), dtype=bool)
     if keep_held:
         held = sole_holders(gap_now, radii)
-        barred = held.any(axis=1)[:, None] & ~held
+        allowed[..., 0] = ~held.any(axis=1)[:, None] | held
     for _ in range(n):
-        open_gains = np.where(free[:, None, None] & ~barred[:, :, None], gains, -np.inf)
+        open_gains = np.where(free[:, None, None] & allowed, gains, -np.inf)
         i, j, o = (int(x) for x in np.unravel_index(int(np.argmax(open_gains)), gains.shape))
         best = float(gains[i, j, o])
         if best < min_gain_s:

@@ -27,10 +27,10 @@ $(CHROMEDRIVER):
 	$$SUDO apt-get install -y -q chromium chromium-driver \
 	  || { $$SUDO apt-get update -q && $$SUDO apt-get install -y -q chromium chromium-driver; }
 
-# The main job: the whole MAVLink stack as separate processes on scenario 1 (strategy, the
+# The main job: the whole MAVLink stack as separate processes on scenario 1 (lookahead, the
 # companion's default policy), checked against the in-process simulator; then the partition picture.
 demo: $(STAMP)
-	$(BIN)/uavtrack demo configs/scenario1.yaml --policy strategy --seed 0 --out out/demo
+	$(BIN)/uavtrack demo configs/scenario1.yaml --policy lookahead --seed 0 --out out/demo
 	$(BIN)/uavtrack partition configs/scenario1.yaml --time 30 --out out/demo/scenario1_partition_t30.png
 
 # Everything: the planner's tests and doctests, spread over the cores (pytest-xdist), then the

@@ -26,12 +26,13 @@ def build_parser() -> service.Parser:
     service.add_common(p, config_required=False)
     p.add_argument(
         "--policy",
-        default="strategy",
+        default=service.DEFAULT_COMPANION_POLICY,
         choices=service.COMPANION_POLICIES,
-        help="strategy (default), lookahead (the team planner that looks ahead), nashq / iql"
-        " (the scenario's shipped policy file unless --policy-file), nashq-joint (Nash-Q over"
-        " the team's choices: configs/policies/general_nashq-joint.json unless --policy-file),"
-        " or passive (fly at the target)",
+        help="lookahead (default: the team planner that looks ahead, built on the strategy),"
+        " strategy (the paper's Sect. 3 with relay planning), nashq / iql (the scenario's"
+        " shipped policy file unless --policy-file), nashq-joint (Nash-Q over the team's"
+        " choices: configs/policies/general_nashq-joint.json unless --policy-file), or passive"
+        " (fly at the target)",
     )
     p.add_argument("--policy-file", type=Path, metavar="FILE", help="a `uavtrack train` file")
     p.add_argument(

@@ -181,6 +181,20 @@ def test_the_companions_policies_are_controllers_the_factory_builds():
     assert not {"route-oracle", "clairvoyant"} & set(COMPANION_POLICIES)
 
 
+def test_companion_and_demo_fly_the_look_ahead_unless_told():
+    """Both entry points default to one policy, the look-ahead (docs/results-families.md), and
+    an explicit --policy still wins."""
+    from companion.cli import build_parser
+    from uavtrack.cli import _build_parser
+    from uavtrack.service import DEFAULT_COMPANION_POLICY
+
+    assert DEFAULT_COMPANION_POLICY == "lookahead"
+    assert build_parser().parse_args(["--sysid", "1"]).policy == "lookahead"
+    assert build_parser().parse_args(["--sysid", "1", "--policy", "strategy"]).policy == "strategy"
+    demo = _build_parser().parse_args(["demo", "configs/scenario1.yaml"])
+    assert demo.policy == "lookahead"
+
+
 def test_freeze_leaves_what_lives_now_out_of_later_collections():
     """The companion freezes what lives after its first decision (uavtrack.service): those
     objects are no longer collected or walked, and garbage made afterwards still is."""

@@ -119,7 +119,8 @@ def test_attacker_changes_nothing_in_a_signed_run(tmp_path, port_offset, wait_fo
     write_key(key_file)
     wrong = os.urandom(32)
     demo = subprocess.Popen(
-        [PY, "-m", "uavtrack.cli", "demo", str(CONFIG), "--seed", "4", "--steps", "60",
+        [PY, "-m", "uavtrack.cli", "demo", str(CONFIG), "--policy", "strategy", "--seed", "4",
+         "--steps", "60",
          "--port-offset", str(port_offset), "--signing-key", str(key_file), "--out",
          str(tmp_path / "run")],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT,

@@ -30,7 +30,7 @@ class _Parser(argparse.ArgumentParser):
 
 def _build_parser() -> argparse.ArgumentParser:
     from planner.sim.factory import POLICIES
-    from uavtrack.service import COMPANION_POLICIES
+    from uavtrack.service import COMPANION_POLICIES, DEFAULT_COMPANION_POLICY
 
     parser = _Parser(
         prog="uavtrack",
@@ -334,10 +334,11 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     de.add_argument(
         "--policy",
-        default="strategy",
+        default=DEFAULT_COMPANION_POLICY,
         choices=COMPANION_POLICIES,
-        help="the companions' policy (default strategy; lookahead: the team planner that looks"
-        " ahead; nashq-joint: Nash-Q over the team's choices; docs/results.md)",
+        help=f"the companions' policy (default {DEFAULT_COMPANION_POLICY}, the team planner that"
+        " looks ahead; strategy: the paper's Sect. 3 with relay planning; nashq-joint: Nash-Q"
+        " over the team's choices; docs/results.md)",
     )
     de.add_argument(
         "--policy-file", type=Path, metavar="FILE", help="for nashq / iql / nashq-joint"

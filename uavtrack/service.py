@@ -32,6 +32,10 @@ KNOWN_ERRORS = (ConfigError, LinkError, UsageError, PolicyFileError)
 #: The policies a companion flies (`companion --policy`, `uavtrack demo --policy`): the
 #: controllers of planner/sim/factory.py's POLICIES, not its references and controls.
 COMPANION_POLICIES = ("strategy", "lookahead", "nashq", "iql", "nashq-joint", "passive")
+#: What a companion flies unless told otherwise: the look-ahead, which lost less than the
+#: strategy on the development maps of every generated family and then on the held-out ones
+#: (docs/lookahead.md, docs/results-families.md), and about as much on the paper's two.
+DEFAULT_COMPANION_POLICY = "lookahead"
 
 EXIT_USAGE = 2
 

@@ -97,7 +97,8 @@ def test_killed_companion_loiters_others_replan_and_it_rejoins(tmp_path, port_of
     gs = Component("groundstation", [PY, "-m", "groundstation.cli", *common], out / "gs.log")
     comps = {
         s: Component(f"companion {s}",
-                     [PY, "-m", "companion.cli", "--sysid", str(s), "--auto-engage", *common],
+                     [PY, "-m", "companion.cli", "--sysid", str(s), "--policy", "strategy",
+                      "--auto-engage", *common],
                      out / f"c{s}.log")
         for s in (1, 2, 3, 4)
     }  # fmt: skip

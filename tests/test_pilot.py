@@ -234,7 +234,7 @@ def test_the_operator_engages_takes_over_and_gets_the_vehicle_back(
     for s in (1, 2):
         text = logs[s].read_text()
         assert "Traceback" not in text, text[-3000:]
-        # They planned on the recorded target (the strategy's states), not on nothing.
+        # They planned on the recorded target (their plan's states), not on nothing.
         assert any(": state " in line and "no-track" not in line for line in text.splitlines())
     # The companions' STATUSTEXTs reached the GCS through the autopilot.
     said = [t for _, src, t in operator.texts if t.startswith("uavtrack")]

@@ -150,6 +150,30 @@ def test_records_are_written_and_a_stopped_sweep_resumes_without_repeats(tmp_pat
     assert ran == []
 
 
+def test_a_stop_just_after_a_record_is_written_counts_that_record(tmp_path, monkeypatch):
+    """A signal between a record's line and the sweep's own bookkeeping: the message counts
+    what the file holds (the count a user resumes from), not one less."""
+    import io
+
+    cells = _cells(tmp_path)[:3]
+    out = tmp_path / "out"
+    real_append = sweep.RecordFile.append
+    written: list[int] = []
+
+    def append_then_stop(self, record):
+        real_append(self, record)
+        written.append(1)
+        if len(written) == 2:
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(sweep.RecordFile, "append", append_then_stop)
+    log = io.StringIO()
+    with pytest.raises(KeyboardInterrupt):
+        sweep.run_sweep(cells, out, jobs=1, progress=False, log=log)
+    assert len((out / sweep.RECORDS).read_text().splitlines()) == 2
+    assert "stopped; 2 of 3 runs recorded" in log.getvalue(), log.getvalue()
+
+
 def test_a_changed_scenario_file_is_a_new_cell(tmp_path):
     path = _short(tmp_path, "a")
     first = sweep.plan_cells(sweep.scenario_files([path]), ["passive"], [0])

@@ -336,9 +336,9 @@ def _build_parser() -> argparse.ArgumentParser:
         "--policy",
         default=DEFAULT_COMPANION_POLICY,
         choices=COMPANION_POLICIES,
-        help=f"the companions' policy (default {DEFAULT_COMPANION_POLICY}, the team planner that"
-        " looks ahead; strategy: the paper's Sect. 3 with relay planning; nashq-joint: Nash-Q"
-        " over the team's choices; docs/results.md)",
+        help="the companions' policy (default lookahead, the team planner that looks ahead;"
+        " strategy: the paper's Sect. 3 with relay planning; nashq-joint: Nash-Q over the"
+        " team's choices; docs/results.md)",
     )
     de.add_argument(
         "--policy-file", type=Path, metavar="FILE", help="for nashq / iql / nashq-joint"

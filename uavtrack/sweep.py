@@ -295,7 +295,10 @@ def run_sweep(
             done[record_key(record)] = record
             bar(record)
     except KeyboardInterrupt:
-        missing = sum(c.key not in done for c in cells)
+        # Count what the file holds: the signal may come between a record's line and `done`.
+        records.close()
+        recorded = {record_key(r) for r in read_records(path, log)}
+        missing = sum(c.key not in recorded for c in cells)
         print(f"\nsweep: stopped; {len(cells) - missing} of {len(cells)} runs recorded in {path};"
               " the same command runs the rest", file=log)  # fmt: skip
         raise

@@ -54,6 +54,7 @@ def test_bench_json_records(capsys):
         "train_scenario2_parallel",
         "simulator_step",
         "stack_scenario1",
+        "stack_scenario1_lookahead",
         "mock_50_vehicles",
     ]
     step, look = records[0], records[1]
@@ -74,8 +75,10 @@ def test_bench_json_records(capsys):
     assert parallel["projected_full_training_s"] == pytest.approx(
         40000 / 20 * parallel["total_s"], rel=0.01
     )
-    stack, fifty = records[8], records[9]
-    assert stack["params"]["steps"] == 10 and stack["wall_s"] > stack["world_loop_s"] > 0
+    stack, stack_look, fifty = records[8], records[9], records[10]
+    for rec, policy in ((stack, "strategy"), (stack_look, "lookahead")):
+        assert rec["params"] == {"steps": 10, "clock": "lockstep", "policy": policy}
+        assert rec["wall_s"] > rec["world_loop_s"] > 0
     assert 0 < fifty["cpu_percent"] < 100 * 2  # at most the machine's two cores
 
 

@@ -229,7 +229,8 @@ def _training_record(
 
 def stack_records(quick: bool) -> list[dict[str, object]]:
     """The MAVLink stack: ``stack_scenario1`` (the whole multi-process lockstep run of
-    scenario 1 with the strategy policy: ``wall_s`` and per step) and ``mock_50_vehicles``
+    scenario 1 with the strategy policy: ``wall_s`` and per step), ``stack_scenario1_lookahead``
+    (the same run with the look-ahead, the companion's default) and ``mock_50_vehicles``
     (sitl-mock alone with 50 vehicles streaming 10 Hz telemetry in real time: ``cpu_percent``
     of one core while it runs)."""
     import json
@@ -245,14 +246,16 @@ def stack_records(quick: bool) -> list[dict[str, object]]:
     config = SCENARIO.with_name("scenario1.yaml")
     with tempfile.TemporaryDirectory() as tmp:
         steps = 10 if quick else None
-        result = run_stack(config, "strategy", 0, Path(tmp) / "stack", steps=steps,
-                           port_offset=7000, progress=None)
-        wall = float(result["stack_wall_s"])
-        rec = _stats("stack_scenario1", {"steps": result["steps"], "clock": "lockstep"},
-                     [wall / result["steps"]])
-        rec["wall_s"] = round(wall, 2)
-        rec["world_loop_s"] = round(float(result["wall_s"]), 2)
-        records.append(rec)
+        for name, policy in (("stack_scenario1", "strategy"),
+                             ("stack_scenario1_lookahead", "lookahead")):  # fmt: skip
+            result = run_stack(config, policy, 0, Path(tmp) / name, steps=steps,
+                               port_offset=7000, progress=None)
+            wall = float(result["stack_wall_s"])
+            rec = _stats(name, {"steps": result["steps"], "clock": "lockstep",
+                                "policy": policy}, [wall / result["steps"]])  # fmt: skip
+            rec["wall_s"] = round(wall, 2)
+            rec["world_loop_s"] = round(float(result["wall_s"]), 2)
+            records.append(rec)
 
         data = yaml.safe_load(config.read_text())
         base = data["uavs"][0]

@@ -275,7 +275,8 @@ def _frame_strategy():
 def test_hostile_frames_on_every_port_crash_nothing(tmp_path, port_offset, wait_for_text):
     demo = subprocess.Popen(
         [PY, "-m", "uavtrack.cli", "demo", str(CONFIG), "--policy", "strategy", "--seed", "5",
-         "--steps", "40", "--unsigned", "--port-offset", str(port_offset), "--out", str(tmp_path / "run")],
+         "--steps", "40", "--unsigned", "--port-offset", str(port_offset), "--out",
+         str(tmp_path / "run")],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT,
     )  # fmt: skip
     ports = [p for group in _ports(port_offset).values() for p in group]

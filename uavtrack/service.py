@@ -32,10 +32,9 @@ KNOWN_ERRORS = (ConfigError, LinkError, UsageError, PolicyFileError)
 #: The policies a companion flies (`companion --policy`, `uavtrack demo --policy`): the
 #: controllers of planner/sim/factory.py's POLICIES, not its references and controls.
 COMPANION_POLICIES = ("strategy", "lookahead", "nashq", "iql", "nashq-joint", "passive")
-#: What a companion flies unless told otherwise: the look-ahead. Held out it lost 0.78
-#: [0.69, 0.86] of the strategy's loss over the four generated families pooled (paper-like
-#: alone 0.88 [0.63, 1.18]) and about as much in total on the paper's two scenarios
-#: (docs/results-families.md, docs/results.md; its development runs in docs/lookahead.md).
+#: What a companion flies unless told otherwise: the look-ahead, which lost less than the
+#: strategy held out over the generated families pooled and about as much on the paper's two
+#: (the numbers: README, "Why the look-ahead is the default").
 DEFAULT_COMPANION_POLICY = "lookahead"
 
 EXIT_USAGE = 2

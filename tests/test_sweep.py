@@ -585,3 +585,70 @@ def test_a_policy_file_changed_after_planning_is_not_flown_under_the_old_hash(tm
     given.write_text(json.dumps(data))
     with pytest.raises(ConfigError, match="changed since the sweep was planned"):
         sweep.run_cell(cell)
+
+
+def test_a_policy_with_settings_is_a_policy_of_its_own_and_flies_those_settings(tmp_path):
+    from planner.sim.metrics import run_metrics
+    from planner.sim.simulator import Simulator
+    from planner.tactics.lookahead import LookaheadPolicy
+    from planner.tactics.strategy_policy import StrategyPolicy
+
+    a = _short(tmp_path, "a")
+    out = tmp_path / "out"
+    args = [sys.executable, "-m", "uavtrack.cli", "sweep", str(a), "--seeds", "0", "--jobs", "1",
+            "--out", str(out)]  # fmt: skip
+    first = subprocess.run(
+        [*args, "--policies", "passive,lookahead,lookahead:horizon_steps=5:samples=04",
+         "--baseline", "lookahead:samples=4:horizon_steps=5"],
+        capture_output=True, text=True, cwd=ROOT, timeout=300,
+    )  # fmt: skip
+    assert first.returncode == 0, first.stderr
+    records = {r["policy"]: r for r in sweep.read_records(out / sweep.RECORDS)}
+    assert set(records) == {"passive", "lookahead", "lookahead:horizon_steps=5:samples=4"}
+    # The variant's record is the run of a look-ahead built with those settings by hand.
+    scenario = sweep._scenario(sweep.scenario_files([a])[0])
+    by_hand = LookaheadPolicy(horizon_steps=5, samples=4, strategy=StrategyPolicy())
+    expected = run_metrics(Simulator(scenario).run(by_hand, 0)).to_json()
+    variant = records["lookahead:horizon_steps=5:samples=4"]
+    assert variant["min_uav_separation_m"] == expected["min_uav_separation_m"]
+    assert variant["min_uav_separation_m"] != records["lookahead"]["min_uav_separation_m"]
+    # The baseline, written in another order, is the variant: its ratio column.
+    summary = (out / "summary.md").read_text()
+    assert "ratio to lookahead:horizon_steps=5:samples=4 [95 %]" in summary
+    # The same settings written another way are the same cells: nothing runs again.
+    again = subprocess.run(
+        [*args, "--policies", "lookahead:samples=4:horizon_steps=05,passive"],
+        capture_output=True, text=True, cwd=ROOT, timeout=300,
+    )  # fmt: skip
+    assert again.returncode == 0, again.stderr
+    assert "2 of 2 runs already recorded" in again.stderr
+    assert len(sweep.read_records(out / sweep.RECORDS)) == 3
+
+
+def test_a_bad_policy_setting_is_refused_in_one_line_before_any_run(tmp_path):
+    a = _short(tmp_path, "a")
+    for policies, baseline, message in [
+        ("passive,lookahead:horizon=3", "passive", "lookahead:horizon=3: unknown setting"),
+        ("passive,strategy:samples=3", "passive", "samples is not a setting of strategy"),
+        ("passive,lookahead:samples=0", "passive", "samples: expected a whole number >= 1"),
+        ("lookahead:samples=3,lookahead:samples=03", "lookahead:samples=3", "listed twice"),
+        ("passive,lookahead:samples=3", "lookahead:samples=4", "not among --policies"),
+        ("passive,lookahead,lookahead:line_of_sight=false:samples=24", "passive", None),
+    ]:
+        out = subprocess.run(
+            [sys.executable, "-m", "uavtrack.cli", "sweep", str(a), "--policies", policies,
+             "--baseline", baseline, "--seeds", "0", "--out", str(tmp_path / "o")],
+            capture_output=True, text=True, cwd=ROOT, timeout=120,
+        )  # fmt: skip
+        if message is None:  # settings equal to the defaults are still a variant: it runs
+            assert out.returncode == 0, out.stderr
+            continue
+        assert out.returncode == 2, (policies, out.stderr)
+        assert len(out.stderr.strip().splitlines()) == 1 and message in out.stderr, out.stderr
+        assert not (tmp_path / "o" / sweep.RECORDS).exists()
+    records = sweep.read_records(tmp_path / "o" / sweep.RECORDS)
+    by = {r["policy"]: r for r in records}
+    # A look-ahead whose settings are its defaults flies the look-ahead: the same record.
+    same = by["lookahead:line_of_sight=false:samples=24"]
+    assert same["min_uav_separation_m"] == by["lookahead"]["min_uav_separation_m"]
+    assert same["tracking_loss"] == by["lookahead"]["tracking_loss"]

@@ -435,7 +435,11 @@ def _build_parser() -> argparse.ArgumentParser:
     sw.add_argument("scenarios", nargs="+", type=Path, metavar="SCENARIO",
                     help="scenario files, or folders of them (every *.yaml)")  # fmt: skip
     sw.add_argument("--policies", default="passive,strategy", metavar="A,B",
-                    help=f"comma-separated, from {', '.join(POLICIES)}; default passive,strategy")
+                    help=f"comma-separated, from {', '.join(POLICIES)}; default"
+                    " passive,strategy. A policy may carry settings, NAME:key=value:...,"
+                    " and is then a policy of its own in the records and the summary, e.g."
+                    " lookahead:line_of_sight=true or strategy:use_relay=false"
+                    " (README, 'Sweeps')")  # fmt: skip
     sw.add_argument("--seeds", default="0-9", metavar="SEEDS",
                     help="e.g. 0-19, 7 or 1,4,9-12 (default 0-9; seeds from 1000 on are"
                     " evaluation seeds)")  # fmt: skip
@@ -1013,14 +1017,23 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     from uavtrack.evaluate import parse_seeds
     from uavtrack.sweep_summary import format_summary, summarise
 
-    policies = [p.strip() for p in args.policies.split(",") if p.strip()]
-    unknown = [p for p in policies if p not in POLICIES]
-    if not policies or unknown:
+    from planner.sim.policy_spec import PolicySpecError, parse_policy_spec
+
+    given = [p.strip() for p in args.policies.split(",") if p.strip()]
+    unknown = [p for p in given if p.split(":")[0].strip() not in POLICIES]
+    if not given or unknown:
         raise ConfigError(f"--policies: {', '.join(unknown) or 'none given'}: expected some of"
                           f" {', '.join(POLICIES)}")  # fmt: skip
+    try:
+        specs = [parse_policy_spec(p, POLICIES) for p in given]
+        baseline = parse_policy_spec(args.baseline, POLICIES).text
+    except PolicySpecError as exc:
+        raise ConfigError(f"--policies: {exc}") from None
+    # Each policy by its canonical spec: settings in key order, values written one way.
+    policies = [spec.text for spec in specs]
     if len(set(policies)) != len(policies):
         raise ConfigError("--policies: a policy is listed twice")
-    if args.baseline not in policies:
+    if baseline not in policies:
         raise ConfigError(f"--baseline {args.baseline}: not among --policies")
     seeds = parse_seeds(args.seeds)
     if args.jobs is not None and args.jobs < 1:
@@ -1029,7 +1042,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     if args.policy_file is not None:
         from planner.sim.factory import learned_kind
 
-        kinds = {learned_kind(p) for p in policies} - {None}
+        kinds = {learned_kind(spec.name) for spec in specs} - {None}
         if not kinds:
             raise ConfigError("--policy-file: no learned policy (nashq, iql, ...) among --policies")
         if len(kinds) > 1:
@@ -1037,7 +1050,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     cells = sweep.plan_cells(files, policies, seeds, policy_file=args.policy_file)
     _stop_on_sigterm()
     records = sweep.run_sweep(cells, args.out, jobs=args.jobs, ray_address=args.ray)
-    summary = summarise(records, baseline=args.baseline)
+    summary = summarise(records, baseline=baseline)
     (args.out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n", encoding="utf-8")
     text = format_summary(summary)
     (args.out / "summary.md").write_text(text + "\n", encoding="utf-8")
@@ -1065,10 +1078,16 @@ def _cmd_summary(args: argparse.Namespace) -> int:
     from uavtrack import sweep
     from uavtrack.sweep_summary import format_summary, summarise
 
+    from planner.sim.policy_spec import PolicySpecError, parse_policy_spec
+
     records = _sweep_records(args.sweeps)
-    if not any(r["policy"] == args.baseline for r in records):
+    try:
+        baseline = parse_policy_spec(args.baseline).text  # as the records name it
+    except PolicySpecError as exc:
+        raise ConfigError(f"--baseline: {exc}") from None
+    if not any(r["policy"] == baseline for r in records):
         raise ConfigError(f"--baseline {args.baseline}: no run of it in the records")
-    text = format_summary(summarise(records, baseline=args.baseline))
+    text = format_summary(summarise(records, baseline=baseline))
     if args.out is not None:
         _writable_file(args.out, "--out")
         args.out.write_text(text + "\n", encoding="utf-8")

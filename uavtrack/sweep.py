@@ -121,17 +121,27 @@ def plan_cells(
     scenario's own); each learned policy checked to have its file for each scenario before
     anything runs (``policy_file``, or the shipped one: uavtrack.policy_io.policy_path)."""
     from planner.sim.factory import PolicyOptions, learned_kind
+    from planner.sim.policy import PolicyFileError
+    from planner.sim.policy_spec import parse_policy_spec
     from uavtrack.policy_io import open_policy, policy_label, policy_path
 
     given = "" if policy_file is None else str(Path(policy_file).resolve())
+    specs = {policy: parse_policy_spec(policy) for policy in policies}
     cells = []
     for f in files:
         scenario = _scenario(f)
         learned: dict[str, tuple[str, str, str]] = {}  # policy -> (SHA-256, file, label)
         for policy in policies:
+            spec = specs[policy]
             # A missing or unfit policy file is refused now, in one line.
-            open_policy(policy, scenario, PolicyOptions(policy_file=policy_file))
-            kind = learned_kind(policy)
+            options = spec.options(PolicyOptions(policy_file=policy_file))
+            try:
+                open_policy(spec.name, scenario, options)
+            except PolicyFileError:
+                raise
+            except ValueError as exc:
+                raise ConfigError(f"{policy}: {exc}") from None
+            kind = learned_kind(spec.name)
             if kind is None:
                 learned[policy] = ("", "", "")
                 continue
@@ -154,12 +164,16 @@ def run_cell(cell: Cell) -> dict[str, Any]:
     from planner.sim.simulator import Simulator
     from uavtrack.families import features
     from planner.sim.factory import PolicyOptions, learned_kind
+    from planner.sim.policy_spec import parse_policy_spec
     from uavtrack.policy_io import open_policy, policy_path
 
     started = time.perf_counter()
     scenario = _scenario(cell.scenario)
-    options = PolicyOptions(policy_file=Path(cell.policy_file) if cell.policy_file else None)
-    kind = learned_kind(cell.policy)
+    spec = parse_policy_spec(cell.policy)
+    options = spec.options(
+        PolicyOptions(policy_file=Path(cell.policy_file) if cell.policy_file else None)
+    )
+    kind = learned_kind(spec.name)
     if kind is not None:
         # The file flown must be the one the cell was planned with (its key holds the hash).
         path = policy_path(scenario, kind, options.policy_file)
@@ -167,7 +181,7 @@ def run_cell(cell: Cell) -> dict[str, Any]:
             raise ConfigError(
                 f"{path}: changed since the sweep was planned; start the sweep again"
             )
-    policy = open_policy(cell.policy, scenario, options)
+    policy = open_policy(spec.name, scenario, options)
     record = Simulator(scenario).run(policy, cell.seed, cell.steps)
     metrics = run_metrics(record).to_json()
     loss = metrics["tracking_loss"]

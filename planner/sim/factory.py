@@ -94,6 +94,9 @@ class PolicyOptions:
     relay_error: str = FIXED_ERROR
     #: A UAV that alone has a target in its disc plans for that target only (relay.py).
     keep_held: bool = False
+    #: The look-ahead's own settings, (field of :class:`LookaheadPolicy`, value) pairs
+    #: (planner/sim/policy_spec.py); only ``lookahead`` takes them.
+    lookahead: tuple[tuple[str, bool | int | float | str], ...] = ()
 
 
 def make_policy(
@@ -108,6 +111,8 @@ def make_policy(
     ``learned`` is the Q policy read from its file; it is required for ``nashq`` and ``iql``.
     """
     opt = options or PolicyOptions()
+    if opt.lookahead and name != "lookahead":
+        raise ValueError(f"policy {name!r} takes no look-ahead settings")
     if name == "passive":
         return PassivePolicy()
     def ablated(cls: type[StrategyPolicy] = StrategyPolicy) -> StrategyPolicy:
@@ -123,7 +128,8 @@ def make_policy(
     if name in ("strategy", "route-oracle"):
         return ablated(StrategyPolicy if name == "strategy" else RouteOraclePolicy)
     if name == "lookahead":
-        return LookaheadPolicy(strategy=ablated())
+        settings = dict(opt.lookahead)
+        return LookaheadPolicy(strategy=ablated(), **settings)  # type: ignore[arg-type]
     if name == "clairvoyant":
         return ClairvoyantPolicy(
             bases=(

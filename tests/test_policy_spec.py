@@ -44,12 +44,16 @@ def test_values_that_are_not_whole_keep_every_digit_in_the_text():
     assert spec.settings == (("growth", 0.1234567),)
     assert parse_policy_spec(spec.text) == spec
     assert parse_policy_spec("lookahead:line_of_sight=off").text == "lookahead:line_of_sight=false"
+    # Whole numbers and words as they are.
+    assert parse_policy_spec("lookahead:samples=04").text == "lookahead:samples=4"
+    spec = parse_policy_spec(f"strategy:relay_error={CLOSED_LOOP_ERROR}")
+    assert spec.text == f"strategy:relay_error={CLOSED_LOOP_ERROR}"
 
 
 @pytest.mark.parametrize(
     "text, message",
     [
-        ("lookahead:horizon=3", "unknown setting 'horizon'; settings: use_mda"),
+        ("lookahead:horizon=3", "unknown setting 'horizon'; settings: use_mda, use_intent, use_"),
         ("lookahead:horizon_steps=0", "horizon_steps: expected a whole number >= 1"),
         ("lookahead:horizon_steps=2.5", "horizon_steps: expected a whole number >= 1"),
         ("lookahead:samples=-1", "samples: expected a whole number >= 1"),
@@ -62,17 +66,23 @@ def test_values_that_are_not_whole_keep_every_digit_in_the_text():
         ("lookahead:=3", "'=3': expected key=value"),
         ("lookahead:samples=", "'samples=': expected key=value"),
         ("lookahead:samples=2:samples=3", "samples is given twice"),
-        ("strategy:horizon_steps=3", "horizon_steps is not a setting of strategy"),
+        ("strategy:horizon_steps=3", "not a setting of strategy (only of lookahead)"),
+        ("iql-random:keep_held=1:trust_deg=9", None),
         ("passive:use_mda=false", "use_mda is not a setting of passive"),
         ("nashq-free:trust_deg=10", "trust_deg is not a setting of nashq-free"),
         ("nashq:trust_deg=181", "trust_deg: expected degrees in [0, 180]"),
         ("nashq:trust_deg=-1", "trust_deg: expected degrees in [0, 180]"),
+        ("nashq:trust_deg=wide", "trust_deg: expected degrees in [0, 180]"),
+        ("strategy:relay_error=fixed=1", "relay_error: expected one of fixed, closed-loop"),
         ("strategy:relay_error=wide", "relay_error: expected one of fixed, closed-loop"),
         ("fly:x=1", "unknown policy 'fly'; available: passive, strategy"),
         (":use_mda=false", "no policy name before the settings"),
     ],
 )
 def test_a_bad_spec_is_refused_in_one_line_naming_it(text, message):
+    if message is None:  # the neighbour of a refused one, taken
+        assert parse_policy_spec(text, POLICIES).text == "iql-random:keep_held=true:trust_deg=9"
+        return
     with pytest.raises(PolicySpecError) as err:
         parse_policy_spec(text, POLICIES)
     assert message in str(err.value) and "\n" not in str(err.value)

@@ -68,7 +68,7 @@ def test_values_that_are_not_whole_keep_every_digit_in_the_text():
         ("lookahead:samples=2:samples=3", "samples is given twice"),
         ("strategy:horizon_steps=3", "not a setting of strategy (only of lookahead)"),
         ("iql-random:keep_held=1:trust_deg=9", None),
-        ("passive:use_mda=false", "use_mda is not a setting of passive"),
+        ("passive:use_mda=false", "use_mda is not a setting of passive (only of strategy, look"),
         ("nashq-free:trust_deg=10", "trust_deg is not a setting of nashq-free"),
         ("nashq:trust_deg=181", "trust_deg: expected degrees in [0, 180]"),
         ("nashq:trust_deg=-1", "trust_deg: expected degrees in [0, 180]"),

@@ -652,3 +652,17 @@ def test_a_bad_policy_setting_is_refused_in_one_line_before_any_run(tmp_path):
     same = by["lookahead:line_of_sight=false:samples=24"]
     assert same["min_uav_separation_m"] == by["lookahead"]["min_uav_separation_m"]
     assert same["tracking_loss"] == by["lookahead"]["tracking_loss"]
+
+
+def test_planned_cells_name_each_variant_by_its_canonical_spec(tmp_path):
+    files = sweep.scenario_files([_short(tmp_path, "a")])
+    cells = sweep.plan_cells(
+        files, ["passive", "lookahead:samples=08:line_of_sight=on", "lookahead:samples=8"], [0]
+    )
+    assert [c.policy for c in cells] == [
+        "passive", "lookahead:line_of_sight=true:samples=8", "lookahead:samples=8"
+    ]  # fmt: skip
+    # The same variant written twice is one cell.
+    twice = sweep.plan_cells(files, ["lookahead:samples=8", "lookahead:samples=008"], [0, 1])
+    assert [(c.policy, c.seed) for c in twice] == [("lookahead:samples=8", 0),
+                                                   ("lookahead:samples=8", 1)]  # fmt: skip

@@ -119,7 +119,8 @@ def plan_cells(
 ) -> list[Cell]:
     """Every (scenario, policy, seed), scenario-major, for ``steps`` decision steps (None: each
     scenario's own); each learned policy checked to have its file for each scenario before
-    anything runs (``policy_file``, or the shipped one: uavtrack.policy_io.policy_path)."""
+    anything runs (``policy_file``, or the shipped one: uavtrack.policy_io.policy_path). A
+    policy may carry settings (planner/sim/policy_spec.py); its cells name its canonical spec."""
     from planner.sim.factory import PolicyOptions, learned_kind
     from planner.sim.policy import PolicyFileError
     from planner.sim.policy_spec import parse_policy_spec
@@ -150,7 +151,9 @@ def plan_cells(
             label = shown_path(str(path)) if given else policy_label(path)
             learned[policy] = (sha, given, label)
         length = scenario.time.steps if steps is None else steps
-        cells += [Cell(f, p, s, length, *learned[p]) for p in policies for s in seeds]
+        cells += [
+            Cell(f, specs[p].text, s, length, *learned[p]) for p in policies for s in seeds
+        ]
     return list(dict.fromkeys(cells))  # each cell once, in order
 
 

@@ -30,6 +30,7 @@ class _Parser(argparse.ArgumentParser):
 
 def _build_parser() -> argparse.ArgumentParser:
     from planner.sim.factory import POLICIES
+    from planner.sim.policy_spec import SETTINGS
     from uavtrack.service import COMPANION_POLICIES, DEFAULT_COMPANION_POLICY
 
     parser = _Parser(
@@ -438,8 +439,8 @@ def _build_parser() -> argparse.ArgumentParser:
                     help=f"comma-separated, from {', '.join(POLICIES)}; default"
                     " passive,strategy. A policy may carry settings, NAME:key=value:...,"
                     " and is then a policy of its own in the records and the summary, e.g."
-                    " lookahead:line_of_sight=true or strategy:use_relay=false"
-                    " (README, 'Sweeps')")  # fmt: skip
+                    " lookahead:line_of_sight=true or strategy:use_relay=false. Settings:"
+                    f" {', '.join(SETTINGS)} (each only where it applies; README, 'Sweeps')")
     sw.add_argument("--seeds", default="0-9", metavar="SEEDS",
                     help="e.g. 0-19, 7 or 1,4,9-12 (default 0-9; seeds from 1000 on are"
                     " evaluation seeds)")  # fmt: skip

@@ -67,7 +67,6 @@ def test_values_that_are_not_whole_keep_every_digit_in_the_text():
         ("lookahead:samples=", "'samples=': expected key=value"),
         ("lookahead:samples=2:samples=3", "samples is given twice"),
         ("strategy:horizon_steps=3", "not a setting of strategy (only of lookahead)"),
-        ("iql-random:keep_held=1:trust_deg=9", None),
         ("passive:use_mda=false", "use_mda is not a setting of passive (only of strategy, look"),
         ("nashq-free:trust_deg=10", "trust_deg is not a setting of nashq-free"),
         ("nashq:trust_deg=181", "trust_deg: expected degrees in [0, 180]"),
@@ -80,17 +79,18 @@ def test_values_that_are_not_whole_keep_every_digit_in_the_text():
     ],
 )
 def test_a_bad_spec_is_refused_in_one_line_naming_it(text, message):
-    if message is None:  # the neighbour of a refused one, taken
-        assert parse_policy_spec(text, POLICIES).text == "iql-random:keep_held=true:trust_deg=9"
-        return
     with pytest.raises(PolicySpecError) as err:
         parse_policy_spec(text, POLICIES)
     assert message in str(err.value) and "\n" not in str(err.value)
-    if text.strip(":") and not text.startswith(":"):
+    if not text.startswith(":"):
         assert str(err.value).startswith(text)
 
 
 def test_the_boundaries_of_each_range_are_taken():
+    # A control takes the ablations and the trust region of the policy it controls.
+    assert parse_policy_spec("iql-random:keep_held=1:trust_deg=9", POLICIES).text == (
+        "iql-random:keep_held=true:trust_deg=9"
+    )
     assert parse_policy_spec("nashq:trust_deg=0").settings == (("trust_deg", 0.0),)
     assert parse_policy_spec("nashq:trust_deg=180").settings == (("trust_deg", 180.0),)
     assert parse_policy_spec("lookahead:growth=0").settings == (("growth", 0.0),)

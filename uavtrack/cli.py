@@ -1027,9 +1027,12 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
                           f" {', '.join(POLICIES)}")  # fmt: skip
     try:
         specs = [parse_policy_spec(p, POLICIES) for p in given]
-        baseline = parse_policy_spec(args.baseline, POLICIES).text
     except PolicySpecError as exc:
         raise ConfigError(f"--policies: {exc}") from None
+    try:
+        baseline = parse_policy_spec(args.baseline, POLICIES).text
+    except PolicySpecError as exc:
+        raise ConfigError(f"--baseline: {exc}") from None
     # Each policy by its canonical spec: settings in key order, values written one way.
     policies = [spec.text for spec in specs]
     if len(set(policies)) != len(policies):

@@ -31,7 +31,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 
-from planner.sim.factory import PolicyOptions
+from planner.sim.factory import CONTROLS, LEARNED, POLICIES, PolicyOptions
 from planner.tactics.strategy_policy import RELAY_ERRORS
 
 Value = bool | int | float | str
@@ -90,13 +90,10 @@ def _relay_error(text: str) -> str:
     return text
 
 
-#: The policies built on the strategy policy (the ablations apply to them).
-ON_STRATEGY = (
-    "strategy", "lookahead", "route-oracle", "clairvoyant", "nashq", "iql", "nashq-random",
-    "iql-random", "nashq-free", "nashq-joint", "nashq-joint-random",
-)  # fmt: skip
+#: The policies built on the strategy policy (the ablations apply to them): all but passive.
+ON_STRATEGY = tuple(name for name in POLICIES if name != "passive")
 #: The policies that fly a Q table of heading changes inside a trust region.
-WITH_TRUST = ("nashq", "iql", "nashq-random", "iql-random")
+WITH_TRUST = LEARNED + tuple(CONTROLS)
 
 #: Setting -> (how its value is read, the policies it applies to, where it goes).
 SETTINGS: dict[str, tuple[Callable[[str], Value], tuple[str, ...], str]] = {

@@ -644,3 +644,26 @@ def test_a_holder_is_judged_by_where_the_target_is_now():
                       keep_held=True)  # fmt: skip
     assert free[0].target == 1
     assert kept[0].target == 0 and kept[0].gain_s == pytest.approx(1.0)
+
+
+def test_no_relay_plan_without_a_spare_uav():
+    """needs_spare: with as many targets as UAVs (two and two, and one and one) or more (one UAV,
+    two targets) nobody gets a plan; with one UAV more than targets the plans are the default's,
+    to the last digit."""
+    futures, directions = _held_or_not()  # two targets
+    pos = np.array([[0.0, 0.0], [10.0, 0.0], [0.0, 200.0]])
+    speeds, radii = np.ones(3), np.full(3, 42.5)
+    for n, fut, dirs in ((2, futures, directions), (1, futures, directions),
+                         (1, futures[:1], directions[:1])):  # fmt: skip
+        default = plan_relay(pos[:n], speeds[:n], radii[:n], fut, dirs, **HARD)
+        spare = plan_relay(pos[:n], speeds[:n], radii[:n], fut, dirs, **HARD, needs_spare=True)
+        assert any(p.target >= 0 for p in default)  # the option is what takes the plans away
+        assert [p.target for p in spare] == [-1] * n
+        assert [p.gain_s for p in spare] == [0.0] * n
+        assert all(np.array_equal(p.meeting_point_m, pos[i]) for i, p in enumerate(spare))
+    default = plan_relay(pos, speeds, radii, futures, directions, **HARD)
+    spare = plan_relay(pos, speeds, radii, futures, directions, **HARD, needs_spare=True)
+    assert [(p.target, p.gain_s, p.meeting_time_s) for p in spare] == [
+        (p.target, p.gain_s, p.meeting_time_s) for p in default
+    ]
+    assert sum(p.target >= 0 for p in spare) >= 2

@@ -948,3 +948,39 @@ def test_the_kept_maps_drop_the_least_recently_used_first(small_mapping):
     policy.reset(sc, np.random.default_rng(0))
     kept = list(policy._maps.values())
     assert len(kept) == MAPS_KEPT and maps[1] not in kept and kept[-1] is maps[0]
+
+
+def test_relay_needs_spare_reaches_relay_planning_from_every_policy(small_mapping, monkeypatch):
+    """What reaches plan_relay as ``needs_spare``: True from the strategy, the look-ahead and
+    nashq (its own strategy) made with PolicyOptions(relay_needs_spare=True) or the sweep's
+    ``strategy:relay_needs_spare=true``; False by default."""
+    import planner.tactics.strategy_policy as strategy_policy
+    from planner.learn.nashq import QPolicy
+    from planner.sim.factory import PolicyOptions, make_policy
+    from planner.sim.policy_spec import parse_policy_spec
+
+    seen = []
+    real = strategy_policy.plan_relay
+
+    def spy(*args, **kwargs):
+        seen.append(kwargs.get("needs_spare"))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(strategy_policy, "plan_relay", spy)
+    sc = scenario_from_mapping(small_mapping, "small")
+    uavs = [_pose(1, [80.0, 80.0]), _pose(2, [150.0, 80.0])]
+    tracks = [_east("T1", [70, 100])]
+    spec = parse_policy_spec("strategy:relay_needs_spare=true")
+    for options in (PolicyOptions(relay_needs_spare=True), spec.options(PolicyOptions()),
+                    PolicyOptions()):  # fmt: skip
+        seen.clear()
+        policies = [
+            make_policy("strategy", sc, options),
+            make_policy("lookahead", sc, options),
+            make_policy("nashq", sc, options, learned=QPolicy(kind="nashq", general=True)),
+        ]
+        for policy in policies:
+            policy.reset(sc, np.random.default_rng(0))
+            _decide(policy, sc, OPEN, uavs, tracks)
+        assert len(seen) >= 3 and set(seen) == {options.relay_needs_spare}
+    assert spec.options(PolicyOptions()).relay_needs_spare

@@ -201,6 +201,8 @@ class QPolicy:
     relay_error: str = FIXED_ERROR
     #: The strategy's ``keep_held`` (planner/tactics/relay.py).
     keep_held: bool = False
+    #: The strategy's ``relay_needs_spare`` (planner/tactics/relay.py).
+    relay_needs_spare: bool = False
     #: The learned choice is restricted to actions within this angle of the strategy policy's
     #: own action (180: all 13 actions, the paper's setting); see docs/paper-notes.md.
     trust_deg: float = 180.0
@@ -254,6 +256,7 @@ class QPolicy:
             "use_acquisition": self.use_acquisition,
             "relay_error": self.relay_error,
             "keep_held": self.keep_held,
+            "relay_needs_spare": self.relay_needs_spare,
         }
         # The same strategy policy over the cycles of a training (its reset clears every run's
         # state but keeps the planning maps of the scenario's world); a new one if a switch moved.

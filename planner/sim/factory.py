@@ -94,6 +94,8 @@ class PolicyOptions:
     relay_error: str = FIXED_ERROR
     #: A UAV that alone has a target in its disc plans for that target only (relay.py).
     keep_held: bool = False
+    #: No relay plans with as many targets as UAVs or more (relay.py).
+    relay_needs_spare: bool = False
     #: The look-ahead's own settings, (field of :class:`LookaheadPolicy`, value) pairs
     #: (planner/sim/policy_spec.py); only ``lookahead`` takes them.
     lookahead: tuple[tuple[str, bool | int | float | str], ...] = ()
@@ -123,6 +125,7 @@ def make_policy(
             use_acquisition=opt.use_acquisition,
             relay_error=opt.relay_error,
             keep_held=opt.keep_held,
+            relay_needs_spare=opt.relay_needs_spare,
         )
 
     if name in ("strategy", "route-oracle"):
@@ -163,6 +166,7 @@ def make_policy(
         learned.use_acquisition = opt.use_acquisition
         learned.relay_error = opt.relay_error
         learned.keep_held = opt.keep_held
+        learned.relay_needs_spare = opt.relay_needs_spare
         if opt.trust_deg is not None:
             learned.trust_deg = opt.trust_deg
         if name in FREE_CHOICE:

@@ -12,7 +12,7 @@ The settings are the catalogue's own switches, by the names of their fields:
 - every policy but ``passive``: the ablations of :class:`planner.sim.factory.PolicyOptions`
   (``use_mda``, ``use_intent``, ``use_relay``, ``use_acquisition``: Sect. 3's MDA-Voronoi of
   eq. 15-18, intent of eq. 8-13, relay planning and acquisition; ``relay_error``;
-  ``keep_held``);
+  ``keep_held``, ``relay_needs_spare``);
 - the learned ``nashq`` / ``iql`` and their controls: ``trust_deg``;
 - ``lookahead`` (planner/tactics/lookahead.py): ``horizon_steps``, ``samples``, ``growth``
   (κ of σ(t)), ``switch_margin``, ``targets_per_uav``, ``line_of_sight``,
@@ -103,6 +103,7 @@ SETTINGS: dict[str, tuple[Callable[[str], Value], tuple[str, ...], str]] = {
     "use_acquisition": (_bool, ON_STRATEGY, "options"),
     "relay_error": (_relay_error, ON_STRATEGY, "options"),
     "keep_held": (_bool, ON_STRATEGY, "options"),
+    "relay_needs_spare": (_bool, ON_STRATEGY, "options"),
     "trust_deg": (_degrees, WITH_TRUST, "options"),
     "horizon_steps": (_count, ("lookahead",), "lookahead"),
     "samples": (_count, ("lookahead",), "lookahead"),

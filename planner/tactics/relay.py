@@ -38,6 +38,11 @@ hands a target on from one UAV to the next. This module fills that gap (docs/pap
   where targets are as many as the UAVs or more, the greedy value then trades a target in hand
   for one nobody has (docs/paper-notes.md, "Relay planning", "A target in hand"). It bars
   relay plans only: a holder whose best plan adds too little keeps Def. 6, as any UAV.
+* ``needs_spare`` (an option, off by default): a relay plan is a hand-over (Fig. 1b), and a
+  hand-over needs a UAV to spare. With as many targets as UAVs or more (M >= N) none is spare,
+  so no UAV gets a plan and every UAV keeps Def. 6 on its own region. Not in the paper; on
+  held-out maps with M >= N relay planning cost the strategy more than it gave
+  (docs/results-families.md, "The paper's parts, ablated, held out").
 
 Pure numpy, no state: the policies call :func:`plan_relay` every decision step with the current
 predictions, so a plan is re-made as the target moves.
@@ -143,6 +148,7 @@ def plan_relay(
     min_gain_s: float = DEFAULT_MIN_GAIN_S,
     cover_probability: CoverProbability = edge_probability,
     keep_held: bool = False,
+    needs_spare: bool = False,
 ) -> list[RelayPlan]:
     """One plan per UAV (greedy expected cover, see the module docstring).
 
@@ -154,7 +160,8 @@ def plan_relay(
     ``cover_probability(r, gap, σ)`` is p(t): Φ((r - gap) / σ) unless told otherwise.
     UAVs whose best plan adds less than ``min_gain_s`` get ``target = -1`` (no plan: the policy
     keeps Def. 6). ``keep_held``: a UAV that alone has a target within r now (of P_j(0)) plans
-    only for the targets it alone holds (:func:`sole_holders`).
+    only for the targets it alone holds (:func:`sole_holders`). ``needs_spare``: no plan at
+    all when the targets are as many as the UAVs or more.
     """
     pos = np.asarray(uav_positions_m, dtype=float).reshape(-1, 2)
     n, m = len(pos), len(target_futures_m)
@@ -166,7 +173,7 @@ def plan_relay(
     meet_idx = meet_idx[meet_idx < len(grid)]
     k = len(meet_idx)
     plans = [RelayPlan(-1, 0.0, pos[i].copy(), 0.0, np.zeros(2), 0.0) for i in range(n)]
-    if m == 0 or n == 0:
+    if m == 0 or n == 0 or (needs_spare and m >= n):
         return plans
     spread = np.zeros(len(grid)) if spreads_m is None else np.asarray(spreads_m, dtype=float)
     if spread.ndim < 3:  # one σ_j(t) for every UAV

@@ -335,6 +335,8 @@ class StrategyPolicy:
     prediction_growth: float = PREDICTION_GROWTH
     #: A UAV that alone has a target in its disc plans for that target only (relay.py).
     keep_held: bool = False
+    #: No relay plans unless a UAV is spare: none with as many targets as UAVs (relay.py).
+    relay_needs_spare: bool = False
     trend_window_s: float = TREND_WINDOW_S
     name: str = "strategy"
     intent_log: list[dict[str, object]] = field(default_factory=list)
@@ -609,6 +611,7 @@ class StrategyPolicy:
             horizon_s=horizon,
             discount_s=self.relay_discount_s,
             keep_held=self.keep_held,
+            needs_spare=self.relay_needs_spare,
             **error,
         )
 

@@ -984,3 +984,24 @@ def test_relay_needs_spare_reaches_relay_planning_from_every_policy(small_mappin
             _decide(policy, sc, OPEN, uavs, tracks)
         assert len(seen) >= 3 and set(seen) == {options.relay_needs_spare}
     assert spec.options(PolicyOptions()).relay_needs_spare
+
+
+def test_uavtrack_evaluate_hands_relay_needs_spare_to_the_evaluation(monkeypatch):
+    from uavtrack import cli
+
+    passed = {}
+
+    class Stop(Exception):
+        pass
+
+    def evaluate(*args, **kwargs):
+        passed.update(kwargs)
+        raise Stop
+
+    monkeypatch.setattr("uavtrack.evaluate.evaluate", evaluate)
+    config = str(Path(__file__).resolve().parents[1] / "configs" / "scenario1.yaml")
+    for flags, spare in ((["--relay-needs-spare"], True), ([], False)):
+        with pytest.raises(Stop):
+            cli.main(["evaluate", config, *flags, "--seeds", "0", "--quiet"])
+        assert passed["options"].relay_needs_spare is spare
+        assert passed["options"].keep_held is False

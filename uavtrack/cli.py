@@ -113,6 +113,13 @@ def _build_parser() -> argparse.ArgumentParser:
         " (planner/tactics/relay.py; off by default; docs/paper-notes.md, 'A target in hand')",
     )
     ev.add_argument(
+        "--relay-needs-spare",
+        action="store_true",
+        help="relay planning only with a UAV to spare: no relay plans while the targets are as"
+        " many as the UAVs or more, every UAV keeps Def. 6 on its own region (planner/tactics/"
+        "relay.py; off by default; docs/paper-notes.md, 'A spare UAV')",
+    )
+    ev.add_argument(
         "--no-acquisition",
         action="store_true",
         help="ablation: no pursuer for a target nobody senses (planner/tactics/acquisition.py):"
@@ -557,6 +564,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         use_acquisition=not args.no_acquisition,
         relay_error=args.relay_error,
         keep_held=args.keep_held,
+        relay_needs_spare=args.relay_needs_spare,
         policy_file=args.policy_file,
         trust_deg=args.trust_deg,
     )

@@ -116,6 +116,26 @@ def test_passive_runs_keep_d_min_now(name, seeds):
     assert sum(m.safety_replacements for m in ev.metrics) > 0  # it had work to do
 
 
+@pytest.mark.slow
+def test_passive_keeps_d_min_in_a_pack_beside_an_obstacle(tmp_path):
+    """A generated cluttered map (family seed 46, its fifth scenario: 5 UAVs, 2 targets, 9
+    obstacles), passive, seed 0: three UAVs flying at one target pack 6-8 m from an obstacle
+    near step 105. There UAV 5's straight-on action had no predicted breach (obstacle 0.07 m
+    above d_min, UAVs 0.43 m above); the ranking before flew -15 degrees instead (1.01 m from
+    the obstacle, predicted to break d_min to UAV 4), and two UAVs came to 4.42 m."""
+    from planner.sim.simulator import Simulator
+    from planner.sim.factory import make_policy
+    from uavtrack.scenarios import load_family, write_scenarios
+
+    files = write_scenarios(load_family("cluttered"), 46, 5, tmp_path, force=True, progress=False)
+    scenario = load_scenario(files[4])
+    assert (len(scenario.uavs), len(scenario.targets)) == (5, 2)
+    record = Simulator(scenario).run(make_policy("passive", scenario), seed=0)
+    d_min = scenario.algorithm.d_min_m
+    assert record.min_obstacle_clearance_m >= d_min
+    assert record.min_uav_separation_m >= d_min
+
+
 # ------------------------------------------------------------ independent re-computation
 # The box of small_mapping spans x 140..160, y 50..70 in a 300 m x 120 m arena; d_min = 5 m.
 _ACTIONS = np.radians([0.0, 15, -15, 30, -30, 45, -45, 60, -60, 75, -75, 90, -90])
@@ -171,55 +191,46 @@ def _first_breach(pts, other_paths, bystanders=()):
     return int(below[0]) if len(below) else len(pts)
 
 
-def _kept_value(st, mv, breach):
-    """Among actions keeping the static margin: no breach beats any breach; without one the
-    larger margin wins, with one the later first breach, then the larger margin."""
+def _value(st, mv, breach):
+    """The rule's ranking as (band, key, key), larger is safer: keeps the static margin with
+    its 0.25 m slack and breaks d_min nowhere (by margin); breaks d_min nowhere but uses the
+    slack (by margin); keeps the slack but breaks d_min to another UAV or a bystander (the
+    later first breach, then the margin); the rest (by static margin)."""
     m = min(st, mv)
-    return (1, m, 0.0) if m >= 0.0 else (0, breach, m)
+    if st >= SAFETY_FILTER_MARGIN_M:
+        return (3, m, 0.0) if m >= 0.0 else (1, breach, m)
+    return (2, m, 0.0) if m >= 0.0 else (0, st, 0.0)
 
 
 def _expected_action(pose, proposal, other_paths, bystanders=(), limit_deg=90.0):
-    """The documented rule, written out: keep a proposal with margin >= 0.25 m; else among the
-    actions within the turn limit, those keeping the static margin by their overall margin (or,
-    all of them breaking d_min, by their first breach, latest first, then margin), or (none)
-    all by their static margin; near-ties to the action nearest the proposal; replace only when
-    that is better than the proposal."""
+    """The documented rule, written out: keep a proposal with margin >= 0.25 m; else rank the
+    actions within the turn limit by :func:`_value`; near-ties to the action nearest the
+    proposal; replace only when that is better than the proposal."""
     own_path = _sim_path(pose, proposal)
-    own = min(_static(own_path), _moving(own_path, other_paths, bystanders))
-    if own >= SAFETY_FILTER_MARGIN_M:
+    own_st = _static(own_path)
+    own_mv = _moving(own_path, other_paths, bystanders)
+    if min(own_st, own_mv) >= SAFETY_FILTER_MARGIN_M:
         return proposal
     cands = [a for a in _ACTIONS if abs(a) <= math.radians(limit_deg) + 1e-9]
     paths = dict(zip(cands, _sim_paths(pose, cands), strict=True))
-    st = {a: _static(paths[a]) for a in cands}
-    mv = {a: _moving(paths[a], other_paths, bystanders) for a in cands}
-    ok = [a for a in cands if st[a] >= SAFETY_FILTER_MARGIN_M]
-    if ok:
-        br = {a: _first_breach(paths[a], other_paths, bystanders) for a in cands}
-        value = {a: _kept_value(st[a], mv[a], br[a]) for a in ok}
-        best = max(value.values())
+    value = {
+        a: _value(_static(paths[a]), _moving(paths[a], other_paths, bystanders),
+                  _first_breach(paths[a], other_paths, bystanders))
+        for a in cands
+    }  # fmt: skip
+    best = max(value.values())
 
-        def near(a):
-            v = value[a]
-            if v[0] == 0:  # breaching: the same first breach, then the margin
-                return v[:2] == best[:2] and v[2] >= best[2] - 1e-9
-            return v[0] == best[0] and v[1] >= best[1] - 1e-9
-    else:
-        value = dict(st)
-        best = max(value.values())
-
-        def near(a):
-            return value[a] >= best - 1e-9
+    def near(a):
+        v = value[a]
+        if v[0] != best[0]:
+            return False
+        if v[0] == 1:  # breaching: the same first breach, then the margin
+            return v[1] == best[1] and v[2] >= best[2] - 1e-9
+        return v[1] >= best[1] - 1e-9
 
     pick = min((a for a in value if near(a)), key=lambda a: abs(a - proposal))
-    own_ok = _static(own_path) >= SAFETY_FILTER_MARGIN_M
-    if ok and not own_ok:
-        return pick
-    if ok:
-        own_value = _kept_value(_static(own_path), _moving(own_path, other_paths, bystanders),
-                                _first_breach(own_path, other_paths, bystanders))  # fmt: skip
-    else:
-        own_value = _static(own_path)
-    return pick if value[pick] > own_value else proposal
+    own = _value(own_st, own_mv, _first_breach(own_path, other_paths, bystanders))
+    return pick if value[pick] > own else proposal
 
 
 def _check_flown(snap, result, poses, proposals, bystanders=()):
@@ -458,3 +469,31 @@ def test_reported_margins_are_against_the_final_plans(small_mapping):
         true_margin = min(_static(paths[j]), _moving(paths[j], other))
         assert r.margin_m[j] == pytest.approx(true_margin, abs=1e-9), j
     assert r.replaced[1]  # UAV 2 did move in the last pass
+
+
+def test_an_action_that_breaks_d_min_nowhere_beats_one_that_keeps_the_slack_but_breaks_it(
+    small_mapping,
+):
+    """UAV 1 at x = 100, 0.6 m inside the south geofence, heading 6 degrees south of east: flying
+    on, it ends 3 s later at y = 0.6 - 4.5 sin 6 deg = 0.13 m (inside the geofence, within the
+    0.25 m slack), and a bystander at (104.5, 5.43) stays 5.3 m off: no breach anywhere. Every
+    turn left keeps the slack but runs into the bystander (below d_min = 5 m); every turn right
+    leaves the arena. Flying on is kept, not replaced by a turn that breaks d_min."""
+    poses = [(100.0, 0.6, math.radians(-6.0)), (250.0, 100.0, math.pi)]
+    by = [(104.5, 5.43)]
+    snap, sc = _snapshot(small_mapping, poses)
+    r = enforce_safety(snap, np.zeros(2), sc.time.substeps, np.array(by))
+    _check_flown(snap, r, poses, [0.0, 0.0], by)
+    assert not r.replaced[0] and r.heading_change_rad[0] == 0.0
+    own = _sim_path(poses[0], 0.0)
+    assert 0.0 <= _static(own) < SAFETY_FILTER_MARGIN_M
+    assert _static(own) == pytest.approx(0.6 - 4.5 * math.sin(math.radians(6.0)), abs=0.01)
+    assert _moving(own, [], by) == pytest.approx(0.3, abs=0.03)
+    # The situation is the one the band is for: an action keeps the slack, and each that does
+    # breaks d_min to the bystander (the ranking before flew the latest such breach).
+    others = [_sim_path(poses[1], 0.0)]
+    keep = [a for a, p in zip(_ACTIONS, _sim_paths(poses[0], _ACTIONS), strict=True)
+            if _static(p) >= SAFETY_FILTER_MARGIN_M]  # fmt: skip
+    assert keep and all(a > 0 for a in keep)
+    assert all(_moving(_sim_path(poses[0], a), others, by) < 0.0 for a in keep)
+    assert r.margin_m[0] == pytest.approx(min(_static(own), _moving(own, others, by)), abs=1e-9)

@@ -16,8 +16,14 @@ and the margin is the smallest of
 
 An action whose margin is below ``SAFETY_FILTER_MARGIN_M`` is replaced by the safest of the 13
 actions of eq. (26) within the turn limit: first those that keep the static margin (obstacles,
-geofence), among them the largest overall margin; if none does, the largest static margin;
-ties go to the action nearest the proposal.
+geofence) with it, among them the largest overall margin; if none does, the largest static margin;
+ties go to the action nearest the proposal. The margin of 0.25 m is sampling slack, not d_min: an
+action with no predicted breach at all (every checked point at least d_min from obstacles, the
+geofence and the other UAVs) that comes within the slack of an obstacle ranks above every action
+that keeps the slack but is predicted to break d_min to another UAV (and the proposal, if it is
+such an action, is kept rather than replaced by one that breaks d_min). Without this a UAV 6 m
+from an obstacle in a pack of three turned away from it into its neighbour, though flying on kept
+every distance (docs/reliability.md, "A pack beside an obstacle").
 
 When every action that keeps the static margin is predicted to come closer than d_min to another
 UAV (a UAV inside a tight pack, its neighbours on every side), the margin over the whole
@@ -120,15 +126,18 @@ def _margins(
     return static.min(axis=1), moving.min(axis=1), breach
 
 
-#: Score bands: an action keeping the static margin is above every one that does not; among
-#: those, one with no predicted breach above every one with a breach.
-_STATIC_KEPT, _NO_BREACH = 1e6, 1e4
+#: Score bands, from the top: keeps the static margin with its slack and has no predicted
+#: breach; has no predicted breach but comes within the slack of an obstacle or the geofence;
+#: keeps the static margin with its slack, with a breach; the rest, by their static margin.
+_STATIC_KEPT, _NO_BREACH, _IN_SLACK = 1e6, 1e4, 5e3
 
 
 def _score(static: FloatArray, moving: FloatArray, breach: NDArray[np.int64]) -> FloatArray:
     """Obstacles and the geofence first (they are certain and do not move out of the way);
     then the other UAVs (which run this same check after or before this one): the overall
-    margin when it is not negative, else the latest first breach, then the margin."""
+    margin when it is not negative, else the latest first breach, then the margin. An action
+    that breaks d_min nowhere is above every one that breaks it somewhere, even when it uses
+    the static margin's sampling slack."""
     ok = static >= SAFETY_FILTER_MARGIN_M
     margin = np.minimum(moving, static)
     # The breach's index (an integer) first; the negative margin, mapped into (-1, 0) by
@@ -136,7 +145,8 @@ def _score(static: FloatArray, moving: FloatArray, breach: NDArray[np.int64]) ->
     neg = np.minimum(margin, 0.0)
     late = breach + neg / (1.0 - neg)
     among_kept = np.where(margin >= 0.0, _NO_BREACH + margin, late - _NO_BREACH)
-    return np.where(ok, _STATIC_KEPT + among_kept, static)
+    in_slack = np.where(margin >= 0.0, _STATIC_KEPT + _IN_SLACK + margin, static)
+    return np.where(ok, _STATIC_KEPT + among_kept, in_slack)
 
 
 def enforce_safety(

@@ -784,39 +784,55 @@ def test_keep_held_reaches_relay_planning_from_every_policy_and_the_command_line
     """What reaches plan_relay: keep_held=True from the strategy, the look-ahead, nashq (its own
     strategy, built at reset) and nashq-joint made with PolicyOptions(keep_held=True), False
     by default; and ``uavtrack evaluate --keep-held`` hands the option to the evaluation."""
-    import planner.tactics.strategy_policy as strategy_policy
     from planner.learn.joint_choice import JointChoicePolicy
-    from planner.learn.nashq import QPolicy
     from planner.sim.factory import PolicyOptions, make_policy
-    from uavtrack import cli
+
+    sc = scenario_from_mapping(small_mapping, "small")
+    on = PolicyOptions(keep_held=True)
+    joint = JointChoicePolicy(q=np.zeros((1, 1)), visits=np.zeros((1, 1), dtype=np.int64))
+    for options in (on, PolicyOptions()):
+        seen = _relay_keyword_seen(monkeypatch, sc, "keep_held", options)
+        assert seen and set(seen) == {options.keep_held}
+        assert make_policy("nashq-joint", sc, options, learned=joint).strategy.keep_held is (
+            options.keep_held
+        )
+    for flags, held in ((["--keep-held"], True), ([], False)):
+        assert _evaluate_options(monkeypatch, flags).keep_held is held
+
+
+def _relay_keyword_seen(monkeypatch, sc, keyword, options):
+    """The values of plan_relay's ``keyword`` over one decision each of the strategy, the
+    look-ahead and nashq (its own strategy, built at reset) made with ``options``."""
+    import planner.tactics.strategy_policy as strategy_policy
+    from planner.learn.nashq import QPolicy
+    from planner.sim.factory import make_policy
 
     seen = []
     real = strategy_policy.plan_relay
 
     def spy(*args, **kwargs):
-        seen.append(kwargs.get("keep_held"))
+        seen.append(kwargs.get(keyword))
         return real(*args, **kwargs)
 
     monkeypatch.setattr(strategy_policy, "plan_relay", spy)
-    sc = scenario_from_mapping(small_mapping, "small")
     uavs = [_pose(1, [80.0, 80.0]), _pose(2, [150.0, 80.0])]
     tracks = [_east("T1", [70, 100])]
-    on = PolicyOptions(keep_held=True)
-    joint = JointChoicePolicy(q=np.zeros((1, 1)), visits=np.zeros((1, 1), dtype=np.int64))
-    for options in (on, PolicyOptions()):
-        seen.clear()
-        policies = [
-            make_policy("strategy", sc, options),
-            make_policy("lookahead", sc, options),
-            make_policy("nashq", sc, options, learned=QPolicy(kind="nashq", general=True)),
-        ]
-        for policy in policies:
-            policy.reset(sc, np.random.default_rng(0))
-            _decide(policy, sc, OPEN, uavs, tracks)
-        assert seen and set(seen) == {options.keep_held}
-        assert make_policy("nashq-joint", sc, options, learned=joint).strategy.keep_held is (
-            options.keep_held
-        )
+    policies = [
+        make_policy("strategy", sc, options),
+        make_policy("lookahead", sc, options),
+        make_policy("nashq", sc, options, learned=QPolicy(kind="nashq", general=True)),
+    ]
+    for policy in policies:
+        policy.reset(sc, np.random.default_rng(0))
+        _decide(policy, sc, OPEN, uavs, tracks)
+    return seen
+
+
+def _evaluate_options(monkeypatch, flags):
+    """The PolicyOptions that ``uavtrack evaluate`` hands to the evaluation for ``flags``
+    (scenario 1, seed 0; the evaluation itself is stopped before it runs)."""
+    from uavtrack import cli
+
     passed = {}
 
     class Stop(Exception):
@@ -828,10 +844,9 @@ def test_keep_held_reaches_relay_planning_from_every_policy_and_the_command_line
 
     monkeypatch.setattr("uavtrack.evaluate.evaluate", evaluate)
     config = str(Path(__file__).resolve().parents[1] / "configs" / "scenario1.yaml")
-    for flags, held in ((["--keep-held"], True), ([], False)):
-        with pytest.raises(Stop):
-            cli.main(["evaluate", config, *flags, "--seeds", "0", "--quiet"])
-        assert passed["options"].keep_held is held
+    with pytest.raises(Stop):
+        cli.main(["evaluate", config, *flags, "--seeds", "0", "--quiet"])
+    return passed["options"]
 
 
 def test_the_command_line_offers_the_error_models_the_planner_has():
@@ -954,54 +969,20 @@ def test_relay_needs_spare_reaches_relay_planning_from_every_policy(small_mappin
     """What reaches plan_relay as ``needs_spare``: True from the strategy, the look-ahead and
     nashq (its own strategy) made with PolicyOptions(relay_needs_spare=True) or the sweep's
     ``strategy:relay_needs_spare=true``; False by default."""
-    import planner.tactics.strategy_policy as strategy_policy
-    from planner.learn.nashq import QPolicy
-    from planner.sim.factory import PolicyOptions, make_policy
+    from planner.sim.factory import PolicyOptions
     from planner.sim.policy_spec import parse_policy_spec
 
-    seen = []
-    real = strategy_policy.plan_relay
-
-    def spy(*args, **kwargs):
-        seen.append(kwargs.get("needs_spare"))
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(strategy_policy, "plan_relay", spy)
     sc = scenario_from_mapping(small_mapping, "small")
-    uavs = [_pose(1, [80.0, 80.0]), _pose(2, [150.0, 80.0])]
-    tracks = [_east("T1", [70, 100])]
     spec = parse_policy_spec("strategy:relay_needs_spare=true")
     for options in (PolicyOptions(relay_needs_spare=True), spec.options(PolicyOptions()),
                     PolicyOptions()):  # fmt: skip
-        seen.clear()
-        policies = [
-            make_policy("strategy", sc, options),
-            make_policy("lookahead", sc, options),
-            make_policy("nashq", sc, options, learned=QPolicy(kind="nashq", general=True)),
-        ]
-        for policy in policies:
-            policy.reset(sc, np.random.default_rng(0))
-            _decide(policy, sc, OPEN, uavs, tracks)
+        seen = _relay_keyword_seen(monkeypatch, sc, "needs_spare", options)
         assert len(seen) >= 3 and set(seen) == {options.relay_needs_spare}
     assert spec.options(PolicyOptions()).relay_needs_spare
 
 
 def test_uavtrack_evaluate_hands_relay_needs_spare_to_the_evaluation(monkeypatch):
-    from uavtrack import cli
-
-    passed = {}
-
-    class Stop(Exception):
-        pass
-
-    def evaluate(*args, **kwargs):
-        passed.update(kwargs)
-        raise Stop
-
-    monkeypatch.setattr("uavtrack.evaluate.evaluate", evaluate)
-    config = str(Path(__file__).resolve().parents[1] / "configs" / "scenario1.yaml")
     for flags, spare in ((["--relay-needs-spare"], True), ([], False)):
-        with pytest.raises(Stop):
-            cli.main(["evaluate", config, *flags, "--seeds", "0", "--quiet"])
-        assert passed["options"].relay_needs_spare is spare
-        assert passed["options"].keep_held is False
+        options = _evaluate_options(monkeypatch, flags)
+        assert options.relay_needs_spare is spare
+        assert options.keep_held is False

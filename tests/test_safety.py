@@ -497,3 +497,22 @@ def test_an_action_that_breaks_d_min_nowhere_beats_one_that_keeps_the_slack_but_
     assert keep and all(a > 0 for a in keep)
     assert all(_moving(_sim_path(poses[0], a), others, by) < 0.0 for a in keep)
     assert r.margin_m[0] == pytest.approx(min(_static(own), _moving(own, others, by)), abs=1e-9)
+
+
+def test_the_ranking_bands_by_hand():
+    """_score's bands on hand-made margins (static, to other UAVs, first breach of 30 points):
+    no breach and the slack kept > no breach within the slack (d_min exactly is no breach) >
+    the slack kept with a breach (later first breach higher) > the slack broken; inside each
+    band the larger margin (or later breach) wins."""
+    from planner.tactics.safety import _score
+
+    static = np.array([2.0, 2.0, 0.2, 0.1, 0.1, 2.0, 2.0, 0.1])
+    moving = np.array([0.5, 0.05, 3.0, 3.0, 0.0, -0.1, -0.1, -0.1])
+    breach = np.array([30, 30, 30, 30, 30, 12, 20, 20])
+    s = _score(static, moving, breach)
+    order = [0, 1, 2, 3, 4, 6, 5, 7]  # safest first
+    assert all(s[a] > s[b] for a, b in zip(order, order[1:], strict=False)), s
+    # Within the slack the margin orders them: 0.2 above 0.1 above 0.0 (exactly d_min).
+    assert s[2] - s[3] == pytest.approx(0.1) and s[3] - s[4] == pytest.approx(0.1)
+    # The slack broken (and no breach): by the static margin alone, below every band.
+    assert s[7] == pytest.approx(0.1)

@@ -986,3 +986,19 @@ def test_uavtrack_evaluate_hands_relay_needs_spare_to_the_evaluation(monkeypatch
         options = _evaluate_options(monkeypatch, flags)
         assert options.relay_needs_spare is spare
         assert options.keep_held is False
+
+
+def test_the_strategy_switches_are_fields_of_everything_that_hands_them_on():
+    """STRATEGY_SWITCHES names fields of the strategy, of PolicyOptions and of QPolicy, each
+    with the same default, so make_policy and QPolicy can hand every one on by name."""
+    from dataclasses import fields
+
+    from planner.learn.nashq import QPolicy
+    from planner.sim.factory import PolicyOptions
+    from planner.tactics.strategy_policy import STRATEGY_SWITCHES
+
+    defaults = [{f.name: f.default for f in fields(c)} for c in (StrategyPolicy, PolicyOptions,
+                                                                  QPolicy)]  # fmt: skip
+    for k in STRATEGY_SWITCHES:
+        assert defaults[0][k] == defaults[1][k] == defaults[2][k], k
+    assert set(STRATEGY_SWITCHES) >= {"use_relay", "keep_held", "relay_needs_spare"}

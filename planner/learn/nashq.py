@@ -43,7 +43,12 @@ from planner.learn.reward import cycle_rewards, distance_section, step_reward, t
 from planner.world.sensing import sensing_performance
 from planner.sim.policy import PolicyFileError
 from planner.sim.snapshot import Snapshot
-from planner.tactics.strategy_policy import FIXED_ERROR, StrategyInfo, StrategyPolicy
+from planner.tactics.strategy_policy import (
+    FIXED_ERROR,
+    STRATEGY_SWITCHES,
+    StrategyInfo,
+    StrategyPolicy,
+)
 from planner.world.geometry import WorldMap
 
 FloatArray = NDArray[np.float64]
@@ -249,15 +254,7 @@ class QPolicy:
     def reset(self, scenario: Scenario, rng: np.random.Generator) -> None:
         self.ensure_tables(scenario)
         self._rng = rng
-        switches = {
-            "use_mda": self.use_mda,
-            "use_intent": self.use_intent,
-            "use_relay": self.use_relay,
-            "use_acquisition": self.use_acquisition,
-            "relay_error": self.relay_error,
-            "keep_held": self.keep_held,
-            "relay_needs_spare": self.relay_needs_spare,
-        }
+        switches = {k: getattr(self, k) for k in STRATEGY_SWITCHES}
         # The same strategy policy over the cycles of a training (its reset clears every run's
         # state but keeps the planning maps of the scenario's world); a new one if a switch moved.
         kept = getattr(self, "_strategy", None)

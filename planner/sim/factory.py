@@ -44,7 +44,7 @@ from planner.sim.clairvoyant import ClairvoyantPolicy, ToldLookahead
 from planner.sim.policy import Policy
 from planner.sim.route_oracle import RouteOraclePolicy
 from planner.tactics.lookahead import LookaheadPolicy
-from planner.tactics.strategy_policy import FIXED_ERROR, StrategyPolicy
+from planner.tactics.strategy_policy import FIXED_ERROR, STRATEGY_SWITCHES, StrategyPolicy
 
 POLICIES = (
     "passive", "strategy", "lookahead", "nashq", "iql", "route-oracle", "clairvoyant",
@@ -118,15 +118,7 @@ def make_policy(
     if name == "passive":
         return PassivePolicy()
     def ablated(cls: type[StrategyPolicy] = StrategyPolicy) -> StrategyPolicy:
-        return cls(
-            use_mda=opt.use_mda,
-            use_intent=opt.use_intent,
-            use_relay=opt.use_relay,
-            use_acquisition=opt.use_acquisition,
-            relay_error=opt.relay_error,
-            keep_held=opt.keep_held,
-            relay_needs_spare=opt.relay_needs_spare,
-        )
+        return cls(**{k: getattr(opt, k) for k in STRATEGY_SWITCHES})
 
     if name in ("strategy", "route-oracle"):
         return ablated(StrategyPolicy if name == "strategy" else RouteOraclePolicy)
@@ -161,12 +153,8 @@ def make_policy(
             raise PolicyFileError(f"policy {name!r} needs its Q table (a policy file)")
         if name in CONTROLS:
             learned = random_table_control(learned, np.random.default_rng(CONTROL_SEED), name)
-        learned.use_mda, learned.use_intent = opt.use_mda, opt.use_intent
-        learned.use_relay = opt.use_relay
-        learned.use_acquisition = opt.use_acquisition
-        learned.relay_error = opt.relay_error
-        learned.keep_held = opt.keep_held
-        learned.relay_needs_spare = opt.relay_needs_spare
+        for k in STRATEGY_SWITCHES:
+            setattr(learned, k, getattr(opt, k))
         if opt.trust_deg is not None:
             learned.trust_deg = opt.trust_deg
         if name in FREE_CHOICE:

@@ -81,6 +81,13 @@ RELAY_LEAD_M = 10.0
 FIXED_ERROR = "fixed"
 CLOSED_LOOP_ERROR = "closed-loop"
 RELAY_ERRORS = (FIXED_ERROR, CLOSED_LOOP_ERROR)
+#: The strategy's switches: its ablations of the paper's parts and its relay-planning options.
+#: Every policy built on it carries the same fields and hands them on (planner/sim/factory.py,
+#: planner/learn/nashq.py).
+STRATEGY_SWITCHES = (
+    "use_mda", "use_intent", "use_relay", "use_acquisition", "relay_error", "keep_held",
+    "relay_needs_spare",
+)  # fmt: skip
 
 
 def check_relay_error(name: str) -> None:

@@ -69,6 +69,44 @@ def test_margins_against_the_box_and_each_wall(world):
     assert m[0] == pytest.approx(1.0, abs=1e-9)
 
 
+def _margins_by_definition(pos, head, speed, dt, world, others, oh, ov, d_min, steps=2):
+    """The margins of eq. (26)'s actions, one action at a time: what action_margins_m gives,
+    written again from its definition."""
+    pts = action_end_points(pos, head, speed, dt, steps=steps)
+    k = pts.shape[1]
+    out = []
+    for row in pts:
+        clear = world.obstacle_distance_m(row) - d_min
+        inside = np.minimum.reduce([row[:, 0], world.width_m - row[:, 0], row[:, 1],
+                                    world.height_m - row[:, 1]])  # fmt: skip
+        margin = np.minimum(clear, inside)
+        frac = np.linspace(1.0 / (k / steps), float(steps), k)
+        for o, h, v in zip(others, oh, ov, strict=True):
+            path = o + v * dt * frac[:, None] * np.array([math.cos(h), math.sin(h)])
+            margin = np.minimum(margin, np.linalg.norm(row - path, axis=1) - d_min)
+        out.append(margin.min())
+    return np.array(out)
+
+
+def test_margins_are_their_definition_point_by_point(world):
+    # The margins against their definition written again one action at a time, to the last
+    # bit: near the box and the triangle, by the walls, among other UAVs and in the open.
+    rng = np.random.default_rng(11)
+    near = 0
+    for _ in range(300):
+        pos = rng.uniform([2.0, 2.0], [world.width_m - 2.0, world.height_m - 2.0])
+        head = rng.uniform(-math.pi, math.pi)
+        n = int(rng.integers(0, 4))
+        others = pos + rng.uniform(-40.0, 40.0, (n, 2))
+        oh, ov = rng.uniform(-math.pi, math.pi, n), rng.uniform(0.5, 2.5, n)
+        d_min = float(rng.uniform(2.0, 10.0))
+        got = action_margins_m(pos, head, 1.5, 1.0, world, others, oh, ov, d_min)
+        want = _margins_by_definition(pos, head, 1.5, 1.0, world, others, oh, ov, d_min)
+        assert np.array_equal(got, want)
+        near += bool((world.obstacle_distance_m(pos[None]) < 20.0)[0])
+    assert near > 20  # the obstacles were in play, not only the walls
+
+
 def test_margins_against_other_uavs_predicted_straight(world):
     # Head-on, 12 m apart, both at 1.5 m/s: after the 2 steps 6 m apart: margin 1 m.
     others = (np.array([[112.0, 30.0]]), np.array([math.pi]), np.array([1.5]))

@@ -516,3 +516,52 @@ def test_the_ranking_bands_by_hand():
     assert s[2] - s[3] == pytest.approx(0.1) and s[3] - s[4] == pytest.approx(0.1)
     # The slack broken (and no breach): by the static margin alone, below every band.
     assert s[7] == pytest.approx(0.1)
+
+
+def test_path_margins_and_first_breach_are_their_definition():
+    # _margins against its definition written again, to the last bit: the static and moving
+    # margins and the first breach of paths through and beside the obstacles, across the
+    # geofence, among other UAVs and bystanders.
+    from planner.tactics.safety import _margins
+
+    w = WorldMap(200.0, 150.0, [[(40, 40), (60, 40), (60, 60), (40, 60)],
+                                [(120, 90), (150, 90), (130, 120)]])  # fmt: skip
+    rng = np.random.default_rng(12)
+    breaches = 0
+    for _ in range(200):
+        a, k = int(rng.integers(1, 6)), 20
+        start = rng.uniform([-5.0, -5.0], [205.0, 155.0], (a, 1, 2))
+        step = rng.uniform(-2.0, 2.0, (a, 1, 2))
+        paths = start + step * np.arange(1, k + 1)[None, :, None]
+        others = [rng.uniform(0.0, 200.0, 2) + np.arange(k)[:, None] * rng.uniform(-2, 2, 2)
+                  for _ in range(int(rng.integers(0, 3)))]  # fmt: skip
+        bystanders = rng.uniform(0.0, 150.0, (int(rng.integers(0, 3)), 2))
+        d_min = float(rng.uniform(2.0, 8.0))
+        static, moving, breach = _margins(paths, w, d_min, others, bystanders)
+        flat = paths.reshape(-1, 2)
+        geo = np.minimum.reduce([flat[:, 0], w.width_m - flat[:, 0], flat[:, 1],
+                                 w.height_m - flat[:, 1]])  # fmt: skip
+        full = np.minimum(geo, w.obstacle_distance_m(flat) - d_min).reshape(a, k)
+        mov = np.full((a, k), np.inf)
+        for o in others:
+            mov = np.minimum(mov, np.linalg.norm(paths - o[None], axis=2) - d_min)
+        if len(bystanders):
+            by = np.linalg.norm(flat[:, None] - bystanders[None], axis=2).min(axis=1)
+            mov = np.minimum(mov, by.reshape(a, k) - d_min)
+        broken = np.minimum(full, mov) < 0.0
+        want = np.where(broken.any(axis=1), broken.argmax(axis=1), k)
+        assert np.array_equal(static, full.min(axis=1))
+        assert np.array_equal(moving, mov.min(axis=1))
+        assert np.array_equal(breach, want)
+        breaches += int((want < k).sum())
+    assert breaches > 50
+    # By hand: a square 2 m above a path that runs west along y = 58 and leaves the arena. The
+    # path breaks d_min = 5 at the square first (its 3rd point, at x = 24, is sqrt(4² + 2²) =
+    # 4.47 m from the square's corner; the 2nd, at x = 26, is 6.32 m off) and the geofence only
+    # later (x < 0 from its 16th point; -10 at its end): the first breach is the square's,
+    # though the path's smallest margin is the geofence's.
+    corner = WorldMap(200.0, 150.0, [[(10, 60), (20, 60), (20, 70), (10, 70)]])
+    path = np.stack([30.0 - 2.0 * np.arange(1, 21), np.full(20, 58.0)], axis=1)[None]
+    static, moving, breach = _margins(path, corner, 5.0, [], np.zeros((0, 2)))
+    assert static.tolist() == [-10.0] and moving.tolist() == [math.inf]
+    assert breach.tolist() == [2]

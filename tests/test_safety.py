@@ -565,3 +565,10 @@ def test_path_margins_and_first_breach_are_their_definition():
     static, moving, breach = _margins(path, corner, 5.0, [], np.zeros((0, 2)))
     assert static.tolist() == [-10.0] and moving.tolist() == [math.inf]
     assert breach.tolist() == [2]
+    # A margin of exactly 0 is not a breach: a path that ends on the west edge (x = 0) and one
+    # whose last point is exactly d_min from a bystander keep the constraint.
+    edge = np.array([[[2.0, 100.0], [1.0, 100.0], [0.0, 100.0]]])
+    static, moving, breach = _margins(edge, corner, 5.0, [], np.array([[0.0, 140.0]]))
+    assert static.tolist() == [0.0] and moving.tolist() == [35.0] and breach.tolist() == [3]
+    static, moving, breach = _margins(edge, corner, 5.0, [], np.array([[0.0, 105.0]]))
+    assert moving.tolist() == [0.0] and breach.tolist() == [3]

@@ -90,7 +90,7 @@ def _margins_by_definition(pos, head, speed, dt, world, others, oh, ov, d_min, s
 
 def test_margins_are_their_definition_point_by_point(world):
     # The margins against their definition written again one action at a time, to the last
-    # bit: near the box and the triangle, by the walls, among other UAVs and in the open.
+    # bit: near the box, by the walls, among other UAVs and in the open.
     rng = np.random.default_rng(11)
     near = 0
     for _ in range(300):

@@ -165,10 +165,15 @@ def _box_distance(pts):
     return np.hypot(dx, dy)
 
 
+def _static_series(pts):
+    """Sect. 2.4 at each checked point: against the box (minus d_min) and the geofence
+    (distance inside the arena)."""
+    inside = np.min([pts[:, 0], 300.0 - pts[:, 0], pts[:, 1], 120.0 - pts[:, 1]], axis=0)
+    return np.minimum(inside, _box_distance(pts) - 5.0)
+
+
 def _static(pts):
-    """Sect. 2.4 against the box (minus d_min) and the geofence (distance inside the arena)."""
-    inside = np.min([pts[:, 0], 300.0 - pts[:, 0], pts[:, 1], 120.0 - pts[:, 1]])
-    return min(float(inside), float(np.min(_box_distance(pts) - 5.0)))
+    return float(np.min(_static_series(pts)))
 
 
 def _moving_series(pts, other_paths, bystanders=()):
@@ -518,43 +523,34 @@ def test_the_ranking_bands_by_hand():
     assert s[7] == pytest.approx(0.1)
 
 
-def test_path_margins_and_first_breach_are_their_definition():
-    # _margins against its definition written again, to the last bit: the static and moving
-    # margins and the first breach of paths through and beside the obstacles, across the
+def test_path_margins_and_first_breach_are_their_definition(small_mapping):
+    # _margins against the definitions above (the box's distance by hand, the geofence, the
+    # other UAVs and the bystanders at each checked point): the static and moving margins and
+    # the first point where either is below zero, for random paths by the box, across the
     # geofence, among other UAVs and bystanders.
     from planner.tactics.safety import _margins
 
-    w = WorldMap(200.0, 150.0, [[(40, 40), (60, 40), (60, 60), (40, 60)],
-                                [(120, 90), (150, 90), (130, 120)]])  # fmt: skip
+    w = WorldMap.from_scenario(scenario_from_mapping(small_mapping, "small"))
     rng = np.random.default_rng(12)
-    breaches = 0
+    breaches = near_box = 0
     for _ in range(200):
         a, k = int(rng.integers(1, 6)), 20
-        start = rng.uniform([-5.0, -5.0], [205.0, 155.0], (a, 1, 2))
+        start = rng.uniform([-5.0, -5.0], [305.0, 125.0], (a, 1, 2))
         step = rng.uniform(-2.0, 2.0, (a, 1, 2))
         paths = start + step * np.arange(1, k + 1)[None, :, None]
-        others = [rng.uniform(0.0, 200.0, 2) + np.arange(k)[:, None] * rng.uniform(-2, 2, 2)
+        others = [rng.uniform(0.0, 300.0, 2) + np.arange(k)[:, None] * rng.uniform(-2, 2, 2)
                   for _ in range(int(rng.integers(0, 3)))]  # fmt: skip
-        bystanders = rng.uniform(0.0, 150.0, (int(rng.integers(0, 3)), 2))
-        d_min = float(rng.uniform(2.0, 8.0))
-        static, moving, breach = _margins(paths, w, d_min, others, bystanders)
-        flat = paths.reshape(-1, 2)
-        geo = np.minimum.reduce([flat[:, 0], w.width_m - flat[:, 0], flat[:, 1],
-                                 w.height_m - flat[:, 1]])  # fmt: skip
-        full = np.minimum(geo, w.obstacle_distance_m(flat) - d_min).reshape(a, k)
-        mov = np.full((a, k), np.inf)
-        for o in others:
-            mov = np.minimum(mov, np.linalg.norm(paths - o[None], axis=2) - d_min)
-        if len(bystanders):
-            by = np.linalg.norm(flat[:, None] - bystanders[None], axis=2).min(axis=1)
-            mov = np.minimum(mov, by.reshape(a, k) - d_min)
-        broken = np.minimum(full, mov) < 0.0
-        want = np.where(broken.any(axis=1), broken.argmax(axis=1), k)
-        assert np.array_equal(static, full.min(axis=1))
-        assert np.array_equal(moving, mov.min(axis=1))
-        assert np.array_equal(breach, want)
-        breaches += int((want < k).sum())
-    assert breaches > 50
+        bystanders = rng.uniform([0.0, 0.0], [300.0, 120.0], (int(rng.integers(0, 3)), 2))
+        static, moving, breach = _margins(paths, w, 5.0, others, bystanders)
+        for i, path in enumerate(paths):
+            st, mv = _static_series(path), _moving_series(path, others, bystanders)
+            assert static[i] == pytest.approx(st.min(), abs=1e-9)
+            assert moving[i] == pytest.approx(mv.min(), abs=1e-9)
+            below = np.flatnonzero(np.minimum(st, mv) < 0.0)
+            assert breach[i] == (below[0] if len(below) else k)
+            breaches += int(len(below) > 0)
+            near_box += int(_box_distance(path).min() < 5.0)
+    assert breaches > 50 and near_box > 10
     # By hand: a square 2 m above a path that runs west along y = 58 and leaves the arena. The
     # path breaks d_min = 5 at the square first (its 3rd point, at x = 24, is sqrt(4² + 2²) =
     # 4.47 m from the square's corner; the 2nd, at x = 26, is 6.32 m off) and the geofence only

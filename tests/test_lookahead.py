@@ -16,6 +16,7 @@ from planner.tactics.lookahead import (
     PURSUE_LEADS_S,
     Candidate,
     LookaheadPolicy,
+    balanced_offsets,
     best_responses,
     blocked_from,
     coverage,
@@ -291,6 +292,51 @@ def test_in_sight_drops_samples_behind_an_obstacle_branch_by_branch():
     # (30, 50) (along x = 30), but not from (50, 20): that segment enters the box at (43.3, 40).
     assert got[0, 0].tolist() == [[False, True], [True, False], [False, False]]
     assert in_sight(covered, path, means, branch_of, OPEN) is covered
+
+
+def test_balanced_offsets_have_exactly_the_moments_of_a_standard_normal():
+    z = balanced_offsets(np.random.default_rng(3), 24)
+    assert z.shape == (24, 2)
+    np.testing.assert_allclose(z.mean(axis=0), 0.0, atol=1e-12)
+    np.testing.assert_allclose(z.T @ z / 24, np.eye(2), atol=1e-12)
+    # Antithetic neighbours, after the whitening too (it is linear).
+    np.testing.assert_allclose(z[1::2], -z[0::2], atol=1e-12)
+    # Seeded: the same generator state gives the same set, another one another set.
+    np.testing.assert_array_equal(z, balanced_offsets(np.random.default_rng(3), 24))
+    assert not np.allclose(z, balanced_offsets(np.random.default_rng(4), 24))
+
+
+def test_balanced_offsets_odd_and_tiny_counts():
+    z = balanced_offsets(np.random.default_rng(0), 5)
+    np.testing.assert_array_equal(z[-1], [0.0, 0.0])  # the odd one out sits on the branch
+    np.testing.assert_allclose(z.mean(axis=0), 0.0, atol=1e-12)
+    np.testing.assert_allclose(z.T @ z / 5, np.eye(2), atol=1e-12)
+    np.testing.assert_array_equal(balanced_offsets(np.random.default_rng(0), 1), [[0.0, 0.0]])
+    # Two samples span one direction only: they stay an antithetic pair, not whitened.
+    two = balanced_offsets(np.random.default_rng(0), 2)
+    half = np.random.default_rng(0).standard_normal((1, 2))
+    np.testing.assert_array_equal(two, np.concatenate([half, -half]))
+    assert balanced_offsets(np.random.default_rng(0), 0).shape == (0, 2)
+
+
+def test_a_draw_is_another_stream_of_offsets_and_draw_zero_the_runs_own(small_mapping):
+    scenario = scenario_from_mapping(small_mapping, "small")
+    offsets = {}
+    for kw in ({}, {"draw": 0}, {"draw": 1}, {"draw": 2}, {"balanced_samples": True}):
+        policy = LookaheadPolicy(**kw)
+        policy.reset(scenario, np.random.default_rng(11))
+        offsets[tuple(kw.items())] = policy._offsets
+    own = offsets[()]
+    np.testing.assert_array_equal(offsets[(("draw", 0),)], own)
+    assert not np.allclose(offsets[(("draw", 1),)], own)
+    assert not np.allclose(offsets[(("draw", 1),)], offsets[(("draw", 2),)])
+    # The k-th draw is the k-th stream spawned from the run's own (by hand).
+    _, mine = np.random.default_rng(11).spawn(2)
+    np.testing.assert_array_equal(
+        offsets[(("draw", 2),)], mine.spawn(2)[-1].standard_normal((24, 2))
+    )
+    balanced = offsets[(("balanced_samples", True),)]
+    np.testing.assert_allclose(balanced.T @ balanced / 24, np.eye(2), atol=1e-12)
 
 
 # ---------------------------------------------------------------- the joint choice

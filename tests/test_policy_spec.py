@@ -62,6 +62,9 @@ def test_values_that_are_not_whole_keep_every_digit_in_the_text():
         ("lookahead:growth=inf", "growth: expected a number >= 0"),
         ("lookahead:switch_margin=much", "switch_margin: expected a number >= 0"),
         ("lookahead:line_of_sight=maybe", "line_of_sight: expected true or false"),
+        ("lookahead:draw=-1", "draw: expected a whole number >= 0"),
+        ("lookahead:draw=1.5", "draw: expected a whole number >= 0"),
+        ("lookahead:balanced_samples=2", "balanced_samples: expected true or false"),
         ("lookahead:line_of_sight", "'line_of_sight': expected key=value"),
         ("lookahead:=3", "'=3': expected key=value"),
         ("lookahead:samples=", "'samples=': expected key=value"),
@@ -95,6 +98,8 @@ def test_the_boundaries_of_each_range_are_taken():
     assert parse_policy_spec("nashq:trust_deg=180").settings == (("trust_deg", 180.0),)
     assert parse_policy_spec("lookahead:growth=0").settings == (("growth", 0.0),)
     assert parse_policy_spec("lookahead:samples=1").settings == (("samples", 1),)
+    assert parse_policy_spec("lookahead:draw=0").settings == (("draw", 0),)
+    assert parse_policy_spec("lookahead:draw=07").text == "lookahead:draw=7"
 
 
 def test_every_setting_is_a_field_of_what_it_sets():

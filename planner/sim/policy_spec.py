@@ -16,7 +16,8 @@ The settings are the catalogue's own switches, by the names of their fields:
 - the learned ``nashq`` / ``iql`` and their controls: ``trust_deg``;
 - ``lookahead`` (planner/tactics/lookahead.py): ``horizon_steps``, ``samples``, ``growth``
   (κ of σ(t)), ``switch_margin``, ``targets_per_uav``, ``line_of_sight``,
-  ``route_rollouts``.
+  ``route_rollouts``, ``balanced_samples``, and ``draw`` (another draw of its samples: the
+  same planner, to measure what chance alone moves, e.g. ``lookahead,lookahead:draw=1``).
 
 >>> spec = parse_policy_spec("lookahead:switch_margin=2:line_of_sight=yes")
 >>> spec.name, spec.text
@@ -70,6 +71,16 @@ def _number(text: str, expected: str) -> float:
         raise ValueError(expected) from None
 
 
+def _whole(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if value < 0:
+        raise ValueError("expected a whole number >= 0")
+    return value
+
+
 def _non_negative(text: str) -> float:
     value = _number(text, "expected a number >= 0")
     if not math.isfinite(value) or value < 0.0:
@@ -112,6 +123,8 @@ SETTINGS: dict[str, tuple[Callable[[str], Value], tuple[str, ...], str]] = {
     "targets_per_uav": (_count, ("lookahead",), "lookahead"),
     "line_of_sight": (_bool, ("lookahead",), "lookahead"),
     "route_rollouts": (_bool, ("lookahead",), "lookahead"),
+    "balanced_samples": (_bool, ("lookahead",), "lookahead"),
+    "draw": (_whole, ("lookahead",), "lookahead"),
 }
 
 

@@ -136,6 +136,25 @@ def sample_branches(probabilities: FloatArray, count: int) -> NDArray[np.int64]:
     return np.minimum(np.searchsorted(cum, u), len(p) - 1).astype(np.int64)
 
 
+def balanced_offsets(rng: np.random.Generator, count: int) -> FloatArray:
+    """``count`` standard-normal offsets (count, 2) whose sample mean is exactly 0 and whose
+    sample covariance (1/count) is exactly the identity: antithetic pairs z, −z next to each
+    other (so a run of samples of one branch, :func:`sample_branches`, is balanced too), a zero
+    offset last when ``count`` is odd, then whitened. Monte-Carlo moment matching: a few dozen
+    plain draws put the cloud's centre a fifth of σ off the branch (1/√count per axis) and
+    stretch or shrink it by as much, the same way for every target and step of the run."""
+    half = rng.standard_normal((count // 2, 2))
+    z = np.empty((count, 2))
+    z[0 : 2 * len(half) : 2] = half
+    z[1 : 2 * len(half) : 2] = -half
+    if count % 2:
+        z[-1] = 0.0
+    cov = z.T @ z / max(count, 1)
+    if count >= 3 and np.linalg.det(cov) > 1e-12:
+        z = z @ np.linalg.inv(np.linalg.cholesky(cov)).T
+    return z
+
+
 def future_samples(
     modes_m: FloatArray,
     probabilities: FloatArray,
@@ -398,6 +417,12 @@ class LookaheadPolicy:
     #: Roll a candidate with one fixed aim out along its MDA route round the obstacles (False:
     #: straight at the aim, its coverage ended where it meets an obstacle).
     route_rollouts: bool = False
+    #: Draw the samples' offsets balanced (:func:`balanced_offsets`) instead of plainly.
+    balanced_samples: bool = False
+    #: Which draw of the samples' offsets a run takes: 0 is the run's own; k > 0 the k-th
+    #: independent stream spawned from it. The same planner with another draw: what a
+    #: change must beat to be told from chance (docs/lookahead.md, eighteenth round).
+    draw: int = 0
     strategy: StrategyPolicy = field(default_factory=StrategyPolicy)
     name: str = "lookahead"
     #: Per decision: each UAV's chosen candidate (empty when there was nothing to plan for and
@@ -414,7 +439,12 @@ class LookaheadPolicy:
     def reset(self, scenario: Scenario, rng: np.random.Generator) -> None:
         strategy_rng, own = rng.spawn(2)
         self.strategy.reset(scenario, strategy_rng)
-        self._offsets = own.standard_normal((self.samples, 2))
+        if self.draw:
+            own = own.spawn(self.draw)[-1]
+        if self.balanced_samples:
+            self._offsets = balanced_offsets(own, self.samples)
+        else:
+            self._offsets = own.standard_normal((self.samples, 2))
         self.last_info = None
         self.last_choice = []
         self.last_expected_loss = 0.0

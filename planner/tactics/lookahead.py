@@ -139,10 +139,11 @@ def sample_branches(probabilities: FloatArray, count: int) -> NDArray[np.int64]:
 def balanced_offsets(rng: np.random.Generator, count: int) -> FloatArray:
     """``count`` standard-normal offsets (count, 2) whose sample mean is exactly 0 and whose
     sample covariance (1/count) is exactly the identity: antithetic pairs z, −z next to each
-    other (so a run of samples of one branch, :func:`sample_branches`, is balanced too), a zero
-    offset last when ``count`` is odd, then whitened. Monte-Carlo moment matching: a few dozen
-    plain draws put the cloud's centre a fifth of σ off the branch (1/√count per axis) and
-    stretch or shrink it by as much, the same way for every target and step of the run."""
+    other (so a run of whole pairs given to one branch, :func:`sample_branches`, has mean 0
+    too), a zero offset last when ``count`` is odd, then whitened. Monte-Carlo moment matching:
+    24 plain draws put the cloud's centre about a fifth of σ off the branch (1/√count per
+    axis) and stretch or shrink it by about a seventh (1/√(2 count)), the same way for every
+    target and step of the run."""
     half = rng.standard_normal((count // 2, 2))
     z = np.empty((count, 2))
     z[0 : 2 * len(half) : 2] = half

@@ -316,6 +316,12 @@ def test_balanced_offsets_odd_and_tiny_counts():
     two = balanced_offsets(np.random.default_rng(0), 2)
     half = np.random.default_rng(0).standard_normal((1, 2))
     np.testing.assert_array_equal(two, np.concatenate([half, -half]))
+    # Three: one pair and the zero, one direction only, so left as drawn too.
+    three = balanced_offsets(np.random.default_rng(0), 3)
+    np.testing.assert_array_equal(three, np.concatenate([half, -half, [[0.0, 0.0]]]))
+    # Four spanning two directions are whitened exactly.
+    four = balanced_offsets(np.random.default_rng(0), 4)
+    np.testing.assert_allclose(four.T @ four / 4, np.eye(2), atol=1e-12)
     assert balanced_offsets(np.random.default_rng(0), 0).shape == (0, 2)
 
 
@@ -327,6 +333,9 @@ def test_a_draw_is_another_stream_of_offsets_and_draw_zero_the_runs_own(small_ma
         policy.reset(scenario, np.random.default_rng(11))
         offsets[tuple(kw.items())] = policy._offsets
     own = offsets[()]
+    # The run's own draw: the second stream spawned from the generator the run gives.
+    _, mine = np.random.default_rng(11).spawn(2)
+    np.testing.assert_array_equal(own, mine.standard_normal((24, 2)))
     np.testing.assert_array_equal(offsets[(("draw", 0),)], own)
     assert not np.allclose(offsets[(("draw", 1),)], own)
     assert not np.allclose(offsets[(("draw", 1),)], offsets[(("draw", 2),)])
@@ -335,6 +344,10 @@ def test_a_draw_is_another_stream_of_offsets_and_draw_zero_the_runs_own(small_ma
     np.testing.assert_array_equal(
         offsets[(("draw", 2),)], mine.spawn(2)[-1].standard_normal((24, 2))
     )
+    # Any draw is one seed away, not draw spawns away (a huge one is no slower).
+    far = LookaheadPolicy(draw=10**12)
+    far.reset(scenario, np.random.default_rng(11))
+    assert not np.allclose(far._offsets, own)
     balanced = offsets[(("balanced_samples", True),)]
     np.testing.assert_allclose(balanced.T @ balanced / 24, np.eye(2), atol=1e-12)
 

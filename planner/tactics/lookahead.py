@@ -137,8 +137,9 @@ def sample_branches(probabilities: FloatArray, count: int) -> NDArray[np.int64]:
 
 
 def balanced_offsets(rng: np.random.Generator, count: int) -> FloatArray:
-    """``count`` standard-normal offsets (count, 2) whose sample mean is exactly 0 and whose
-    sample covariance (1/count) is exactly the identity: antithetic pairs z, −z next to each
+    """``count`` standard-normal offsets (count, 2) whose sample mean is exactly 0 and, from
+    ``count`` = 4 on, whose sample covariance (1/count) is exactly the identity (fewer span one
+    direction at most and are left as drawn): antithetic pairs z, −z next to each
     other (so a run of whole pairs given to one branch, :func:`sample_branches`, has mean 0
     too), a zero offset last when ``count`` is odd, then whitened. Monte-Carlo moment matching:
     24 plain draws put the cloud's centre about a fifth of σ off the branch (1/√count per
@@ -151,7 +152,8 @@ def balanced_offsets(rng: np.random.Generator, count: int) -> FloatArray:
     if count % 2:
         z[-1] = 0.0
     cov = z.T @ z / max(count, 1)
-    if count >= 3 and np.linalg.det(cov) > 1e-12:
+    eig = np.linalg.eigvalsh(cov)
+    if count >= 4 and eig[0] > 1e-9 * eig[-1]:
         z = z @ np.linalg.inv(np.linalg.cholesky(cov)).T
     return z
 
@@ -440,8 +442,11 @@ class LookaheadPolicy:
     def reset(self, scenario: Scenario, rng: np.random.Generator) -> None:
         strategy_rng, own = rng.spawn(2)
         self.strategy.reset(scenario, strategy_rng)
-        if self.draw:
-            own = own.spawn(self.draw)[-1]
+        if self.draw:  # the draw-th child of ``own``'s seed, as own.spawn(draw)[-1] gives it
+            seq = own.bit_generator.seed_seq
+            own = np.random.default_rng(np.random.SeedSequence(
+                seq.entropy, spawn_key=(*seq.spawn_key, self.draw - 1), pool_size=seq.pool_size
+            ))  # fmt: skip
         if self.balanced_samples:
             self._offsets = balanced_offsets(own, self.samples)
         else:

@@ -325,6 +325,28 @@ def test_balanced_offsets_odd_and_tiny_counts():
     assert balanced_offsets(np.random.default_rng(0), 0).shape == (0, 2)
 
 
+class _Drawn:
+    """A stand-in generator whose normal draws are the given pairs."""
+
+    def __init__(self, pairs):
+        self.pairs = np.asarray(pairs, dtype=float)
+
+    def standard_normal(self, shape):
+        assert shape == self.pairs.shape
+        return self.pairs.copy()
+
+
+def test_balanced_offsets_whiten_by_shape_not_by_scale_and_leave_degenerate_draws():
+    # Well spread but tiny (covariance ~1e-12): whitened all the same.
+    tiny = balanced_offsets(_Drawn([[1e-6, 0.0], [0.0, 2e-6]]), 4)
+    np.testing.assert_allclose(tiny.T @ tiny / 4, np.eye(2), atol=1e-9)
+    # Pairs on one line (covariance of rank 1), nearly on one line, or all zero: as drawn.
+    # (Nearly: a spread 1e6 times smaller across than along, a covariance ratio of 1e-12.)
+    for pairs in ([[1.0, 2.0], [2.0, 4.0]], [[1.0, 0.0], [0.0, 1e-6]], [[0.0, 0.0]] * 2):
+        z = balanced_offsets(_Drawn(pairs), 4)
+        np.testing.assert_array_equal(z, np.array(pairs)[[0, 0, 1, 1]] * [[1], [-1], [1], [-1]])
+
+
 def test_a_draw_is_another_stream_of_offsets_and_draw_zero_the_runs_own(small_mapping):
     scenario = scenario_from_mapping(small_mapping, "small")
     offsets = {}
@@ -339,8 +361,8 @@ def test_a_draw_is_another_stream_of_offsets_and_draw_zero_the_runs_own(small_ma
     np.testing.assert_array_equal(offsets[(("draw", 0),)], own)
     assert not np.allclose(offsets[(("draw", 1),)], own)
     assert not np.allclose(offsets[(("draw", 1),)], offsets[(("draw", 2),)])
-    # The k-th draw is the k-th stream spawned from the run's own (by hand).
-    _, mine = np.random.default_rng(11).spawn(2)
+    # The k-th draw is the k-th stream spawned from the run's own (by hand; spawning does not
+    # depend on what ``mine`` has drawn).
     np.testing.assert_array_equal(
         offsets[(("draw", 2),)], mine.spawn(2)[-1].standard_normal((24, 2))
     )

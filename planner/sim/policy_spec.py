@@ -54,14 +54,23 @@ def _bool(text: str) -> bool:
     raise ValueError("expected true or false")
 
 
-def _count(text: str) -> int:
+def _whole_number(text: str, least: int) -> int:
+    expected = f"expected a whole number >= {least}"
     try:
         value = int(text)
     except ValueError:
-        value = 0
-    if value < 1:
-        raise ValueError("expected a whole number >= 1")
+        raise ValueError(expected) from None
+    if value < least:
+        raise ValueError(expected)
     return value
+
+
+def _count(text: str) -> int:
+    return _whole_number(text, 1)
+
+
+def _whole(text: str) -> int:
+    return _whole_number(text, 0)
 
 
 def _number(text: str, expected: str) -> float:
@@ -69,16 +78,6 @@ def _number(text: str, expected: str) -> float:
         return float(text)
     except ValueError:
         raise ValueError(expected) from None
-
-
-def _whole(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = -1
-    if value < 0:
-        raise ValueError("expected a whole number >= 0")
-    return value
 
 
 def _non_negative(text: str) -> float:

@@ -148,13 +148,14 @@ def balanced_offsets(rng: np.random.Generator, count: int) -> FloatArray:
     half = rng.standard_normal((count // 2, 2))
     z = np.empty((count, 2))
     z[0 : 2 * len(half) : 2] = half
-    z[1 : 2 * len(half) : 2] = -half
+    z[1::2] = -half
     if count % 2:
         z[-1] = 0.0
-    cov = z.T @ z / max(count, 1)
-    eig = np.linalg.eigvalsh(cov)
-    if count >= 4 and eig[0] > 1e-9 * eig[-1]:
-        z = z @ np.linalg.inv(np.linalg.cholesky(cov)).T
+    if count >= 4:
+        cov = z.T @ z / count
+        eig = np.linalg.eigvalsh(cov)  # ascending
+        if eig[0] > 1e-9 * eig[1]:  # two directions (a degenerate draw is left as drawn)
+            z = z @ np.linalg.inv(np.linalg.cholesky(cov)).T
     return z
 
 
@@ -444,9 +445,9 @@ class LookaheadPolicy:
         self.strategy.reset(scenario, strategy_rng)
         if self.draw:  # the draw-th child of ``own``'s seed, as own.spawn(draw)[-1] gives it
             seq = own.bit_generator.seed_seq
-            own = np.random.default_rng(np.random.SeedSequence(
-                seq.entropy, spawn_key=(*seq.spawn_key, self.draw - 1), pool_size=seq.pool_size
-            ))  # fmt: skip
+            own = np.random.default_rng(
+                np.random.SeedSequence(seq.entropy, spawn_key=(*seq.spawn_key, self.draw - 1))
+            )
         if self.balanced_samples:
             self._offsets = balanced_offsets(own, self.samples)
         else:

@@ -154,6 +154,35 @@ def test_the_bounding_box_filter_keeps_what_may_meet_an_obstacle_and_drops_the_r
     ]
 
 
+def test_one_box_is_tested_as_the_same_box_among_others():
+    # One box takes the scalar path, two or more the array path: box i alone is kept exactly
+    # when the array test of all of them keeps it. The hand-made boxes above (edges and
+    # corners touching, beside on one axis only) and 400 random ones, some of whose sides
+    # are an obstacle's box's own coordinates (40, 60, 100, 130, 10).
+    w = _world()
+    rng = np.random.default_rng(7)
+    lo = np.array([[45.0, 45.0], [60.0, 50.0], [30.0, 30.0], [0.0, 0.0], [61.0, 45.0],
+                   [45.0, 61.0], [70.0, 0.0], [61.0, 61.0], [35.0, 0.0]])  # fmt: skip
+    hi = np.array([[50.0, 50.0], [70.0, 55.0], [40.0, 40.0], [200.0, 80.0], [99.0, 55.0],
+                   [55.0, 70.0], [90.0, 80.0], [99.0, 80.0], [65.0, 9.0]])  # fmt: skip
+    corners = rng.choice([10.0, 40.0, 60.0, 100.0, 130.0, 0.0, 70.0, 150.0], size=(200, 4))
+    drawn = rng.uniform(0.0, 160.0, size=(200, 4))
+    more = np.concatenate([corners, drawn])
+    lo = np.concatenate([lo, np.minimum(more[:, :2], more[:, 2:])])
+    hi = np.concatenate([hi, np.maximum(more[:, :2], more[:, 2:])])
+    together = set(w._box_overlaps(lo, hi).tolist())
+    alone = {i for i in range(len(lo)) if w._box_overlaps(lo[i : i + 1], hi[i : i + 1]).tolist()}
+    assert alone == together
+    assert 0 < len(together) < len(lo)
+    assert w._box_overlaps(lo[3:4], hi[3:4]).tolist() == [0]  # one box: index 0, of the one
+    assert w._box_overlaps(lo[4:5], hi[4:5]).tolist() == []
+    # A point on an obstacle's box's edge touches it; a hair outside does not.
+    edge = np.array([[60.0, 45.0]])
+    assert w._box_overlaps(edge, edge).tolist() == [0]
+    assert w._box_overlaps(edge + [1e-9, 0.0], edge + [1e-9, 0.0]).tolist() == []
+    assert WorldMap(100.0, 100.0, [])._box_overlaps(edge, edge).tolist() == []
+
+
 def test_from_scenario_reads_arena_and_obstacles(small_mapping):
     sc = scenario_from_mapping(small_mapping, "small")
     w = WorldMap.from_scenario(sc)

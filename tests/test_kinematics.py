@@ -51,6 +51,25 @@ def test_wrap_angle():
     assert wrap_angle_rad(-math.pi) == pytest.approx(-math.pi)
 
 
+def test_wrap_angle_of_a_python_float_is_the_arrays_to_the_last_bit():
+    # A float takes the scalar path (and gives a float); an array, or a numpy scalar, the
+    # array path. Both must give the same bits, the sign of a zero included.
+    rng = np.random.default_rng(3)
+    values = np.concatenate(
+        [rng.normal(0.0, 10.0, 2000), rng.normal(0.0, 1e4, 500), np.arange(-12, 13) * math.pi / 2,
+         [0.0, -0.0, 1e-300, -1e-300, math.pi, -math.pi, 2 * math.pi, math.nextafter(math.pi, 0)]]
+    )  # fmt: skip
+    as_array = wrap_angle_rad(values)
+    for v, want in zip(values.tolist(), as_array.tolist(), strict=True):
+        got = wrap_angle_rad(v)
+        assert type(got) is float
+        assert got == want and math.copysign(1.0, got) == math.copysign(1.0, want), v
+        assert -math.pi <= got < math.pi
+    assert wrap_angle_rad(3 * math.pi / 2) == -math.pi / 2  # by hand: 3π/2 is -π/2
+    assert wrap_angle_rad(math.pi) == -math.pi  # [-π, π): π wraps to -π
+    assert type(wrap_angle_rad(np.float64(4.0))) is np.float64  # a numpy scalar: numpy
+
+
 def test_turn_rate_limit_inside_a_step():
     # 90 deg/s for 0.1 s turns 9 deg toward a commanded heading of 90 deg.
     _, head = advance_uavs(

@@ -10,6 +10,7 @@ from planner.config import Behaviour, SpeedModel, TargetSpec, scenario_from_mapp
 from planner.world.geometry import WorldMap
 from planner.world.target_motion import (
     TargetMover,
+    _norm,
     _unit,
     target_speed_mps,
     transition_matrix,
@@ -752,6 +753,15 @@ def test_unit_vector_by_hand():
     # At most 1e-12 long counts as no direction; just above it is normalised.
     assert _unit(np.array([1e-12, 0.0])).tolist() == [0.0, 0.0]
     assert _unit(np.array([2e-12, 0.0])).tolist() == pytest.approx([1.0, 0.0])
+
+
+def test_norm_of_a_2_vector_is_numpys_to_the_last_bit():
+    assert _norm(np.array([3.0, 4.0])) == 5.0  # by hand
+    assert _norm(np.array([-5.0, 12.0])) == 13.0
+    assert _norm(np.zeros(2)) == 0.0
+    rng = np.random.default_rng(5)
+    for v in np.concatenate([rng.normal(0.0, 50.0, (3000, 2)), rng.normal(0.0, 1e-6, (500, 2))]):
+        assert _norm(v) == float(np.linalg.norm(v))
 
 
 def test_first_clear_candidate_on_the_right_sets_the_right_side():

@@ -51,6 +51,8 @@ class WorldMap:
         ).reshape(-1, 2)
         #: Each obstacle's bounding box (xmin, ymin, xmax, ymax), (O, 4).
         self._bounds = np.array([p.bounds for p in self.polygons], dtype=float).reshape(-1, 4)
+        #: The same boxes as Python floats, for the one-box test of :meth:`_box_overlaps`.
+        self._bound_rows = tuple(tuple(float(v) for v in row) for row in self._bounds)
 
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> WorldMap:
@@ -115,7 +117,16 @@ class WorldMap:
 
     def _box_overlaps(self, lo: FloatArray, hi: FloatArray) -> NDArray[np.intp]:
         """Indices of the boxes [lo, hi] (K, 2) each that meet some obstacle's bounding box
-        (touching counts): no other box can meet an obstacle."""
+        (touching counts): no other box can meet an obstacle.
+
+        One box (a target's step asks of one point or one segment at a time) is tested in
+        Python floats, the same comparisons without the arrays' overhead."""
+        if len(lo) == 1:
+            x0, y0, x1, y1 = float(lo[0, 0]), float(lo[0, 1]), float(hi[0, 0]), float(hi[0, 1])
+            for bx0, by0, bx1, by1 in self._bound_rows:
+                if x0 <= bx1 and x1 >= bx0 and y0 <= by1 and y1 >= by0:
+                    return np.zeros(1, dtype=np.intp)
+            return np.zeros(0, dtype=np.intp)
         b = self._bounds
         return np.flatnonzero(
             (

@@ -16,6 +16,8 @@ Headings are in radians, measured counter-clockwise from the +x (east) axis, as 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -23,7 +25,13 @@ FloatArray = NDArray[np.float64]
 
 
 def wrap_angle_rad(angle_rad: FloatArray | float) -> FloatArray:
-    """Wrap to [-pi, pi)."""
+    """Wrap to [-pi, pi).
+
+    A Python ``float`` gives a ``float``: the same arithmetic without an array (Python's float
+    ``%`` and numpy's remainder both take the divisor's sign, to the last bit); a target's step
+    wraps a few scalars at every physics sample."""
+    if type(angle_rad) is float:
+        return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi  # type: ignore[return-value]
     return (np.asarray(angle_rad, dtype=float) + np.pi) % (2.0 * np.pi) - np.pi
 
 

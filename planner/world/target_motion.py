@@ -41,8 +41,15 @@ _CANDIDATE_OFFSETS = np.array(
 )
 
 
+def _norm(v: FloatArray) -> float:
+    """|v| of a 2-vector: sqrt(x² + y²), what ``np.linalg.norm`` gives (the same two products
+    and sum), without its overhead."""
+    x, y = float(v[0]), float(v[1])
+    return math.sqrt(x * x + y * y)
+
+
 def _unit(v: FloatArray) -> FloatArray:
-    norm = float(np.linalg.norm(v))
+    norm = _norm(v)
     return v / norm if norm > 1e-12 else np.zeros(2)
 
 
@@ -116,7 +123,7 @@ class TargetMover:
         points = spec.points_m
         while self.point_index < len(points):
             goal = np.asarray(points[self.point_index])
-            if np.linalg.norm(goal - pos) > ARRIVAL_RADIUS_M:
+            if _norm(goal - pos) > ARRIVAL_RADIUS_M:
                 break
             self.point_index += 1
             if spec.loop and self.point_index >= len(points):
@@ -174,7 +181,7 @@ class TargetMover:
         poly = self.world.polygons[k]
         centre = self.world.centroids_m[k]
         away = centre - uav_m
-        norm = float(np.linalg.norm(away))
+        norm = _norm(away)
         if norm < 1e-9:
             return None
         minx, miny, maxx, maxy = poly.bounds
@@ -207,7 +214,7 @@ class TargetMover:
         ok = self._clear(pos, headings, lookahead_m, need)
         if ok[0]:
             self.avoid_side = 0.0
-            return float(wrap_angle_rad(headings[0]))
+            return float(wrap_angle_rad(float(headings[0])))
         offsets = _CANDIDATE_OFFSETS
         if self.avoid_side != 0.0:
             # Prefer the side already chosen, so the target does not dither at an obstacle.
@@ -220,7 +227,7 @@ class TargetMover:
         first = int(np.argmax(ok))  # not 0: that one was tried first
         if self.avoid_side == 0.0:
             self.avoid_side = float(np.sign(offsets[first]))
-        return float(wrap_angle_rad(headings[first]))
+        return float(wrap_angle_rad(float(headings[first])))
 
     def _clear(
         self, pos: FloatArray, headings: FloatArray, lookahead_m: float, need_m: float

@@ -118,19 +118,24 @@ def plan_positions(
     Batched over UAVs: ``position_m`` (U, 2), ``speed_mps`` (U,) and ``meeting_m`` (U, K, 2)
     give (U, K, T, 2) and (U, K), element by element the numbers of one UAV at a time."""
     p = np.asarray(position_m, dtype=float)
-    speed = np.asarray(speed_mps, dtype=float)[..., None, None, None]
+    speed = np.asarray(speed_mps, dtype=float)[..., None, None]
     to_meet = np.asarray(meeting_m, dtype=float) - p[..., None, :]
     dist = np.linalg.norm(to_meet, axis=-1)
-    tau = dist / speed[..., 0, 0]
+    tau = dist / speed[..., 0]
     direction = np.where(dist[..., None] > 1e-9, to_meet / np.maximum(dist, 1e-9)[..., None], 0.0)
     t = np.asarray(grid_s, dtype=float)
     before = np.minimum(t, tau[..., None])
     after = np.maximum(t - tau[..., None], 0.0)
-    pos = (
-        p[..., None, None, :]
-        + speed * before[..., None] * direction[..., None, :]
-        + speed * after[..., None] * np.asarray(along, dtype=float)[..., None, :]
-    )
+    fly = speed * before  # (..., K, T): how far toward the meeting point by t
+    drift = speed * after  # and along after it
+    u = np.asarray(along, dtype=float)
+    # x and y each over the whole time grid (an innermost axis of T, not of 2): the same
+    # products and sums, in the same order, as p + V·before·direction + V·after·along.
+    pos = np.empty(fly.shape + (2,))
+    for c in range(2):
+        pos[..., c] = (
+            p[..., c, None, None] + fly * direction[..., c, None] + drift * u[..., c, None]
+        )
     return pos, tau
 
 

@@ -206,6 +206,7 @@ def test_observe_draws_position_and_velocity_noise_with_their_own_sigmas():
     n = np.random.default_rng(4).normal(0.0, 1.0, size=(2, 4))
     assert z[0] == pytest.approx(truth + n[0] * [3.0, 3.0, 0.5, 0.5], abs=1e-12)
     assert z[1] == pytest.approx(truth + n[1] * [1.0, 1.0, 2.0, 2.0], abs=1e-12)
+    assert observe(truth, [], np.random.default_rng(4)).shape == (0, 4)  # no station, no row
     # And statistically: 2000 draws, sample standard deviations within 7 %.
     rng = np.random.default_rng(9)
     draws = np.stack([observe(truth, stations, rng) for _ in range(2000)]) - truth

@@ -48,13 +48,14 @@ def observe(
 ) -> FloatArray:
     """Eq. (3), second line, for every station: (Z, 4) noisy observations of one 4-state."""
     x = np.asarray(true_state, dtype=float)
-    out = np.empty((len(stations), 4))
-    for j, st in enumerate(stations):
-        std = np.array(
+    std = np.array(
+        [
             [st.position_noise_m, st.position_noise_m, st.velocity_noise_mps, st.velocity_noise_mps]
-        )
-        out[j] = OBSERVATION_MATRIX @ x + rng.normal(0.0, 1.0, size=4) * std
-    return out
+            for st in stations
+        ]
+    ).reshape(-1, 4)
+    # One draw of (Z, 4): the same numbers, in the same order, as four per station in turn.
+    return OBSERVATION_MATRIX @ x + rng.normal(0.0, 1.0, size=std.shape) * std
 
 
 def make_station_filter(

@@ -181,6 +181,12 @@ def test_one_box_is_tested_as_the_same_box_among_others():
     assert w._box_overlaps(edge, edge).tolist() == [0]
     assert w._box_overlaps(edge + [1e-9, 0.0], edge + [1e-9, 0.0]).tolist() == []
     assert WorldMap(100.0, 100.0, [])._box_overlaps(edge, edge).tolist() == []
+    # Which path a call takes: one box never reads the arrays, two never the floats.
+    w._bounds = None
+    assert w._box_overlaps(lo[:1], hi[:1]).tolist() == [0]
+    w = _world()
+    w._bound_rows = None
+    assert w._box_overlaps(lo[:2], hi[:2]).tolist() == [0, 1]
 
 
 def test_from_scenario_reads_arena_and_obstacles(small_mapping):

@@ -176,6 +176,8 @@ def test_one_box_is_tested_as_the_same_box_among_others():
     assert 0 < len(together) < len(lo)
     assert w._box_overlaps(lo[3:4], hi[3:4]).tolist() == [0]  # one box: index 0, of the one
     assert w._box_overlaps(lo[4:5], hi[4:5]).tolist() == []
+    assert w._box_overlaps(lo[4:5], hi[4:5]).dtype == np.intp  # indices, even when none
+    assert w._box_overlaps(lo[3:4], hi[3:4]).dtype == np.intp
     # A point on an obstacle's box's edge touches it; a hair outside does not.
     edge = np.array([[60.0, 45.0]])
     assert w._box_overlaps(edge, edge).tolist() == [0]

@@ -55,7 +55,7 @@ def observe(
         ]
     ).reshape(-1, 4)
     # One draw of (Z, 4): the same numbers, in the same order, as four per station in turn.
-    return OBSERVATION_MATRIX @ x + rng.normal(0.0, 1.0, size=std.shape) * std
+    return OBSERVATION_MATRIX @ x + rng.standard_normal(std.shape) * std
 
 
 def make_station_filter(

@@ -49,6 +49,34 @@ def test_plan_positions_by_hand():
     np.testing.assert_allclose(pos[0], [[0, 0], [1.5, 2.0], [3, 4], [5, 4]])
 
 
+def test_plan_positions_are_the_formula_to_the_last_bit():
+    # p + (V·min(t, τ))·u_meet + (V·max(t − τ, 0))·along, evaluated left to right as written,
+    # element by element in plain Python floats: the batched arrays must give the same bits
+    # (one UAV at a time, and U UAVs with K plans each), and τ = |meeting − p| / V.
+    rng = np.random.default_rng(11)
+    grid = np.arange(0.0, 120.0 + 1e-9, 1.0)
+    p = rng.uniform(0.0, 300.0, (3, 2))
+    speed = rng.uniform(0.5, 2.5, 3)
+    meet = p[:, None, :] + rng.uniform(-60.0, 60.0, (3, 4, 2))  # met within the grid
+    meet[0, 1] = p[0]  # a meeting point where the UAV already is
+    along = rng.normal(size=(4, 2))
+    pos, tau = plan_positions(p, speed, meet, along, grid)
+    for i in range(3):
+        alone, tau_i = plan_positions(p[i], float(speed[i]), meet[i], along, grid)
+        assert np.array_equal(alone, pos[i]) and np.array_equal(tau_i, tau[i])
+        for k in range(4):
+            dx, dy = float(meet[i, k, 0] - p[i, 0]), float(meet[i, k, 1] - p[i, 1])
+            dist = math.sqrt(dx * dx + dy * dy)
+            assert tau[i, k] == dist / speed[i]
+            ux, uy = (dx / dist, dy / dist) if dist > 1e-9 else (0.0, 0.0)
+            for j, t in enumerate(grid.tolist()):
+                fly = float(speed[i]) * min(t, float(tau[i, k]))
+                drift = float(speed[i]) * max(t - float(tau[i, k]), 0.0)
+                x = float(p[i, 0]) + fly * ux + drift * float(along[k, 0])
+                y = float(p[i, 1]) + fly * uy + drift * float(along[k, 1])
+                assert (pos[i, k, j, 0], pos[i, k, j, 1]) == (x, y), (i, k, j)
+
+
 def test_ahead_of_a_faster_target_the_uav_meets_it_then_flies_along():
     """Fig. 1b / Theorem 1: a UAV 100 m ahead of a target twice as fast.
 

@@ -755,13 +755,14 @@ def test_unit_vector_by_hand():
     assert _unit(np.array([2e-12, 0.0])).tolist() == pytest.approx([1.0, 0.0])
 
 
-def test_norm_of_a_2_vector_is_numpys_to_the_last_bit():
+def test_norm_of_a_2_vector_by_hand_and_against_numpy():
     assert _norm(np.array([3.0, 4.0])) == 5.0  # by hand
     assert _norm(np.array([-5.0, 12.0])) == 13.0
     assert _norm(np.zeros(2)) == 0.0
+    # numpy's last bit depends on the BLAS kernel (the docstring): within one rounding of it.
     rng = np.random.default_rng(5)
     for v in np.concatenate([rng.normal(0.0, 50.0, (3000, 2)), rng.normal(0.0, 1e-6, (500, 2))]):
-        assert _norm(v) == float(np.linalg.norm(v))
+        assert _norm(v) == pytest.approx(float(np.linalg.norm(v)), rel=3e-16, abs=0.0)
 
 
 def test_first_clear_candidate_on_the_right_sets_the_right_side():

@@ -42,8 +42,9 @@ _CANDIDATE_OFFSETS = np.array(
 
 
 def _norm(v: FloatArray) -> float:
-    """|v| of a 2-vector: sqrt(x² + y²), what ``np.linalg.norm`` gives (the same two products
-    and sum), without its overhead."""
+    """|v| of a 2-vector: sqrt(x² + y²), without ``np.linalg.norm``'s overhead. numpy's is
+    sqrt of a BLAS dot product, whose last bit depends on the BLAS kernel: with OpenBLAS's
+    Haswell kernel it is this, with its SkylakeX kernel it differs on about 8 % of vectors."""
     x, y = float(v[0]), float(v[1])
     return math.sqrt(x * x + y * y)
 

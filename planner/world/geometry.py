@@ -52,7 +52,7 @@ class WorldMap:
         #: Each obstacle's bounding box (xmin, ymin, xmax, ymax), (O, 4).
         self._bounds = np.array([p.bounds for p in self.polygons], dtype=float).reshape(-1, 4)
         #: The same boxes as Python floats, for the one-box test of :meth:`_box_overlaps`.
-        self._bound_rows = tuple(tuple(float(v) for v in row) for row in self._bounds)
+        self._bound_rows = self._bounds.tolist()
 
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> WorldMap:
